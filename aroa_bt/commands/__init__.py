@@ -1,0 +1,1 @@
+"""Subcommands of ``aroa``; each module registers its own parser."""

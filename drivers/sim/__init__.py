@@ -1,0 +1,1 @@
+"""The built-in simulator of the rover, its camera and its world."""
