@@ -1,0 +1,1 @@
+"""Camera calibration without ROS: intrinsics, stereo extrinsics, depth bias and mount, with OpenCV."""

@@ -1,0 +1,1 @@
+"""AROA behaviours: py_trees leaves with typed ports; drivers and parameters are injected."""

@@ -1,0 +1,1 @@
+"""Behaviour trees in BehaviorTree.CPP XML."""
