@@ -1,0 +1,206 @@
+"""Obstacle detection straight from the depth image (SPEC 6), at the camera's frame rate.
+
+Along the fixed viewing ray of a pixel the camera point is ``z * (xn, yn, 1)``, so in the rover
+frame every coordinate is ``t + z * (R @ ray)``: linear in the depth ``z``. Each envelope limit
+(lateral half width, floor clearance, top, camera range) is therefore a bound on ``z`` alone, and
+the whole envelope test of a pixel becomes ``z_lo <= z <= z_hi`` with bounds computed once per
+camera, mount and envelope. The same holds for the depth correction (an additive per-pixel map),
+which is folded into the bounds and the per-pixel factors, so a corrected frame costs nothing
+more than a raw one.
+
+Per frame the detector only: compares the pixels of the envelope's bounding rectangle with their
+two bounds (NaN compares false: invalid pixels drop out for free), counts valid pixels inside the
+envelope, and for the hits computes the column index and the forward distance (one multiply-add
+each) and keeps the minimum per column.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import cv2
+import numpy as np
+
+from aroa_bt.params import Params
+from aroa_bt.perception.camera_model import CameraModel
+from aroa_bt.perception.geometry import Envelope, Mount
+from aroa_bt.perception.scan import ObstacleScan
+
+if TYPE_CHECKING:
+    from aroa_bt.perception.depth_correction import DepthCorrection
+
+#: Depths at or below this are "no measurement" (Kinect and PCL write 0 for invalid).
+MIN_VALID_DEPTH = 1e-3
+
+
+def pixel_rays(camera: CameraModel) -> tuple[np.ndarray, np.ndarray]:
+    """Normalised ray of every pixel, (xn, yn) with the ray ``(xn, yn, 1)``, each HxW float64.
+
+    With distortion coefficients the rays are undistorted once here (cv2.undistortPoints), so a
+    frame never needs remapping.
+    """
+    h, w = camera.height, camera.width
+    u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+    if camera.dist and any(camera.dist):
+        k = np.array([[camera.fx, 0.0, camera.cx], [0.0, camera.fy, camera.cy], [0.0, 0.0, 1.0]])
+        pts = np.stack([u.ravel(), v.ravel()], axis=1).reshape(-1, 1, 2)
+        # Iterate more than the default 5 times: the Kinect v2's k3 is large at the corners.
+        crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-10)
+        und = cv2.undistortPointsIter(pts, k, np.asarray(camera.dist, dtype=np.float64), None, None, crit)
+        und = und.reshape(h, w, 2)
+        return und[..., 0].copy(), und[..., 1].copy()
+    return (u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy
+
+
+def _linear_bounds(a: np.ndarray, low: float, high: float,
+                   z_lo: np.ndarray, z_hi: np.ndarray) -> None:
+    """Narrow [z_lo, z_hi] (in place) to the z > 0 where ``low <= z * a <= high``."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        pos, neg = a > 0, a < 0
+        np.maximum(z_lo, np.where(pos, low / a, np.where(neg, high / a, -np.inf)), out=z_lo)
+        np.minimum(z_hi, np.where(pos, high / a, np.where(neg, low / a, np.inf)), out=z_hi)
+        # A ray parallel to the limit: inside everywhere or nowhere.
+        zero = ~(pos | neg)
+        if not (low <= 0.0 <= high):
+            z_hi[zero] = -np.inf
+
+
+class Detector:
+    """Depth image (HxW float32 metres, NaN or 0 invalid) -> ObstacleScan."""
+
+    def __init__(self, camera: CameraModel, mount: Mount, envelope: Envelope,
+                 min_valid_fraction: float = 0.3,
+                 correction: "DepthCorrection | None" = None) -> None:
+        self.camera, self.mount, self.envelope = camera, mount, envelope
+        self.min_valid_fraction = float(min_valid_fraction)
+        self.correction = correction
+        self.column_offsets = envelope.column_offsets()
+        self.n_columns = len(self.column_offsets)
+        h, w = camera.height, camera.width
+
+        xn, yn = pixel_rays(camera)
+        rot, t = mount.rotation(), mount.translation()
+        # Rover-frame direction of each ray per metre of camera depth.
+        ax = rot[0, 0] * xn + rot[0, 1] * yn + rot[0, 2]
+        ay = rot[1, 0] * xn + rot[1, 1] * yn + rot[1, 2]
+        az = rot[2, 0] * xn + rot[2, 1] * yn + rot[2, 2]
+        self._ray_x, self._ray_y = xn, yn
+
+        # Bounds on the (corrected) camera depth z.
+        z_lo = np.full((h, w), max(envelope.min_range, MIN_VALID_DEPTH))
+        z_hi = np.full((h, w), float(envelope.max_range))
+        hw = envelope.half_width
+        _linear_bounds(ax, -hw - t[0], hw - t[0], z_lo, z_hi)
+        _linear_bounds(az, envelope.floor_clearance - t[2], envelope.top - t[2], z_lo, z_hi)
+        mask = z_lo <= z_hi
+
+        # The correction adds corr to the raw depth: a raw z passes when z + corr is in bounds.
+        corr = correction.pixel_map(camera) if correction is not None else np.zeros((h, w))
+        raw_lo = np.maximum(z_lo - corr, MIN_VALID_DEPTH)
+        raw_hi = z_hi - corr
+        mask &= raw_lo <= raw_hi
+        self.envelope_mask = mask
+        self.n_envelope = int(mask.sum())
+
+        # Work only on the bounding rectangle of the envelope's pixels (a view per frame).
+        if self.n_envelope:
+            rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+            self._rows = slice(int(rows[0]), int(rows[-1]) + 1)
+            self._cols = slice(int(cols[0]), int(cols[-1]) + 1)
+        else:
+            self._rows = self._cols = slice(0, 0)
+        crop = (self._rows, self._cols)
+        m = mask[crop]
+        f32 = np.float32
+        # Outside the envelope the bounds can never hold (lo=+inf, hi=-inf).
+        self._lo = np.where(m, raw_lo[crop], np.inf).astype(f32)
+        self._hi = np.where(m, raw_hi[crop], -np.inf).astype(f32)
+        # NaN outside the envelope: `z >= NaN` is false, so one comparison counts valid pixels.
+        self._valid_lo = np.where(m, MIN_VALID_DEPTH, np.nan).astype(f32)
+        # column = z * kx + bx, forward = z * ky + by (raw z, correction folded in).
+        inv_cw = self.n_columns / (2.0 * hw)
+        kx = ax * inv_cw
+        self._kx = kx[crop].astype(f32)
+        self._bx = ((t[0] + hw) * inv_cw + corr * kx)[crop].astype(f32)
+        self._ky = ay[crop].astype(f32)
+        self._by = (t[1] + corr * ay)[crop].astype(f32)
+
+    @classmethod
+    def from_params(cls, camera: CameraModel, params: Params,
+                    correction: "DepthCorrection | None" = None) -> "Detector":
+        return cls(camera, Mount.from_params(params), Envelope.from_params(params),
+                   params.min_valid_fraction, correction)
+
+    # ------------------------------------------------------------------ per frame
+    def _check_shape(self, shape: tuple[int, ...]) -> None:
+        if shape[:2] != (self.camera.height, self.camera.width):
+            raise ValueError(f"frame is {shape[1]}x{shape[0]} but the camera model is "
+                             f"{self.camera.width}x{self.camera.height}")
+
+    def hit_mask(self, depth: np.ndarray) -> np.ndarray:
+        """HxW bool: the pixels whose point lies inside the envelope (for plots)."""
+        d = np.asarray(depth, dtype=np.float32)
+        self._check_shape(d.shape)
+        out = np.zeros(d.shape, dtype=bool)
+        crop = d[self._rows, self._cols]
+        out[self._rows, self._cols] = (crop >= self._lo) & (crop <= self._hi)
+        return out
+
+    def scan(self, depth: np.ndarray, stamp: float = 0.0, seq: int = 0) -> ObstacleScan:
+        d = np.asarray(depth, dtype=np.float32)
+        self._check_shape(d.shape)
+        crop = d[self._rows, self._cols]
+        n_valid = np.count_nonzero(crop >= self._valid_lo)
+        hit = crop >= self._lo
+        hit &= crop <= self._hi
+        r, c = np.nonzero(hit)
+        nearest = np.full(self.n_columns, np.inf)
+        if r.size:
+            z = crop[r, c]
+            col = (z * self._kx[r, c] + self._bx[r, c]).astype(np.intp)
+            np.clip(col, 0, self.n_columns - 1, out=col)
+            fwd = z * self._ky[r, c] + self._by[r, c]
+            np.minimum.at(nearest, col, fwd)
+        return self._result(n_valid, nearest, stamp, seq)
+
+    def scan_points(self, xyz: np.ndarray, stamp: float = 0.0, seq: int = 0) -> ObstacleScan:
+        """The same scan from an organized cloud (HxWx3 float, camera frame, NaN invalid).
+
+        The cloud's points need not lie on the calibrated rays, so the envelope test is done on
+        the rover-frame coordinates themselves; the valid fraction uses the same envelope pixels.
+        """
+        p = np.asarray(xyz, dtype=np.float32)
+        self._check_shape(p.shape)
+        if p.ndim != 3 or p.shape[2] < 3:
+            raise ValueError(f"expected an HxWx3 cloud, got shape {p.shape}")
+        crop = p[self._rows, self._cols, :3]
+        x, y, z = crop[..., 0], crop[..., 1], crop[..., 2]
+        valid = np.isfinite(x) & np.isfinite(y) & (z >= self._valid_lo)
+        n_valid = np.count_nonzero(valid)
+        if self.correction is not None:
+            # The correction moves a point along its own ray by corr metres of depth.
+            corr = self.correction.pixel_map(self.camera)[self._rows, self._cols].astype(np.float32)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                s = (z + corr) / z
+            x, y, z = x * s, y * s, z + corr
+        rot, t = self.mount.rotation().astype(np.float32), self.mount.translation()
+        env = self.envelope
+        lat = rot[0, 0] * x + rot[0, 1] * y + rot[0, 2] * z + t[0]
+        fwd = rot[1, 0] * x + rot[1, 1] * y + rot[1, 2] * z + t[1]
+        up = rot[2, 0] * x + rot[2, 1] * y + rot[2, 2] * z + t[2]
+        hit = (valid & (z >= max(env.min_range, MIN_VALID_DEPTH)) & (z <= env.max_range)
+               & (np.abs(lat) <= env.half_width) & (up >= env.floor_clearance) & (up <= env.top))
+        nearest = np.full(self.n_columns, np.inf)
+        if hit.any():
+            inv_cw = self.n_columns / (2.0 * env.half_width)
+            col = ((lat[hit] + env.half_width) * inv_cw).astype(np.intp)
+            np.clip(col, 0, self.n_columns - 1, out=col)
+            np.minimum.at(nearest, col, fwd[hit].astype(np.float64))
+        return self._result(n_valid, nearest, stamp, seq)
+
+    def _result(self, n_valid: int, nearest: np.ndarray, stamp: float, seq: int) -> ObstacleScan:
+        frac = n_valid / self.n_envelope if self.n_envelope else 0.0
+        return ObstacleScan(stamp=float(stamp), seq=int(seq), column_offsets=self.column_offsets,
+                            column_nearest=nearest, valid_fraction=float(frac),
+                            blind=bool(frac < self.min_valid_fraction or math.isnan(frac)))
