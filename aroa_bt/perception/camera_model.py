@@ -36,3 +36,190 @@ class CameraModel:
 KINECT2_IR = CameraModel(
     width=512, height=424, fx=364.967, fy=365.517, cx=257.188, cy=210.766,
 )
+
+
+# ---------------------------------------------------------------------------------------------
+# Files. Two forms are read and written:
+#
+# * iai_kinect2's ``calib_ir.yaml`` (OpenCV FileStorage, ``%YAML:1.0``): ``cameraMatrix`` (3x3),
+#   ``distortionCoefficients`` (1x5, k1 k2 p1 p2 k3). OpenCV's pixel convention, as here. The
+#   file has no image size: a Kinect v2 IR image is 512 x 424 unless ``width``/``height`` keys
+#   say otherwise.
+# * the project's own plain YAML::
+#
+#       model: pinhole
+#       pixel_centre: opencv      # the top-left pixel's centre is (0, 0): x = (u - cx) z / fx
+#       width: 512
+#       height: 424
+#       fx: 364.967
+#       fy: 365.517
+#       cx: 257.188
+#       cy: 210.766
+#       dist: [k1, k2, p1, p2, k3]   # OpenCV order; [] when the image is undistorted
+#
+#   ``pixel_centre: libfreenect2`` (x = (u + 0.5 - cx) z / fx) is accepted and converted.
+
+import math as _math
+from pathlib import Path as _Path
+from typing import Any as _Any
+
+KINECT2_IR_SIZE = (512, 424)
+_AROA_KEYS = ("model", "pixel_centre", "width", "height", "fx", "fy", "cx", "cy", "dist")
+
+
+def load_camera_model(path: "str | _Path") -> CameraModel:
+    """A camera model from iai_kinect2's ``calib_ir.yaml`` or the project's YAML form."""
+    from aroa_bt.errors import InputError
+
+    file = str(path)
+    p = _Path(path)
+    if not p.is_file():
+        raise InputError(file, None, "camera calibration file not found")
+    text = p.read_text(errors="replace")
+    if text.lstrip().startswith("%YAML"):
+        return _load_iai(file)
+    import yaml
+
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise InputError(file, None, f"not valid YAML: {e}") from None
+    if not isinstance(data, dict):
+        raise InputError(file, None, "expected a mapping with model: pinhole, width, height, fx, fy, cx, cy, dist")
+    return _from_mapping(data, file)
+
+
+def _num(file: str, key: str, value: _Any, positive: bool = False) -> float:
+    from aroa_bt.errors import InputError
+
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not _math.isfinite(value):
+        raise InputError(file, key, f"expected a finite number, got {value!r}")
+    if positive and value <= 0:
+        raise InputError(file, key, f"expected > 0, got {value!r}")
+    return float(value)
+
+
+def _size(file: str, key: str, value: _Any) -> int:
+    from aroa_bt.errors import InputError
+
+    if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+        raise InputError(file, key, f"expected a positive whole number of pixels, got {value!r}")
+    return int(value)
+
+
+def _dist(file: str, key: str, value: _Any) -> tuple[float, ...]:
+    from aroa_bt.errors import InputError
+
+    if value is None:
+        return ()
+    if not isinstance(value, (list, tuple)) or len(value) not in (0, 4, 5, 8, 12, 14):
+        raise InputError(file, key, f"expected a list of 0, 4, 5, 8, 12 or 14 distortion coefficients "
+                                    f"(k1 k2 p1 p2 [k3 ...], OpenCV order), got {value!r}")
+    return tuple(_num(file, f"{key}[{i}]", v) for i, v in enumerate(value))
+
+
+def _from_mapping(data: dict, file: str) -> CameraModel:
+    from aroa_bt.errors import InputError
+
+    for k in data:
+        if k not in _AROA_KEYS:
+            raise InputError(file, str(k), f"unknown key; expected some of {', '.join(_AROA_KEYS)}")
+    if data.get("model", "pinhole") != "pinhole":
+        raise InputError(file, "model", f"expected 'pinhole', got {data.get('model')!r}")
+    for k in ("width", "height", "fx", "fy", "cx", "cy"):
+        if k not in data:
+            raise InputError(file, k, "missing")
+    w, h = _size(file, "width", data["width"]), _size(file, "height", data["height"])
+    fx, fy = _num(file, "fx", data["fx"], True), _num(file, "fy", data["fy"], True)
+    cx, cy = _num(file, "cx", data["cx"]), _num(file, "cy", data["cy"])
+    dist = _dist(file, "dist", data.get("dist", []))
+    centre = data.get("pixel_centre", "opencv")
+    if centre == "libfreenect2":
+        return CameraModel.from_libfreenect2(w, h, fx, fy, cx, cy, dist)
+    if centre != "opencv":
+        raise InputError(file, "pixel_centre", f"expected 'opencv' or 'libfreenect2', got {centre!r}")
+    return CameraModel(w, h, fx, fy, cx, cy, dist)
+
+
+def _load_iai(file: str) -> CameraModel:
+    import cv2
+    import numpy as np
+
+    from aroa_bt.errors import InputError
+
+    try:
+        fs = cv2.FileStorage(file, cv2.FILE_STORAGE_READ)
+    except cv2.error as e:
+        raise InputError(file, None, f"not a readable OpenCV FileStorage YAML: {e.err}") from None
+    try:
+        if not fs.isOpened():
+            raise InputError(file, None, "not a readable OpenCV FileStorage YAML")
+        k = fs.getNode("cameraMatrix").mat()
+        if k is None or np.asarray(k).shape != (3, 3):
+            raise InputError(file, "cameraMatrix", "expected a 3x3 !!opencv-matrix")
+        d_node = fs.getNode("distortionCoefficients")
+        d = d_node.mat() if not d_node.empty() else None
+        dist: tuple[float, ...] = ()
+        if d is not None:
+            flat = np.asarray(d, dtype=np.float64).ravel()
+            if flat.size not in (0, 4, 5, 8, 12, 14) or not np.all(np.isfinite(flat)):
+                raise InputError(file, "distortionCoefficients",
+                                 f"expected 4, 5, 8, 12 or 14 finite coefficients, got {flat.size}")
+            dist = tuple(float(v) for v in flat)
+        w, h = KINECT2_IR_SIZE
+        for key in ("width", "height"):
+            node = fs.getNode(key)
+            if not node.empty():
+                value = node.real()
+                if value <= 0 or value != int(value):
+                    raise InputError(file, key, f"expected a positive whole number of pixels, got {value}")
+                if key == "width":
+                    w = int(value)
+                else:
+                    h = int(value)
+        k = np.asarray(k, dtype=np.float64)
+        if not np.all(np.isfinite(k)) or k[0, 0] <= 0 or k[1, 1] <= 0:
+            raise InputError(file, "cameraMatrix", "expected positive finite focal lengths fx, fy")
+        return CameraModel(w, h, float(k[0, 0]), float(k[1, 1]), float(k[0, 2]), float(k[1, 2]), dist)
+    finally:
+        fs.release()
+
+
+def save_camera_model(model: CameraModel, path: "str | _Path", format: str = "aroa") -> None:
+    """Write ``model`` as the project's YAML (``format="aroa"``) or iai_kinect2's ``calib_ir.yaml``
+    form (``format="iai"``; width and height are added, kinect2_bridge ignores them)."""
+    import numpy as np
+
+    if format == "aroa":
+        import yaml
+
+        data = {"model": "pinhole", "pixel_centre": "opencv", "width": model.width, "height": model.height,
+                "fx": float(model.fx), "fy": float(model.fy), "cx": float(model.cx), "cy": float(model.cy),
+                "dist": [float(v) for v in model.dist]}
+        header = ("# Pinhole depth camera (aroa_bt.perception.camera_model). pixel_centre opencv: the\n"
+                  "# top-left pixel's centre is (0, 0), x = (u - cx) z / fx. dist: k1 k2 p1 p2 k3.\n")
+        _Path(path).write_text(header + yaml.safe_dump(data, sort_keys=False))
+        return
+    if format != "iai":
+        raise ValueError(f"format must be 'aroa' or 'iai', got {format!r}")
+    import cv2
+
+    k = np.array([[model.fx, 0.0, model.cx], [0.0, model.fy, model.cy], [0.0, 0.0, 1.0]])
+    dist = np.array(model.dist if model.dist else (0.0,) * 5, dtype=np.float64).reshape(1, -1)
+    proj = np.zeros((4, 4))
+    proj[:3, :3] = k
+    proj[3, 3] = 1.0
+    fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_WRITE | cv2.FILE_STORAGE_FORMAT_YAML)
+    try:
+        fs.write("cameraMatrix", k)
+        fs.write("distortionCoefficients", dist)
+        fs.write("rotation", np.eye(3))
+        fs.write("projection", proj)
+        fs.write("width", int(model.width))
+        fs.write("height", int(model.height))
+    finally:
+        fs.release()
+    # kinect2_bridge's older OpenCV reads only the 1.0 header that it writes itself.
+    text = _Path(path).read_text()
+    if text.startswith("%YAML") and not text.startswith("%YAML:1.0"):
+        _Path(path).write_text("%YAML:1.0" + text[text.index("\n"):])
