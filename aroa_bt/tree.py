@@ -1,0 +1,180 @@
+"""Trees as data: BehaviorTree.CPP XML read by py_trees' own parser, with the AROA behaviours.
+
+The parser (``py_trees.parsers.behaviour_tree_xml``, marked experimental upstream; the version is
+pinned in pyproject.toml) builds composites, decorators, ``<SubTree>`` with port remapping and
+``<Include>``. Before handing a file to it this module checks what a person can get wrong (malformed
+XML, an unknown node, a port that does not exist, a missing subtree) so the error names the file and
+the node. The context (drivers, clock, parameters) reaches the behaviours through the parser's node
+registry.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib.resources
+import inspect
+import xml.etree.ElementTree as ET
+from pathlib import Path
+from typing import Iterable
+
+import py_trees
+from py_trees.parsers import behaviour_tree_xml as bt_xml
+from py_trees.ports import PortsMixin
+
+from aroa_bt.behaviours import avoidance, path, safety, sensing, timing
+from aroa_bt.behaviours.base import AroaBehaviour
+from aroa_bt.context import Context
+from aroa_bt.errors import InputError
+
+_STRUCTURAL = {"behaviortree", "subtree", "subtreeplus", "root", "include", "import",
+               "treenodesmodel"}
+
+
+def aroa_nodes() -> dict[str, type]:
+    """Every node class the AROA trees can use, by XML tag."""
+    nodes: dict[str, type] = {}
+    for module in (sensing, safety, path, avoidance, timing):
+        for name, cls in inspect.getmembers(module, inspect.isclass):
+            if (cls.__module__ == module.__name__ and issubclass(cls, PortsMixin)
+                    and not name.startswith("_") and cls is not AroaBehaviour):
+                nodes[name] = cls
+    return nodes
+
+
+def registry(context: Context) -> dict[str, functools.partial]:
+    """The parser's node registry with the context injected into every node."""
+    return {tag: functools.partial(cls, context=context) for tag, cls in aroa_nodes().items()}
+
+
+def trees_dir() -> Path:
+    return Path(str(importlib.resources.files("aroa_bt.trees")))
+
+
+def resolve_tree(name_or_path: str | Path, relative_to: Path | None = None) -> Path:
+    """A tree by name (``aroa`` -> the packaged ``trees/aroa.xml``) or by path."""
+    p = Path(name_or_path)
+    candidates = []
+    if p.suffix == ".xml" or "/" in str(name_or_path):
+        if not p.is_absolute() and relative_to is not None:
+            candidates.append(relative_to / p)
+        candidates.append(p)
+    else:
+        candidates.append(trees_dir() / f"{name_or_path}.xml")
+    for c in candidates:
+        if c.is_file():
+            return c.resolve()
+    known = ", ".join(sorted(f.stem for f in trees_dir().glob("*.xml")))
+    raise InputError(candidates[0], None, f"no such tree (packaged trees: {known})")
+
+
+def _read_xml(file: Path) -> ET.Element:
+    try:
+        return ET.parse(file).getroot()
+    except ET.ParseError as e:
+        line, col = e.position
+        raise InputError(file, f"line {line}, column {col}", f"malformed XML: {e.msg if hasattr(e, 'msg') else e}") from None
+    except OSError as e:
+        raise InputError(file, None, f"cannot read the tree ({e.strerror})") from None
+
+
+def _subtree_index(file: Path, seen: set[Path] | None = None) -> dict[str, Path]:
+    """BehaviorTree IDs defined in ``file`` and the files it includes."""
+    seen = seen if seen is not None else set()
+    root = _read_xml(file)
+    ids = {bt.attrib.get("ID", ""): file for bt in root.findall("BehaviorTree")}
+    for inc in root:
+        if inc.tag.lower() in ("include", "import"):
+            src = inc.attrib.get("file") or inc.attrib.get("src") or inc.attrib.get("path")
+            if not src:
+                raise InputError(file, f"<{inc.tag}>", "expected a `file` attribute naming the XML to include")
+            target = (file.parent / src).resolve()
+            if not target.is_file():
+                raise InputError(file, f"<{inc.tag} file=\"{src}\">", f"included file not found ({target})")
+            if target not in seen:
+                seen.add(target)
+                ids.update(_subtree_index(target, seen))
+    return ids
+
+
+def _node_label(elem: ET.Element) -> str:
+    name = elem.attrib.get("name")
+    return f"<{elem.tag} name=\"{name}\">" if name else f"<{elem.tag}>"
+
+
+def validate(file: Path, nodes: dict[str, type] | None = None) -> None:
+    """Check a tree file before parsing; raises InputError naming the file and the node."""
+    nodes = nodes if nodes is not None else aroa_nodes()
+    index = _subtree_index(file)
+    builtin = bt_xml.COMPOSITE_NODES_TAGS | set(bt_xml.DECORATOR_NODES)
+    files = set(index.values()) | {file}
+    for f in files:
+        root = _read_xml(f)
+        for bt in root.findall("BehaviorTree"):
+            for elem in bt.iter():
+                if elem is bt:
+                    if len(list(bt)) != 1:
+                        raise InputError(f, f"<BehaviorTree ID=\"{bt.attrib.get('ID')}\">",
+                                         f"expected exactly one root node, found {len(list(bt))}")
+                    continue
+                _check_node(f, elem, nodes, builtin, index)
+    root = _read_xml(file)
+    main = root.attrib.get("main_tree_to_execute")
+    if main is None:
+        raise InputError(file, "<root>", "expected a `main_tree_to_execute` attribute")
+    if main not in index:
+        raise InputError(file, f"main_tree_to_execute=\"{main}\"", f"no BehaviorTree with that ID (defined: {', '.join(sorted(index))})")
+
+
+def _check_node(file: Path, elem: ET.Element, nodes: dict[str, type], builtin: set[str],
+                index: dict[str, Path]) -> None:
+    tag = elem.tag
+    if tag in nodes:
+        cls = nodes[tag]
+        ports = set(cls.input_ports()) | set(cls.output_ports())
+        extra = set(inspect.signature(cls.__init__).parameters) - {"self", "name", "context", "child", "kwargs"}
+        for attr in elem.attrib:
+            if attr != "name" and attr not in ports and attr not in extra:
+                known = ", ".join(sorted(ports | extra)) or "none"
+                raise InputError(file, f"{_node_label(elem)} {attr}=", f"no such port (ports of {tag}: {known})")
+        return
+    low = tag.lower()
+    if low in ("subtree", "subtreeplus"):
+        sid = elem.attrib.get("ID")
+        if sid not in index:
+            raise InputError(file, f"<SubTree ID=\"{sid}\">", f"no BehaviorTree with that ID (defined: {', '.join(sorted(index))})")
+        return
+    if low in builtin or low in _STRUCTURAL:
+        return
+    raise InputError(file, _node_label(elem),
+                     f"unknown node (AROA nodes: {', '.join(sorted(nodes))}; built-in: Sequence, Selector, "
+                     "Fallback, Parallel and the py_trees decorators)")
+
+
+def load_tree(name_or_path: str | Path, context: Context, relative_to: Path | None = None) -> py_trees.behaviour.Behaviour:
+    """Parse a tree into py_trees behaviours wired to ``context``."""
+    file = resolve_tree(name_or_path, relative_to)
+    validate(file)
+    py_trees.blackboard.Blackboard.clear()
+    try:
+        return bt_xml.parse_behaviour_tree_xml(str(file), node_registry=registry(context))
+    except InputError:
+        raise
+    except Exception as e:  # the parser raises many kinds; all mean the file is wrong
+        raise InputError(file, None, f"cannot build the tree: {e}") from None
+
+
+def groot_models(nodes: Iterable[tuple[str, type]] | None = None) -> str:
+    """The Groot2 ``TreeNodesModel`` of the AROA nodes and their ports."""
+    root = ET.Element("root", BTCPP_format="4")
+    model = ET.SubElement(root, "TreeNodesModel")
+    for tag, cls in sorted(nodes or aroa_nodes().items()):
+        node = ET.SubElement(model, getattr(cls, "KIND", "Action"), ID=tag)
+        for direction, ports in (("input_port", cls.input_ports()), ("output_port", cls.output_ports())):
+            for pname, info in ports.items():
+                p = ET.SubElement(node, direction, name=pname, type=getattr(info.data_type, "__name__", str(info.data_type)))
+                p.text = info.description
+        if tag == "Timeout":
+            p = ET.SubElement(node, "input_port", name="duration", type="double", default="5.0")
+            p.text = "seconds on the project's clock before the child is stopped and the node fails"
+    ET.indent(root)
+    return ET.tostring(root, encoding="unicode") + "\n"

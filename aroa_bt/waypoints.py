@@ -1,0 +1,80 @@
+"""The waypoint queue: where the rover still has to go, in order, in the mission frame."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from aroa_bt.errors import InputError
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    x: float
+    y: float
+    #: True for a waypoint the avoidance put before the route.
+    inserted: bool = False
+
+
+class WaypointQueue:
+    """The remaining route: the front is the waypoint being driven to."""
+
+    def __init__(self, points: list[Waypoint] | None = None) -> None:
+        self._points: list[Waypoint] = list(points or [])
+        self.reached: list[Waypoint] = []
+        self.inserted: list[Waypoint] = []
+
+    def __len__(self) -> int:
+        return len(self._points)
+
+    def __iter__(self):
+        return iter(list(self._points))
+
+    @property
+    def front(self) -> Waypoint | None:
+        return self._points[0] if self._points else None
+
+    @property
+    def last(self) -> Waypoint | None:
+        """The mission's final waypoint (the last still queued, or the last reached)."""
+        if self._points:
+            return self._points[-1]
+        return self.reached[-1] if self.reached else None
+
+    def pop(self) -> Waypoint:
+        wp = self._points.pop(0)
+        self.reached.append(wp)
+        return wp
+
+    def insert_front(self, x: float, y: float) -> Waypoint:
+        wp = Waypoint(x, y, inserted=True)
+        self._points.insert(0, wp)
+        self.inserted.append(wp)
+        return wp
+
+
+def read_waypoints_file(path: str | Path) -> list[Waypoint]:
+    """The thesis's format: one ``x y`` per line (metres, mission frame); ``#`` starts a comment."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise InputError(path, None, f"cannot read the waypoints file ({e.strerror})") from e
+    points = []
+    for n, line in enumerate(text.splitlines(), start=1):
+        line = line.split("#", 1)[0].strip()
+        if not line:
+            continue
+        fields = line.replace(",", " ").split()
+        try:
+            if len(fields) != 2:
+                raise ValueError
+            x, y = float(fields[0]), float(fields[1])
+        except ValueError:
+            raise InputError(path, f"line {n}", f"expected two numbers `x y` in metres, got {line!r}") from None
+        if not (abs(x) < 1e4 and abs(y) < 1e4):
+            raise InputError(path, f"line {n}", f"expected finite coordinates in metres, got {line!r}")
+        points.append(Waypoint(x, y))
+    if not points:
+        raise InputError(path, None, "expected at least one `x y` line, found none")
+    return points

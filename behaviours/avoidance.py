@@ -1,0 +1,191 @@
+"""Obstacle avoidance (SPEC 6, 7): stop, confirm static, choose the side, scan-turn, insert a waypoint.
+
+Detection is on only while the rover drives forward, with the detection depth set to the distance
+to the next waypoint (an obstacle beyond the waypoint is not in the way).
+"""
+
+from __future__ import annotations
+
+from aroa_bt.behaviours.base import AroaBehaviour, Status, port
+from aroa_bt.behaviours.path import Turn, distance
+from aroa_bt.drivers.rover import Command, Pose
+from aroa_bt.frames import rover_to_mission
+from aroa_bt.perception.scan import Assessment, ObstacleScan, Side
+from aroa_bt.record import DYNAMIC, OBSTACLE_STOP, SIDE_CHOSEN, STATIC, WAYPOINT_INSERTED
+from aroa_bt.waypoints import WaypointQueue
+
+_ROUTE = {
+    "scan": port(ObstacleScan, "latest obstacle scan"),
+    "pose": port(Pose, "estimated pose"),
+    "waypoints": port(WaypointQueue, "the remaining route"),
+}
+
+
+class _RouteAware(AroaBehaviour):
+    INPUT_PORTS = _ROUTE
+
+    def assess_route(self, scan: ObstacleScan | None = None) -> Assessment | None:
+        """The scan judged up to the next waypoint; None without a scan or a waypoint."""
+        scan = scan or self.read("scan")
+        front = self.get_input("waypoints").front
+        if scan is None or front is None:
+            return None
+        p = self.ctx.params
+        return scan.assess(distance(self.get_input("pose"), front), p.near_threshold, p.side_split_offset)
+
+
+class ObstacleAhead(_RouteAware):
+    """SUCCESS when, driving forward, the scan shows an obstacle nearer than the next waypoint."""
+
+    KIND = "Condition"
+    OUTPUT_PORTS = {"obstacle_distance": port(float, "forward distance of the nearest obstacle, m")}
+
+    def update(self) -> Status:
+        if self.ctx.rover.last_command != Command.FORWARD:
+            self.feedback_message = "detection off (not driving forward)"
+            return Status.FAILURE
+        a = self.assess_route()
+        if a is None or not a.obstacle:
+            self.feedback_message = "clear"
+            return Status.FAILURE
+        self._set_output("obstacle_distance", a.nearest_m)
+        side = "right" if a.nearest_offset_m > 0 else "left"
+        self.ctx.record.event(OBSTACLE_STOP, f"obstacle at {a.nearest_m:.2f} m ({abs(a.nearest_offset_m):.2f} m {side})")
+        self.feedback_message = f"obstacle at {a.nearest_m:.2f} m"
+        return Status.SUCCESS
+
+
+class ConfirmStatic(_RouteAware):
+    """Watches the frames for the confirm wait. SUCCESS if the obstacle is still there in a frame
+    taken after the wait (static; its distance becomes the scan's detection depth), FAILURE if it
+    has left the region (dynamic: someone crossed; the route resumes)."""
+
+    OUTPUT_PORTS = {"confirmed_distance": port(float, "distance at which the obstacle was confirmed, m")}
+
+    def initialise(self) -> None:
+        self.until = self.ctx.clock.now() + self.ctx.params.confirm_wait
+
+    def update(self) -> Status:
+        scan: ObstacleScan | None = self.read("scan")
+        if self.ctx.clock.now() < self.until or scan is None or scan.stamp < self.until:
+            self.feedback_message = "watching"
+            return Status.RUNNING
+        a = self.assess_route(scan)
+        if a is None or not a.obstacle:
+            self.ctx.record.event(DYNAMIC, "obstacle gone: dynamic, resuming the route")
+            return Status.FAILURE
+        self._set_output("confirmed_distance", a.nearest_m)
+        self.ctx.record.event(STATIC, f"static obstacle at {a.nearest_m:.2f} m")
+        return Status.SUCCESS
+
+
+class ChooseSide(_RouteAware):
+    """Writes the side to turn (SPEC 7.1): away from a near obstacle, else away from the heavier side."""
+
+    OUTPUT_PORTS = {"turn_side": port(str, "LEFT or RIGHT")}
+
+    def update(self) -> Status:
+        a = self.assess_route()
+        if a is None or a.turn is None:
+            return Status.FAILURE
+        self._set_output("turn_side", a.turn.value)
+        why = "near" if a.nearest_m <= self.ctx.params.near_threshold else (
+            f"weights L {a.weight_left:.1f} / R {a.weight_right:.1f}")
+        self.ctx.record.event(SIDE_CHOSEN, f"static: avoiding {a.turn.value.lower()} ({why})")
+        self.feedback_message = a.turn.value
+        return Status.SUCCESS
+
+
+class ScanTurn(AroaBehaviour):
+    """Turns in scan steps to the chosen side, looking after each step with the detection depth
+    limited to the confirmed distance, until the way is clear (SUCCESS). Past the scan bound the
+    mission cannot go on safely: it writes ``abort_reason`` and fails."""
+
+    INPUT_PORTS = {
+        "scan": port(ObstacleScan, "latest obstacle scan"),
+        "pose": port(Pose, "estimated pose"),
+        "turn_side": port(str, "LEFT or RIGHT"),
+        "confirmed_distance": port(float, "scan detection depth, m"),
+    }
+    OUTPUT_PORTS = {"abort_reason": port(str, "why the mission must end", required=False)}
+
+    def initialise(self) -> None:
+        self.total = 0.0
+        self.turn: Turn | None = None
+        self.turn_done_at = 0.0
+        self._step()
+
+    def _step(self) -> None:
+        p = self.ctx.params
+        right = Side(self.get_input("turn_side")) == Side.RIGHT
+        heading = self.get_input("pose").heading
+        self.total += p.scan_step
+        self.turn = Turn(self.ctx, heading + (p.scan_step if right else -p.scan_step), right)
+
+    def update(self) -> Status:
+        p = self.ctx.params
+        if self.turn is not None:
+            status = self.turn.poll()
+            if status == Status.FAILURE:
+                return self._abort(f"scan turn to {self.turn.target:.1f} deg not done in {p.turn_timeout:g} s")
+            if status == Status.RUNNING:
+                self.feedback_message = f"turning, {self.total:g} deg so far"
+                return Status.RUNNING
+            self.turn, self.turn_done_at = None, self.ctx.clock.now()
+        scan: ObstacleScan | None = self.read("scan")
+        if scan is None or scan.stamp <= self.turn_done_at:
+            self.feedback_message = "waiting for a frame taken after the turn"
+            return Status.RUNNING
+        depth = self.get_input("confirmed_distance")
+        a = scan.assess(depth, p.near_threshold, p.side_split_offset)
+        if not a.obstacle:
+            self.feedback_message = f"clear after {self.total:g} deg"
+            return Status.SUCCESS
+        if self.total + p.scan_step > p.scan_max_total + 1e-9:
+            return self._abort(f"no free direction within {p.scan_max_total:g} deg")
+        self._step()
+        return Status.RUNNING
+
+    def _abort(self, reason: str) -> Status:
+        self.ctx.rover.stop()
+        self._set_output("abort_reason", reason)
+        self.feedback_message = reason
+        return Status.FAILURE
+
+    def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID and self.turn is not None:
+            self.ctx.rover.stop()
+
+
+class InsertWaypoint(AroaBehaviour):
+    """Puts a waypoint before the route: from the pose, the insert factor times the confirmed
+    distance along the heading. The distance is measured from the rover's reference point, so the
+    camera's lever arms are already in it."""
+
+    INPUT_PORTS = {
+        "pose": port(Pose, "estimated pose"),
+        "confirmed_distance": port(float, "distance at which the obstacle was confirmed, m"),
+        "waypoints": port(WaypointQueue, "the remaining route"),
+    }
+
+    def update(self) -> Status:
+        pose = self.get_input("pose")
+        d = self.ctx.params.insert_distance_factor * self.get_input("confirmed_distance")
+        x, y = rover_to_mission(pose.x, pose.y, pose.heading, 0.0, d)
+        self.get_input("waypoints").insert_front(x, y)
+        self.ctx.record.event(WAYPOINT_INSERTED, f"new waypoint ({x:.2f}, {y:.2f})")
+        return Status.SUCCESS
+
+
+class WaitUntilClear(_RouteAware):
+    """The stop-only baseline: RUNNING while an obstacle is nearer than the next waypoint."""
+
+    def update(self) -> Status:
+        a = self.assess_route()
+        if a is not None and a.obstacle:
+            self.feedback_message = f"waiting: obstacle at {a.nearest_m:.2f} m"
+            return Status.RUNNING
+        if a is None:
+            self.feedback_message = "waiting for a frame"
+            return Status.RUNNING
+        return Status.SUCCESS
