@@ -164,40 +164,53 @@ class Detector:
             np.minimum.at(nearest, col, fwd)
         return self._result(n_valid, nearest, stamp, seq)
 
-    def scan_points(self, xyz: np.ndarray, stamp: float = 0.0, seq: int = 0) -> ObstacleScan:
-        """The same scan from an organized cloud (HxWx3 float, camera frame, NaN invalid).
-
-        The cloud's points need not lie on the calibrated rays, so the envelope test is done on
-        the rover-frame coordinates themselves; the valid fraction uses the same envelope pixels.
-        """
+    def _cloud_hits(self, xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """Lateral, forward, envelope hits (over the envelope's rectangle) and valid count."""
         p = np.asarray(xyz, dtype=np.float32)
-        self._check_shape(p.shape)
         if p.ndim != 3 or p.shape[2] < 3:
             raise ValueError(f"expected an HxWx3 cloud, got shape {p.shape}")
+        self._check_shape(p.shape)
         crop = p[self._rows, self._cols, :3]
         x, y, z = crop[..., 0], crop[..., 1], crop[..., 2]
         valid = np.isfinite(x) & np.isfinite(y) & (z >= self._valid_lo)
-        n_valid = np.count_nonzero(valid)
+        n_valid = int(np.count_nonzero(valid))
         if self.correction is not None:
             # The correction moves a point along its own ray by corr metres of depth.
             corr = self.correction.pixel_map(self.camera)[self._rows, self._cols].astype(np.float32)
             with np.errstate(divide="ignore", invalid="ignore"):
                 s = (z + corr) / z
             x, y, z = x * s, y * s, z + corr
-        rot, t = self.mount.rotation().astype(np.float32), self.mount.translation()
+        rot, t = self.mount.rotation().astype(np.float32), self.mount.translation().astype(np.float32)
         env = self.envelope
         lat = rot[0, 0] * x + rot[0, 1] * y + rot[0, 2] * z + t[0]
         fwd = rot[1, 0] * x + rot[1, 1] * y + rot[1, 2] * z + t[1]
         up = rot[2, 0] * x + rot[2, 1] * y + rot[2, 2] * z + t[2]
-        hit = (valid & (z >= max(env.min_range, MIN_VALID_DEPTH)) & (z <= env.max_range)
-               & (np.abs(lat) <= env.half_width) & (up >= env.floor_clearance) & (up <= env.top))
+        with np.errstate(invalid="ignore"):
+            hit = (valid & (z >= max(env.min_range, MIN_VALID_DEPTH)) & (z <= env.max_range)
+                   & (np.abs(lat) <= env.half_width) & (up >= env.floor_clearance) & (up <= env.top))
+        return lat, fwd, hit, n_valid
+
+    def scan_points(self, xyz: np.ndarray, stamp: float = 0.0, seq: int = 0) -> ObstacleScan:
+        """The same scan from an organized cloud (HxWx3 float, camera frame, NaN invalid).
+
+        The cloud's points need not lie on the calibrated rays, so the envelope test is done on
+        the rover-frame coordinates themselves; the valid fraction uses the same envelope pixels.
+        """
+        lat, fwd, hit, n_valid = self._cloud_hits(xyz)
         nearest = np.full(self.n_columns, np.inf)
         if hit.any():
-            inv_cw = self.n_columns / (2.0 * env.half_width)
-            col = ((lat[hit] + env.half_width) * inv_cw).astype(np.intp)
+            inv_cw = self.n_columns / (2.0 * self.envelope.half_width)
+            col = ((lat[hit] + self.envelope.half_width) * inv_cw).astype(np.intp)
             np.clip(col, 0, self.n_columns - 1, out=col)
             np.minimum.at(nearest, col, fwd[hit].astype(np.float64))
         return self._result(n_valid, nearest, stamp, seq)
+
+    def hit_mask_points(self, xyz: np.ndarray) -> np.ndarray:
+        """HxW bool: the cloud's points inside the envelope (for plots)."""
+        _, _, hit, _ = self._cloud_hits(xyz)
+        out = np.zeros((self.camera.height, self.camera.width), dtype=bool)
+        out[self._rows, self._cols] = hit
+        return out
 
     def _result(self, n_valid: int, nearest: np.ndarray, stamp: float, seq: int) -> ObstacleScan:
         frac = n_valid / self.n_envelope if self.n_envelope else 0.0
