@@ -47,7 +47,11 @@ def pixel_rays(camera: CameraModel) -> tuple[np.ndarray, np.ndarray]:
         pts = np.stack([u.ravel(), v.ravel()], axis=1).reshape(-1, 1, 2)
         # Iterate more than the default 5 times: the Kinect v2's k3 is large at the corners.
         crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-10)
-        und = cv2.undistortPointsIter(pts, k, np.asarray(camera.dist, dtype=np.float64), None, None, crit)
+        dist = np.asarray(camera.dist, dtype=np.float64)
+        if hasattr(cv2, "undistortPointsIter"):  # OpenCV 4
+            und = cv2.undistortPointsIter(pts, k, dist, None, None, crit)
+        else:  # OpenCV 5 folded the criteria into undistortPoints
+            und = cv2.undistortPoints(pts, k, dist, None, None, None, crit)
         und = und.reshape(h, w, 2)
         return und[..., 0].copy(), und[..., 1].copy()
     return (u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy
