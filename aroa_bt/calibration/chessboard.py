@@ -76,14 +76,33 @@ def find_corners(image: np.ndarray, board: Board) -> np.ndarray | None:
     if not found or corners is None or len(corners) != board.n_corners:
         return None
     # OpenCV's calibration sample refines in an 11 px half-window (the published calibration of
-    # its sample photos is made so); small squares shrink it so it spans about one square.
-    grid = corners.reshape(board.rows, board.cols, 2)
-    spacing = min(np.linalg.norm(np.diff(grid, axis=1), axis=2).min(),
-                  np.linalg.norm(np.diff(grid, axis=0), axis=2).min())
-    half = int(np.clip(spacing * 0.55, 2, 11))
+    # its sample photos is made so). Where the board is small or seen at a slant the window
+    # shrinks, corner by corner, to half the distance to the nearest neighbouring corner (the
+    # diagonals included) so it never reaches into the next corner.
+    half = np.clip((0.5 * _neighbour_distance(corners.reshape(board.rows, board.cols, 2))).astype(int), 2, 11)
     criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 1e-4)
-    corners = cv2.cornerSubPix(gray, corners, (half, half), (-1, -1), criteria)
+    refined = corners.reshape(-1, 1, 2).copy()
+    for h in np.unique(half):
+        sel = np.flatnonzero(half.ravel() == h)
+        pts = np.ascontiguousarray(refined[sel])
+        refined[sel] = cv2.cornerSubPix(gray, pts, (int(h), int(h)), (-1, -1), criteria)
+    corners = refined
     return corners.reshape(-1, 2).astype(np.float32)
+
+
+def _neighbour_distance(grid: np.ndarray) -> np.ndarray:
+    """For each corner of a (rows, cols, 2) grid, the distance to its nearest of the 8 neighbours."""
+    rows, cols = grid.shape[:2]
+    padded = np.full((rows + 2, cols + 2, 2), np.nan)
+    padded[1:-1, 1:-1] = grid
+    best = np.full((rows, cols), np.inf)
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            if dr or dc:
+                other = padded[1 + dr:1 + dr + rows, 1 + dc:1 + dc + cols]
+                d = np.linalg.norm(other - grid, axis=2)
+                best = np.fmin(best, d)  # fmin ignores the NaN of the missing neighbours
+    return best
 
 
 def read_image(path: str | Path) -> np.ndarray | None:
