@@ -1,0 +1,409 @@
+"""The rover's Arduino over its serial link (``firmware/PROTOCOL.md``), as a :class:`RoverDriver`.
+
+A background thread owns the port: it reads and decodes frames, sends the handshake and the
+heartbeats, and reopens the port when it disappears. ``send``, ``telemetry`` and ``health`` only
+take a lock and never wait for the line, so a behaviour-tree tick is never blocked.
+
+Two time lines are used on purpose: telemetry stamps and ages are on the executive's ``clock``
+(what the safety guard compares), while the link's own timers (heartbeat, handshake retry,
+reconnect, round-trip time) are on the monotonic wall clock, because the firmware's watchdog runs
+in real time whatever the executive's clock does.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections import OrderedDict
+from typing import Any, Callable, Iterable
+
+import serial
+
+from aroa_bt.clock import Clock, WallClock
+from aroa_bt.frames import wrap_deg
+
+from . import protocol as p
+from .rover import Command, LinkHealth, Pose, Telemetry
+
+#: Rover flags that make the link not ok: the rover cannot be trusted to move as commanded.
+FATAL_FAULTS = frozenset({"gyro_missing", "roboclaw_no_ack", "watchdog_stop", "ir_fault"})
+
+_SEQ_JUMP = 1000  # a seq step larger than this is a restart of the sender, not lost frames
+
+
+def unwrap_command_id(wire_id: int, sent: int) -> int:
+    """The host's command number for a 16-bit wire id (1..65535), given ``sent`` commands so far."""
+    if wire_id == 0 or sent < wire_id:
+        return wire_id
+    return wire_id + ((sent - wire_id) // 65535) * 65535
+
+
+def wire_command_id(n: int) -> int:
+    return ((n - 1) % 65535) + 1
+
+
+class ArduinoRover:
+    """The rover's Arduino on ``port`` (a device path or a pyserial URL such as ``loop://``).
+
+    Health is ok only while the port is open, the handshake is done with a firmware of this
+    protocol version, telemetry is fresher than ``telemetry_timeout`` (on ``clock``) and the rover
+    reports none of ``fatal_faults``.
+    """
+
+    def __init__(self, port: str, baud: int = 57600, clock: Clock | None = None, *,
+                 telemetry_timeout: float = 0.25, heartbeat_period: float = 0.1,
+                 hello_period: float = 0.5, reconnect_period: float = 0.5, ack_timeout: float = 0.5,
+                 fatal_faults: Iterable[str] = FATAL_FAULTS,
+                 serial_factory: Callable[..., Any] | None = None) -> None:
+        self.port = port
+        self.baud = baud
+        self.clock: Clock = clock or WallClock()
+        self.telemetry_timeout = telemetry_timeout
+        self.heartbeat_period = heartbeat_period
+        self.hello_period = hello_period
+        self.reconnect_period = reconnect_period
+        self.ack_timeout = ack_timeout
+        self.fatal_faults = frozenset(fatal_faults)
+        self._factory = serial_factory or self._open_port
+
+        self._lock = threading.Lock()  # the state below
+        self._wlock = threading.Lock()  # writes to the port and the tx frame counter
+        self._ser: Any = None
+        self._port_error = "not opened yet"
+        self._next_open = 0.0
+        self._reader = p.FrameReader()
+        self._tx_seq = 0
+        self._handshaken = False
+        self._version_error = ""
+        self._reset_reason = ""
+        self._boot_id: int | None = None
+        self._last_uptime: int | None = None
+        self._hello_ack: p.HelloAck | None = None
+        self._last_hello = -math.inf
+        self._last_heartbeat = -math.inf
+        self._rx_seq: int | None = None
+        self._telemetry: Telemetry | None = None
+        self._telemetry_count = 0
+        self._last_flags: frozenset[str] = frozenset()
+        self._commands_sent = 0
+        self._pending: OrderedDict[int, float] = OrderedDict()  # command number -> wall time sent
+        self._results: OrderedDict[int, int] = OrderedDict()  # command number -> ACK result
+        self._rtt_sum = 0.0
+        self._rtt_n = 0
+        self._ever_opened = False
+        self.counters: dict[str, float] = {k: 0.0 for k in (
+            "crc_errors", "framing_errors", "drops", "seq_jumps", "telemetry_frames", "acks",
+            "commands_rejected", "ack_timeouts", "rtt_last_s", "rtt_max_s", "rtt_mean_s",
+            "commands_sent", "heartbeats_sent", "hellos_sent", "handshakes", "firmware_resets",
+            "reconnects", "port_errors", "send_dropped", "rover_rx_bad", "rover_rx_gaps")}
+
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name=f"arduino-link {port}", daemon=True)
+        self._thread.start()
+
+    # --- RoverDriver ------------------------------------------------------------------------
+
+    def send(self, command: Command, parameter: float = 0.0) -> int:
+        """Send a command now (no wait for its ACK); returns its number 1, 2, ..."""
+        command = Command(command)
+        with self._lock:
+            self._commands_sent += 1
+            n = self._commands_sent
+            self.counters["commands_sent"] += 1
+            self._pending[n] = time.monotonic()
+            while len(self._pending) > 256:
+                self._pending.popitem(last=False)
+        msg = p.CommandMsg(wire_command_id(n), int(command), float(parameter))
+        if not self._write_msg(msg):
+            with self._lock:
+                self.counters["send_dropped"] += 1
+                self._pending.pop(n, None)
+        return n
+
+    def telemetry(self) -> Telemetry | None:
+        with self._lock:
+            return self._telemetry
+
+    def health(self) -> LinkHealth:
+        with self._lock:
+            counters = dict(self.counters)
+            age = self._age()
+            counters["telemetry_age_s"] = age if age is not None else math.inf
+            return LinkHealth(ok=not (reason := self._problem(age)), reason=reason, counters=counters)
+
+    def close(self) -> None:
+        """Send STOP if the port is open, then stop the link thread and close the port."""
+        if self._ser is not None:
+            self.send(Command.STOP)
+            try:
+                with self._wlock:
+                    if self._ser is not None:
+                        self._ser.flush()
+            except Exception:  # noqa: BLE001 - closing anyway
+                pass
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        self._drop_port("closed")
+
+    # --- extras for the guard and the tests ------------------------------------------------
+
+    def telemetry_age(self) -> float | None:
+        """Seconds (executive clock) since the latest telemetry, None before the first."""
+        with self._lock:
+            return self._age()
+
+    def result(self, seq: int) -> int | None:
+        """The ACK result of command ``seq`` (``protocol.TAKEN``...), None if not acknowledged."""
+        with self._lock:
+            return self._results.get(seq)
+
+    @property
+    def hello_ack(self) -> p.HelloAck | None:
+        with self._lock:
+            return self._hello_ack
+
+    @property
+    def connected(self) -> bool:
+        return self._ser is not None
+
+    # --- health -----------------------------------------------------------------------------
+
+    def _age(self) -> float | None:
+        if self._telemetry is None:
+            return None
+        return max(0.0, self.clock.now() - self._telemetry.stamp)
+
+    def _problem(self, age: float | None) -> str:
+        if self._ser is None:
+            return f"port {self.port} is not open ({self._port_error}); retrying every {self.reconnect_period:g} s"
+        if self._version_error:
+            return self._version_error
+        if self._reset_reason:
+            return self._reset_reason
+        if not self._handshaken:
+            return f"no handshake yet with the rover on {self.port} (HELLO not answered)"
+        if age is None:
+            return f"no telemetry received yet on {self.port}"
+        if age > self.telemetry_timeout:
+            return f"no telemetry for {age:.2f} s on {self.port} (timeout {self.telemetry_timeout:g} s)"
+        bad = sorted(self._last_flags & self.fatal_faults)
+        if bad:
+            return "rover reports " + ", ".join(bad)
+        return ""
+
+    # --- the link thread --------------------------------------------------------------------
+
+    def _open_port(self) -> Any:
+        return serial.serial_for_url(self.port, baudrate=self.baud, timeout=0.02, write_timeout=0.2)
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            ser = self._ser
+            if ser is None:
+                self._try_open()
+                continue
+            try:
+                data = ser.read(max(1, min(ser.in_waiting, 4096)))
+            except Exception as exc:  # noqa: BLE001 - any failure of the port means it is gone
+                self._drop_port(f"read failed: {exc}")
+                continue
+            if data:
+                self._receive(data)
+            self._periodic()
+
+    def _try_open(self) -> None:
+        now = time.monotonic()
+        if now < self._next_open:
+            self._stop.wait(min(0.05, self._next_open - now))
+            return
+        self._next_open = now + self.reconnect_period
+        try:
+            ser = self._factory()
+        except Exception as exc:  # noqa: BLE001 - reported in health, retried
+            with self._lock:
+                self._port_error = f"open failed: {exc}"
+            self._stop.wait(0.02)
+            return
+        with self._lock:
+            if self._ever_opened:
+                self.counters["reconnects"] += 1
+            self._ever_opened = True
+            self._ser = ser
+            self._reader = p.FrameReader()
+            self._handshaken = False
+            self._rx_seq = None
+            self._last_hello = -math.inf
+        self._write(b"\x00")  # ends whatever partial frame the rover's receiver holds
+
+    def _drop_port(self, reason: str) -> None:
+        with self._wlock:
+            ser, self._ser = self._ser, None
+        if ser is not None:
+            try:
+                ser.close()
+            except Exception:  # noqa: BLE001 - it is already gone
+                pass
+        with self._lock:
+            if reason != "closed" and ser is not None:
+                self.counters["port_errors"] += 1
+            self._port_error = reason
+            self._handshaken = False
+            self._next_open = time.monotonic() + self.reconnect_period
+
+    def _periodic(self) -> None:
+        now = time.monotonic()
+        with self._lock:
+            for n, sent in list(self._pending.items()):
+                if now - sent <= self.ack_timeout:
+                    break
+                del self._pending[n]
+                self.counters["ack_timeouts"] += 1
+            handshaken, version_error = self._handshaken, self._version_error
+        if not handshaken and not version_error and now - self._last_hello >= self.hello_period:
+            self._last_hello = now
+            if self._write_msg(p.Hello()):
+                with self._lock:
+                    self.counters["hellos_sent"] += 1
+        if handshaken and now - self._last_heartbeat >= self.heartbeat_period:
+            self._last_heartbeat = now
+            if self._write_msg(p.Heartbeat()):
+                with self._lock:
+                    self.counters["heartbeats_sent"] += 1
+
+    def _write_msg(self, msg: p.Message) -> bool:
+        with self._wlock:
+            seq = self._tx_seq
+            self._tx_seq = (self._tx_seq + 1) & 0xFFFF
+        return self._write(p.encode(msg, seq))
+
+    def _write(self, data: bytes) -> bool:
+        with self._wlock:
+            ser = self._ser
+            if ser is None:
+                return False
+            try:
+                ser.write(data)
+                return True
+            except Exception as exc:  # noqa: BLE001 - any failure of the port means it is gone
+                failure = f"write failed: {exc}"
+        self._drop_port(failure)
+        return False
+
+    # --- reception --------------------------------------------------------------------------
+
+    def _receive(self, data: bytes) -> None:
+        stamp = self.clock.now()
+        for item in self._reader.feed(data):
+            if isinstance(item, p.Rejected):
+                if item.kind == "crc":
+                    self._count("crc_errors")
+                elif item.kind == "framing":
+                    self._count("framing_errors")
+                continue
+            frame, msg = item
+            if isinstance(msg, p.TelemetryMsg):
+                self._on_telemetry(frame, msg, stamp)
+            elif isinstance(msg, p.Ack):
+                self._track_seq(frame.seq)
+                self._on_ack(msg)
+            elif isinstance(msg, p.HelloAck):
+                self._rx_seq = None  # a fresh session: the gap count starts again
+                self._track_seq(frame.seq)
+                self._on_hello_ack(msg)
+            # Host-to-rover types (e.g. our own frames on loop://) are not for us: ignored.
+
+    def _count(self, name: str, by: float = 1.0) -> None:
+        with self._lock:
+            self.counters[name] += by
+
+    def _track_seq(self, seq: int) -> None:
+        with self._lock:
+            if self._rx_seq is not None:
+                gap = (seq - self._rx_seq - 1) & 0xFFFF
+                if 0 < gap <= _SEQ_JUMP:
+                    self.counters["drops"] += gap
+                elif gap > _SEQ_JUMP:
+                    self.counters["seq_jumps"] += 1
+            self._rx_seq = seq
+
+    def _on_hello_ack(self, msg: p.HelloAck) -> None:
+        with self._lock:
+            self._hello_ack = msg
+            if msg.version != p.VERSION:
+                self._version_error = (f"rover on {self.port} speaks protocol version {msg.version}, "
+                                       f"this driver version {p.VERSION}: update the firmware or the driver")
+                self._handshaken = False
+                return
+            self._version_error = ""
+            self._handshaken = True
+            self._reset_reason = ""
+            self._boot_id = msg.boot_id
+            self._last_uptime = None
+            self.counters["handshakes"] += 1
+            self._last_heartbeat = -math.inf
+
+    def _on_ack(self, msg: p.Ack) -> None:
+        now = time.monotonic()
+        with self._lock:
+            n = unwrap_command_id(msg.command_id, self._commands_sent)
+            self._results[n] = msg.result
+            while len(self._results) > 256:
+                self._results.popitem(last=False)
+            self.counters["acks"] += 1
+            if msg.result != p.TAKEN:
+                self.counters["commands_rejected"] += 1
+            sent = self._pending.pop(n, None)
+            if sent is not None:
+                rtt = now - sent
+                self._rtt_sum += rtt
+                self.counters["rtt_last_s"] = rtt
+                self.counters["rtt_max_s"] = max(self.counters["rtt_max_s"], rtt)
+                self._rtt_n += 1
+                self.counters["rtt_mean_s"] = self._rtt_sum / self._rtt_n
+
+    def _on_telemetry(self, frame: p.Frame, msg: p.TelemetryMsg, stamp: float) -> None:
+        try:
+            state = Command(msg.state)
+        except ValueError:
+            self._count("framing_errors")
+            return
+        flags = msg.flag_names()
+        with self._lock:
+            reset = self._detect_reset(msg, flags)
+            if reset:
+                self.counters["firmware_resets"] += 1
+                self._reset_reason = f"firmware reset detected on {self.port} ({reset}); handshaking again"
+                self._handshaken = False
+                self._last_hello = -math.inf
+                self._rx_seq = None
+        self._track_seq(frame.seq)
+        with self._lock:
+            self._last_uptime = msg.uptime_ms
+            self._last_flags = flags
+            self._telemetry_count += 1
+            self.counters["telemetry_frames"] += 1
+            self.counters["rover_rx_bad"] = msg.rx_bad
+            self.counters["rover_rx_gaps"] = msg.rx_gaps
+            self._telemetry = Telemetry(
+                pose=Pose(msg.x, msg.y, wrap_deg(math.degrees(msg.heading))),
+                state=state,
+                stamp=stamp,
+                seq=self._telemetry_count,
+                command_seq=unwrap_command_id(msg.last_command_id, self._commands_sent),
+                pose_valid="pose_invalid" not in flags,
+                faults=flags,
+                ir_ranges=tuple(mm / 1000.0 if mm else math.nan for mm in msg.ir_mm),
+            )
+
+    def _detect_reset(self, msg: p.TelemetryMsg, flags: frozenset[str]) -> str:
+        """Why this telemetry shows the firmware restarted since our handshake ('' if not)."""
+        if not self._handshaken:
+            return ""
+        if self._boot_id is not None and msg.boot_id != self._boot_id:
+            return f"boot id {self._boot_id} -> {msg.boot_id}"
+        if self._last_uptime is not None and msg.uptime_ms < self._last_uptime:
+            return f"uptime went back from {self._last_uptime} to {msg.uptime_ms} ms"
+        if "no_host" in flags:
+            return "the rover reports no host since its boot"
+        return ""

@@ -1,0 +1,260 @@
+"""ArduinoRover against a scripted firmware on a real pty: handshake, commands, faults, failures."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import pytest
+import serial
+
+from aroa_bt.clock import ManualClock, WallClock
+from aroa_bt.drivers import protocol as p
+from aroa_bt.drivers.arduino import ArduinoRover, unwrap_command_id, wire_command_id
+from aroa_bt.drivers.rover import Command
+
+from rover_peer import RoverPeer
+
+
+def wait_until(cond, timeout=3.0, step=0.01):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if cond():
+            return True
+        time.sleep(step)
+    return cond()
+
+
+@pytest.fixture
+def peer(tmp_path):
+    r = RoverPeer(tmp_path)
+    yield r
+    r.close()
+
+
+@pytest.fixture
+def rover(peer):
+    d = ArduinoRover(peer.path, 57600, WallClock(), reconnect_period=0.1)
+    yield d
+    d.close()
+
+
+def healthy(d):
+    return d.health().ok
+
+
+def test_handshake_telemetry_and_ack(peer, rover):
+    assert wait_until(lambda: healthy(rover)), rover.health()
+    t = rover.telemetry()
+    assert t is not None and t.state == Command.STOP and t.pose_valid
+    assert t.pose.heading == pytest.approx(math.degrees(0.5), abs=1e-4)
+    assert t.ir_ranges[0] == pytest.approx(0.150) and math.isnan(t.ir_ranges[1])
+    assert t.faults == frozenset()
+    seq = rover.send(Command.TURN_RIGHT, 90.0)
+    assert seq == 1
+    assert wait_until(lambda: rover.result(seq) == p.TAKEN)
+    assert wait_until(lambda: rover.telemetry().command_seq == 1 and rover.telemetry().state == Command.TURN_RIGHT)
+    assert peer.commands[-1] == p.CommandMsg(1, 3, 90.0)
+    h = rover.health()
+    assert h.counters["acks"] == 1 and 0 < h.counters["rtt_last_s"] < 0.5
+    assert h.counters["handshakes"] == 1
+    assert rover.send(Command.FORWARD) == 2
+
+
+def test_heartbeats_keep_coming(peer, rover):
+    assert wait_until(lambda: healthy(rover))
+    n = peer.heartbeats
+    time.sleep(0.5)
+    assert peer.heartbeats - n >= 3  # every 0.1 s, the firmware's watchdog is 0.5 s
+    seqs = peer.host_seqs
+    assert all((b - a) & 0xFFFF == 1 for a, b in zip(seqs, seqs[1:]))
+
+
+def test_command_before_handshake_is_refused(peer, tmp_path):
+    peer.answer_hello = False
+    d = ArduinoRover(peer.path, 57600)
+    try:
+        assert wait_until(lambda: d.connected and peer.hellos >= 1)
+        h = d.health()
+        assert not h.ok and "handshake" in h.reason
+        seq = d.send(Command.FORWARD)
+        assert wait_until(lambda: d.result(seq) == p.NO_HANDSHAKE)
+        assert not d.health().ok
+    finally:
+        d.close()
+
+
+def test_version_mismatch_is_reported(peer):
+    peer.hello_version = 9
+    d = ArduinoRover(peer.path, 57600)
+    try:
+        assert wait_until(lambda: "version 9" in d.health().reason), d.health()
+        assert not d.health().ok
+    finally:
+        d.close()
+
+
+def test_stale_telemetry_on_the_executive_clock(peer):
+    clock = ManualClock(100.0)
+    d = ArduinoRover(peer.path, 57600, clock)
+    try:
+        assert wait_until(lambda: d.health().ok)
+        peer.send_telemetry = False
+        time.sleep(0.1)  # whatever was in flight has arrived
+        clock.advance(0.3)
+        h = d.health()
+        assert not h.ok and "no telemetry for 0.3" in h.reason, h
+        assert d.telemetry_age() == pytest.approx(0.3, abs=0.01)
+        peer.send_telemetry = True
+        assert wait_until(lambda: d.health().ok)
+    finally:
+        d.close()
+
+
+def test_silent_rover_wall_clock(peer, rover):
+    assert wait_until(lambda: healthy(rover))
+    peer.send_telemetry = False
+    assert wait_until(lambda: "no telemetry" in rover.health().reason, timeout=2)
+    assert not rover.health().ok
+
+
+def test_rover_faults_make_link_not_ok(peer, rover):
+    assert wait_until(lambda: healthy(rover))
+    peer.flags |= p.FLAG["watchdog_stop"] | p.FLAG["gyro_missing"]
+    assert wait_until(lambda: not rover.health().ok)
+    h = rover.health()
+    assert h.reason == "rover reports gyro_missing, watchdog_stop"
+    assert {"gyro_missing", "watchdog_stop"} <= rover.telemetry().faults
+    peer.flags = 0
+    assert wait_until(lambda: healthy(rover))
+    peer.flags = p.FLAG["pose_invalid"] | p.FLAG["encoder1_invalid"] | p.FLAG["encoder2_invalid"]
+    assert wait_until(lambda: not rover.telemetry().pose_valid)
+    assert healthy(rover)  # the guard judges the pose; the link itself is fine
+
+
+def test_sequence_gaps_are_counted_as_drops(peer, rover):
+    assert wait_until(lambda: healthy(rover))
+    peer.seq_skip = 3
+    assert wait_until(lambda: rover.health().counters["drops"] == 3)
+    peer.seq_skip = 5
+    assert wait_until(lambda: rover.health().counters["drops"] == 8)
+    assert healthy(rover)
+
+
+def test_partial_frames_and_garbage_are_rejected_then_recovered(peer, rover):
+    assert wait_until(lambda: healthy(rover))
+    good = p.encode(peer.telemetry_msg(), 999)
+    peer.write_raw(good[: len(good) // 2])  # a frame cut in the middle, then the next one
+    peer.write_raw(b"\x00")
+    msg_type, body = p.body_of(peer.telemetry_msg())
+    payload = bytes([msg_type, 0xE8, 0x03]) + body
+    crc = p.crc16_xmodem(payload) ^ 0x0100  # a corrupted CRC on a well-framed frame
+    peer.write_raw(p.cobs_encode(payload + crc.to_bytes(2, "little")) + b"\x00")
+    peer.write_raw(b"\xde\xad\xbe\xef" * 20 + b"\x00")
+    assert wait_until(lambda: rover.health().counters["crc_errors"] >= 1)
+    h = rover.health()
+    assert h.counters["framing_errors"] + h.counters["crc_errors"] >= 3
+    n = rover.health().counters["telemetry_frames"]
+    assert wait_until(lambda: rover.health().counters["telemetry_frames"] > n + 3)
+    assert healthy(rover)
+
+
+def test_firmware_reset_is_noticed_and_recovered(peer, rover):
+    assert wait_until(lambda: healthy(rover))
+    rover.send(Command.FORWARD)
+    assert wait_until(lambda: rover.telemetry().state == Command.FORWARD)
+    peer.answer_hello = False
+    peer.reboot(boot_id=8)
+    assert wait_until(lambda: "firmware reset" in rover.health().reason), rover.health()
+    assert not rover.health().ok and rover.health().counters["firmware_resets"] == 1
+    time.sleep(0.3)
+    assert not rover.health().ok  # stays not ok until a new handshake
+    peer.answer_hello = True
+    assert wait_until(lambda: healthy(rover), timeout=3)
+    assert rover.hello_ack.boot_id == 8
+
+
+def test_reset_with_same_boot_id_noticed_by_uptime(peer, rover):
+    assert wait_until(lambda: healthy(rover))
+    time.sleep(0.2)
+    peer.answer_hello = False
+    peer.reboot()
+    assert wait_until(lambda: "firmware reset" in rover.health().reason)
+
+
+def test_port_vanishes_and_returns(peer, rover):
+    assert wait_until(lambda: healthy(rover))
+    peer.vanish()
+    assert wait_until(lambda: "not open" in rover.health().reason), rover.health()
+    h = rover.health()
+    assert not h.ok and peer.path in h.reason
+    assert rover.send(Command.STOP) > 0  # never raises; the command is dropped and counted
+    assert rover.health().counters["send_dropped"] >= 1
+    time.sleep(0.3)
+    peer.reboot()  # the peer restarts its session with the new port
+    peer.come_back()
+    assert wait_until(lambda: healthy(rover), timeout=4), rover.health()
+    assert rover.health().counters["reconnects"] >= 1
+    assert rover.health().counters["handshakes"] == 2
+
+
+def test_port_missing_at_start(tmp_path):
+    d = ArduinoRover(str(tmp_path / "nothing"), 57600, reconnect_period=0.1)
+    try:
+        time.sleep(0.2)
+        h = d.health()
+        assert not h.ok and str(tmp_path / "nothing") in h.reason and "open failed" in h.reason
+        assert d.telemetry() is None
+    finally:
+        d.close()
+
+
+def test_close_sends_stop(peer):
+    d = ArduinoRover(peer.path, 57600)
+    assert wait_until(lambda: d.health().ok)
+    d.send(Command.FORWARD)
+    d.close()
+    assert wait_until(lambda: peer.commands and peer.commands[-1].command == Command.STOP)
+    assert not d.connected
+
+
+def test_loop_url_does_not_break():
+    d = ArduinoRover("loop://", 57600)
+    try:
+        time.sleep(0.15)
+        assert d.connected
+        h = d.health()
+        assert not h.ok and "handshake" in h.reason  # our own frames echo back; not a rover
+        assert d.send(Command.STOP) == 1
+        assert h.counters["crc_errors"] == 0 and h.counters["framing_errors"] == 0
+    finally:
+        d.close()
+
+
+def test_spy_url_on_a_pty(peer, tmp_path):
+    log = tmp_path / "spy.txt"
+    d = ArduinoRover(f"spy://{peer.path}?file={log}", 57600)
+    try:
+        assert wait_until(lambda: d.health().ok), d.health()
+    finally:
+        d.close()
+    text = log.read_text()
+    assert "TX" in text and "RX" in text
+
+
+def test_command_id_wraps_without_zero():
+    assert wire_command_id(1) == 1 and wire_command_id(65535) == 65535 and wire_command_id(65536) == 1
+    assert unwrap_command_id(1, 65536) == 65536
+    assert unwrap_command_id(65535, 65536) == 65535
+    assert unwrap_command_id(0, 10) == 0
+
+
+def test_serial_exception_in_factory_is_reported(tmp_path):
+    def broken():
+        raise serial.SerialException("could not open port /dev/ttyUSB9: permission denied")
+    d = ArduinoRover("/dev/ttyUSB9", 57600, serial_factory=broken)
+    try:
+        time.sleep(0.1)
+        assert "permission denied" in d.health().reason
+    finally:
+        d.close()
