@@ -1,0 +1,79 @@
+"""The drivers a mission names, assembled: the rover, the obstacle sensor and, in the simulator,
+the simulation that owns both."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+from aroa_bt.clock import Clock, ManualClock, WallClock
+from aroa_bt.drivers.rover import RoverDriver
+from aroa_bt.errors import InputError
+from aroa_bt.mission import Mission
+from aroa_bt.perception.camera_model import KINECT2_IR
+from aroa_bt.perception.detector import Detector
+from aroa_bt.perception.sensor import DepthObstacleSensor, ObstacleSensor
+
+
+@dataclass
+class Rig:
+    clock: Clock
+    rover: RoverDriver
+    obstacles: ObstacleSensor
+    sim: Any = None
+    _closers: list[Callable[[], None]] = field(default_factory=list)
+
+    def close(self) -> None:
+        for close in self._closers:
+            try:
+                close()
+            except Exception:  # closing is best effort; STOP was already sent
+                pass
+
+
+def build_rig(mission: Mission, fast: bool = False, seed: int = 0) -> Rig:
+    params = mission.params
+    if mission.uses_sim:
+        from aroa_bt.drivers.sim.simulation import Simulation
+        from aroa_bt.drivers.sim.world import World, load_world
+
+        clock = ManualClock(pace=0.0 if fast else 1.0)
+        world = load_world(mission.world) if mission.world else World()
+        sim = Simulation(world, clock, params, seed=seed, start=mission.start)
+        sensor = DepthObstacleSensor(sim.camera, Detector.from_params(sim.camera.model, params))
+        return Rig(clock, sim.rover, sensor, sim, [sim.rover.close, sim.camera.close])
+
+    clock = WallClock()
+    rover = _hardware_rover(mission, clock)
+    camera, model = _hardware_camera(mission, clock)
+    sensor = DepthObstacleSensor(camera, Detector.from_params(model, params))
+    return Rig(clock, rover, sensor, None, [rover.close, camera.close])
+
+
+def _hardware_rover(mission: Mission, clock: Clock) -> RoverDriver:
+    cfg = mission.rover
+    from aroa_bt.drivers.arduino import ArduinoRover
+
+    return ArduinoRover(cfg["port"], cfg.get("baud", 115200), clock)
+
+
+def _hardware_camera(mission: Mission, clock: Clock):
+    cfg, f = mission.camera, str(mission.file)
+    if cfg["driver"] == "kinect2":
+        from aroa_bt.drivers.kinect2 import Kinect2Camera
+
+        cam = Kinect2Camera(clock, serial=cfg.get("serial"))
+        return cam, cam.model
+    if cfg["driver"] == "replay":
+        from aroa_bt.drivers.replay import ReplayCamera
+        from aroa_bt.perception.camera_model import load_camera_model
+
+        if "source" not in cfg:
+            raise InputError(f, "camera.source", "missing; expected a folder or file of depth frames")
+        model = (load_camera_model(mission.file.parent / cfg["calibration"]) if "calibration" in cfg
+                 else KINECT2_IR)
+        cam = ReplayCamera(mission.file.parent / cfg["source"], clock, model,
+                           depth_scale=float(cfg.get("depth_scale", 0.001)),
+                           rate_hz=float(cfg.get("rate", 30.0)), loop=bool(cfg.get("loop", True)))
+        return cam, model
+    raise InputError(f, "camera.driver", f"no hardware camera driver {cfg['driver']!r}")

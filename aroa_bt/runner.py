@@ -1,0 +1,195 @@
+"""The runner: ticks the tree at the tick rate until the mission ends, and always ends in STOP.
+
+STOP is sent when the tree succeeds or fails, when the time limit passes, on Ctrl-C and on any
+exception raised by a behaviour or a driver.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any, Protocol
+
+import py_trees
+
+from aroa_bt.clock import Clock
+from aroa_bt.context import Context
+from aroa_bt.drivers.rover import Command
+from aroa_bt.link import RoverLink
+from aroa_bt.mission import Mission
+from aroa_bt.record import MISSION_END, OBSTACLE_STOP, STATIC, MissionRecord
+from aroa_bt.tree import load_tree
+from aroa_bt.waypoints import WaypointQueue
+
+Status = py_trees.common.Status
+
+
+@dataclass
+class Result:
+    arrived: bool
+    reason: str
+    sim_time_s: float
+    wall_time_s: float
+    ticks: int
+    path_length_m: float
+    final_error_est_m: float | None
+    final_error_true_m: float | None
+    collisions: int | None
+    min_clearance_m: float | None
+    inserted_waypoints: list[list[float]]
+    stops: int
+    static_confirmations: int
+    commands: dict[str, int]
+    interrupted: bool = False
+    error: bool = False
+    #: (t, x, y) of the estimated pose, for plots; not part of the JSON result.
+    estimated_path: list[tuple[float, float, float]] = field(default_factory=list, repr=False)
+
+    def to_json(self) -> dict[str, Any]:
+        d = asdict(self)
+        d.pop("estimated_path")
+        return d
+
+    @property
+    def exit_code(self) -> int:
+        if self.interrupted:
+            return 130
+        return 0 if self.arrived else 1
+
+
+class View(Protocol):
+    def start(self, run: "Run") -> None: ...
+    def update(self, run: "Run") -> None: ...
+    def stop(self, run: "Run", result: Result) -> None: ...
+
+
+class QuietView:
+    def start(self, run: "Run") -> None:
+        pass
+
+    def update(self, run: "Run") -> None:
+        pass
+
+    def stop(self, run: "Run", result: Result) -> None:
+        pass
+
+
+class Run:
+    """One mission on one rig: the tree, its context and its route."""
+
+    def __init__(self, mission: Mission, rig, root: py_trees.behaviour.Behaviour | None = None) -> None:
+        self.mission, self.rig = mission, rig
+        self.clock: Clock = rig.clock
+        self.params = mission.params
+        self.record = MissionRecord(self.clock)
+        self.link = RoverLink(rig.rover, self.clock)
+        self.ctx = Context(self.clock, self.params, self.link, rig.obstacles, self.record)
+        self.root = root or load_tree(mission.tree, self.ctx)
+        self.route = WaypointQueue(list(mission.waypoints))
+        self._bb = py_trees.blackboard.Client(name="runner")
+        for key, access in (("/waypoints", py_trees.common.Access.WRITE),
+                            ("/abort_reason", py_trees.common.Access.READ)):
+            self._bb.register_key(key=key, access=access)
+        self._bb.set("/waypoints", self.route)
+        self.ticks = 0
+        self.estimated_path: list[tuple[float, float, float]] = []
+
+    @property
+    def sim(self):
+        return self.rig.sim
+
+    def tick(self) -> Status:
+        self.root.tick_once()
+        self.ticks += 1
+        tel = self.link.telemetry()
+        if tel is not None and (not self.estimated_path or self.estimated_path[-1][1:] != (tel.pose.x, tel.pose.y)):
+            self.estimated_path.append((self.clock.now(), tel.pose.x, tel.pose.y))
+        return self.root.status
+
+    def execute(self, view: View | None = None) -> Result:
+        view = view or QuietView()
+        p = self.params
+        t0, wall0 = self.clock.now(), time.monotonic()
+        arrived, interrupted, error = False, False, False
+        reason = ""
+        try:
+            view.start(self)
+            next_tick = t0
+            while True:
+                status = self.tick()
+                view.update(self)
+                if status == Status.SUCCESS:
+                    arrived, reason = True, "arrived: every waypoint reached"
+                    break
+                if status == Status.FAILURE:
+                    reason = self._failure_reason()
+                    break
+                if self.clock.now() - t0 >= p.time_limit:
+                    reason = f"time limit: not arrived after {p.time_limit:g} s"
+                    break
+                # A late tick starts the next period from now rather than ticking in a burst.
+                next_tick = max(next_tick + p.tick_period, self.clock.now())
+                self.clock.sleep(next_tick - self.clock.now())
+        except KeyboardInterrupt:
+            interrupted, reason = True, "interrupted (Ctrl-C)"
+        except Exception as e:  # a behaviour or a driver failed: stop, report, never move on
+            error, reason = True, f"error: {type(e).__name__}: {e}"
+        finally:
+            self._stop_everything()
+        self.record.event(MISSION_END, reason)
+        result = self._result(arrived, reason, t0, wall0, interrupted, error)
+        view.stop(self, result)
+        return result
+
+    def _stop_everything(self) -> None:
+        try:
+            self.root.stop(Status.INVALID)
+        except Exception:
+            pass
+        for attempt in range(2):  # a second Ctrl-C while stopping must not leave the rover moving
+            try:
+                self.link.send(Command.STOP)
+                break
+            except KeyboardInterrupt:
+                continue
+            except Exception:
+                break
+        self.rig.close()
+
+    def _failure_reason(self) -> str:
+        abort = py_trees.blackboard.Blackboard.storage.get("/abort_reason")
+        if abort:
+            return f"failed safely: {abort}"
+        tip = self.root.tip()
+        msg = tip.feedback_message if tip is not None else ""
+        name = tip.name.rsplit(".", 1)[-1] if tip is not None else self.root.name
+        return f"failed safely: {name} failed" + (f" ({msg})" if msg else "")
+
+    def _result(self, arrived: bool, reason: str, t0: float, wall0: float, interrupted: bool, error: bool) -> Result:
+        last = self.mission.waypoints[-1]
+        tel = self.link.telemetry()
+        est_err = math.hypot(tel.pose.x - last.x, tel.pose.y - last.y) if tel is not None else None
+        sim = self.sim
+        true_err = collisions = clearance = None
+        if sim is not None:
+            tp = sim.true_pose
+            true_err = math.hypot(tp.x - last.x, tp.y - last.y)
+            collisions, clearance = int(sim.collisions), float(sim.min_clearance)
+            length = float(sim.path_length)
+        else:
+            pts = self.estimated_path
+            length = sum(math.hypot(b[1] - a[1], b[2] - a[2]) for a, b in zip(pts, pts[1:]))
+        return Result(
+            arrived=arrived, reason=reason, sim_time_s=round(self.clock.now() - t0, 3),
+            wall_time_s=round(time.monotonic() - wall0, 3), ticks=self.ticks, path_length_m=round(length, 3),
+            final_error_est_m=_r(est_err), final_error_true_m=_r(true_err), collisions=collisions,
+            min_clearance_m=_r(clearance) if clearance is not None and math.isfinite(clearance) else None,
+            inserted_waypoints=[[round(w.x, 3), round(w.y, 3)] for w in self.route.inserted],
+            stops=self.record.counts[OBSTACLE_STOP], static_confirmations=self.record.counts[STATIC],
+            commands=dict(self.link.counts), interrupted=interrupted, error=error,
+            estimated_path=list(self.estimated_path))
+
+
+def _r(v: float | None) -> float | None:
+    return None if v is None else round(float(v), 4)

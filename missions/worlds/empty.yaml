@@ -1,0 +1,2 @@
+description: An empty floor.
+obstacles: []
