@@ -1,0 +1,113 @@
+"""The simulated Kinect v2: 30 fps depth frames of the world from the camera on the true rover.
+
+The simulation calls :meth:`SimCamera.capture` at every frame time with the rover's true pose
+and the obstacles' positions then. Random choices of the frame (which noise frame, a dropped
+frame, a false positive) are drawn at capture, so a run is the same whoever reads it; the image
+itself is rendered when the frame is first read (``latest``), so frames nobody looks at (while
+the rover turns, say) cost nothing.
+
+False positives: with probability ``FALSE_POSITIVE_RATE`` a frame carries a small cluster of
+spurious points (``render.SPECKLE_SIZE`` px square) at a random point of the region ahead of the
+rover (``SPECKLE_FORWARD`` m ahead of the reference point, within ``SPECKLE_OFFSET`` m of the
+centre line, ``SPECKLE_UP`` m above the floor): the thesis saw a false positive in 1.2 % of frames.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from aroa_bt.drivers.camera import CameraHealth, DepthFrame
+from aroa_bt.drivers.rover import Pose
+from aroa_bt.perception.camera_model import KINECT2_IR, CameraModel
+from aroa_bt.perception.geometry import Mount
+
+from .faults import Faults
+from .render import DepthRenderer, Speckle
+from .world import Obstacle
+
+FRAME_PERIOD = 1.0 / 30.0  # s
+FALSE_POSITIVE_RATE = 0.01  # of frames
+SPECKLE_FORWARD = (0.8, 2.0)  # m
+SPECKLE_OFFSET = 0.12  # m
+SPECKLE_UP = (0.10, 0.25)  # m
+
+
+@dataclass(frozen=True)
+class _Capture:
+    stamp: float
+    seq: int
+    pose: Pose
+    obstacles: tuple[tuple[Obstacle, tuple[float, float]], ...]
+    noise_index: int
+    speckle: Speckle | None
+    blind: bool
+
+
+class SimCamera:
+    """Implements ``DepthCamera``."""
+
+    def __init__(self, mount: Mount, rng: np.random.Generator, fault_rng: np.random.Generator,
+                 faults: Faults | None = None, model: CameraModel = KINECT2_IR,
+                 false_positive_rate: float = FALSE_POSITIVE_RATE) -> None:
+        self.model = model
+        self.renderer = DepthRenderer(mount, rng, model)
+        self._rng = rng
+        self._fault_rng = fault_rng
+        self.faults = faults or Faults()
+        self.false_positive_rate = false_positive_rate
+        self._seq = 0
+        self._dropped = 0
+        self._pending: _Capture | None = None
+        self._frame: DepthFrame | None = None
+        self._closed = False
+        self.rendered = 0
+        self.false_positives: list[int] = []  # seq of the frames given a false positive
+
+    def capture(self, stamp: float, pose: Pose,
+                obstacles: Sequence[tuple[Obstacle, tuple[float, float]]]) -> None:
+        """A frame is taken now (called by the simulation at each frame time)."""
+        if self._closed:
+            return
+        self._seq += 1
+        drop = self.faults.camera_drop
+        if drop is not None and drop.active(stamp) and self._fault_rng.random() < drop.rate:
+            self._dropped += 1
+            return
+        blind = self.faults.camera_blind is not None and self.faults.camera_blind.active(stamp)
+        k = int(self._rng.integers(self.renderer.bank_size))
+        speckle = None
+        if self._rng.random() < self.false_positive_rate:
+            speckle = Speckle(offset=float(self._rng.uniform(-SPECKLE_OFFSET, SPECKLE_OFFSET)),
+                              forward=float(self._rng.uniform(*SPECKLE_FORWARD)),
+                              up=float(self._rng.uniform(*SPECKLE_UP)))
+            if not blind:
+                self.false_positives.append(self._seq)
+        self._pending = _Capture(stamp, self._seq, pose, tuple(obstacles), k, speckle, blind)
+
+    def latest(self) -> DepthFrame | None:
+        cap = self._pending
+        if cap is not None:
+            self._pending = None
+            if cap.blind:
+                depth = np.full((self.model.height, self.model.width), np.nan, dtype=np.float32)
+            else:
+                depth = self.renderer.render(cap.pose, cap.obstacles, cap.noise_index, cap.speckle)
+                self.rendered += 1
+            self._frame = DepthFrame(depth=depth, stamp=cap.stamp, seq=cap.seq, camera=self.model)
+        return self._frame
+
+    def health(self) -> CameraHealth:
+        if self._closed:
+            return CameraHealth(False, "closed", self._dropped)
+        return CameraHealth(True, "", self._dropped)
+
+    def close(self) -> None:
+        self._closed = True
+
+    @property
+    def frames(self) -> int:
+        """Frames taken so far (dropped ones included)."""
+        return self._seq

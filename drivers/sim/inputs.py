@@ -1,0 +1,63 @@
+"""Checks for the values of a world file: each failure names the file, the key path and what was
+expected (``InputError``)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping
+
+from aroa_bt.errors import InputError
+
+
+def is_number(value: Any) -> bool:
+    return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
+
+
+def number(value: Any, file: str | None, key: str, unit: str, low: float | None = None,
+           low_open: bool = False, high: float | None = None) -> float:
+    """A finite number, optionally bounded below (``low``, open if ``low_open``) and above."""
+    if not is_number(value):
+        raise InputError(file, key, f"expected a number in {unit}, got {value!r}")
+    v = float(value)
+    if low is not None and (v < low or (low_open and v == low)):
+        what = "positive" if (low == 0 and low_open) else f"{'>' if low_open else '>='} {low:g}"
+        raise InputError(file, key, f"expected a {what} number in {unit}, got {value!r}")
+    if high is not None and v > high:
+        raise InputError(file, key, f"expected a number <= {high:g} in {unit}, got {value!r}")
+    return v
+
+
+def pair(value: Any, file: str | None, key: str, unit: str, positive: bool = False) -> tuple[float, float]:
+    """Two numbers, e.g. a point [x, y] or a size [sx, sy]."""
+    ok = (isinstance(value, (list, tuple)) and len(value) == 2 and all(is_number(v) for v in value))
+    if ok and positive:
+        ok = all(v > 0 for v in value)
+    if not ok:
+        what = "two positive numbers" if positive else "two numbers [x, y]"
+        raise InputError(file, key, f"expected {what} in {unit}, got {value!r}")
+    return float(value[0]), float(value[1])
+
+
+def mapping(value: Any, file: str | None, key: str, what: str) -> Mapping[str, Any]:
+    if not isinstance(value, Mapping):
+        raise InputError(file, key, f"expected a mapping ({what}), got {value!r}")
+    return value
+
+
+def known_keys(data: Mapping[str, Any], allowed: tuple[str, ...], file: str | None, key: str) -> None:
+    """Every key of ``data`` is one of ``allowed`` (a misspelt key is an error, not a default)."""
+    for name in data:
+        if name not in allowed:
+            where = f"{key}.{name}" if key else str(name)
+            raise InputError(file, where, f"unknown key; expected one of: {', '.join(allowed)}")
+
+
+def required(data: Mapping[str, Any], name: str, file: str | None, key: str, what: str) -> Any:
+    if name not in data:
+        where = f"{key}.{name}" if key else name
+        raise InputError(file, where, f"missing; expected {what}")
+    return data[name]
+
+
+def join(prefix: str, name: str) -> str:
+    return f"{prefix}.{name}" if prefix else name

@@ -1,0 +1,172 @@
+"""Simulated worlds: obstacles on a flat floor, and the faults to switch on, read from YAML.
+
+Coordinates are in the mission frame (``aroa_bt.frames``: x right, y forward, metres; yaw in
+degrees, clockwise like headings). A world file::
+
+    description: a box on the way      # optional, free text
+    obstacles:
+      - {type: box, center: [0, 1], size: [0.3, 0.2], height: 0.4, yaw: 0}
+      - {type: cylinder, center: [1, 2], radius: 0.15, height: 1.7,
+         motion: {waypoints: [[-1, 2]], speed: 0.5, start: 3}}      # a person crossing
+      - {type: box, center: [0, 3], size: [1.2, 0.6], height: 0.05, base: 0.7}   # a table top
+    faults: {camera_drop: {rate: 0.1}}   # see aroa_bt.drivers.sim.faults
+
+A box's ``size`` is [along its own x, along its own y] before the yaw turns it. Each obstacle
+occupies heights [base, base + height] (``base`` defaults to 0). ``motion``: the obstacle starts
+at ``center`` and from sim time ``start`` (s, default 0) moves at ``speed`` m/s through the
+waypoints in order and stops at the last.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from aroa_bt.errors import InputError
+
+from .faults import Faults
+from .inputs import join, known_keys, mapping, number, pair, required
+
+
+@dataclass(frozen=True)
+class Motion:
+    """A path from the obstacle's centre through ``waypoints`` at ``speed`` m/s from ``start`` s."""
+
+    waypoints: tuple[tuple[float, float], ...]
+    speed: float
+    start: float = 0.0
+
+    def position(self, origin: tuple[float, float], t: float) -> tuple[float, float]:
+        s = (t - self.start) * self.speed
+        x, y = origin
+        if s <= 0:
+            return x, y
+        for wx, wy in self.waypoints:
+            seg = math.hypot(wx - x, wy - y)
+            if s <= seg:
+                f = s / seg if seg > 0 else 0.0
+                return x + f * (wx - x), y + f * (wy - y)
+            s -= seg
+            x, y = wx, wy
+        return x, y
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """What boxes and cylinders share: where they stand and their vertical extent."""
+
+    center: tuple[float, float]
+    height: float
+    base: float = 0.0
+    motion: Motion | None = None
+
+    @property
+    def top(self) -> float:
+        return self.base + self.height
+
+    @property
+    def moves(self) -> bool:
+        return self.motion is not None
+
+    def position(self, t: float) -> tuple[float, float]:
+        """Centre (x, y) at sim time ``t``, m."""
+        if self.motion is None:
+            return self.center
+        return self.motion.position(self.center, t)
+
+    def overlaps_heights(self, low: float, high: float) -> bool:
+        return self.base <= high and self.top >= low
+
+
+@dataclass(frozen=True)
+class Box(Obstacle):
+    size: tuple[float, float] = (0.1, 0.1)
+    yaw: float = 0.0
+
+
+@dataclass(frozen=True)
+class Cylinder(Obstacle):
+    radius: float = 0.1
+
+
+@dataclass(frozen=True)
+class World:
+    obstacles: tuple[Obstacle, ...] = ()
+    faults: Faults = field(default_factory=Faults)
+    description: str = ""
+    file: str | None = None
+
+    @classmethod
+    def from_mapping(cls, data: Any, file: str | Path | None = None, key_prefix: str = "") -> "World":
+        """A world from parsed YAML; ``key_prefix`` (e.g. ``world``) when it is embedded in a mission."""
+        f = str(file) if file is not None else None
+        if data is None:
+            data = {}
+        data = mapping(data, f, key_prefix or "world", "obstacles, faults and an optional description")
+        known_keys(data, ("obstacles", "faults", "description"), f, key_prefix)
+        obstacles_key = join(key_prefix, "obstacles")
+        raw = data.get("obstacles") or []
+        if not isinstance(raw, list):
+            raise InputError(f, obstacles_key, f"expected a list of obstacles, got {raw!r}")
+        obstacles = tuple(_obstacle(o, f, f"{obstacles_key}[{i}]") for i, o in enumerate(raw))
+        faults = Faults.from_mapping(data.get("faults"), f, join(key_prefix, "faults"))
+        description = data.get("description", "")
+        if not isinstance(description, str):
+            raise InputError(f, join(key_prefix, "description"), f"expected text, got {description!r}")
+        return cls(obstacles, faults, description, f)
+
+
+def load_world(path: str | Path) -> World:
+    """Read and check a world file."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as e:
+        raise InputError(p, None, f"cannot read the world file ({e.strerror or e})") from e
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise InputError(p, None, f"not valid YAML: {e}") from e
+    return World.from_mapping(data, p)
+
+
+_COMMON = ("type", "center", "height", "base", "motion")
+_KEYS = {"box": _COMMON + ("size", "yaw"), "cylinder": _COMMON + ("radius",)}
+
+
+def _obstacle(data: Any, file: str | None, key: str) -> Obstacle:
+    d = mapping(data, file, key, "an obstacle: {type: box, center, size, height, yaw} or {type: cylinder, center, radius, height}")
+    kind = required(d, "type", file, key, "box or cylinder")
+    if kind not in _KEYS:
+        raise InputError(file, join(key, "type"), f"expected box or cylinder, got {kind!r}")
+    known_keys(d, _KEYS[kind], file, key)
+    center = pair(required(d, "center", file, key, "[x, y] in m"), file, join(key, "center"), "m")
+    height = number(required(d, "height", file, key, "a positive number in m"), file,
+                    join(key, "height"), "m", low=0.0, low_open=True)
+    base = number(d.get("base", 0.0), file, join(key, "base"), "m", low=0.0)
+    motion = _motion(d["motion"], file, join(key, "motion")) if d.get("motion") is not None else None
+    if kind == "box":
+        size = pair(required(d, "size", file, key, "two positive numbers [sx, sy] in m"), file,
+                    join(key, "size"), "m", positive=True)
+        yaw = number(d.get("yaw", 0.0), file, join(key, "yaw"), "deg")
+        return Box(center, height, base, motion, size, yaw)
+    radius = number(required(d, "radius", file, key, "a positive number in m"), file,
+                    join(key, "radius"), "m", low=0.0, low_open=True)
+    return Cylinder(center, height, base, motion, radius)
+
+
+def _motion(data: Any, file: str | None, key: str) -> Motion:
+    d = mapping(data, file, key, "waypoints [[x, y], ...], speed in m/s, optional start in s")
+    known_keys(d, ("waypoints", "speed", "start"), file, key)
+    raw = required(d, "waypoints", file, key, "a list of [x, y] in m")
+    if not isinstance(raw, list) or not raw:
+        raise InputError(file, join(key, "waypoints"), f"expected a non-empty list of [x, y] in m, got {raw!r}")
+    waypoints = tuple(pair(w, file, f"{join(key, 'waypoints')}[{i}]", "m") for i, w in enumerate(raw))
+    speed = number(required(d, "speed", file, key, "a positive number in m/s"), file,
+                   join(key, "speed"), "m/s", low=0.0, low_open=True)
+    start = number(d.get("start", 0.0), file, join(key, "start"), "s", low=0.0)
+    return Motion(waypoints, speed, start)
