@@ -1,0 +1,116 @@
+"""The perception code against real recorded data (../shared/data, see its SOURCES.md)."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+from aroa_bt.drivers.replay import read_depth_file
+from aroa_bt.params import Params
+from aroa_bt.perception.camera_model import CameraModel, load_camera_model
+from aroa_bt.perception.depth_correction import load_depth_correction
+from aroa_bt.perception.detector import Detector, pixel_rays
+from aroa_bt.perception.pointcloud import read_pcd
+
+PCL = "depth_pcl_openni"
+PCL_STEM = "frame_20121214T142255.814212"
+
+
+def openni_camera(xml_path) -> tuple[CameraModel, float]:
+    """The depth intrinsics and z factor from the grabber's XML."""
+    root = ET.fromstring("<r>" + xml_path.read_text().split("?>", 1)[1] + "</r>")
+    depth = root.find("depth")
+    get = lambda k: float(depth.find(k).text)  # noqa: E731
+    cam = CameraModel(640, 480, get("focal_length_x"), get("focal_length_y"),
+                      get("principal_point_x"), get("principal_point_y"))
+    return cam, get("z_multiplication_factor")
+
+
+def test_openni_tiff_back_projects_to_pcls_cloud(data_file):
+    xml = data_file(PCL, PCL_STEM + ".xml")
+    cam, zf = openni_camera(xml)
+    assert (cam.fx, cam.fy, cam.cx, cam.cy, zf) == (525, 525, 320, 240, 0.001)
+    depth = read_depth_file(data_file(PCL, PCL_STEM + "_depth.tiff"), zf)
+    cloud = read_pcd(data_file(PCL, PCL_STEM + ".pcd"))
+    assert cloud.shape == (480, 640, 3)
+    xn, yn = pixel_rays(cam)
+    ours = np.stack([xn * depth, yn * depth, depth], axis=-1)
+    both = np.isfinite(depth) & np.isfinite(cloud[..., 2])
+    # Both say the same pixels are valid, and most are.
+    assert np.array_equal(np.isfinite(depth), np.isfinite(cloud[..., 2]))
+    assert both.mean() > 0.8
+    assert np.abs(ours[both] - cloud[both]).max() < 1e-4
+
+
+def test_scan_of_the_tiff_and_of_the_cloud_agree(data_file):
+    cam, zf = openni_camera(data_file(PCL, PCL_STEM + ".xml"))
+    depth = read_depth_file(data_file(PCL, PCL_STEM + "_depth.tiff"), zf)
+    cloud = read_pcd(data_file(PCL, PCL_STEM + ".pcd"))
+    det = Detector.from_params(cam, Params())
+    a, b = det.scan(depth), det.scan_points(cloud)
+    assert np.array_equal(np.isfinite(a.column_nearest), np.isfinite(b.column_nearest))
+    fin = np.isfinite(a.column_nearest)
+    assert fin.any()
+    np.testing.assert_allclose(a.column_nearest[fin], b.column_nearest[fin], atol=1e-3)
+    assert a.valid_fraction == pytest.approx(b.valid_fraction, abs=1e-6)
+
+
+def test_tum_office_frame_gives_a_plausible_scan(data_file):
+    """The TUM frame (looked at with ``aroa detect --plot``): an office, a desk across the middle
+    of the image about 2.0 m away, a chair in front of it on each side (left about 1.4-1.7 m,
+    right about 1.75 m, both well off the image centre), the floor at the bottom, a shelf and a
+    monitor above the desk. Read as if from the rover's level camera 0.25 m above the floor,
+    the envelope's band of rays around the horizon meets the desk's front: with the rover's
+    envelope (0.44 m wide) every column sees the desk at 1.95-2.1 m and no chair; widened to
+    1.4 m it also sees both chairs, nearer than the desk, the nearest on the left, so the rover
+    would turn right."""
+    cam = CameraModel(640, 480, 525.0, 525.0, 319.5, 239.5)
+    depth = read_depth_file(data_file("depth_tum_kinect1", "TUM_depth.png"), 1 / 5000)
+    scan = Detector.from_params(cam, Params()).scan(depth)
+    assert not scan.blind and scan.valid_fraction > 0.9
+    assert np.isfinite(scan.column_nearest).all()
+    assert np.all((scan.column_nearest > 1.95) & (scan.column_nearest < 2.1))
+    a = scan.assess(4.5)
+    assert a.obstacle and abs(a.nearest_offset_m) < 0.1
+    assert not scan.assess(1.9).obstacle
+
+    wide = Detector.from_params(cam, Params(robot_width=1.3)).scan(depth)
+    off, near = wide.column_offsets, wide.column_nearest
+    centre = np.abs(off) < 0.2
+    assert np.all((near[centre] > 1.95) & (near[centre] < 2.1))
+    assert near[off < -0.55].min() < 1.5                      # the left chair
+    assert 1.6 < near[off > 0.4].min() < 1.85                 # the right chair
+    w = wide.assess(4.5)
+    assert w.nearest_offset_m < -0.5 and w.turn.value == "RIGHT"
+
+
+def test_iai_kinect2_ir_calibration_loads(data_file):
+    cam = load_camera_model(data_file("kinect2_calibration", "calib_ir.yaml"))
+    assert (cam.width, cam.height) == (512, 424)
+    assert cam.fx == pytest.approx(364.967, abs=1e-3)
+    assert cam.fy == pytest.approx(365.517, abs=1e-3)
+    assert cam.cx == pytest.approx(257.188, abs=1e-3)
+    assert cam.cy == pytest.approx(210.766, abs=1e-3)
+    assert len(cam.dist) == 5
+    assert cam.dist[0] == pytest.approx(0.131306, abs=1e-6)
+
+
+def test_iai_kinect2_depth_shift_loads(data_file):
+    corr = load_depth_correction(data_file("kinect2_calibration", "calib_depth.yaml"))
+    assert corr.shift_m * 1000 == pytest.approx(-23.75, abs=1e-3)
+    assert (corr.a, corr.b, corr.c) == (0.0, 0.0, 0.0)
+
+
+def test_real_calibration_undistorts_and_detects(data_file):
+    """With the real Kinect v2 IR calibration (distortion on) a flat wall 2 m ahead, rendered
+    through the same rays, is found at 2 m in every column."""
+    from aroa_bt.perception.geometry import Mount
+    from perception_synth import Box, render
+
+    cam = load_camera_model(data_file("kinect2_calibration", "calib_ir.yaml"))
+    mount = Mount.from_params(Params())
+    depth = render(cam, mount, [Box(-2, 2, 2.0, 2.2, 1.0)])
+    scan = Detector.from_params(cam, Params()).scan(depth)
+    np.testing.assert_allclose(scan.column_nearest, 2.0, atol=1e-3)
