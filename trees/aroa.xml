@@ -12,9 +12,21 @@
         <SubTree ID="SafetyStop" name="Safety" telemetry="{telemetry}" scan="{scan}"
                  abort_reason="{abort_reason}" unsafe_reason="{unsafe_reason}"/>
         <MissionComplete name="MissionComplete" waypoints="{waypoints}"/>
-        <SubTree ID="Avoidance" name="Avoid" scan="{scan}" pose="{pose}" waypoints="{waypoints}"
-                 abort_reason="{abort_reason}"/>
-        <SubTree ID="FollowPath" name="Follow" pose="{pose}" waypoints="{waypoints}"/>
+        <!-- A finished avoidance or waypoint is not the end of the mission: only MissionComplete is. -->
+        <SuccessIsRunning name="AvoidThenGoOn">
+          <SubTree ID="Avoidance" name="Avoid" scan="{scan}" pose="{pose}" waypoints="{waypoints}"
+                   abort_reason="{abort_reason}"/>
+        </SuccessIsRunning>
+        <!-- An avoidance that gave up this tick must not let the path following move the rover. -->
+        <Sequence name="Aborting" memory="false">
+          <Inverter name="AbortRequested">
+            <MissionNotAborted name="StillNotAborted" abort_reason="{abort_reason}"/>
+          </Inverter>
+          <HoldStop name="StopForAbort"/>
+        </Sequence>
+        <SuccessIsRunning name="FollowThenGoOn">
+          <SubTree ID="FollowPath" name="Follow" pose="{pose}" waypoints="{waypoints}"/>
+        </SuccessIsRunning>
       </Selector>
     </Sequence>
   </BehaviorTree>

@@ -12,13 +12,17 @@
         <SubTree ID="SafetyStop" name="Safety" telemetry="{telemetry}" scan="{scan}"
                  abort_reason="{abort_reason}" unsafe_reason="{unsafe_reason}"/>
         <MissionComplete name="MissionComplete" waypoints="{waypoints}"/>
-        <Sequence name="Blocked" memory="true">
-          <ObstacleAhead name="ObstacleAhead" scan="{scan}" pose="{pose}" waypoints="{waypoints}"
-                         obstacle_distance="{obstacle_distance}"/>
-          <StopRover name="StopAtObstacle"/>
-          <WaitUntilClear name="WaitUntilClear" scan="{scan}" pose="{pose}" waypoints="{waypoints}"/>
-        </Sequence>
-        <SubTree ID="FollowPath" name="Follow" pose="{pose}" waypoints="{waypoints}"/>
+        <SuccessIsRunning name="WaitThenGoOn">
+          <Sequence name="Blocked" memory="true">
+            <ObstacleAhead name="ObstacleAhead" scan="{scan}" pose="{pose}" waypoints="{waypoints}"
+                           obstacle_distance="{obstacle_distance}"/>
+            <StopRover name="StopAtObstacle"/>
+            <WaitUntilClear name="WaitUntilClear" scan="{scan}" pose="{pose}" waypoints="{waypoints}"/>
+          </Sequence>
+        </SuccessIsRunning>
+        <SuccessIsRunning name="FollowThenGoOn">
+          <SubTree ID="FollowPath" name="Follow" pose="{pose}" waypoints="{waypoints}"/>
+        </SuccessIsRunning>
       </Selector>
     </Sequence>
   </BehaviorTree>
