@@ -131,7 +131,7 @@ class ScanTurn(AroaBehaviour):
             if status == Status.RUNNING:
                 self.feedback_message = f"turning, {self.total:g} deg so far"
                 return Status.RUNNING
-            self.turn, self.turn_done_at = None, self.ctx.clock.now()
+            self.turn, self.turn_done_at = None, self.turn.done_at
         scan: ObstacleScan | None = self.read("scan")
         if scan is None or scan.stamp <= self.turn_done_at:
             self.feedback_message = "waiting for a frame taken after the turn"

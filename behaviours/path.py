@@ -31,12 +31,15 @@ class Turn:
         self.command = Command.TURN_RIGHT if right else Command.TURN_LEFT
         self.started = ctx.clock.now()
         self.seq = ctx.rover.send(self.command, self.target)
+        #: Stamp of the telemetry that reported the turn done.
+        self.done_at: float | None = None
 
     def poll(self) -> Status:
         """SUCCESS when done, FAILURE after the turn timeout, RUNNING meanwhile."""
         ctx = self.ctx
         tel = ctx.rover.telemetry()
         if tel is not None and tel.command_seq >= self.seq and tel.state == Command.STOP:
+            self.done_at = tel.stamp
             return Status.SUCCESS
         now = ctx.clock.now()
         if now - self.started > ctx.params.turn_timeout:
