@@ -125,10 +125,14 @@ class Detector:
         # column = z * kx + bx, forward = z * ky + by (raw z, correction folded in).
         inv_cw = self.n_columns / (2.0 * hw)
         kx = ax * inv_cw
-        self._kx = kx[crop].astype(f32)
-        self._bx = ((t[0] + hw) * inv_cw + corr * kx)[crop].astype(f32)
-        self._ky = ay[crop].astype(f32)
-        self._by = (t[1] + corr * ay)[crop].astype(f32)
+        # Flattened over the rectangle: read with the hits' flat indices.
+        self._kx = kx[crop].astype(f32).ravel()
+        self._bx = ((t[0] + hw) * inv_cw + corr * kx)[crop].astype(f32).ravel()
+        self._ky = ay[crop].astype(f32).ravel()
+        self._by = (t[1] + corr * ay)[crop].astype(f32).ravel()
+        self._crop_w = max(1, self._cols.stop - self._cols.start)
+        self._row_skip = w - self._crop_w
+        self._crop_origin = self._rows.start * w + self._cols.start
 
     @classmethod
     def from_params(cls, camera: CameraModel, params: Params,
@@ -152,21 +156,24 @@ class Detector:
         return out
 
     def scan(self, depth: np.ndarray, stamp: float = 0.0, seq: int = 0) -> ObstacleScan:
-        d = np.asarray(depth, dtype=np.float32)
+        d = np.ascontiguousarray(depth, dtype=np.float32)
         self._check_shape(d.shape)
         crop = d[self._rows, self._cols]
         n_valid = np.count_nonzero(crop >= self._valid_lo)
         hit = crop >= self._lo
         hit &= crop <= self._hi
-        r, c = np.nonzero(hit)
-        nearest = np.full(self.n_columns, np.inf)
-        if r.size:
-            z = crop[r, c]
-            col = (z * self._kx[r, c] + self._bx[r, c]).astype(np.intp)
+        k = np.flatnonzero(hit)   # flat index in the rectangle, few
+        nearest = np.full(self.n_columns, np.inf, dtype=np.float32)
+        if k.size:
+            # Rectangle index -> frame index: skip the columns outside the rectangle per row.
+            row = k // self._crop_w
+            z = d.ravel().take(k + row * self._row_skip + self._crop_origin)
+            col = (z * self._kx.take(k) + self._bx.take(k)).astype(np.intp)
             np.clip(col, 0, self.n_columns - 1, out=col)
-            fwd = z * self._ky[r, c] + self._by[r, c]
+            fwd = z * self._ky.take(k) + self._by.take(k)
+            # Same dtypes on both sides: numpy's fast path of ufunc.at.
             np.minimum.at(nearest, col, fwd)
-        return self._result(n_valid, nearest, stamp, seq)
+        return self._result(n_valid, nearest.astype(np.float64), stamp, seq)
 
     def _cloud_hits(self, xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
         """Lateral, forward, envelope hits (over the envelope's rectangle) and valid count."""
