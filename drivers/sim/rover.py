@@ -79,6 +79,7 @@ GYRO_NOISE = 0.15  # deg/s per sample
 GYRO_GAIN_SIGMA = 0.003  # relative, per run: what GYRO_SCALE does not correct
 
 _EPS = 1e-9
+_REST = 1e-4  # m/s: a side slower than this with a zero target has stopped
 
 
 @dataclass
@@ -209,7 +210,7 @@ class SimRover:
 
     @property
     def moving(self) -> bool:
-        return abs(self._vl) > 1e-6 or abs(self._vr) > 1e-6
+        return self._vl != 0.0 or self._vr != 0.0
 
     def advance(self, t: float) -> None:
         """Run the rover and its firmware up to sim time ``t``."""
@@ -382,8 +383,8 @@ class SimRover:
         dr = self._tr * dt + (self._vr - self._tr) * MOTOR_TAU * (1.0 - e)
         self._vl = self._tl + (self._vl - self._tl) * e
         self._vr = self._tr + (self._vr - self._tr) * e
-        if abs(self._vl) < 1e-7 and abs(self._vr) < 1e-7 and not (self._tl or self._tr):
-            self._vl = self._vr = 0.0
+        if abs(self._vl) < _REST and abs(self._vr) < _REST and not (self._tl or self._tr):
+            self._vl = self._vr = 0.0  # at rest (the PID holds the wheels)
         self._enc[0] += dl * COUNTS_PER_M * self._scale_l
         self._enc[1] += dr * COUNTS_PER_M * self._scale_r
         forward = 0.5 * (dl + dr) * (1.0 - self._slip)

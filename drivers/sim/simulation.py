@@ -54,6 +54,7 @@ class Simulation:
         self.estimated_path: list[tuple[float, float, float]] = []
         self.collisions = 0
         self.collision_events: list[tuple[float, int]] = []  # (time, obstacle index)
+        self.collision_points: list[tuple[float, float]] = []  # true rover (x, y) at each event
         self.min_clearance = math.inf
         self._solid = [i for i, ob in enumerate(world.obstacles)
                        if ob.overlaps_heights(0.0, self.params.robot_height)]
@@ -160,4 +161,5 @@ class Simulation:
             if touching and not self._touching[i]:
                 self.collisions += 1
                 self.collision_events.append((t, i))
+                self.collision_points.append((p.x, p.y))
             self._touching[i] = touching
