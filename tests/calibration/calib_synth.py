@@ -93,14 +93,17 @@ def board_outline(board: Board, margin: float = 0.6) -> np.ndarray:
 
 
 def random_poses(cam: TrueCamera, board: Board, n: int, seed: int = 1, dist_range=(0.45, 0.8),
-                 max_tilt_deg: float = 40.0) -> list[tuple[np.ndarray, np.ndarray]]:
+                 max_tilt_deg: float = 40.0, anchors: list[tuple[int, int]] | None = None
+                 ) -> list[tuple[np.ndarray, np.ndarray]]:
     """``n`` board poses (rvec, tvec) with the whole board (and its border) in view, tilted up to
-    ``max_tilt_deg``: each is pushed as far as it fits towards one of the image's corners, edge
-    midpoints or centre in turn, so the corners cover the image out to its edges."""
+    ``max_tilt_deg``: each is pushed as far as it fits towards one of the ``anchors`` in turn
+    (-1, 0, +1 in x and y: by default the image's corners, edge midpoints and centre), so the
+    corners cover the image out to its edges."""
     rng = np.random.default_rng(seed)
     centre = np.array([(board.cols - 1) * board.square / 2, (board.rows - 1) * board.square / 2, 0.0])
     outline = board_outline(board)
-    anchors = [(-1, -1), (1, 1), (1, -1), (-1, 1), (0, -1), (0, 1), (-1, 0), (1, 0), (0, 0)]
+    if anchors is None:
+        anchors = [(-1, -1), (1, 1), (1, -1), (-1, 1), (0, -1), (0, 1), (-1, 0), (1, 0), (0, 0)]
     poses = []
     while len(poses) < n:
         ax, ay = anchors[len(poses) % len(anchors)]
@@ -183,9 +186,10 @@ def distortion_difference(true: TrueCamera, model: CameraModel, margin: float = 
 # --- depth frames ---------------------------------------------------------------------------
 
 def rays(model: CameraModel) -> np.ndarray:
-    """HxWx3 viewing rays with z = 1 of an undistorted pinhole camera."""
-    u, v = np.meshgrid(np.arange(model.width, dtype=np.float64), np.arange(model.height, dtype=np.float64))
-    return np.stack([(u - model.cx) / model.fx, (v - model.cy) / model.fy, np.ones_like(u)], axis=-1)
+    """HxWx3 viewing rays (z = 1) of every pixel, through the model's distortion."""
+    k = (model.fx, 0.0, model.cx, 0.0, model.fy, model.cy, 0.0, 0.0, 1.0)
+    xy = _ray_map(model.width, model.height, k, tuple(model.dist) or (0.0,) * 5)
+    return np.concatenate([xy, np.ones(xy.shape[:2] + (1,))], axis=-1)
 
 
 def norm_coords(width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
