@@ -84,7 +84,7 @@ def load_mission(path: str | Path) -> Mission:
     params = Params.from_mapping(data.get("params"), file=f)
     return Mission(file=file, name=_text(data.get("name", file.stem), f, "name"), tree=tree,
                    waypoints=tuple(waypoints), start=start, rover=rover, camera=camera, world=world,
-                   params=params, description=_text(data.get("description", ""), f, "description"),
+                   params=params, description=str(data.get("description") or ""),
                    uses_sim=uses_sim)
 
 

@@ -42,7 +42,10 @@ def plot_run(run: Run, result: Result, path: str | Path, size: int = 800) -> Pat
             pts += [tuple(p) for p in poly]
     xy = np.array(pts, dtype=float)
     lo, hi = xy.min(axis=0) - 0.3, xy.max(axis=0) + 0.3
-    scale = (size - 80) / max(hi - lo)
+    span = max(hi - lo)
+    centre = (lo + hi) / 2
+    lo, hi = centre - span / 2, centre + span / 2  # square, content centred
+    scale = (size - 80) / span
     img = np.full((size, size, 3), _BG, np.uint8)
 
     def px(x: float, y: float) -> tuple[int, int]:

@@ -41,6 +41,8 @@ class Result:
     stops: int
     static_confirmations: int
     commands: dict[str, int]
+    #: The last command sent to the rover: STOP, always, when a mission ends.
+    last_command: str | None = None
     interrupted: bool = False
     error: bool = False
     #: (t, x, y) of the estimated pose, for plots; not part of the JSON result.
@@ -168,7 +170,10 @@ class Run:
 
     def _result(self, arrived: bool, reason: str, t0: float, wall0: float, interrupted: bool, error: bool) -> Result:
         last = self.mission.waypoints[-1]
-        tel = self.link.telemetry()
+        try:
+            tel = self.link.telemetry()
+        except BaseException:  # the driver that failed: report what is known
+            tel = None
         est_err = math.hypot(tel.pose.x - last.x, tel.pose.y - last.y) if tel is not None else None
         sim = self.sim
         true_err = collisions = clearance = None
@@ -187,7 +192,9 @@ class Run:
             min_clearance_m=_r(clearance) if clearance is not None and math.isfinite(clearance) else None,
             inserted_waypoints=[[round(w.x, 3), round(w.y, 3)] for w in self.route.inserted],
             stops=self.record.counts[OBSTACLE_STOP], static_confirmations=self.record.counts[STATIC],
-            commands=dict(self.link.counts), interrupted=interrupted, error=error,
+            commands=dict(self.link.counts),
+            last_command=self.link.last_command.name if self.link.last_command is not None else None,
+            interrupted=interrupted, error=error,
             estimated_path=list(self.estimated_path))
 
 

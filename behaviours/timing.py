@@ -26,10 +26,13 @@ class Timeout(PortsMixin, py_trees.decorators.Decorator):
     def __init__(self, name: str, child: py_trees.behaviour.Behaviour, context: Context,
                  duration: float = 5.0, **kwargs: Any) -> None:
         super().__init__(name=name, child=child, **kwargs)
-        if not duration > 0:
+        try:  # XML attributes arrive as text
+            self.duration = float(duration)
+        except ValueError:
+            raise ValueError(f"duration must be a number of seconds, got {duration!r}") from None
+        if not self.duration > 0:
             raise ValueError(f"duration must be > 0 s, got {duration}")
         self.ctx = context
-        self.duration = float(duration)
         self.finish_time = 0.0
 
     def initialise(self) -> None:

@@ -1,0 +1,215 @@
+"""Each AROA behaviour alone, ticked against the mocks: every outcome and what it sent."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import pytest
+import py_trees
+
+from aroa_bt.behaviours import avoidance, path, safety, sensing
+from aroa_bt.behaviours.timing import Timeout
+from aroa_bt.drivers.rover import Command, Pose
+from aroa_bt.testing import blackboard_get, blackboard_set
+from aroa_bt.tree import aroa_nodes, groot_models
+from aroa_bt.waypoints import Waypoint, WaypointQueue
+
+S = py_trees.common.Status
+
+
+def node(kit, cls, **extra):
+    """A behaviour with every port wired to the blackboard key of the same name."""
+    b = cls(name=cls.__name__, context=kit.ctx, **extra)
+    ports = list(cls.input_ports()) + list(cls.output_ports())
+    b.setup_ports({p: f"/{p}" for p in ports})
+    return b
+
+
+def run(b):
+    b.tick_once()
+    return b.status
+
+
+def test_sense_rover_publishes_telemetry(kit):
+    b = node(kit, sensing.SenseRover)
+    assert run(b) == S.SUCCESS and b.feedback_message == "no telemetry yet"
+    kit.rover.report(Pose(0.1, 0.2, 3.0))
+    assert run(b) == S.SUCCESS and blackboard_get("/pose") == Pose(0.1, 0.2, 3.0)
+
+
+def test_sense_obstacles_publishes_the_scan(kit):
+    b = node(kit, sensing.SenseObstacles)
+    assert run(b) == S.SUCCESS
+    scan = kit.obstacles.box(0.0, 0.2, 1.0)
+    run(b)
+    assert blackboard_get("/scan") is scan
+
+
+def test_waypoint_conditions(kit):
+    blackboard_set("/pose", Pose(0.0, 0.0, 0.0))
+    blackboard_set("/goal", Waypoint(0.05, 0.05))
+    assert run(node(kit, path.WaypointReached)) == S.SUCCESS
+    blackboard_set("/goal", Waypoint(0.0, 0.2))
+    assert run(node(kit, path.WaypointReached)) == S.FAILURE
+    assert run(node(kit, path.HeadingAligned)) == S.SUCCESS
+    blackboard_set("/goal", Waypoint(0.1, 1.0))  # 5.7 deg right
+    assert run(node(kit, path.HeadingAligned)) == S.FAILURE
+
+
+def test_next_pop_and_complete(kit):
+    q = WaypointQueue([Waypoint(0, 1), Waypoint(1, 1)])
+    blackboard_set("/waypoints", q)
+    assert run(node(kit, path.NextWaypoint)) == S.SUCCESS and blackboard_get("/goal") == Waypoint(0, 1)
+    assert run(node(kit, path.MissionComplete)) == S.FAILURE
+    assert run(node(kit, path.PopWaypoint)) == S.SUCCESS and run(node(kit, path.PopWaypoint)) == S.SUCCESS
+    assert run(node(kit, path.PopWaypoint)) == S.FAILURE
+    assert run(node(kit, path.NextWaypoint)) == S.FAILURE
+    assert run(node(kit, path.MissionComplete)) == S.SUCCESS
+
+
+def test_turn_to_bearing_runs_until_done(kit):
+    blackboard_set("/pose", Pose(0.0, 0.0, 0.0))
+    blackboard_set("/goal", Waypoint(-1.0, 0.0))
+    b = node(kit, path.TurnToBearing)
+    assert run(b) == S.RUNNING and kit.rover.last == (Command.TURN_LEFT, -90.0)
+    kit.rover.report()  # taken: state TURN_LEFT
+    assert run(b) == S.RUNNING
+    kit.rover.finish_turn()
+    assert run(b) == S.SUCCESS
+
+
+def test_drive_forward_resends_and_stops_when_interrupted(kit):
+    b = node(kit, path.DriveForward)
+    assert run(b) == S.RUNNING and kit.rover.commands == [Command.FORWARD]
+    kit.clock.advance(0.49)
+    run(b)
+    kit.clock.advance(0.02)
+    run(b)
+    assert kit.rover.commands == [Command.FORWARD] * 2
+    b.stop(S.INVALID)
+    assert kit.rover.last[0] == Command.STOP
+
+
+def test_stop_and_hold(kit):
+    assert run(node(kit, path.StopRover)) == S.SUCCESS and kit.rover.commands == [Command.STOP]
+    h = node(kit, safety.HoldStop)
+    for _ in range(35):
+        assert run(h) == S.RUNNING
+        kit.clock.advance(1 / 30)
+    assert kit.rover.commands == [Command.STOP] * 4
+
+
+def test_mission_not_aborted(kit):
+    b = node(kit, safety.MissionNotAborted)
+    assert run(b) == S.SUCCESS
+    blackboard_set("/abort_reason", "no free direction")
+    assert run(b) == S.FAILURE
+
+
+def _route(kit, forward_obstacle=None):
+    blackboard_set("/pose", Pose(0.0, 0.0, 0.0))
+    blackboard_set("/waypoints", WaypointQueue([Waypoint(0.0, 2.0)]))
+    if forward_obstacle is not None:
+        kit.obstacles.box(0.0, 0.3, forward_obstacle)
+    else:
+        kit.obstacles.clear()
+    run(node(kit, sensing.SenseObstacles))
+
+
+def test_obstacle_ahead_only_while_driving_forward(kit):
+    _route(kit, 1.0)
+    b = node(kit, avoidance.ObstacleAhead)
+    assert run(b) == S.FAILURE  # nothing sent yet: detection off
+    kit.ctx.rover.send(Command.FORWARD)
+    assert run(b) == S.SUCCESS and blackboard_get("/obstacle_distance") == pytest.approx(1.0)
+    _route(kit, 2.5)  # beyond the waypoint
+    assert run(b) == S.FAILURE
+
+
+def test_confirm_static_and_dynamic(kit):
+    _route(kit, 1.0)
+    b = node(kit, avoidance.ConfirmStatic)
+    assert run(b) == S.RUNNING
+    kit.clock.advance(2.0)
+    _route(kit, 0.98)
+    assert run(b) == S.SUCCESS and blackboard_get("/confirmed_distance") == pytest.approx(0.98)
+    assert run(b) == S.RUNNING  # a new confirmation starts
+    kit.clock.advance(2.0)
+    _route(kit, None)
+    assert run(b) == S.FAILURE
+
+
+def test_choose_side(kit):
+    _route(kit)
+    kit.obstacles.set([(-0.1, 1.2), (-0.12, 1.2), (0.1, 1.2)])
+    run(node(kit, sensing.SenseObstacles))
+    b = node(kit, avoidance.ChooseSide)
+    assert run(b) == S.SUCCESS and blackboard_get("/turn_side") == "RIGHT"
+    _route(kit)
+    assert run(b) == S.FAILURE  # nothing to avoid
+
+
+def test_scan_turn_steps_until_clear(kit):
+    _route(kit, 0.9)
+    blackboard_set("/turn_side", "LEFT")
+    blackboard_set("/confirmed_distance", 0.9)
+    b = node(kit, avoidance.ScanTurn)
+    assert run(b) == S.RUNNING and kit.rover.last == (Command.TURN_LEFT, -10.0)
+    kit.rover.finish_turn()
+    blackboard_set("/pose", kit.rover.pose)
+    kit.clock.advance(0.04)
+    _route(kit, 0.95)  # the box a little farther than the confirmed distance: clear
+    blackboard_set("/pose", Pose(0.0, 0.0, -10.0))
+    assert run(b) == S.SUCCESS
+
+
+def test_insert_waypoint(kit):
+    blackboard_set("/pose", Pose(1.0, 1.0, 90.0))
+    blackboard_set("/confirmed_distance", 0.5)
+    q = WaypointQueue([Waypoint(0.0, 2.0)])
+    blackboard_set("/waypoints", q)
+    assert run(node(kit, avoidance.InsertWaypoint)) == S.SUCCESS
+    assert q.front.inserted and (q.front.x, q.front.y) == pytest.approx((2.0, 1.0))
+
+
+def test_wait_until_clear(kit):
+    _route(kit, 1.0)
+    b = node(kit, avoidance.WaitUntilClear)
+    assert run(b) == S.RUNNING
+    _route(kit, None)
+    assert run(b) == S.SUCCESS
+
+
+def test_timeout_reads_the_project_clock(kit):
+    child = node(kit, safety.HoldStop)
+    t = Timeout(name="t", child=child, context=kit.ctx, duration="1.5")
+    t.setup_ports({})
+    for _ in range(15):
+        t.tick_once()
+        assert t.status == S.RUNNING
+        kit.clock.advance(0.1)
+    kit.clock.advance(0.01)
+    t.tick_once()
+    assert t.status == S.FAILURE and child.status == S.INVALID
+
+
+def test_groot_models_list_every_node_and_port():
+    root = ET.fromstring(groot_models())
+    models = {n.attrib["ID"]: n for n in root.find("TreeNodesModel")}
+    assert set(models) == set(aroa_nodes())
+    scan = models["ScanTurn"]
+    assert scan.tag == "Action"
+    assert {p.attrib["name"] for p in scan.findall("input_port")} == {"scan", "pose", "turn_side", "confirmed_distance"}
+    assert models["IsSafe"].tag == "Condition" and models["Timeout"].tag == "Decorator"
+
+
+def test_tree_show_and_dot(tmp_path, capsys):
+    from aroa_bt.cli import main
+
+    assert main(["tree", "show", "aroa", "--dot", str(tmp_path / "aroa.dot")]) == 0
+    out = capsys.readouterr().out
+    assert "AROA.Mission.AvoidThenGoOn.Avoid.Avoidance.ScanTurn" in out
+    dot = (tmp_path / "aroa.dot").read_text()
+    assert dot.startswith("digraph") and "ScanTurn" in dot
+    assert main(["tree", "models", "--out", str(tmp_path / "m.xml")]) == 0
+    assert "TreeNodesModel" in (tmp_path / "m.xml").read_text()

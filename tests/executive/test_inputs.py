@@ -1,0 +1,90 @@
+"""Bad input names the file, the key (or line or node) and what was expected; exit 2; nothing runs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from aroa_bt.cli import main
+from aroa_bt.errors import InputError
+from aroa_bt.mission import load_mission
+from aroa_bt.testing import ManualClock, MockRover, ScriptedObstacles, make_context
+from aroa_bt.tree import load_tree
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def write(tmp_path: Path, name: str, text: str) -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def check(path: Path, match: str) -> None:
+    with pytest.raises(InputError, match=match):
+        load_mission(path)
+    assert main(["run", str(path), "--fast", "--view", "quiet"]) == 2
+
+
+@pytest.mark.parametrize("text, match", [
+    ("tree: aroa\nwaypoints: [[0, 1]\n", r"m.yaml: not valid YAML"),
+    ("tree: aroa\nwaypoint: [[0, 1]]\n", r"m.yaml: waypoint: unknown key; expected one of: name, description, tree"),
+    ("waypoints: [[0, 'a']]\n", r"m.yaml: waypoints\[0\]: expected two numbers \[x, y\] in m"),
+    ("waypoints: []\n", r"m.yaml: waypoints: expected a non-empty list"),
+    ("waypoints: [[0, 1]]\nstart: {x: 0, heading: 400}\n", r"m.yaml: start.heading: expected a number <= 180"),
+    ("waypoints: [[0, 1]]\nrover: {driver: roboclaw}\n", r"m.yaml: rover.driver: expected one of sim, arduino, got 'roboclaw'"),
+    ("waypoints: [[0, 1]]\nrover: {driver: arduino}\ncamera: {driver: kinect2}\n", r"m.yaml: rover.port: missing"),
+    ("waypoints: [[0, 1]]\nparams: {near_threshold: -1}\n", r"m.yaml: params.near_threshold: expected >= 0 m, got -1"),
+    ("waypoints: [[0, 1]]\ntree: nosuch\n", r"nosuch.xml: no such tree \(packaged trees: aroa, gauss, path_following\)"),
+    ("waypoints: [[0, 1]]\nworld: missing.yaml\n", r"m.yaml: world: world file not found"),
+])
+def test_bad_mission(tmp_path, text, match):
+    check(write(tmp_path, "m.yaml", text), match)
+
+
+def test_waypoints_file_with_a_bad_line(tmp_path):
+    write(tmp_path, "route.txt", "0 2\n1 two\n")
+    check(write(tmp_path, "m.yaml", "waypoints_file: route.txt\n"),
+          r"route.txt: line 2: expected two numbers `x y` in metres, got '1 two'")
+
+
+def test_bad_world(tmp_path):
+    write(tmp_path, "w.yaml", "obstacles:\n  - {type: box, center: [0, 1], size: [0.3, -0.2], height: 0.3}\n")
+    check(write(tmp_path, "m.yaml", "waypoints: [[0, 1]]\nworld: w.yaml\n"),
+          r"w.yaml: obstacles\[0\].size: expected two positive numbers")
+
+
+def test_unknown_behaviour_in_a_tree(tmp_path):
+    tree = write(tmp_path, "t.xml", """<root BTCPP_format="4" main_tree_to_execute="T">
+  <BehaviorTree ID="T"><Sequence><SenseRover pose="{pose}"/><FlyAway name="Up"/></Sequence></BehaviorTree>
+</root>""")
+    check(write(tmp_path, "m.yaml", "waypoints: [[0, 1]]\ntree: t.xml\n"),
+          r't.xml: <FlyAway name="Up">: unknown node \(AROA nodes: ChooseSide')
+
+
+@pytest.mark.parametrize("xml, match", [
+    ('<root main_tree_to_execute="T"><BehaviorTree ID="T"><Sequence></BehaviorTree></root>', r"t.xml: line 1, column \d+: malformed XML"),
+    ('<root main_tree_to_execute="T"><BehaviorTree ID="T"><HeadingAligned pose="{pose}" goal="{goal}" tolerance="3"/></BehaviorTree></root>',
+     r't.xml: <HeadingAligned> tolerance=: no such port \(ports of HeadingAligned: goal, pose\)'),
+    ('<root main_tree_to_execute="T"><BehaviorTree ID="T"><SubTree ID="Nope"/></BehaviorTree></root>',
+     r't.xml: <SubTree ID="Nope">: no BehaviorTree with that ID \(defined: T\)'),
+    ('<root main_tree_to_execute="X"><BehaviorTree ID="T"><StopRover/></BehaviorTree></root>',
+     r't.xml: main_tree_to_execute="X": no BehaviorTree with that ID'),
+    ('<root main_tree_to_execute="T"><BehaviorTree ID="T"><Timeout duration="-1"><StopRover/></Timeout></BehaviorTree></root>',
+     r"t.xml: cannot build the tree: .*duration must be > 0 s"),
+])
+def test_bad_tree(tmp_path, xml, match):
+    tree = write(tmp_path, "t.xml", xml)
+    clock = ManualClock()
+    ctx = make_context(clock, MockRover(clock), ScriptedObstacles(clock))
+    with pytest.raises(InputError, match=match):
+        load_tree(tree, ctx)
+    assert main(["tree", "show", str(tree)]) == 2
+
+
+def test_every_packaged_mission_loads():
+    missions = sorted((ROOT / "missions").glob("*.yaml"))
+    assert len(missions) >= 9
+    for m in missions:
+        load_mission(m)

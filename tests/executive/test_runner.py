@@ -1,0 +1,88 @@
+"""The runner always ends in STOP: on arrival, on failure, on the time limit, on an exception and
+on Ctrl-C."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from aroa_bt.drivers.rover import Command, Pose
+from aroa_bt.mission import Mission
+from aroa_bt.params import Params
+from aroa_bt.rig import Rig
+from aroa_bt.runner import Run
+from aroa_bt.testing import ManualClock, MockRover, ScriptedObstacles
+from aroa_bt.tree import resolve_tree
+from aroa_bt.waypoints import Waypoint
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+class ScriptedRover(MockRover):
+    """Reports telemetry on every read, optionally raising at a given time."""
+
+    def __init__(self, clock, raise_at=None, exc=RuntimeError("encoder read failed")):
+        super().__init__(clock)
+        self.raise_at, self.exc = raise_at, exc
+
+    def telemetry(self):
+        if self.raise_at is not None and self.clock.now() >= self.raise_at:
+            raise self.exc
+        return self.report()
+
+
+def make_run(params=Params(), **rover_kw):
+    clock = ManualClock()
+    rover = ScriptedRover(clock, **rover_kw)
+    obstacles = ScriptedObstacles(clock, params)
+    clock.on_advance(lambda t0, t1: obstacles.clear())
+    mission = Mission(file=Path("test.yaml"), name="test", tree=resolve_tree("aroa"),
+                      waypoints=(Waypoint(0.0, 2.0),), start=Pose(0, 0, 0), rover={"driver": "mock"},
+                      camera={"driver": "mock"}, world=None, params=params)
+    return Run(mission, Rig(clock, rover, obstacles)), rover
+
+
+def test_exception_in_a_behaviour_ends_in_stop():
+    run, rover = make_run(raise_at=1.0)
+    result = run.execute()
+    assert result.error and not result.arrived and result.exit_code == 1
+    assert result.reason == "error: RuntimeError: encoder read failed"
+    assert rover.last[0] == Command.STOP and Command.FORWARD in rover.commands
+    assert result.last_command == "STOP"
+
+
+def test_ctrl_c_ends_in_stop():
+    run, rover = make_run(raise_at=1.0, exc=KeyboardInterrupt())
+    result = run.execute()
+    assert result.interrupted and result.exit_code == 130
+    assert rover.last[0] == Command.STOP
+
+
+def test_time_limit_is_a_safe_failure_that_ends_in_stop():
+    # The mock never moves, so the pose freezes: give the freeze check more time than the limit.
+    run, rover = make_run(Params(time_limit=1.0, pose_freeze_timeout=5.0))
+    result = run.execute()
+    assert not result.arrived and result.exit_code == 1
+    assert result.reason == "time limit: not arrived after 1 s"
+    assert rover.last[0] == Command.STOP and result.sim_time_s == pytest.approx(1.0, abs=0.05)
+
+
+def test_ctrl_c_on_the_command_line_sends_stop_and_exits_130(tmp_path):
+    """A real `aroa run` in real time, interrupted with SIGINT while the rover drives."""
+    out = tmp_path / "r.json"
+    proc = subprocess.Popen([sys.executable, "-m", "aroa_bt.cli", "run", str(ROOT / "missions/nothing_in_front.yaml"),
+                             "--view", "log", "--result", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    time.sleep(3.0)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=30)
+    assert proc.returncode == 130, stderr.decode()
+    result = json.loads(out.read_text())
+    assert result["interrupted"] and result["last_command"] == "STOP"
+    assert result["commands"].get("FORWARD", 0) >= 1
