@@ -91,7 +91,12 @@ def fit_mount(frames: Sequence[np.ndarray], camera: CameraModel,
     result = MountResult(height=plane.offset, pitch=pitch, roll=roll, rms=rms, n_inliers=n_in,
                          inlier_fraction=frac, n_frames=len(frames), plane=plane)
     # The values must be ones a mission accepts: checked by the parameter schema itself.
-    Params.from_mapping(mount_params(result), file=where, key_prefix="measured")
+    try:
+        Params.from_mapping(mount_params(result), file=where, key_prefix="params")
+    except InputError as e:
+        raise InputError(where, e.key, f"the measured mount (height {result.height:.3f} m, pitch "
+                         f"{pitch:.1f} deg, roll {roll:.1f} deg) is outside what a mission accepts: "
+                         f"{e.detail}") from None
     return result
 
 
