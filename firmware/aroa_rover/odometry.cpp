@@ -1,0 +1,57 @@
+#include "odometry.h"
+#include <math.h>
+#include "config.h"
+
+bool EncoderTrack::step(bool read_ok, uint32_t value, int32_t& delta) {
+  if (!read_ok) {
+    valid = false;
+    if (bad < 255) bad++;
+    return false;
+  }
+  if (!have) {  // first reading: a reference, no distance yet
+    prev = value;
+    have = true;
+    valid = true;
+    bad = 0;
+    delta = 0;
+    return true;
+  }
+  int32_t d = (int32_t)(value - prev);  // wraps correctly across 2^32
+  if (d > ENCODER_GLITCH_COUNTS || d < -ENCODER_GLITCH_COUNTS) {
+    valid = false;
+    if (bad < 255) bad++;
+    // A sensible reading that keeps disagreeing is a new reference (e.g. the RoboClaw restarted
+    // and reset its counters); the distance meanwhile came from the other encoder.
+    if (bad >= ENCODER_REBASE_READS) {
+      prev = value;
+      bad = 0;
+    }
+    return false;
+  }
+  prev = value;
+  valid = true;
+  bad = 0;
+  delta = d;
+  return true;
+}
+
+void Odometry::reset() {
+  x = y = 0.0f;
+  e1 = EncoderTrack{0, false, false, 0};
+  e2 = EncoderTrack{0, false, false, 0};
+}
+
+void Odometry::update(bool ok1, uint32_t enc1, bool ok2, uint32_t enc2, float heading_rad, bool turning) {
+  int32_t d1 = 0, d2 = 0;
+  bool v1 = e1.step(ok1, enc1, d1);
+  bool v2 = e2.step(ok2, enc2, d2);
+  float counts;
+  if (v1 && v2) counts = 0.5f * ((float)d1 + (float)d2);
+  else if (turning) return;  // one side of a spin is not a translation
+  else if (v1) counts = (float)d1;
+  else if (v2) counts = (float)d2;
+  else return;  // both invalid: the pose stays the last good one, reported invalid
+  float d = counts / COUNTS_PER_METRE;
+  x += d * sinf(heading_rad);
+  y += d * cosf(heading_rad);
+}

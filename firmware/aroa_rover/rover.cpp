@@ -1,0 +1,327 @@
+#include "rover.h"
+#include <math.h>
+#include "bytes.h"
+
+static const float kDegToRad = 0.0174532925f;
+
+float wrap_deg(float a) {
+  a = fmodf(a, 360.0f);
+  if (a <= -180.0f) a += 360.0f;
+  else if (a > 180.0f) a -= 360.0f;
+  return a;
+}
+
+Rover::Rover(Hardware& hw) : hw_(hw), claw_(hw) {}
+
+void Rover::begin(uint16_t boot_id, uint8_t reset_cause) {
+  uint32_t now = hw_.now_ms();
+  boot_id_ = boot_id;
+  reset_cause_ = reset_cause;
+  mode_ = STOPPED;
+  turn_cmd_ = CMD_TURN_RIGHT;
+  target_deg_ = heading_deg_ = turn_start_deg_ = 0.0f;
+  m1_ = m2_ = sent_m1_ = sent_m2_ = 0;
+  speeds_sent_ = false;
+  pid_pending_ = true;
+  pid_step_ = 0;
+  claw_was_faulty_ = false;
+  enc_phase_ = 0;
+  enc1_ok_ = false;
+  enc1_ = 0;
+  no_host_ = true;
+  host_silent_ = watchdog_stop_ = false;
+  tx_seq_ = last_cmd_ = rx_seq_ = 0;
+  have_rx_seq_ = false;
+  rx_bad_ = rx_gaps_ = ir_next_ = 0;
+  boot_ms_ = last_host_ms_ = last_speed_ms_ = last_enc_ms_ = now;
+  last_gyro_ms_ = last_ir_ms_ = now;
+  next_telemetry_ms_ = now;
+  hello_ack_pending_ = false;
+  acks_ = 0;
+  odo_.reset();
+  cal_.reset();
+  gyro_ok_ = hw_.gyro_init();  // bounded by the I2C timeout; a missing gyro is a fault, not a hang
+  last_gyro_try_ms_ = now;
+}
+
+uint8_t Rover::state_code() const {
+  switch (mode_) {
+    case FORWARD: return CMD_FORWARD;
+    case CALIBRATING:
+    case TURNING: return turn_cmd_;
+    case USER_STOPPED: return CMD_STOPPED_BY_USER;
+    default: return CMD_STOP;
+  }
+}
+
+uint16_t Rover::flags() const {
+  uint16_t f = 0;
+  if (!gyro_ok_) f |= F_GYRO_MISSING;
+  if (claw_.faulty()) f |= F_ROBOCLAW_NO_ACK;
+  if (watchdog_stop_) f |= F_WATCHDOG_STOP;
+  if (!odo_.e1.valid) f |= F_ENCODER1_INVALID;
+  if (!odo_.e2.valid) f |= F_ENCODER2_INVALID;
+  if (!odo_.pose_valid()) f |= F_POSE_INVALID;
+  if (ir_.fault()) f |= F_IR_FAULT;
+  if (ir_.front_obstacle()) f |= F_FRONT_OBSTACLE;
+  if (ir_.cliff()) f |= F_CLIFF;
+  if (no_host_) f |= F_NO_HOST;
+  if (host_silent_) f |= F_HOST_SILENT;
+  if (mode_ == CALIBRATING) f |= F_CALIBRATING;
+  return f;
+}
+
+void Rover::stop(Mode m) {
+  mode_ = m;
+  set_speeds(0, 0);
+}
+
+void Rover::poll() {
+  uint32_t now = hw_.now_ms();
+  Frame f;
+  for (uint8_t i = 0; i < 64; i++) {  // bounded: the loop must come round to the motors
+    int16_t b = hw_.host_read();
+    if (b < 0) break;
+    FrameReader::Result r = reader_.feed((uint8_t)b, f);
+    if (r == FrameReader::FRAME) on_frame(f, now);
+    else if (r == FrameReader::REJECTED) rx_bad_++;
+  }
+  service_watchdog(now);
+  service_ir(now);
+  service_gyro(now);
+  service_roboclaw(now);
+  service_output(now);
+}
+
+// --- host link -------------------------------------------------------------------------------
+
+void Rover::on_frame(const Frame& f, uint32_t now) {
+  static const uint8_t body_len[] = {0, 1, 7, 0};  // by host type 0x01..0x03
+  if (f.type < MSG_HELLO || f.type > MSG_HEARTBEAT || f.body_len != body_len[f.type]) {
+    rx_bad_++;
+    return;
+  }
+  if (f.type == MSG_HELLO) have_rx_seq_ = false;  // a new host session counts afresh
+  if (have_rx_seq_) {
+    uint16_t gap = (uint16_t)(f.seq - rx_seq_ - 1);
+    if (gap != 0 && gap < 1000) rx_gaps_ += (uint8_t)gap;
+  }
+  rx_seq_ = f.seq;
+  have_rx_seq_ = true;
+  last_host_ms_ = now;
+  host_silent_ = false;
+
+  if (f.type == MSG_HELLO) {
+    if (f.body[0] == AROA_PROTOCOL_VERSION) {
+      no_host_ = false;
+      last_cmd_ = 0;
+      if (mode_ != STOPPED) stop(STOPPED);  // a new session starts from rest
+    }
+    hello_ack_pending_ = true;
+  } else if (f.type == MSG_COMMAND) {
+    uint16_t id = get_u16(f.body);
+    uint8_t result = no_host_ ? (uint8_t)ACK_NO_HANDSHAKE : take_command(f.body[2], get_f32(f.body + 3), now);
+    if (result == ACK_TAKEN) {
+      last_cmd_ = id;
+      watchdog_stop_ = false;
+    }
+    queue_ack(id, result);
+  }
+}
+
+uint8_t Rover::take_command(uint8_t command, float parameter, uint32_t now) {
+  if (!(parameter == parameter) || parameter > 1e6f || parameter < -1e6f) return ACK_BAD_PARAMETER;
+  switch (command) {
+    case CMD_STOP: stop(STOPPED); return ACK_TAKEN;
+    case CMD_STOPPED_BY_USER: stop(USER_STOPPED); return ACK_TAKEN;
+    case CMD_FORWARD:
+      if (ir_.front_obstacle() || ir_.cliff()) return ACK_REFUSED_FAULT;
+      mode_ = FORWARD;
+      set_speeds(FORWARD_SPEED, FORWARD_SPEED);
+      return ACK_TAKEN;
+    case CMD_TURN_RIGHT:
+    case CMD_TURN_LEFT:
+      if (!gyro_ok_) return ACK_REFUSED_FAULT;
+      target_deg_ = wrap_deg(parameter);
+      turn_cmd_ = command;
+      if (mode_ == CALIBRATING || mode_ == TURNING) return ACK_TAKEN;  // a resend: keep going
+      if (fabsf(wrap_deg(target_deg_ - heading_deg_)) <= HEADING_TOLERANCE_DEG) {
+        stop(STOPPED);  // already there: the turn is done
+        return ACK_TAKEN;
+      }
+      stop(CALIBRATING);  // the bias is measured with the rover still
+      cal_.reset();
+      last_gyro_ms_ = now;
+      return ACK_TAKEN;
+    default: return ACK_UNKNOWN_COMMAND;
+  }
+}
+
+void Rover::queue_ack(uint16_t id, uint8_t result) {
+  if (acks_ == ACK_QUEUE) {  // the host sent faster than the line drains: drop the oldest
+    for (uint8_t i = 1; i < ACK_QUEUE; i++) {
+      ack_id_[i - 1] = ack_id_[i];
+      ack_result_[i - 1] = ack_result_[i];
+    }
+    acks_--;
+  }
+  ack_id_[acks_] = id;
+  ack_result_[acks_] = result;
+  acks_++;
+}
+
+void Rover::service_watchdog(uint32_t now) {
+  if ((uint32_t)(now - last_host_ms_) <= WATCHDOG_MS) return;
+  host_silent_ = true;
+  if (mode_ == FORWARD || mode_ == CALIBRATING || mode_ == TURNING) {
+    stop(STOPPED);
+    watchdog_stop_ = true;
+  }
+}
+
+// --- sensors -----------------------------------------------------------------------------------
+
+void Rover::service_ir(uint32_t now) {
+  if ((uint32_t)(now - last_ir_ms_) < IR_PERIOD_MS) return;
+  last_ir_ms_ = now;
+  ir_.sample(ir_next_, hw_.ir_adc(ir_next_));
+  ir_next_ = (uint8_t)((ir_next_ + 1) % IR_COUNT);
+  if (mode_ == FORWARD && (ir_.front_obstacle() || ir_.cliff())) stop(STOPPED);
+}
+
+void Rover::service_gyro(uint32_t now) {
+  if (mode_ != CALIBRATING && mode_ != TURNING) {
+    if (!gyro_ok_ && (uint32_t)(now - last_gyro_try_ms_) >= GYRO_RETRY_MS) {
+      last_gyro_try_ms_ = now;
+      gyro_ok_ = hw_.gyro_init();
+    }
+    return;
+  }
+  uint32_t period = mode_ == CALIBRATING ? GYRO_CAL_PERIOD_MS : GYRO_PERIOD_MS;
+  uint32_t dt_ms = now - last_gyro_ms_;
+  if (dt_ms < period) return;
+  last_gyro_ms_ = now;
+  int16_t z;
+  if (!hw_.gyro_read_z(z)) {
+    gyro_ok_ = false;
+    last_gyro_try_ms_ = now;
+    stop(STOPPED);  // no heading, no turn
+    return;
+  }
+  if (mode_ == CALIBRATING) {
+    cal_.add((float)z);
+    if (cal_.n >= GYRO_CAL_SAMPLES) {
+      gyro_.start(cal_.mean, cal_.variance());
+      turn_start_deg_ = heading_deg_;
+      mode_ = TURNING;
+    }
+    return;
+  }
+  heading_deg_ = wrap_deg(turn_start_deg_ + gyro_.update(z, (float)dt_ms * 0.001f));
+  float err = wrap_deg(target_deg_ - heading_deg_);
+  if (err > HEADING_TOLERANCE_DEG) set_speeds(-TURN_SPEED, TURN_SPEED);        // right: clockwise
+  else if (err < -HEADING_TOLERANCE_DEG) set_speeds(TURN_SPEED, -TURN_SPEED);  // left
+  else stop(STOPPED);
+}
+
+// --- motor controller ----------------------------------------------------------------------------
+
+void Rover::service_roboclaw(uint32_t now) {
+  RoboClawLink::Status s = claw_.poll();
+  if (s == RoboClawLink::BUSY) return;
+  if (s == RoboClawLink::DONE || s == RoboClawLink::FAILED) {
+    bool ok = s == RoboClawLink::DONE;
+    uint8_t c = claw_.command();
+    if (c == RC_SPEED_M1M2 && !ok) speeds_sent_ = false;  // try again at once
+    if (c == RC_SET_VELOCITY_PID_M1 && ok) pid_step_ = 1;
+    if (c == RC_SET_VELOCITY_PID_M2 && ok) {
+      pid_pending_ = false;
+      pid_step_ = 0;
+    }
+    if (c == RC_READ_ENC_M1) {
+      enc1_ok_ = ok;
+      enc1_ = claw_.encoder();
+      enc_phase_ = 1;
+    } else if (c == RC_READ_ENC_M2) {
+      bool turning = mode_ == TURNING;
+      odo_.update(enc1_ok_, enc1_, ok, claw_.encoder(), heading_deg_ * kDegToRad, turning);
+      enc_phase_ = 0;
+    }
+    if (claw_.faulty()) claw_was_faulty_ = true;
+    else if (claw_was_faulty_ && ok) {
+      claw_was_faulty_ = false;
+      pid_pending_ = true;  // it may have restarted: configure it again
+      pid_step_ = 0;
+    }
+  }
+  uint8_t pkt[RC_MAX_PACKET];
+  if (!speeds_sent_ || m1_ != sent_m1_ || m2_ != sent_m2_ || (uint32_t)(now - last_speed_ms_) >= SPEED_REFRESH_MS) {
+    sent_m1_ = m1_;
+    sent_m2_ = m2_;
+    speeds_sent_ = true;
+    last_speed_ms_ = now;
+    claw_.start_write(pkt, rc_speed_m1m2(ROBOCLAW_ADDRESS, m1_, m2_, pkt));
+  } else if (enc_phase_ == 1) {
+    claw_.start_read_encoder(RC_READ_ENC_M2);
+  } else if (pid_pending_ && !claw_.faulty()) {
+    // M1 then M2; the flag clears when M2 is acknowledged.
+    uint8_t cmd = pid_step_ ? RC_SET_VELOCITY_PID_M2 : RC_SET_VELOCITY_PID_M1;
+    claw_.start_write(pkt, rc_velocity_pid(ROBOCLAW_ADDRESS, cmd, PID_KD, PID_KP, PID_KI, PID_QPPS, pkt));
+  } else if ((uint32_t)(now - last_enc_ms_) >= ENCODER_PERIOD_MS) {
+    last_enc_ms_ = now;
+    claw_.start_read_encoder(RC_READ_ENC_M1);
+  }
+}
+
+// --- output ----------------------------------------------------------------------------------------
+
+void Rover::send(uint8_t type, const uint8_t* body, uint8_t n) {
+  uint8_t wire[LINK_MAX_WIRE];
+  uint8_t len = frame_build(type, tx_seq_++, body, n, wire);
+  hw_.host_write(wire, len);
+}
+
+void Rover::telemetry_body(uint8_t* b) const {
+  put_u16(b + 0, boot_id_);
+  put_u32(b + 2, hw_.now_ms() - boot_ms_);
+  put_f32(b + 6, odo_.x);
+  put_f32(b + 10, odo_.y);
+  put_f32(b + 14, heading_deg_ * kDegToRad);
+  b[18] = state_code();
+  put_u16(b + 19, last_cmd_);
+  put_u16(b + 21, (uint16_t)(int16_t)m1_);
+  put_u16(b + 23, (uint16_t)(int16_t)m2_);
+  for (uint8_t i = 0; i < IR_COUNT; i++) put_u16(b + 25 + 2 * i, ir_.mm(i));
+  put_u16(b + 33, flags());
+  b[35] = rx_bad_;
+  b[36] = rx_gaps_;
+}
+
+void Rover::service_output(uint32_t now) {
+  uint8_t body[TELEMETRY_BODY];
+  if (hello_ack_pending_ && hw_.host_room() >= 2 + 5 + HELLO_ACK_BODY + 1) {
+    body[0] = AROA_PROTOCOL_VERSION;
+    put_u16(body + 1, boot_id_);
+    body[3] = reset_cause_;
+    body[4] = TELEMETRY_PERIOD_MS;
+    put_u16(body + 5, WATCHDOG_MS);
+    send(MSG_HELLO_ACK, body, HELLO_ACK_BODY);
+    hello_ack_pending_ = false;
+  }
+  while (acks_ && hw_.host_room() >= 2 + 5 + 3 + 1) {
+    put_u16(body, ack_id_[0]);
+    body[2] = ack_result_[0];
+    send(MSG_ACK, body, 3);
+    for (uint8_t i = 1; i < acks_; i++) {
+      ack_id_[i - 1] = ack_id_[i];
+      ack_result_[i - 1] = ack_result_[i];
+    }
+    acks_--;
+  }
+  if ((int32_t)(now - next_telemetry_ms_) < 0) return;
+  if (hello_ack_pending_ || acks_ || hw_.host_room() < 2 + 5 + TELEMETRY_BODY + 2) return;  // next pass
+  next_telemetry_ms_ += TELEMETRY_PERIOD_MS;
+  if ((int32_t)(now - next_telemetry_ms_) > TELEMETRY_PERIOD_MS) next_telemetry_ms_ = now + TELEMETRY_PERIOD_MS;
+  telemetry_body(body);
+  send(MSG_TELEMETRY, body, TELEMETRY_BODY);
+}
