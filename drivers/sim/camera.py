@@ -67,16 +67,18 @@ class SimCamera:
         self.false_positives: list[int] = []  # seq of the frames given a false positive
 
     def capture(self, stamp: float, pose: Pose,
-                obstacles: Sequence[tuple[Obstacle, tuple[float, float]]]) -> None:
-        """A frame is taken now (called by the simulation at each frame time)."""
+                obstacles: Sequence[tuple[Obstacle, tuple[float, float]]], nominal: float | None = None) -> None:
+        """A frame is taken now (called by the simulation at each frame time). Fault windows are
+        judged at the frame's ``nominal`` time on the 30 fps grid (default ``stamp``)."""
         if self._closed:
             return
+        when = stamp if nominal is None else nominal
         self._seq += 1
         drop = self.faults.camera_drop
-        if drop is not None and drop.active(stamp) and self._fault_rng.random() < drop.rate:
+        if drop is not None and drop.active(when) and self._fault_rng.random() < drop.rate:
             self._dropped += 1
             return
-        blind = self.faults.camera_blind is not None and self.faults.camera_blind.active(stamp)
+        blind = self.faults.camera_blind is not None and self.faults.camera_blind.active(when)
         k = int(self._rng.integers(self.renderer.bank_size))
         speckle = None
         if self._rng.random() < self.false_positive_rate:

@@ -126,7 +126,6 @@ class SimRover:
         self._gyro_gain = (1.0 + rng.normal(0.0, GYRO_GAIN_SIGMA)) / GYRO_SCALE
         # Encoders (counts) and the firmware's view of them.
         self._enc = [0.0, 0.0]
-        self._enc_prev = [0.0, 0.0]
         # The firmware's state and estimate.
         self.state = Command.STOP
         self._turn: _Turn | None = None
@@ -135,6 +134,7 @@ class SimRover:
         self._enc_faults: frozenset[str] = frozenset()
         self._frozen: Pose | None = None
         self.turns_done = 0
+        self._reset_encoders()
         # Link.
         self._seq = 0
         self._taken_seq = 0
@@ -229,7 +229,7 @@ class SimRover:
                 self._turn_step(te)
             if t_tel <= te + _EPS:
                 self._k_tel += 1
-                self._telemetry_tick(min(te, t))
+                self._telemetry_tick(min(te, t), te)
         self._move_to(t)
 
     # ------------------------------------------------------------------ firmware
@@ -247,6 +247,7 @@ class SimRover:
                 self.state = Command.FORWARD
         else:  # a turn
             self._read_encoders()  # what was driven so far counts before the encoders are reset
+            self._reset_encoders()
             self._set_sides(0.0, 0.0)
             self.state = command
             self._turn = _Turn(target=wrap_deg(parameter - self.est_heading), heading_turn=self.est_heading,
@@ -312,14 +313,24 @@ class SimRover:
         if not tr.calibrating and not tr.first:
             self.est_heading = wrap_deg(tr.heading_turn + tr.acc)
         self._turn = None
-        self._enc_prev = list(self._enc)  # the firmware resets the encoders after each action
+        self._reset_encoders()
         self.turns_done += 1
         if self.faults.pose_freeze_after_turn == self.turns_done and self._frozen is None:
             self._frozen = self.estimated_pose
 
+    def _reset_encoders(self) -> None:
+        """The firmware resets the encoders after an action; the pose so far becomes the base."""
+        self._enc_prev = [0.0, 0.0]
+        self._enc_base = list(self._enc)
+        self._base_x, self._base_y = self.est_x, self.est_y
+
     def _read_encoders(self) -> None:
-        """One read of both encoders through the glitch filter; integrates the estimate."""
-        reads = list(self._enc)
+        """One read of both encoders through the glitch filter.
+
+        As the firmware: the distance is the counts since the last reset (both averaged, or the
+        one valid encoder alone) along the heading estimate, added to the pose at that reset.
+        """
+        reads = [self._enc[i] - self._enc_base[i] for i in (0, 1)]
         glitch = self.faults.encoder_glitch
         if glitch is not None and glitch.active(self._t):
             hits = self._fault_rng.random(2) < glitch.rate
@@ -327,33 +338,32 @@ class SimRover:
                 if hits[i]:
                     reads[i] += GLITCH_JUMP
                     self.counters["glitches"] += 1
-        deltas = [reads[i] - self._enc_prev[i] for i in (0, 1)]
-        valid = [abs(d) <= GLITCH_THRESHOLD for d in deltas]
+        valid = [abs(reads[i] - self._enc_prev[i]) <= GLITCH_THRESHOLD for i in (0, 1)]
         self._enc_faults = frozenset(f"encoder{i + 1}_invalid" for i in (0, 1) if not valid[i])
         if not any(valid):
             self._pose_valid = False
             self.counters["pose_invalid"] += 1
             return
-        used = [deltas[i] for i in (0, 1) if valid[i]]
+        used = [reads[i] for i in (0, 1) if valid[i]]
         for i in (0, 1):
             if valid[i]:
                 self._enc_prev[i] = reads[i]
-        if not all(valid):
-            # The other encoder's counts are taken up at its next good read.
-            pass
         d = sum(used) / len(used) / COUNTS_PER_M
         h = math.radians(self.est_heading)
-        self.est_x += d * math.sin(h)
-        self.est_y += d * math.cos(h)
+        self.est_x = self._base_x + d * math.sin(h)
+        self.est_y = self._base_y + d * math.cos(h)
         self._pose_valid = True
 
-    def _telemetry_tick(self, stamp: float) -> None:
+    def _telemetry_tick(self, stamp: float, nominal: float | None = None) -> None:
+        """A report at ``stamp``; fault windows are judged at the report's ``nominal`` time (its
+        slot on the 20 Hz grid), which rounding of the clock does not move."""
+        when = stamp if nominal is None else nominal
         if self._turn is None:
             self._read_encoders()
         self._tel_seq += 1
-        blocked = self.faults.telemetry_dropout is not None and self.faults.telemetry_dropout.active(stamp)
+        blocked = self.faults.telemetry_dropout is not None and self.faults.telemetry_dropout.active(when)
         link = self.faults.link_fault
-        blocked = blocked or (link is not None and link.window.active(stamp))
+        blocked = blocked or (link is not None and link.window.active(when))
         if blocked:
             self.counters["telemetry_lost"] += 1
             return

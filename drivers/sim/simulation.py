@@ -104,8 +104,8 @@ class Simulation:
             te = min(t_frame, t_contact, t_path)
             if te > t1 + _EPS:
                 break
-            self.rover.advance(te)
-            stamp = min(te, t1)
+            stamp = min(te, t1)  # an event due within rounding of t1 happens at t1, not after it
+            self.rover.advance(stamp)
             if t_contact <= te + _EPS:
                 self._k_contact += 1
                 self._check_contacts(stamp)
@@ -114,7 +114,7 @@ class Simulation:
                 self._sample(stamp)
             if t_frame <= te + _EPS:
                 self._k_frame += 1
-                self.camera.capture(stamp, self.rover.true_pose, self._placed(stamp))
+                self.camera.capture(stamp, self.rover.true_pose, self._placed(stamp), nominal=t_frame)
         self.rover.advance(t1)
         self._t = t1
 
