@@ -91,7 +91,10 @@ class DepthRenderer:
         """True depths as the Kinect reports them: noise, dropouts, range limits."""
         with np.errstate(invalid="ignore"):
             out = depth + (NOISE_BASE + NOISE_QUAD * depth * depth) * noise
-            bad = drop | ~(out >= KINECT_MIN_RANGE) | ~(out <= KINECT_MAX_RANGE)
+            # A surface out of range gives no measurement, whatever its noise would be (the floor
+            # near the horizon is hundreds of metres away; its noise must not land it in range).
+            bad = (drop | ~(depth >= KINECT_MIN_RANGE) | ~(depth <= KINECT_MAX_RANGE)
+                   | ~(out >= KINECT_MIN_RANGE) | ~(out <= KINECT_MAX_RANGE))
         out = out.astype(np.float32, copy=False)
         out[bad] = np.nan
         return out
