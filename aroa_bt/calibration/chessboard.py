@@ -123,6 +123,7 @@ def detect_files(paths: Sequence[str | Path], board: Board,
     split evenly so that no camera can be chosen.
     """
     images: list[tuple[str, np.ndarray | None]] = [(str(p), read_image(p)) for p in paths]
+    missing = {str(p) for p in paths if not Path(p).is_file()}
     sizes = Counter((img.shape[1], img.shape[0]) for _, img in images if img is not None)
     if not sizes:
         raise InputError(None, "IMAGES", f"none of the {len(images)} images could be read as an image: "
@@ -138,7 +139,7 @@ def detect_files(paths: Sequence[str | Path], board: Board,
     rejected: list[tuple[str, str]] = []
     for path, img in images:
         if img is None:
-            rejected.append((path, "unreadable"))
+            rejected.append((path, "not found" if path in missing else "unreadable"))
             continue
         wh = (img.shape[1], img.shape[0])
         if wh != size:

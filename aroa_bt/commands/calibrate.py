@@ -2,6 +2,15 @@
 
 Each subcommand checks all its input first and writes its files only when the calibration
 succeeded: a bad picture set, a wall that is not flat or mismatched counts write nothing.
+
+  aroa calibrate intrinsics ir/*.png --board 5x7 --square 0.03 --out calib_ir.yaml --format iai --plot cov.png
+  aroa calibrate stereo --left-camera calib_color.yaml --right-camera calib_ir.yaml \
+      --pairs c1.png i1.png c2.png i2.png ... --board 5x7 --square 0.03 --out calib_pose.yaml --format iai
+  aroa calibrate depth wall_1m.png wall_2m.png --distances 1.0 2.0 --camera calib_ir.yaml --out depth.yaml
+  aroa calibrate mount floor*.png --camera calib_ir.yaml --out mount.yaml
+
+The depth correction is ``aroa_bt.perception.depth_correction``'s model; the mount is written as a
+``params:`` block (camera_height, camera_pitch, camera_roll) for a mission.
 """
 
 from __future__ import annotations
@@ -14,7 +23,8 @@ from aroa_bt.errors import InputError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("calibrate", help="calibrate the camera: intrinsics, stereo, depth bias, mount")
+    p = sub.add_parser("calibrate", help="calibrate the camera: intrinsics, stereo, depth bias, mount",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     cal = p.add_subparsers(dest="calibration", required=True, metavar="WHAT")
 
     q = cal.add_parser("intrinsics", help="camera matrix and distortion from chessboard pictures")
