@@ -54,13 +54,20 @@ def frames(mount: Mount) -> list[np.ndarray]:
 
 
 def median_ms(fn, items, reps: int) -> float:
-    times = []
+    return interleaved({"": fn}, items, reps)[""]
+
+
+def interleaved(fns: dict, items, reps: int) -> dict[str, float]:
+    """Median ms of each function, called in turn on the same frame, so that a busy machine
+    slows them all alike and the ratios stay fair."""
+    times: dict[str, list[float]] = {k: [] for k in fns}
     for _ in range(reps):
         for it in items:
-            t0 = time.perf_counter()
-            fn(it)
-            times.append(time.perf_counter() - t0)
-    return 1e3 * statistics.median(times)
+            for name, fn in fns.items():
+                t0 = time.perf_counter()
+                fn(it)
+                times[name].append(time.perf_counter() - t0)
+    return {k: 1e3 * statistics.median(v) for k, v in times.items()}
 
 
 def main() -> int:
@@ -83,14 +90,13 @@ def main() -> int:
     print(f"frames: {len(depth)} x {KINECT2_IR.width}x{KINECT2_IR.height}, envelope pixels {det.n_envelope}, "
           f"hits per frame {min(hits)}..{max(hits)}; {args.reps} reps each")
 
-    rows: list[tuple[str, float]] = []
-    floor = median_ms(lambda d: d.tobytes(), depth, args.reps)
-    rows.append(("floor: frame.tobytes()", floor))
-    rows.append(("floor: np.copy(frame)", median_ms(np.copy, depth, args.reps)))
-    scan = median_ms(det.scan, depth, args.reps)
-    rows.append(("Detector.scan", scan))
-    scan_c = median_ms(det_corr.scan, depth, args.reps)
-    rows.append(("Detector.scan + depth correction", scan_c))
+    fast = interleaved({"floor: frame.tobytes()": lambda d: d.tobytes(),
+                        "floor: np.copy(frame)": np.copy,
+                        "Detector.scan": det.scan,
+                        "Detector.scan + depth correction": det_corr.scan}, depth, args.reps)
+    rows: list[tuple[str, float]] = list(fast.items())
+    floor, scan = fast["floor: frame.tobytes()"], fast["Detector.scan"]
+    scan_c = fast["Detector.scan + depth correction"]
     rows.append(("Detector.scan_points (organized cloud)", median_ms(det.scan_points, clouds, max(5, args.reps // 10))))
     rows.append(("decode PointCloud2 -> HxWx3", median_ms(lambda m: decode_pointcloud2(**m), msgs,
                                                           max(5, args.reps // 10))))
@@ -109,6 +115,8 @@ def main() -> int:
     print(f"\nDetector.scan: {scan:.3f} ms (goal <= 1 ms), {port / scan:.0f}x faster than the thesis port "
           f"(goal >= 100x), {scan / floor:.1f}x the floor")
     print(f"depth correction costs {scan_c - scan:+.3f} ms ({100 * (scan_c / scan - 1):+.0f} %)")
+    per = [median_ms(det.scan, [d], max(20, args.reps // 4)) for d in depth]
+    print("Detector.scan per frame (ms): " + ", ".join(f"{ms:.3f} ({h} hits)" for ms, h in zip(per, hits)))
 
     # Same answer as the port on the thesis's own envelope (camera frame, level camera): the
     # port rounds to centimetres, so the nearest points agree to 5 mm plus float rounding.

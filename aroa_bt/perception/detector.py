@@ -120,8 +120,10 @@ class Detector:
         # Outside the envelope the bounds can never hold (lo=+inf, hi=-inf).
         self._lo = np.where(m, raw_lo[crop], np.inf).astype(f32)
         self._hi = np.where(m, raw_hi[crop], -np.inf).astype(f32)
-        # NaN outside the envelope: `z >= NaN` is false, so one comparison counts valid pixels.
+        # NaN outside the envelope: `z >= NaN` is false, so two comparisons count the valid
+        # pixels inside it. +inf is no measurement either (unknown is not free).
         self._valid_lo = np.where(m, MIN_VALID_DEPTH, np.nan).astype(f32)
+        self._valid_hi = np.where(m, np.finfo(f32).max, np.nan).astype(f32)
         # column = z * kx + bx, forward = z * ky + by (raw z, correction folded in).
         inv_cw = self.n_columns / (2.0 * hw)
         kx = ax * inv_cw
@@ -130,9 +132,6 @@ class Detector:
         self._bx = ((t[0] + hw) * inv_cw + corr * kx)[crop].astype(f32).ravel()
         self._ky = ay[crop].astype(f32).ravel()
         self._by = (t[1] + corr * ay)[crop].astype(f32).ravel()
-        self._crop_w = max(1, self._cols.stop - self._cols.start)
-        self._row_skip = w - self._crop_w
-        self._crop_origin = self._rows.start * w + self._cols.start
 
     @classmethod
     def from_params(cls, camera: CameraModel, params: Params,
@@ -156,24 +155,32 @@ class Detector:
         return out
 
     def scan(self, depth: np.ndarray, stamp: float = 0.0, seq: int = 0) -> ObstacleScan:
-        d = np.ascontiguousarray(depth, dtype=np.float32)
+        if not np.issubdtype(np.asarray(depth).dtype, np.floating):
+            raise TypeError(f"expected depth in metres as floats, got {np.asarray(depth).dtype} "
+                            "(raw sensor units? read frames with read_depth_file and a depth scale)")
+        d = np.asarray(depth, dtype=np.float32)
         self._check_shape(d.shape)
-        crop = d[self._rows, self._cols]
-        n_valid = np.count_nonzero(crop >= self._valid_lo)
+        # One contiguous copy of the envelope's rectangle: cheaper than gathering from the frame.
+        crop = np.ascontiguousarray(d[self._rows, self._cols])
+        valid = crop >= self._valid_lo
+        valid &= crop <= self._valid_hi
+        n_valid = np.count_nonzero(valid)
         hit = crop >= self._lo
         hit &= crop <= self._hi
         k = np.flatnonzero(hit)   # flat index in the rectangle, few
-        nearest = np.full(self.n_columns, np.inf, dtype=np.float32)
+        # One spare column: a point exactly on the right edge rounds to index n.
+        nearest = np.full(self.n_columns + 1, np.inf, dtype=np.float32)
         if k.size:
-            # Rectangle index -> frame index: skip the columns outside the rectangle per row.
-            row = k // self._crop_w
-            z = d.ravel().take(k + row * self._row_skip + self._crop_origin)
-            col = (z * self._kx.take(k) + self._bx.take(k)).astype(np.intp)
-            np.clip(col, 0, self.n_columns - 1, out=col)
-            fwd = z * self._ky.take(k) + self._by.take(k)
-            # Same dtypes on both sides: numpy's fast path of ufunc.at.
-            np.minimum.at(nearest, col, fwd)
-        return self._result(n_valid, nearest.astype(np.float64), stamp, seq)
+            z = crop.ravel().take(k)
+            col = z * self._kx.take(k)
+            col += self._bx.take(k)
+            fwd = z * self._ky.take(k)
+            fwd += self._by.take(k)
+            # Same dtypes on both sides: numpy's fast path of ufunc.at. The bounds keep the
+            # index in 0..n (truncation takes a rounding error of -1e-7 to 0).
+            np.minimum.at(nearest, col.astype(np.intp), fwd)
+            nearest[-2] = min(nearest[-2], nearest[-1])
+        return self._result(n_valid, nearest[:-1].astype(np.float64), stamp, seq)
 
     def _cloud_hits(self, xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
         """Lateral, forward, envelope hits (over the envelope's rectangle) and valid count."""
@@ -183,7 +190,7 @@ class Detector:
         self._check_shape(p.shape)
         crop = p[self._rows, self._cols, :3]
         x, y, z = crop[..., 0], crop[..., 1], crop[..., 2]
-        valid = np.isfinite(x) & np.isfinite(y) & (z >= self._valid_lo)
+        valid = np.isfinite(x) & np.isfinite(y) & (z >= self._valid_lo) & (z <= self._valid_hi)
         n_valid = int(np.count_nonzero(valid))
         if self.correction is not None:
             # The correction moves a point along its own ray by corr metres of depth.

@@ -204,3 +204,15 @@ def test_stamp_and_seq_are_kept():
     det = Detector.from_params(KINECT2_IR, PARAMS)
     s = det.scan(np.full((424, 512), 3.0, np.float32), stamp=12.5, seq=42)
     assert (s.stamp, s.seq) == (12.5, 42)
+
+
+def test_infinite_depth_is_no_measurement():
+    det = Detector.from_params(KINECT2_IR, PARAMS)
+    s = det.scan(np.full((424, 512), np.inf, np.float32))
+    assert s.valid_fraction == 0.0 and s.blind
+
+
+def test_raw_sensor_units_are_refused():
+    det = Detector.from_params(KINECT2_IR, PARAMS)
+    with pytest.raises(TypeError, match="metres"):
+        det.scan(np.full((424, 512), 1500, np.uint16))
