@@ -40,6 +40,7 @@ SCENES = [
     [Box(-1.5, 1.5, 3.0, 3.2, 1.5)],                        # a wall ahead
     [Box(0.05, 0.15, 0.7, 0.8, 0.50), Box(-0.3, -0.2, 1.2, 1.3, 0.2)],
     [Box(-0.6, 0.6, 0.6, 0.9, 0.30)],                       # a large box close: many hits
+    [Box(-3.0, 3.0, 0.55, 1.55, 2.0)],                      # a wall at arm's length: the most hits
 ]
 
 
@@ -95,7 +96,8 @@ def main() -> int:
                         "Detector.scan": det.scan,
                         "Detector.scan + depth correction": det_corr.scan}, depth, args.reps)
     rows: list[tuple[str, float]] = list(fast.items())
-    floor, scan = fast["floor: frame.tobytes()"], fast["Detector.scan"]
+    floor = min(fast["floor: frame.tobytes()"], fast["floor: np.copy(frame)"])
+    scan = fast["Detector.scan"]
     scan_c = fast["Detector.scan + depth correction"]
     rows.append(("Detector.scan_points (organized cloud)", median_ms(det.scan_points, clouds, max(5, args.reps // 10))))
     rows.append(("decode PointCloud2 -> HxWx3", median_ms(lambda m: decode_pointcloud2(**m), msgs,
@@ -109,7 +111,7 @@ def main() -> int:
     rows.append((f"thesis port (Python, per point; {k} frames once)", port))
 
     width = max(len(r[0]) for r in rows)
-    print(f"{'':{width}}  median ms   x floor")
+    print(f"{'':{width}}  median ms   x floor (the faster of the two floors)")
     for name, ms in rows:
         print(f"{name:{width}}  {ms:9.3f}  {ms / floor:8.1f}")
     print(f"\nDetector.scan: {scan:.3f} ms (goal <= 1 ms), {port / scan:.0f}x faster than the thesis port "
