@@ -2,7 +2,9 @@
 
 Both cameras photograph the same chessboard at once; with their intrinsics held fixed
 (CALIB_FIX_INTRINSIC) cv2.stereoCalibrate finds R and T with ``x_right = R x_left + T``
-(metres, camera frames as in ``aroa_bt.frames``).
+(metres, camera frames as in ``aroa_bt.frames``). kinect2_calibration calls it with the IR camera
+first and the colour camera second, so for kinect2_bridge's ``calib_pose.yaml`` give the IR camera
+as the left one.
 """
 
 from __future__ import annotations

@@ -4,8 +4,8 @@ Each subcommand checks all its input first and writes its files only when the ca
 succeeded: a bad picture set, a wall that is not flat or mismatched counts write nothing.
 
   aroa calibrate intrinsics ir/*.png --board 5x7 --square 0.03 --out calib_ir.yaml --format iai --plot cov.png
-  aroa calibrate stereo --left-camera calib_color.yaml --right-camera calib_ir.yaml \
-      --pairs c1.png i1.png c2.png i2.png ... --board 5x7 --square 0.03 --out calib_pose.yaml --format iai
+  aroa calibrate stereo --left-camera calib_ir.yaml --right-camera calib_color.yaml \\
+      --pairs i1.png c1.png i2.png c2.png ... --board 5x7 --square 0.03 --out calib_pose.yaml --format iai
   aroa calibrate depth wall_1m.png wall_2m.png --distances 1.0 2.0 --camera calib_ir.yaml --out depth.yaml
   aroa calibrate mount floor*.png --camera calib_ir.yaml --out mount.yaml
 

@@ -136,3 +136,12 @@ def test_object_points_follow_the_detector_order():
     pts = b.object_points()
     assert pts.shape == (12, 3)
     assert np.allclose(pts[1], [0.1, 0, 0]) and np.allclose(pts[4], [0, 0.1, 0])
+
+
+def test_16_bit_ir_pictures_are_stretched_for_the_detector(true_camera, synthetic_views):
+    """The Kinect's IR images are 16-bit and dark: the board is still found, at the same corners."""
+    paths, poses = synthetic_views
+    img8 = cv2.imread(str(paths[0]), cv2.IMREAD_GRAYSCALE)
+    img16 = (img8.astype(np.uint16) * 12 + 300).astype(np.uint16)
+    a, b = find_corners(img8, BOARD), find_corners(img16, BOARD)
+    assert b is not None and np.abs(a - b).max() < 0.05
