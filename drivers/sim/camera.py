@@ -51,13 +51,14 @@ class SimCamera:
 
     def __init__(self, mount: Mount, rng: np.random.Generator, fault_rng: np.random.Generator,
                  faults: Faults | None = None, model: CameraModel = KINECT2_IR,
-                 false_positive_rate: float = FALSE_POSITIVE_RATE) -> None:
+                 false_positive_rate: float = FALSE_POSITIVE_RATE, t0: float = 0.0) -> None:
         self.model = model
         self.renderer = DepthRenderer(mount, rng, model)
         self._rng = rng
         self._fault_rng = fault_rng
         self.faults = faults or Faults()
         self.false_positive_rate = false_positive_rate
+        self._t0 = t0  # fault windows count from the start of the run
         self._seq = 0
         self._dropped = 0
         self._pending: _Capture | None = None
@@ -72,7 +73,7 @@ class SimCamera:
         judged at the frame's ``nominal`` time on the 30 fps grid (default ``stamp``)."""
         if self._closed:
             return
-        when = stamp if nominal is None else nominal
+        when = (stamp if nominal is None else nominal) - self._t0
         self._seq += 1
         drop = self.faults.camera_drop
         if drop is not None and drop.active(when) and self._fault_rng.random() < drop.rate:

@@ -155,7 +155,7 @@ class SimRover:
         self.counters["commands"] += 1
         self.commands.append((self._t, command, float(parameter)))
         link = self.faults.link_fault
-        if link is not None and link.lose_commands and link.window.active(self._t):
+        if link is not None and link.lose_commands and link.window.active(self._run_time):
             self.counters["lost"] += 1
             return self._seq
         if self._closed and command not in (Command.STOP, Command.STOPPED_BY_USER):
@@ -176,7 +176,7 @@ class SimRover:
         if self._closed:
             return LinkHealth(False, "closed", counters)
         link = self.faults.link_fault
-        if link is not None and link.window.active(self._t):
+        if link is not None and link.window.active(self._run_time):
             return LinkHealth(False, "simulated link fault: no answer from the rover", counters)
         return LinkHealth(True, "", counters)
 
@@ -203,6 +203,11 @@ class SimRover:
     def reported_pose(self) -> Pose:
         """The pose the telemetry carries (frozen by ``pose_freeze_after_turn``)."""
         return self._frozen if self._frozen is not None else self.estimated_pose
+
+    @property
+    def _run_time(self) -> float:
+        """Seconds since the run began: fault windows are given in it."""
+        return self._t - self._t0
 
     @property
     def turning(self) -> bool:
@@ -332,7 +337,7 @@ class SimRover:
         """
         reads = [self._enc[i] - self._enc_base[i] for i in (0, 1)]
         glitch = self.faults.encoder_glitch
-        if glitch is not None and glitch.active(self._t):
+        if glitch is not None and glitch.active(self._run_time):
             hits = self._fault_rng.random(2) < glitch.rate
             for i in (0, 1):
                 if hits[i]:
@@ -357,7 +362,7 @@ class SimRover:
     def _telemetry_tick(self, stamp: float, nominal: float | None = None) -> None:
         """A report at ``stamp``; fault windows are judged at the report's ``nominal`` time (its
         slot on the 20 Hz grid), which rounding of the clock does not move."""
-        when = stamp if nominal is None else nominal
+        when = (stamp if nominal is None else nominal) - self._t0
         if self._turn is None:
             self._read_encoders()
         self._tel_seq += 1

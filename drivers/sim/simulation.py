@@ -49,7 +49,7 @@ class Simulation:
         rover_rng, rover_faults, cam_rng, cam_faults = (np.random.default_rng(s) for s in seeds)
         self._t0 = self._t = clock.now()
         self.rover = SimRover(start, self._t0, rover_rng, rover_faults, world.faults)
-        self.camera = SimCamera(Mount.from_params(self.params), cam_rng, cam_faults, world.faults)
+        self.camera = SimCamera(Mount.from_params(self.params), cam_rng, cam_faults, world.faults, t0=self._t0)
         self.true_path: list[tuple[float, float, float]] = []
         self.estimated_path: list[tuple[float, float, float]] = []
         self.collisions = 0
@@ -119,7 +119,8 @@ class Simulation:
         self._t = t1
 
     def _placed(self, t: float):
-        return tuple((ob, ob.position(t)) for ob in self.world.obstacles)
+        # Motion times in a world count from the start of the run.
+        return tuple((ob, ob.position(t - self._t0)) for ob in self.world.obstacles)
 
     def _sample(self, t: float) -> None:
         tp, ep = self.rover.true_pose, self.rover.reported_pose
@@ -139,7 +140,7 @@ class Simulation:
         footprint = None
         for i in self._solid:
             ob = self.world.obstacles[i]
-            ox, oy = ob.position(t)
+            ox, oy = ob.position(t - self._t0)
             if isinstance(ob, Box):
                 ob_reach = math.hypot(*ob.size) / 2.0
             elif isinstance(ob, Cylinder):

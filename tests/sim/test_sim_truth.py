@@ -182,3 +182,22 @@ def test_the_camera_follows_the_true_pose_not_the_estimate():
         near.append(float(np.nanmedian(d[150:200, 240:280])))
     assert near[0] > near[1] > near[2]
     assert near[0] - near[2] == pytest.approx(0.8, abs=0.05)
+
+
+def test_times_in_a_world_count_from_the_start_of_the_run():
+    world = World.from_mapping({
+        "obstacles": [{"type": "cylinder", "center": [-2.0, 1.0], "radius": 0.2, "height": 1.7,
+                       "motion": {"waypoints": [[2.0, 1.0]], "speed": 1.0, "start": 1.0}}],
+        "faults": {"camera_blind": {"start": 2.0, "duration": 1.0}, "link_fault": {"start": 0.5, "duration": 0.2}}})
+    clock = ManualClock(start=100.0)
+    sim = Simulation(world, clock, Params(), seed=0, start=Pose(0, 0, 0))
+    assert sim.rover.health().ok and not np.isnan(sim.camera.latest().depth).all()
+    clock.advance(0.6)
+    assert not sim.rover.health().ok
+    clock.advance(1.0)  # 1.6 s into the run: the person has walked 0.6 m
+    assert sim.camera.latest().stamp == pytest.approx(101.6, abs=1 / 30)
+    # The clearance so far is the person's distance now, at x = -1.4.
+    assert sim.min_clearance == pytest.approx(math.hypot(1.4 - HALF_W, 1.0 - HALF_L) - 0.2, abs=1e-6)
+    clock.advance(0.5)
+    assert sim.rover.health().ok and np.isnan(sim.camera.latest().depth).all()
+    assert sim.rover.telemetry().stamp == pytest.approx(102.1)
