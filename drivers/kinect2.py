@@ -24,6 +24,7 @@ import numpy as np
 
 from aroa_bt.clock import Clock
 from aroa_bt.drivers.camera import CameraHealth, DepthFrame
+from aroa_bt.errors import InputError
 from aroa_bt.perception.camera_model import CameraModel
 
 INSTALL_HINT = (
@@ -36,8 +37,14 @@ INSTALL_HINT = (
 WIDTH, HEIGHT = 512, 424
 
 
-class Kinect2Unavailable(RuntimeError):
-    """pylibfreenect2 (or libfreenect2 under it) cannot be loaded, or no device is connected."""
+class Kinect2Unavailable(InputError):
+    """pylibfreenect2 (or libfreenect2 under it) cannot be loaded, or no device is connected.
+
+    An input error: the mission asks for a camera this machine cannot open, and nothing moves.
+    """
+
+    def __init__(self, message: str) -> None:
+        super().__init__(None, "camera.driver: kinect2", message)
 
 
 def import_pylibfreenect2() -> Any:
@@ -122,6 +129,11 @@ class Kinect2Camera:
         self._device.setIrAndDepthFrameListener(self._listener)
         self._device.startStreams(rgb=False, depth=True)
         self._running = True
+
+    @property
+    def model(self) -> CameraModel:
+        """The camera model of the delivered frames (the same as ``camera``)."""
+        return self.camera
 
     # ------------------------------------------------------------------ background thread
     def _run(self) -> None:

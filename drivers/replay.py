@@ -117,6 +117,11 @@ class ReplayCamera:
         self._closed = False
         self._load(0)  # a wrong file or size is an input error before anything moves
 
+    @property
+    def model(self) -> CameraModel:
+        """The camera model of the frames (the same as ``camera``)."""
+        return self.camera
+
     # -------------------------------------------------------------------------- frames
     def _load(self, index: int) -> tuple[np.ndarray, bool]:
         if self._cache is not None and self._cache[0] == index:

@@ -150,7 +150,7 @@ def test_thread_delivers_frames_and_health_follows():
     clock = ManualClock(10.0)
     cam = Kinect2Camera(clock, lib=lib, camera_timeout=0.5)
     try:
-        assert cam.camera.fx == 365.0 and cam.camera.cx == 255.0
+        assert cam.model.fx == 365.0 and cam.model.cx == 255.0 and cam.model is cam.camera
         _wait(lambda: cam.latest() is not None)
         f = cam.latest()
         assert (f.seq, f.stamp) == (5, 10.0) and float(f.depth[100, 100]) == pytest.approx(2.0)
