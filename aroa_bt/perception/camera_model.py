@@ -44,7 +44,8 @@ KINECT2_IR = CameraModel(
 # * iai_kinect2's ``calib_ir.yaml`` (OpenCV FileStorage, ``%YAML:1.0``): ``cameraMatrix`` (3x3),
 #   ``distortionCoefficients`` (1x5, k1 k2 p1 p2 k3). OpenCV's pixel convention, as here. The
 #   file has no image size: a Kinect v2 IR image is 512 x 424 unless ``width``/``height`` keys
-#   say otherwise.
+#   say otherwise. OpenCV's calibration sample output (``camera_matrix``,
+#   ``distortion_coefficients``, ``image_width``, ``image_height``) is read too.
 # * the project's own plain YAML::
 #
 #       model: pinhole
@@ -154,32 +155,35 @@ def _load_iai(file: str) -> CameraModel:
     try:
         if not fs.isOpened():
             raise InputError(file, None, "not a readable OpenCV FileStorage YAML")
-        k = fs.getNode("cameraMatrix").mat()
+        # iai_kinect2 names (cameraMatrix...) or OpenCV's calibration sample (camera_matrix...).
+        opencv = fs.getNode("cameraMatrix").empty() and not fs.getNode("camera_matrix").empty()
+        k_key, d_key = ("camera_matrix", "distortion_coefficients") if opencv else ("cameraMatrix", "distortionCoefficients")
+        k = fs.getNode(k_key).mat()
         if k is None or np.asarray(k).shape != (3, 3):
-            raise InputError(file, "cameraMatrix", "expected a 3x3 !!opencv-matrix")
-        d_node = fs.getNode("distortionCoefficients")
+            raise InputError(file, k_key, "expected a 3x3 !!opencv-matrix")
+        d_node = fs.getNode(d_key)
         d = d_node.mat() if not d_node.empty() else None
         dist: tuple[float, ...] = ()
         if d is not None:
             flat = np.asarray(d, dtype=np.float64).ravel()
             if flat.size not in (0, 4, 5, 8, 12, 14) or not np.all(np.isfinite(flat)):
-                raise InputError(file, "distortionCoefficients",
+                raise InputError(file, d_key,
                                  f"expected 4, 5, 8, 12 or 14 finite coefficients, got {flat.size}")
             dist = tuple(float(v) for v in flat)
         w, h = KINECT2_IR_SIZE
-        for key in ("width", "height"):
+        for key in ("width", "height", "image_width", "image_height"):
             node = fs.getNode(key)
             if not node.empty():
                 value = node.real()
                 if value <= 0 or value != int(value):
                     raise InputError(file, key, f"expected a positive whole number of pixels, got {value}")
-                if key == "width":
+                if key.endswith("width"):
                     w = int(value)
                 else:
                     h = int(value)
         k = np.asarray(k, dtype=np.float64)
         if not np.all(np.isfinite(k)) or k[0, 0] <= 0 or k[1, 1] <= 0:
-            raise InputError(file, "cameraMatrix", "expected positive finite focal lengths fx, fy")
+            raise InputError(file, k_key, "expected positive finite focal lengths fx, fy")
         return CameraModel(w, h, float(k[0, 0]), float(k[1, 1]), float(k[0, 2]), float(k[1, 2]), dist)
     finally:
         fs.release()

@@ -195,3 +195,11 @@ def test_no_device():
     lib.Freenect2 = lambda: SimpleNamespace(enumerateDevices=lambda: 0)
     with pytest.raises(Kinect2Unavailable, match="no Kinect v2"):
         Kinect2Camera(ManualClock(), lib=lib)
+
+
+def test_unavailable_camera_is_an_input_error(monkeypatch):
+    from aroa_bt.errors import InputError
+
+    monkeypatch.setitem(sys.modules, "pylibfreenect2", None)
+    with pytest.raises(InputError, match="camera.driver"):
+        Kinect2Camera(ManualClock())
