@@ -51,30 +51,30 @@ all: $(BUILD)/$(SKETCH).hex size
 
 $(BUILD)/core/%.c.o: $(CORE_DIR)/%.c
 	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS) -c $< -o $@
+	@echo '  CC   $(notdir $<)'; $(CC) $(CFLAGS) -c $< -o $@
 $(BUILD)/core/%.cpp.o: $(CORE_DIR)/%.cpp
 	@mkdir -p $(dir $@)
-	$(CXX) $(CXXFLAGS) -c $< -o $@
+	@echo '  CXX  $(notdir $<)'; $(CXX) $(CXXFLAGS) -c $< -o $@
 $(BUILD)/core/%.S.o: $(CORE_DIR)/%.S
 	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS) -x assembler-with-cpp -c $< -o $@
+	@echo '  AS   $(notdir $<)'; $(CC) $(CFLAGS) -x assembler-with-cpp -c $< -o $@
 $(BUILD)/core.a: $(CORE_OBJ)
-	rm -f $@ && avr-gcc-ar rcs $@ $^
+	@echo '  AR   $(notdir $@)'; rm -f $@ && avr-gcc-ar rcs $@ $^
 
 # The .ino is C++ once Arduino.h is put in front of it, as the IDE does.
 $(BUILD)/sketch/$(SKETCH).ino.cpp: $(SKETCH)/$(SKETCH).ino
 	@mkdir -p $(dir $@)
-	{ echo '#include <Arduino.h>'; echo '#line 1 "$<"'; cat $<; } > $@
+	@{ echo '#include <Arduino.h>'; echo '#line 1 "$<"'; cat $<; } > $@
 $(BUILD)/sketch/$(SKETCH).ino.o: $(BUILD)/sketch/$(SKETCH).ino.cpp $(HEADERS)
-	$(CXX) $(CXXFLAGS) -c $< -o $@
+	@echo '  CXX  $(notdir $<)'; $(CXX) $(CXXFLAGS) -c $< -o $@
 $(BUILD)/sketch/%.o: $(SKETCH)/%.cpp $(HEADERS)
 	@mkdir -p $(dir $@)
-	$(CXX) $(CXXFLAGS) -c $< -o $@
+	@echo '  CXX  $(notdir $<)'; $(CXX) $(CXXFLAGS) -c $< -o $@
 
 $(ELF): $(SKETCH_OBJ) $(BUILD)/core.a
-	$(CC) $(LDFLAGS) $(SKETCH_OBJ) $(BUILD)/core.a -lm -o $@
+	@echo '  LD   $(notdir $@)'; $(CC) $(LDFLAGS) $(SKETCH_OBJ) $(BUILD)/core.a -lm -o $@
 $(BUILD)/$(SKETCH).hex: $(ELF)
-	$(OBJCOPY) -O ihex -R .eeprom $< $@
+	@$(OBJCOPY) -O ihex -R .eeprom $< $@
 
 # Flash = .text + .data; RAM = .data + .bss + .noinit (the stack comes on top of that).
 size: $(ELF)
@@ -89,15 +89,15 @@ HOST_CXX ?= g++
 HOST_BIN := $(BUILD)/host/test_logic
 $(HOST_BIN): $(LOGIC) $(HEADERS) test/test_logic.cpp
 	@mkdir -p $(dir $@)
-	$(HOST_CXX) -std=gnu++11 -O1 -g -Wall -Wextra -I$(SKETCH) test/test_logic.cpp $(LOGIC) -o $@ -lm
+	@echo '  HOST $(notdir $@)'; $(HOST_CXX) -std=gnu++11 -O1 -g -Wall -Wextra -I$(SKETCH) test/test_logic.cpp $(LOGIC) -o $@ -lm
 host-test: $(HOST_BIN)
-	./$(HOST_BIN)
+	@./$(HOST_BIN)
 
 # --- simavr harness ---------------------------------------------------------------------------
 SIM_BIN := $(BUILD)/simavr/aroa_sim
 $(SIM_BIN): simavr/aroa_sim.c
 	@mkdir -p $(dir $@)
-	cc -O2 -Wall -I/usr/include/simavr $< -o $@ -lsimavrparts -lsimavr -lelf -lpthread -lutil
+	@echo '  SIM  $(notdir $@)'; cc -O2 -Wall -I/usr/include/simavr $< -o $@ -lsimavrparts -lsimavr -lelf -lpthread -lutil
 simavr: $(SIM_BIN) $(ELF)
 
 clean:

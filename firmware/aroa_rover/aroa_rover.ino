@@ -88,7 +88,6 @@ void setup() {
   eeprom_update_word((uint16_t*)0, boot_id);
 
   Serial.begin(HOST_BAUD);
-  Serial.write((uint8_t)0);  // ends any partial frame in the host's receiver
   claw_serial.begin(ROBOCLAW_BAUD);
   Wire.begin();
   Wire.setClock(400000);

@@ -40,6 +40,8 @@ void Rover::begin(uint16_t boot_id, uint8_t reset_cause) {
   acks_ = 0;
   odo_.reset();
   cal_.reset();
+  uint8_t delimiter = 0;
+  hw_.host_write(&delimiter, 1);  // ends any partial frame in the host's receiver
   gyro_ok_ = hw_.gyro_init();  // bounded by the I2C timeout; a missing gyro is a fault, not a hang
   last_gyro_try_ms_ = now;
 }

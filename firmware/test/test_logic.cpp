@@ -1,0 +1,670 @@
+// Host tests of the rover firmware's logic (g++): codec and CRC, RoboClaw packets byte for
+// byte, odometry and its glitch filter, the gyro Kalman filter, turns, the watchdog, IR stops and
+// the link behaviour, through a fake hardware layer that plays the RoboClaw, gyro and rangers.
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include <deque>
+#include <string>
+#include <vector>
+
+#include "bytes.h"
+#include "crc16.h"
+#include "gyro_filter.h"
+#include "ir_rangers.h"
+#include "link_codec.h"
+#include "odometry.h"
+#include "roboclaw.h"
+#include "rover.h"
+
+static int passed = 0, failed = 0;
+#define CHECK(cond) check((cond), #cond, __FILE__, __LINE__)
+static void check(bool ok, const char* what, const char* file, int line) {
+  if (ok) {
+    passed++;
+  } else {
+    failed++;
+    printf("FAIL %s:%d: %s\n", file, line, what);
+  }
+}
+#define CHECK_NEAR(a, b, tol) CHECK(fabs((double)(a) - (double)(b)) <= (tol))
+
+typedef std::vector<uint8_t> Bytes;
+static Bytes hex(const char* s) {
+  Bytes out;
+  unsigned v;
+  int n;
+  while (sscanf(s, " %2x%n", &v, &n) == 1) {
+    out.push_back((uint8_t)v);
+    s += n;
+  }
+  return out;
+}
+static Bytes bytes(const uint8_t* p, size_t n) { return Bytes(p, p + n); }
+
+// --- a fake hardware layer ------------------------------------------------------------------
+
+struct FakeHardware : Hardware {
+  uint32_t t = 1000;
+  std::deque<uint8_t> host_in;
+  Bytes host_out;
+  uint8_t room = 64;
+  // RoboClaw
+  bool claw_present = true;
+  bool claw_corrupt_enc1 = false;
+  std::deque<uint8_t> claw_in;
+  std::vector<Bytes> claw_packets;
+  int32_t speed1 = 0, speed2 = 0;
+  double enc1 = 0, enc2 = 0;
+  uint32_t enc1_glitch = 0;
+  // Gyro: the rate follows the motors (clockwise when M1 backs and M2 drives).
+  bool gyro_present = true;
+  int16_t gyro_bias = 12;
+  double gyro_dps_at_turn_speed = 45.0;
+  uint16_t adc[4] = {70, 70, 420, 420};  // nothing within 80 cm ahead, floor at about 12 cm
+
+  uint32_t now_ms() override { return t; }
+  int16_t host_read() override {
+    if (host_in.empty()) return -1;
+    uint8_t b = host_in.front();
+    host_in.pop_front();
+    return b;
+  }
+  uint8_t host_room() override { return room; }
+  void host_write(const uint8_t* d, uint8_t n) override { host_out.insert(host_out.end(), d, d + n); }
+  void claw_write(const uint8_t* d, uint8_t n) override {
+    Bytes pkt(d, d + n);
+    claw_packets.push_back(pkt);
+    if (!claw_present) return;
+    uint8_t cmd = pkt[1];
+    if (cmd == RC_READ_ENC_M1 || cmd == RC_READ_ENC_M2) {
+      uint32_t v = cmd == RC_READ_ENC_M1 ? (uint32_t)(int32_t)enc1 + enc1_glitch : (uint32_t)(int32_t)enc2;
+      uint8_t r[7];
+      put_be32(r, v);
+      r[4] = 0;
+      uint16_t crc = crc16(r, 5, crc16(d, 2));
+      if (cmd == RC_READ_ENC_M1 && claw_corrupt_enc1) crc ^= 1;
+      r[5] = crc >> 8;
+      r[6] = (uint8_t)crc;
+      claw_in.insert(claw_in.end(), r, r + 7);
+      return;
+    }
+    uint16_t crc = crc16(d, n - 2);
+    if (((uint16_t)d[n - 2] << 8 | d[n - 1]) != crc) return;  // a real RoboClaw stays silent
+    if (cmd == RC_SPEED_M1M2) {
+      speed1 = (int32_t)get_be32(d + 2);
+      speed2 = (int32_t)get_be32(d + 6);
+    }
+    claw_in.push_back(0xFF);
+  }
+  int16_t claw_read() override {
+    if (claw_in.empty()) return -1;
+    uint8_t b = claw_in.front();
+    claw_in.pop_front();
+    return b;
+  }
+  bool gyro_init() override { return gyro_present; }
+  bool gyro_read_z(int16_t& z) override {
+    if (!gyro_present) return false;
+    double dps = 0;
+    if (speed1 < 0 && speed2 > 0) dps = gyro_dps_at_turn_speed;
+    if (speed1 > 0 && speed2 < 0) dps = -gyro_dps_at_turn_speed;
+    z = (int16_t)lround(dps / GYRO_DPS_PER_DIGIT / GYRO_SCALE) + gyro_bias;
+    return true;
+  }
+  uint16_t ir_adc(uint8_t i) override { return adc[i]; }
+
+  void step_ms() {
+    t++;
+    enc1 += speed1 * 0.001;
+    enc2 += speed2 * 0.001;
+  }
+};
+
+// The host side of the link inside the test: frames to the rover, decoded frames back.
+struct Host {
+  FakeHardware& hw;
+  uint16_t seq = 0;
+  FrameReader reader;
+  struct Msg {
+    uint8_t type;
+    uint16_t seq;
+    Bytes body;
+  };
+  std::vector<Msg> got;
+  explicit Host(FakeHardware& h) : hw(h) {}
+  void send(uint8_t type, const Bytes& body) {
+    uint8_t wire[LINK_MAX_WIRE];
+    uint8_t n = frame_build(type, seq++, body.data(), (uint8_t)body.size(), wire);
+    hw.host_in.insert(hw.host_in.end(), wire, wire + n);
+  }
+  void hello() { send(MSG_HELLO, Bytes{1}); }
+  void heartbeat() { send(MSG_HEARTBEAT, Bytes{}); }
+  void command(uint16_t id, uint8_t cmd, float param = 0) {
+    Bytes b(7);
+    put_u16(&b[0], id);
+    b[2] = cmd;
+    put_f32(&b[3], param);
+    send(MSG_COMMAND, b);
+  }
+  void drain() {
+    Frame f;
+    for (uint8_t c : hw.host_out)
+      if (reader.feed(c, f) == FrameReader::FRAME) got.push_back(Msg{f.type, f.seq, bytes(f.body, f.body_len)});
+    hw.host_out.clear();
+  }
+  const Msg* last(uint8_t type) {
+    drain();
+    for (size_t i = got.size(); i-- > 0;)
+      if (got[i].type == type) return &got[i];
+    return nullptr;
+  }
+  size_t count(uint8_t type) {
+    drain();
+    size_t n = 0;
+    for (auto& m : got) n += m.type == type;
+    return n;
+  }
+};
+
+struct Rig {
+  FakeHardware hw;
+  Rover rover{hw};
+  Host host{hw};
+  explicit Rig(bool gyro = true, bool claw = true) {
+    hw.gyro_present = gyro;
+    hw.claw_present = claw;
+    hw.host_in.push_back(0);  // the host's opening delimiter
+    rover.begin(42, 1);
+  }
+  // Run for ms milliseconds, one poll per ms; a heartbeat every `hb` ms if hb > 0.
+  void run(uint32_t ms, uint32_t hb = 0) {
+    for (uint32_t i = 0; i < ms; i++) {
+      if (hb && i % hb == 0) host.heartbeat();
+      hw.step_ms();
+      rover.poll();
+    }
+  }
+  uint16_t tele_flags() {
+    const Host::Msg* m = host.last(MSG_TELEMETRY);
+    return m ? get_u16(&m->body[33]) : 0xFFFF;
+  }
+  int ack_result(uint16_t id) {
+    host.drain();
+    for (size_t i = host.got.size(); i-- > 0;)
+      if (host.got[i].type == MSG_ACK && get_u16(&host.got[i].body[0]) == id) return host.got[i].body[2];
+    return -1;
+  }
+  // Handshake, and long enough for every IR ranger to have been read once.
+  void connect() {
+    host.hello();
+    run(60);
+  }
+};
+
+// --- tests -------------------------------------------------------------------------------------
+
+static void test_crc_and_roboclaw_packets() {
+  CHECK(crc16((const uint8_t*)"123456789", 9) == 0x31C3);
+  uint8_t p[RC_MAX_PACKET];
+  CHECK(bytes(p, rc_speed(0x80, RC_SPEED_M1, 1000, p)) == hex("80 23 00 00 03 e8 1b 33"));
+  CHECK(bytes(p, rc_simple(0x80, RC_RESET_ENCODERS, p)) == hex("80 14 49 2d"));
+  uint8_t n = rc_speed(0x80, RC_SPEED_M2, -2500, p);
+  CHECK(n == 8 && p[1] == 36 && get_be32(p + 2) == (uint32_t)-2500);
+  CHECK(crc16(p, 6) == ((uint16_t)p[6] << 8 | p[7]));
+  n = rc_speed_m1m2(0x80, 3000, -3000, p);
+  CHECK(n == 12 && p[1] == 37 && get_be32(p + 2) == 3000 && (int32_t)get_be32(p + 6) == -3000);
+  CHECK(crc16(p, 10) == ((uint16_t)p[10] << 8 | p[11]));
+  n = rc_velocity_pid(0x80, RC_SET_VELOCITY_PID_M1, 0x4000, 0x10000, 0x8000, 44000, p);
+  CHECK(n == 20 && get_be32(p + 2) == 0x4000 && get_be32(p + 6) == 0x10000 && get_be32(p + 14) == 44000);
+  // A ReadEncM1 reply: value 0x00012345, status 0, CRC over 80 10 and the data
+  uint8_t r[7] = {0x00, 0x01, 0x23, 0x45, 0x00, 0, 0};
+  uint16_t crc = crc16(r, 5, crc16(hex("80 10").data(), 2));
+  r[5] = crc >> 8;
+  r[6] = (uint8_t)crc;
+  uint32_t v = 0;
+  CHECK(rc_parse_encoder(0x80, RC_READ_ENC_M1, r, v) && v == 0x12345);
+  CHECK(!rc_parse_encoder(0x80, RC_READ_ENC_M2, r, v));  // CRC covers the command too
+  r[2] ^= 0x10;
+  CHECK(!rc_parse_encoder(0x80, RC_READ_ENC_M1, r, v));
+}
+
+static void test_frame_vectors() {
+  // The same vectors as tests/drivers/test_protocol.py
+  uint8_t w[LINK_MAX_WIRE];
+  CHECK(bytes(w, frame_build(MSG_HEARTBEAT, 1, nullptr, 0, w)) == hex("03 03 01 03 61 6a 00"));
+  uint8_t v1 = 1;
+  CHECK(bytes(w, frame_build(MSG_HELLO, 0, &v1, 1, w)) == hex("02 01 01 04 01 95 66 00"));
+  uint8_t body[7];
+  put_u16(body, 1);
+  body[2] = CMD_FORWARD;
+  put_f32(body + 3, 0.0f);
+  CHECK(bytes(w, frame_build(MSG_COMMAND, 7, body, 7, w)) == hex("03 02 07 02 01 02 02 01 01 01 03 c3 93 00"));
+
+  FrameReader rd;
+  Frame f;
+  int frames = 0;
+  Bytes stream = hex("55 66 00");  // a partial frame before the first delimiter is dropped
+  Bytes cmd = hex("03 02 07 02 01 02 02 01 01 01 03 c3 93 00");
+  stream.insert(stream.end(), cmd.begin(), cmd.end());
+  int rejected = 0;
+  for (uint8_t b : stream) {
+    FrameReader::Result r = rd.feed(b, f);
+    if (r == FrameReader::FRAME) {
+      frames++;
+      CHECK(f.type == MSG_COMMAND && f.seq == 7 && f.body_len == 7 && get_u16(f.body) == 1);
+    }
+    rejected += r == FrameReader::REJECTED;
+  }
+  CHECK(frames == 1 && rejected == 0);
+
+  // Every single-bit error in the command frame is rejected, and the next frame still decodes.
+  int accepted_bad = 0, recovered = 0;
+  for (size_t i = 0; i + 1 < cmd.size(); i++) {
+    for (int bit = 0; bit < 8; bit++) {
+      FrameReader r2;
+      r2.feed(0, f);
+      Bytes bad = cmd;
+      bad[i] ^= (uint8_t)(1 << bit);
+      for (uint8_t b : bad) accepted_bad += r2.feed(b, f) == FrameReader::FRAME;
+      for (uint8_t b : cmd) recovered += r2.feed(b, f) == FrameReader::FRAME;
+    }
+  }
+  CHECK(accepted_bad == 0);
+  CHECK(recovered == (int)(cmd.size() - 1) * 8);
+
+  // Garbage without delimiters longer than a frame, then a good frame
+  FrameReader r3;
+  r3.feed(0, f);
+  int res = 0;
+  for (int i = 0; i < 300; i++) res += r3.feed(0x5A, f) != FrameReader::NOTHING;
+  CHECK(res == 0 && r3.feed(0, f) == FrameReader::REJECTED);
+  frames = 0;
+  for (uint8_t b : cmd) frames += r3.feed(b, f) == FrameReader::FRAME;
+  CHECK(frames == 1);
+}
+
+static void test_cobs_round_trip() {
+  uint32_t seed = 12345;
+  int ok = 0;
+  for (int trial = 0; trial < 500; trial++) {
+    uint8_t in[LINK_MAX_PAYLOAD], enc[LINK_MAX_WIRE];
+    uint8_t n = (uint8_t)(trial % LINK_MAX_PAYLOAD);
+    for (uint8_t i = 0; i < n; i++) {
+      seed = seed * 1103515245u + 12345u;
+      in[i] = (seed >> 16) % 4 == 0 ? 0 : (uint8_t)(seed >> 8);
+    }
+    uint8_t m = cobs_encode(in, n, enc);
+    bool no_zero = memchr(enc, 0, m) == nullptr;
+    int16_t back = cobs_decode(enc, m);
+    ok += no_zero && back == n && memcmp(enc, in, n) == 0;
+  }
+  CHECK(ok == 500);
+  uint8_t bad[] = {0x05, 0x11, 0x22};  // the block claims more bytes than there are
+  CHECK(cobs_decode(bad, 3) == -1);
+}
+
+static void test_odometry_and_glitch_filter() {
+  Odometry o;
+  o.update(true, 1000, true, 1000, 0, false);  // first reading: reference only
+  CHECK(o.x == 0 && o.y == 0 && o.pose_valid());
+  o.update(true, 1000 + 27700, true, 1000 + 27700 / 2 * 2, 0, false);  // 1 m in two reads? no: one
+  CHECK(!o.e1.valid && !o.e2.valid && !o.pose_valid() && o.y == 0);  // 27700 > 15000: both glitches
+  Odometry a;
+  a.update(true, 0, true, 0, 0, false);
+  for (int i = 1; i <= 10; i++) a.update(true, 2770u * i, true, 2770u * i, 0, false);
+  CHECK_NEAR(a.y, 1.0, 1e-4);
+  CHECK_NEAR(a.x, 0.0, 1e-6);
+  // Encoder 1 glitches by 2^24 (the thesis's corruption): encoder 2 alone carries the distance.
+  a.update(true, 27700u + (1u << 24), true, 27700u + 2770u, 0, false);
+  CHECK(!a.e1.valid && a.e2.valid && a.pose_valid());
+  CHECK_NEAR(a.y, 1.1, 1e-4);
+  a.update(true, 27700u + 2 * 2770u, true, 27700u + 2 * 2770u, 0, false);  // encoder 1 fine again
+  CHECK(a.e1.valid && a.e2.valid);
+  CHECK_NEAR(a.y, 1.2, 1e-4);
+  // A failed read (CRC) on both: the pose stays and is invalid
+  a.update(false, 0, false, 0, 0, false);
+  CHECK(!a.pose_valid());
+  CHECK_NEAR(a.y, 1.2, 1e-4);
+  // Heading 90 deg (clockwise from +y): moving forward increases x
+  a.update(true, 27700u + 3 * 2770u, true, 27700u + 3 * 2770u, (float)(M_PI / 2), false);
+  CHECK_NEAR(a.x, 0.1, 1e-4);
+  CHECK_NEAR(a.y, 1.2, 1e-4);
+  // Spinning in place with one encoder invalid says nothing about translation
+  float x0 = a.x, y0 = a.y;
+  a.update(false, 0, true, 27700u + 4 * 2770u, (float)(M_PI / 2), true);
+  CHECK(a.x == x0 && a.y == y0);
+  // Both sides opposite while spinning: no translation
+  Odometry s;
+  s.update(true, 0, true, 0, 0, true);
+  s.update(true, (uint32_t)-2000, true, 2000, 0, true);
+  CHECK_NEAR(s.y, 0.0, 1e-6);
+  // Stuck far away (RoboClaw restarted at 0): re-based after ENCODER_REBASE_READS reads
+  Odometry r;
+  r.update(true, 500000, true, 500000, 0, false);
+  for (int i = 0; i < ENCODER_REBASE_READS; i++) r.update(true, 100u * i, true, 500000 + 100u * i, 0, false);
+  r.update(true, 100u * ENCODER_REBASE_READS, true, 500000 + 100u * ENCODER_REBASE_READS, 0, false);
+  CHECK(r.e1.valid);
+  // Counter wrap-around across 2^32 is an ordinary small step
+  Odometry w;
+  w.update(true, 0xFFFFFF00u, true, 0xFFFFFF00u, 0, false);
+  w.update(true, 0x00000100u, true, 0x00000100u, 0, false);
+  CHECK(w.e1.valid && w.e2.valid);
+  CHECK_NEAR(w.y, 512.0 / 27700.0, 1e-6);
+}
+
+static void test_gyro_calibration_and_kalman() {
+  GyroCalibration c;
+  c.reset();
+  const float samples[] = {10, 12, 14, 12, 10, 12, 14, 12};
+  for (float s : samples) c.add(s);
+  CHECK_NEAR(c.mean, 12.0, 1e-5);
+  CHECK_NEAR(c.variance(), 16.0 / 7.0, 1e-4);
+  // A constant rate of 1000 digits above the bias for 1 s: the filter settles to GYRO_SCALE x
+  // the rate and the integral to rate x dps/digit x time.
+  GyroHeading g;
+  g.start(12.0f, 2.0f);
+  for (int i = 0; i < 25; i++) g.update(1012, 0.04f);
+  CHECK_NEAR(g.rate(), 1010.0, 1.0);
+  CHECK_NEAR(g.angle_deg(), 1010.0 * GYRO_DPS_PER_DIGIT * 1.0 * GYRO_SIGN, 0.3);
+  // Noise is smoothed: alternating +-50 digits around the bias integrates to nearly nothing
+  GyroHeading n;
+  n.start(0.0f, 2500.0f);
+  n.update(0, 0.04f);  // the first reading seeds the state (the thesis's initial step)
+  for (int i = 0; i < 100; i++) n.update((i & 1) ? 50 : -50, 0.04f);
+  CHECK(fabs(n.angle_deg()) < 0.05);
+  CHECK(fabs(n.rate()) < 10);
+}
+
+static void test_ir_rangers() {
+  CHECK(gp2d12_mm(48000 / 100 + 20) == 100);  // 10 cm
+  CHECK(gp2d12_mm(80) == 0 && gp2d12_mm(600) == 0);
+  CHECK_NEAR(gp2d12_mm(420), 120, 1);
+  IrRangers ir;
+  CHECK(ir.front_obstacle() && ir.cliff());  // unknown until read
+  for (int k = 0; k < 2; k++)
+    for (uint8_t i = 0; i < 4; i++) ir.sample(i, i < 2 ? 70 : 420);
+  CHECK(!ir.front_obstacle() && !ir.cliff() && !ir.fault());
+  ir.sample(0, 320);  // 16 cm ahead
+  CHECK(!ir.front_obstacle());  // needs IR_CONFIRM readings
+  ir.sample(0, 320);
+  CHECK(ir.front_obstacle() && ir.mm(0) == 160);
+  ir.sample(3, 100);  // down ranger reads 60 cm: a step down
+  ir.sample(3, 100);
+  CHECK(ir.cliff());
+  ir.sample(2, 0);  // unplugged
+  CHECK(ir.fault());
+}
+
+static void test_boot_telemetry_and_handshake() {
+  Rig rig;
+  rig.run(1000);
+  size_t n = rig.host.count(MSG_TELEMETRY);
+  CHECK(n >= 24 && n <= 26);  // 25 Hz
+  CHECK(rig.tele_flags() & F_NO_HOST);
+  rig.host.command(1, CMD_FORWARD);
+  rig.run(10);
+  CHECK(rig.ack_result(1) == ACK_NO_HANDSHAKE);
+  CHECK(rig.rover.mode() == Rover::STOPPED && rig.hw.speed1 == 0);
+  rig.connect();
+  const Host::Msg* h = rig.host.last(MSG_HELLO_ACK);
+  CHECK(h && h->body.size() == HELLO_ACK_BODY && h->body[0] == 1 && get_u16(&h->body[1]) == 42 &&
+        h->body[3] == 1 && h->body[4] == 40 && get_u16(&h->body[5]) == 500);
+  CHECK(!(rig.tele_flags() & F_NO_HOST));
+  // Telemetry fields
+  const Host::Msg* t = rig.host.last(MSG_TELEMETRY);
+  CHECK(t && t->body.size() == TELEMETRY_BODY && get_u16(&t->body[0]) == 42);
+  CHECK(get_u32(&t->body[2]) > 1000 && t->body[18] == CMD_STOP);
+  // Rover frames count up one by one
+  bool consecutive = true;
+  for (size_t i = 1; i < rig.host.got.size(); i++)
+    consecutive &= (uint16_t)(rig.host.got[i].seq - rig.host.got[i - 1].seq) == 1;
+  CHECK(consecutive);
+}
+
+static void test_forward_watchdog_and_heartbeats() {
+  Rig rig;
+  rig.connect();
+  rig.host.command(1, CMD_FORWARD);
+  rig.run(50);
+  CHECK(rig.ack_result(1) == ACK_TAKEN);
+  CHECK(rig.rover.mode() == Rover::FORWARD && rig.hw.speed1 == FORWARD_SPEED && rig.hw.speed2 == FORWARD_SPEED);
+  const Host::Msg* t = rig.host.last(MSG_TELEMETRY);
+  CHECK(get_u16(&t->body[19]) == 1 && t->body[18] == CMD_FORWARD && (int16_t)get_u16(&t->body[21]) == FORWARD_SPEED);
+  // Heartbeats every 100 ms keep it going for 2 s
+  rig.run(2000, 100);
+  CHECK(rig.rover.mode() == Rover::FORWARD && !(rig.tele_flags() & F_WATCHDOG_STOP));
+  CHECK_NEAR(rig.rover.odometry().y, 2.05 * FORWARD_SPEED / COUNTS_PER_METRE, 0.01);
+  // Silence after one last heartbeat: stopped within the watchdog time, and reported
+  rig.host.heartbeat();
+  rig.run(WATCHDOG_MS - 5);
+  CHECK(rig.rover.mode() == Rover::FORWARD);
+  rig.run(20);
+  CHECK(rig.rover.mode() == Rover::STOPPED && rig.rover.speed_right() == 0);
+  rig.run(20);
+  CHECK(rig.hw.speed1 == 0 && rig.hw.speed2 == 0);  // the RoboClaw has been told
+  uint16_t f = rig.tele_flags();
+  CHECK((f & F_WATCHDOG_STOP) && (f & F_HOST_SILENT));
+  // Heartbeats alone do not restart it; the flag stays until a command is taken
+  rig.run(300, 100);
+  CHECK(rig.rover.mode() == Rover::STOPPED && (rig.tele_flags() & F_WATCHDOG_STOP) && !(rig.tele_flags() & F_HOST_SILENT));
+  rig.host.command(2, CMD_STOP);
+  rig.run(50, 100);
+  CHECK(!(rig.tele_flags() & F_WATCHDOG_STOP) && rig.rover.last_command_id() == 2);
+}
+
+static void test_turn_to_heading() {
+  Rig rig;
+  rig.connect();
+  rig.run(100, 100);
+  rig.host.command(1, CMD_TURN_RIGHT, 90.0f);
+  rig.run(100, 100);
+  CHECK(rig.ack_result(1) == ACK_TAKEN);
+  CHECK(rig.rover.mode() == Rover::CALIBRATING && rig.hw.speed1 == 0);
+  CHECK(rig.tele_flags() & F_CALIBRATING);
+  CHECK(rig.host.last(MSG_TELEMETRY)->body[18] == CMD_TURN_RIGHT);
+  rig.run(1000, 100);  // 100 samples at 10 ms
+  CHECK(rig.rover.mode() == Rover::TURNING && rig.hw.speed1 == -TURN_SPEED && rig.hw.speed2 == TURN_SPEED);
+  // 45 deg/s simulated: about 2 s to 90 deg
+  uint32_t waited = 0;
+  while (rig.rover.mode() == Rover::TURNING && waited < 5000) {
+    rig.run(10, 100);
+    waited += 10;
+  }
+  CHECK(rig.rover.mode() == Rover::STOPPED);
+  CHECK(waited > 1700 && waited < 2300);
+  CHECK_NEAR(rig.rover.heading_deg(), 90.0, HEADING_TOLERANCE_DEG + 0.01);
+  rig.run(50, 100);
+  CHECK(rig.hw.speed1 == 0 && rig.hw.speed2 == 0);
+  const Host::Msg* t = rig.host.last(MSG_TELEMETRY);
+  CHECK(t->body[18] == CMD_STOP && get_u16(&t->body[19]) == 1);
+  CHECK_NEAR(get_f32(&t->body[14]), M_PI / 2, 0.03);
+  // Back left to -45: the short way round, anticlockwise
+  rig.host.command(2, CMD_TURN_LEFT, -45.0f);
+  rig.run(1100, 100);
+  CHECK(rig.rover.mode() == Rover::TURNING && rig.hw.speed1 == TURN_SPEED && rig.hw.speed2 == -TURN_SPEED);
+  waited = 0;
+  while (rig.rover.mode() == Rover::TURNING && waited < 6000) {
+    rig.run(10, 100);
+    waited += 10;
+  }
+  CHECK_NEAR(rig.rover.heading_deg(), -45.0, HEADING_TOLERANCE_DEG + 0.01);
+  // A turn to where it already points is done at once
+  rig.host.command(3, CMD_TURN_RIGHT, rig.rover.heading_deg() + 0.5f);
+  rig.run(20, 100);
+  CHECK(rig.ack_result(3) == ACK_TAKEN && rig.rover.mode() == Rover::STOPPED);
+  // Across +-180: from 170 to -170 is 20 deg clockwise
+  Rig wrap;
+  wrap.connect();
+  wrap.host.command(1, CMD_TURN_RIGHT, 170.0f);
+  wrap.run(6000, 100);
+  CHECK_NEAR(wrap.rover.heading_deg(), 170.0, HEADING_TOLERANCE_DEG + 0.01);
+  wrap.host.command(2, CMD_TURN_RIGHT, -170.0f);
+  wrap.run(1100, 100);
+  CHECK(wrap.hw.speed1 == -TURN_SPEED);  // clockwise, not 340 deg the other way
+  wrap.run(1000, 100);
+  CHECK(wrap.rover.mode() == Rover::STOPPED);
+  CHECK_NEAR(wrap.rover.heading_deg(), -170.0, HEADING_TOLERANCE_DEG + 0.01);
+}
+
+static void test_turn_watchdog_and_stop_during_turn() {
+  Rig rig;
+  rig.connect();
+  rig.host.command(1, CMD_TURN_RIGHT, 90.0f);
+  rig.run(1300, 100);
+  CHECK(rig.rover.mode() == Rover::TURNING);
+  rig.host.command(2, CMD_STOP);  // STOP is taken mid-turn (the thesis ignored it)
+  rig.run(20, 100);
+  CHECK(rig.rover.mode() == Rover::STOPPED && rig.ack_result(2) == ACK_TAKEN && rig.hw.speed1 == 0);
+  rig.host.command(3, CMD_TURN_LEFT, -90.0f);
+  rig.run(1300, 100);
+  CHECK(rig.rover.mode() == Rover::TURNING);
+  rig.run(600);  // host silent mid-turn
+  CHECK(rig.rover.mode() == Rover::STOPPED && (rig.tele_flags() & F_WATCHDOG_STOP));
+}
+
+static void test_gyro_missing() {
+  Rig rig(false);
+  rig.connect();
+  CHECK(rig.tele_flags() & F_GYRO_MISSING);
+  rig.host.command(1, CMD_TURN_RIGHT, 90.0f);
+  rig.run(20, 100);
+  CHECK(rig.ack_result(1) == ACK_REFUSED_FAULT && rig.rover.mode() == Rover::STOPPED);
+  rig.host.command(2, CMD_FORWARD);  // forward needs no gyro
+  rig.run(20, 100);
+  CHECK(rig.ack_result(2) == ACK_TAKEN);
+  // The gyro comes back: found again by the periodic retry once stopped
+  rig.host.command(3, CMD_STOP);
+  rig.hw.gyro_present = true;
+  rig.run(GYRO_RETRY_MS + 50, 100);
+  CHECK(!(rig.tele_flags() & F_GYRO_MISSING));
+  // Lost mid-turn: stop, fault
+  rig.host.command(4, CMD_TURN_RIGHT, 90.0f);
+  rig.run(1300, 100);
+  CHECK(rig.rover.mode() == Rover::TURNING);
+  rig.hw.gyro_present = false;
+  rig.run(60, 100);
+  CHECK(rig.rover.mode() == Rover::STOPPED && (rig.tele_flags() & F_GYRO_MISSING));
+}
+
+static void test_roboclaw_absent_and_corrupt() {
+  Rig rig(true, false);
+  rig.connect();
+  rig.run(300, 100);
+  uint16_t f = rig.tele_flags();
+  CHECK((f & F_ROBOCLAW_NO_ACK) && (f & F_POSE_INVALID) && (f & F_ENCODER1_INVALID));
+  size_t tele = rig.host.count(MSG_TELEMETRY);
+  rig.run(1000, 100);
+  CHECK(rig.host.count(MSG_TELEMETRY) - tele >= 24);  // the link keeps its rate without it
+  rig.host.command(1, CMD_FORWARD);
+  rig.run(20, 100);
+  CHECK(rig.ack_result(1) == ACK_TAKEN && rig.rover.speed_right() == FORWARD_SPEED);
+  // It comes back: fault cleared, PID configured again, speeds delivered
+  rig.hw.claw_present = true;
+  rig.run(300, 100);
+  CHECK(!(rig.tele_flags() & F_ROBOCLAW_NO_ACK) && rig.hw.speed1 == FORWARD_SPEED);
+  bool pid1 = false, pid2 = false;
+  for (auto& p : rig.hw.claw_packets) {
+    pid1 |= p[1] == RC_SET_VELOCITY_PID_M1;
+    pid2 |= p[1] == RC_SET_VELOCITY_PID_M2;
+  }
+  CHECK(pid1 && pid2);
+  CHECK(!(rig.tele_flags() & F_POSE_INVALID));
+  // Corrupted encoder 1 replies (CRC): encoder 1 invalid, encoder 2 carries the pose
+  rig.hw.claw_corrupt_enc1 = true;
+  float y0 = rig.rover.odometry().y;
+  rig.run(500, 100);
+  f = rig.tele_flags();
+  CHECK((f & F_ENCODER1_INVALID) && !(f & F_ENCODER2_INVALID) && !(f & F_POSE_INVALID));
+  CHECK_NEAR(rig.rover.odometry().y - y0, 0.5 * FORWARD_SPEED / COUNTS_PER_METRE, 0.01);
+  CHECK(!(f & F_ROBOCLAW_NO_ACK));  // other replies still arrive
+}
+
+static void test_ir_stops_forward() {
+  Rig rig;
+  rig.connect();
+  rig.run(100, 100);
+  CHECK(!(rig.tele_flags() & (F_FRONT_OBSTACLE | F_CLIFF | F_IR_FAULT)));
+  rig.host.command(1, CMD_FORWARD);
+  rig.run(100, 100);
+  CHECK(rig.rover.mode() == Rover::FORWARD);
+  rig.hw.adc[1] = 400;  // 12.6 cm ahead, front-left
+  rig.run(100, 100);
+  CHECK(rig.rover.mode() == Rover::STOPPED && (rig.tele_flags() & F_FRONT_OBSTACLE));
+  rig.host.command(2, CMD_FORWARD);
+  rig.run(20, 100);
+  CHECK(rig.ack_result(2) == ACK_REFUSED_FAULT && rig.rover.mode() == Rover::STOPPED);
+  rig.hw.adc[1] = 70;
+  rig.run(100, 100);
+  rig.host.command(3, CMD_FORWARD);
+  rig.run(20, 100);
+  CHECK(rig.ack_result(3) == ACK_TAKEN);
+  rig.hw.adc[2] = 90;  // no floor under the right side
+  rig.run(100, 100);
+  CHECK(rig.rover.mode() == Rover::STOPPED && (rig.tele_flags() & F_CLIFF));
+  const Host::Msg* t = rig.host.last(MSG_TELEMETRY);
+  CHECK(get_u16(&t->body[25]) == 0 && get_u16(&t->body[29]) == 685);  // nothing ahead; 68.5 cm down
+  CHECK(get_u16(&t->body[31]) == 120);
+  rig.hw.adc[3] = 5;  // unplugged ranger
+  rig.run(100, 100);
+  CHECK(rig.tele_flags() & F_IR_FAULT);
+}
+
+static void test_bad_frames_gaps_and_new_session() {
+  Rig rig;
+  rig.connect();
+  const char garbage[] = "\x13\x37 garbage \x01\x02";
+  rig.hw.host_in.insert(rig.hw.host_in.end(), garbage, garbage + sizeof garbage);  // ends in 0x00
+  Bytes bad(7);
+  put_u16(&bad[0], 9);
+  bad[2] = CMD_FORWARD;
+  uint8_t w[LINK_MAX_WIRE];
+  uint8_t n = frame_build(MSG_COMMAND, rig.host.seq++, bad.data(), 7, w);
+  w[3] ^= 0x01;  // corrupted in transit
+  rig.hw.host_in.insert(rig.hw.host_in.end(), w, w + n);
+  rig.run(50, 100);
+  CHECK(rig.rover.rx_bad() == 2 && rig.rover.mode() == Rover::STOPPED && rig.ack_result(9) == -1);
+  rig.host.seq += 3;  // three host frames lost
+  rig.host.command(10, CMD_FORWARD);
+  rig.run(50, 100);
+  CHECK(rig.ack_result(10) == ACK_TAKEN && rig.rover.rx_gaps() == 4);  // the corrupted one and three
+  const Host::Msg* t = rig.host.last(MSG_TELEMETRY);
+  CHECK(t->body[35] == 2 && t->body[36] == 4);
+  rig.host.command(11, 9);
+  rig.host.command(12, CMD_TURN_RIGHT, NAN);
+  rig.run(20, 100);
+  CHECK(rig.ack_result(11) == ACK_UNKNOWN_COMMAND && rig.ack_result(12) == ACK_BAD_PARAMETER);
+  CHECK(rig.rover.mode() == Rover::FORWARD);
+  // A HELLO mid-run is a new host session: stop, commands counted from 0
+  rig.host.hello();
+  rig.run(20, 100);
+  CHECK(rig.rover.mode() == Rover::STOPPED && rig.rover.last_command_id() == 0);
+  CHECK(rig.host.count(MSG_HELLO_ACK) == 2);
+  // A full TX buffer delays telemetry; it is never written partially
+  rig.hw.room = 10;
+  size_t tele = rig.host.count(MSG_TELEMETRY);
+  rig.run(200, 100);
+  CHECK(rig.host.count(MSG_TELEMETRY) == tele);
+  rig.hw.room = 64;
+  rig.run(100, 100);
+  CHECK(rig.host.count(MSG_TELEMETRY) > tele);
+}
+
+int main() {
+  test_crc_and_roboclaw_packets();
+  test_frame_vectors();
+  test_cobs_round_trip();
+  test_odometry_and_glitch_filter();
+  test_gyro_calibration_and_kalman();
+  test_ir_rangers();
+  test_boot_telemetry_and_handshake();
+  test_forward_watchdog_and_heartbeats();
+  test_turn_to_heading();
+  test_turn_watchdog_and_stop_during_turn();
+  test_gyro_missing();
+  test_roboclaw_absent_and_corrupt();
+  test_ir_stops_forward();
+  test_bad_frames_gaps_and_new_session();
+  printf("%d passed, %d failed\n", passed, failed);
+  return failed ? 1 : 0;
+}
