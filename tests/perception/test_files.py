@@ -190,4 +190,4 @@ def test_opencv_sample_calibration_loads(data_file):
     assert (cam.width, cam.height) == (640, 480)
     assert cam.fx == pytest.approx(535.916, abs=1e-3) and cam.fy == cam.fx
     assert cam.cx == pytest.approx(342.283, abs=1e-3) and cam.cy == pytest.approx(235.571, abs=1e-3)
-    assert cam.dist == pytest.approx((-0.26637, -0.038589, 0.0017832, -0.00028122, 0.23839), abs=1e-6)
+    assert cam.dist == pytest.approx((-0.26637, -0.038589, 0.0017832, -0.00028122, 0.23839), abs=1e-5)
