@@ -1,0 +1,170 @@
+"""Benchmarks of the executive: one tick of the AROA tree, the simulator's speed, the reaction time.
+
+    .venv/bin/python bench/bench_executive.py [--quick]
+
+1. One full tick of the AROA tree with the obstacle scan already computed (mock drivers), while
+   driving and while confirming an obstacle; baseline: py_trees ticking a flat Sequence of as many
+   trivial leaves as the AROA tick visits (the library's own floor), measured in the same run.
+2. The simulator on the box-avoidance mission with the full 512 x 424 camera at 30 fps and the
+   real detection: simulated seconds per wall second; baseline: the same run's simulated time.
+3. Reaction time on the obstacle-appears mission: from the first frame that shows the obstacle in
+   the envelope to STOP sent, in simulated time, over several seeds, with the wall time the
+   detection and the tick take for that frame.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import py_trees
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def median_us(fn, repeat: int) -> float:
+    samples = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        samples.append(time.perf_counter() - t)
+    return statistics.median(samples) * 1e6
+
+
+def bench_tick(repeat: int) -> None:
+    from aroa_bt.drivers.rover import Command
+    from aroa_bt.testing import ManualClock, MockRover, ScriptedObstacles, make_context, seed_route
+    from aroa_bt.tree import load_tree
+
+    print("1. one tick of the AROA tree, scan precomputed")
+    for state in ("driving", "confirming"):
+        clock = ManualClock()
+        rover, obstacles = MockRover(clock), ScriptedObstacles(clock)
+        ctx = make_context(clock, rover, obstacles)
+        root = load_tree("aroa", ctx)
+        seed_route([(0.0, 3.0)])
+        rover.report()
+        obstacles.clear()
+        root.tick_once()
+        if state == "confirming":
+            obstacles.box(0.0, 0.3, 1.0)
+            root.tick_once()
+            assert rover.last[0] == Command.STOP
+        visited = []
+
+        def step():
+            clock.advance(1e-6)  # stays within the confirm wait and the resend period
+            rover.report()
+            root.tick_once()
+
+        ours = median_us(step, repeat)
+        visited = sum(1 for n in root.iterate() if n.status != py_trees.common.Status.INVALID)
+        flat = py_trees.composites.Sequence("flat", memory=False,
+                                            children=[py_trees.behaviours.Success(f"s{i}") for i in range(visited - 1)])
+        base = median_us(flat.tick_once, repeat)
+        print(f"   {state:<11} AROA tick {ours:7.1f} us median   py_trees floor ({visited} nodes) {base:7.1f} us"
+              f"   ratio {ours / base:4.2f}   goal <= 500 us")
+
+
+def bench_sim(seeds: list[int]) -> None:
+    from aroa_bt.mission import load_mission
+    from aroa_bt.rig import build_rig
+    from aroa_bt.runner import Run
+
+    print("2. simulator speed, box avoidance, full camera at 30 fps with detection")
+    mission = load_mission(ROOT / "missions/box_avoidance.yaml")
+    ratios = []
+    for seed in seeds:
+        run = Run(mission, build_rig(mission, fast=True, seed=seed))
+        r = run.execute()
+        ratios.append(r.sim_time_s / r.wall_time_s)
+        print(f"   seed {seed}: {r.sim_time_s:6.1f} s simulated in {r.wall_time_s:5.2f} s wall = "
+              f"{r.sim_time_s / r.wall_time_s:5.1f}x real time ({'arrived' if r.arrived else r.reason})")
+    print(f"   median {statistics.median(ratios):.1f}x real time   goal >= 10x")
+
+
+def bench_reaction(seeds: list[int]) -> None:
+    import math
+
+    from aroa_bt.drivers.rover import Command
+    from aroa_bt.mission import load_mission
+    from aroa_bt.rig import build_rig
+    from aroa_bt.runner import Run
+
+    print("3. reaction time, a box slides in front of the driving rover (obstacle_appears)")
+    mission = load_mission(ROOT / "missions/obstacle_appears.yaml")
+    half = mission.params.envelope_half_width
+    from_entry, from_frame, compute = [], [], []
+    for seed in seeds:
+        rig = build_rig(mission, fast=True, seed=seed)
+        run = Run(mission, rig)
+        sim, sensor = rig.sim, rig.obstacles
+        entered: list[float] = []
+        shown: list[float] = []
+
+        def watch(t0: float, t1: float) -> None:
+            # Truth: the first instant a corner of the box is inside the envelope's width ahead.
+            if entered:
+                return
+            ob = sim.world.obstacles[0]
+            pose = sim.true_pose  # the rover barely moves within one tick
+            h = math.radians(pose.heading)
+            for k in range(1, 34):  # 1 ms steps within the tick
+                t = t0 + (t1 - t0) * k / 33
+                cx, cy = ob.position(t)
+                for dx in (-ob.size[0] / 2, ob.size[0] / 2):
+                    for dy in (-ob.size[1] / 2, ob.size[1] / 2):
+                        ex, ey = cx + dx - pose.x, cy + dy - pose.y
+                        if abs(ex * math.cos(h) - ey * math.sin(h)) <= half and t > 5.0:
+                            entered.append(t)
+                            return
+
+        rig.clock.on_advance(watch)
+        inner = sensor.detector.scan
+
+        def timed_scan(depth, stamp=0.0, seq=0):
+            t = time.perf_counter()
+            scan = inner(depth, stamp=stamp, seq=seq)
+            dt = time.perf_counter() - t
+            if entered and not shown and scan.assess(mission.params.max_range).obstacle:
+                shown.append(stamp)
+                compute.append(dt)
+            return scan
+
+        sensor.detector.scan = timed_scan
+        run.execute()
+        stops = [t for t, c, _ in sim.rover.commands if c == Command.STOP and entered and t >= entered[0]]
+        if not entered or not shown or not stops:
+            print(f"   seed {seed}: the box never showed while driving")
+            continue
+        from_entry.append(stops[0] - entered[0])
+        from_frame.append(stops[0] - shown[0])
+        print(f"   seed {seed}: enters the envelope {entered[0]:.3f} s, first frame showing it {shown[0]:.3f} s, "
+              f"STOP sent {stops[0]:.3f} s: {from_frame[-1] * 1000:4.1f} ms after the frame, "
+              f"{from_entry[-1] * 1000:4.1f} ms after entry; detection of that frame {compute[-1] * 1000:.2f} ms wall")
+    if from_frame:
+        period = 1000 / mission.params.tick_rate
+        worst = max(from_entry) * 1000
+        print(f"   frame -> STOP median {statistics.median(from_frame) * 1000:.1f} ms, entry -> STOP median "
+              f"{statistics.median(from_entry) * 1000:.1f} ms (worst {worst:.1f} ms); goal <= one frame 33.3 ms + one "
+              f"tick {period:.1f} ms = {33.3 + period:.1f} ms; thesis 3430 ms ({3430 / max(worst, 1e-3):.0f}x the worst)")
+        print(f"   simulated time advances in ticks: on the rover add the wall time of detection + tick (above) and "
+              f"the serial link")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true", help="fewer repetitions and seeds")
+    args = ap.parse_args()
+    bench_tick(300 if args.quick else 3000)
+    seeds = [1, 2] if args.quick else [1, 2, 3, 4, 5]
+    bench_sim(seeds)
+    bench_reaction(seeds)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
