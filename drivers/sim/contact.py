@@ -67,3 +67,29 @@ def rect_circle_distance(cx: float, cy: float, half_x: float, half_y: float, yaw
     lx, ly = dx * c - dy * s, dx * s + dy * c
     ex, ey = max(abs(lx) - half_x, 0.0), max(abs(ly) - half_y, 0.0)
     return max(0.0, math.hypot(ex, ey) - radius)
+
+
+def _point_rect(px: float, py: float, cx: float, cy: float, half_x: float, half_y: float,
+                c: float, s: float) -> float:
+    dx, dy = px - cx, py - cy
+    lx, ly = dx * c - dy * s, dx * s + dy * c
+    return math.hypot(max(abs(lx) - half_x, 0.0), max(abs(ly) - half_y, 0.0))
+
+
+def rect_distance(a: tuple[float, float, float, float, float], b: tuple[float, float, float, float, float]) -> float:
+    """Distance between two rectangles given as (cx, cy, half_x, half_y, yaw_deg); 0 when they
+    overlap. The same as ``polygon_distance`` of their corners, several times faster: for
+    disjoint convex shapes the nearest pair always includes a corner of one of them, and shapes
+    whose enclosing circles are apart need no overlap test."""
+    ca, cb = rect_corners(*a), rect_corners(*b)
+    apart = math.hypot(a[0] - b[0], a[1] - b[1]) > math.hypot(a[2], a[3]) + math.hypot(b[2], b[3])
+    if not apart and not _separated(ca, cb):
+        return 0.0
+    ha, hb = math.radians(a[4]), math.radians(b[4])
+    cosb, sinb, cosa, sina = math.cos(hb), math.sin(hb), math.cos(ha), math.sin(ha)
+    best = math.inf
+    for px, py in ca:
+        best = min(best, _point_rect(px, py, b[0], b[1], b[2], b[3], cosb, sinb))
+    for px, py in cb:
+        best = min(best, _point_rect(px, py, a[0], a[1], a[2], a[3], cosa, sina))
+    return best

@@ -27,7 +27,7 @@ from aroa_bt.params import Params
 from aroa_bt.perception.geometry import Mount
 
 from .camera import FRAME_PERIOD, SimCamera
-from .contact import polygon_distance, rect_circle_distance, rect_corners
+from .contact import rect_circle_distance, rect_distance
 from .rover import SimRover
 from .world import Box, Cylinder, World
 
@@ -137,7 +137,7 @@ class Simulation:
         p = self.rover.true_pose
         hx, hy = self.params.robot_width / 2.0, self.params.robot_length / 2.0
         reach = math.hypot(hx, hy)
-        footprint = None
+        footprint = (p.x, p.y, hx, hy, p.heading)
         for i in self._solid:
             ob = self.world.obstacles[i]
             ox, oy = ob.position(t - self._t0)
@@ -154,9 +154,7 @@ class Simulation:
             if isinstance(ob, Cylinder):
                 d = rect_circle_distance(p.x, p.y, hx, hy, p.heading, ox, oy, ob.radius)
             else:
-                if footprint is None:
-                    footprint = rect_corners(p.x, p.y, hx, hy, p.heading)
-                d = polygon_distance(footprint, rect_corners(ox, oy, ob.size[0] / 2.0, ob.size[1] / 2.0, ob.yaw))
+                d = rect_distance(footprint, (ox, oy, ob.size[0] / 2.0, ob.size[1] / 2.0, ob.yaw))
             self.min_clearance = min(self.min_clearance, d)
             touching = d <= 0.0
             if touching and not self._touching[i]:

@@ -9,7 +9,7 @@ import pytest
 
 from aroa_bt.clock import ManualClock
 from aroa_bt.drivers.rover import Command, Pose
-from aroa_bt.drivers.sim.contact import polygon_distance, rect_circle_distance, rect_corners
+from aroa_bt.drivers.sim.contact import polygon_distance, rect_circle_distance, rect_corners, rect_distance
 from aroa_bt.drivers.sim.simulation import Simulation
 from aroa_bt.drivers.sim.world import World
 from aroa_bt.params import Params
@@ -31,6 +31,18 @@ def test_geometry_of_the_outlines():
     assert rect_circle_distance(0, 0, 1, 1, 0, 3, 0, 0.5) == pytest.approx(1.5)
     assert rect_circle_distance(0, 0, 1, 1, 0, 2, 2, 0.5) == pytest.approx(math.sqrt(2) - 0.5)
     assert rect_circle_distance(0, 0, 2, 0.1, 90, 0, 3, 0.5) == pytest.approx(0.5)
+
+
+def test_the_fast_rectangle_distance_agrees_with_the_polygon_distance():
+    rng = np.random.default_rng(0)
+    overlaps = 0
+    for _ in range(2000):
+        a = (*rng.uniform(-1, 1, 2), *rng.uniform(0.05, 0.6, 2), rng.uniform(-180, 180))
+        b = (*rng.uniform(-1, 1, 2), *rng.uniform(0.05, 0.6, 2), rng.uniform(-180, 180))
+        d = polygon_distance(rect_corners(*a), rect_corners(*b))
+        assert rect_distance(a, b) == pytest.approx(d, abs=1e-12)
+        overlaps += d == 0.0
+    assert 200 < overlaps < 1800  # both cases were tried
 
 
 def test_clearance_to_a_box_ahead_at_the_start():
