@@ -27,7 +27,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("detect", help="obstacle detection on one recorded depth frame or cloud")
     p.add_argument("file", metavar="FILE", help="depth frame (.png .tif .tiff .npy .npz) or organized .pcd cloud")
     p.add_argument("--mission", metavar="M.yaml", help="take the mount and envelope from this mission's params:")
-    p.add_argument("--camera", metavar="CALIB", help="camera calibration (iai_kinect2 calib_ir.yaml or the project's YAML)")
+    p.add_argument("--camera", metavar="CALIB", help="camera calibration (iai_kinect2 calib_ir.yaml or the project's YAML); "
+                                                   "default: the mission's camera.calibration, else the Kinect v2 IR model")
     p.add_argument("--correction", metavar="DEPTH.yaml", help="depth correction (calib_depth.yaml or the project's YAML)")
     p.add_argument("--depth-scale", type=float, metavar="S", help="metres per unit of a 16-bit image (default 0.001; TUM: 0.0002)")
     p.add_argument("--depth", type=float, metavar="D", help="detection depth, m (default: max_range)")
@@ -37,8 +38,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def mission_params(path: str | None) -> Params:
+    return read_mission(path)[0]
+
+
+def read_mission(path: str | None) -> tuple[Params, Path | None]:
+    """The mission's ``params:`` and its camera calibration file (``camera: calibration:``,
+    relative to the mission), if it names one."""
     if path is None:
-        return Params()
+        return Params(), None
     import yaml
 
     try:
@@ -53,7 +60,12 @@ def mission_params(path: str | None) -> Params:
         m = {}
     if not isinstance(m, dict):
         raise InputError(path, None, "expected a mapping (a mission with a params: section)")
-    return Params.from_mapping(m.get("params"), file=path)
+    params = Params.from_mapping(m.get("params"), file=path)
+    cam = m.get("camera")
+    calib = cam.get("calibration") if isinstance(cam, dict) else None
+    if calib is not None and not isinstance(calib, str):
+        raise InputError(path, "camera.calibration", f"expected a file name, got {calib!r}")
+    return params, (Path(path).parent / calib) if calib else None
 
 
 def load_frame(path: str, depth_scale: float | None) -> tuple[str, np.ndarray]:
@@ -108,8 +120,11 @@ def write_detection_plot(path: str, depth: np.ndarray, hits: np.ndarray, envelop
     def px(lateral: float, forward: float) -> tuple[int, int]:
         return int(round(ox + lateral * scale)), int(round(oy - forward * scale))
 
-    hw = scan.column_offsets[-1] - scan.column_offsets[0] if scan.column_offsets.size > 1 else 0.0
-    half = hw / 2 + (scan.column_offsets[1] - scan.column_offsets[0]) / 2 if scan.column_offsets.size > 1 else 0.3
+    half = params.envelope_half_width
+    for m in range(1, int(params.max_range) + 1):   # a line every metre ahead
+        cv2.line(top, px(-pw / 2 / scale, m), px(pw / 2 / scale, m), (55, 55, 55), 1)
+        cv2.putText(top, f"{m} m", px(half + 0.05, m - 0.02), cv2.FONT_HERSHEY_SIMPLEX, 0.35,
+                    (140, 140, 140), 1, cv2.LINE_AA)
     cv2.rectangle(top, px(-half, params.max_range), px(half, 0.0), (90, 90, 90), 1)
     cv2.line(top, px(-half, max_depth), px(half, max_depth), (0, 200, 255), 1)
     cv2.line(top, px(params.side_split_offset, 0), px(params.side_split_offset, params.max_range), (70, 70, 70), 1)
@@ -131,16 +146,17 @@ def write_detection_plot(path: str, depth: np.ndarray, hits: np.ndarray, envelop
 
 
 def main(args: argparse.Namespace) -> int:
-    params = mission_params(args.mission)
+    params, mission_calib = read_mission(args.mission)
     if args.depth_scale is not None and not (args.depth_scale > 0 and math.isfinite(args.depth_scale)):
         raise InputError(None, "--depth-scale", f"expected a positive number of metres per unit, got {args.depth_scale}")
     kind, data = load_frame(args.file, args.depth_scale)
     h, w = data.shape[:2]
-    if args.camera:
-        camera: CameraModel = load_camera_model(args.camera)
+    calib = args.camera or (str(mission_calib) if mission_calib else None)
+    if calib:
+        camera: CameraModel = load_camera_model(calib)
         if (camera.width, camera.height) != (w, h):
-            raise InputError(args.camera, None, f"the camera model is {camera.width}x{camera.height} "
-                                                f"but {args.file} is {w}x{h}")
+            raise InputError(calib, None, f"the camera model is {camera.width}x{camera.height} "
+                                          f"but {args.file} is {w}x{h}")
     else:
         camera = KINECT2_IR
         if (camera.width, camera.height) != (w, h):

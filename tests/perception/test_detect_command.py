@@ -93,3 +93,18 @@ def test_real_pcd_and_tiff(data_file, tmp_path, capsys):
         outs.append(json.loads(capsys.readouterr().out))
     assert outs[0]["nearest_m"] == pytest.approx(outs[1]["nearest_m"], abs=1e-3)
     assert outs[0]["turn"] == outs[1]["turn"]
+
+
+def test_mission_camera_calibration_is_used(tmp_path, capsys):
+    """A 640x480 frame and a mission whose camera section names its calibration file."""
+    from aroa_bt.perception.camera_model import CameraModel, save_camera_model
+
+    cam = CameraModel(640, 480, 525.0, 525.0, 319.5, 239.5)
+    save_camera_model(cam, tmp_path / "vga.yaml")
+    mount = Mount.from_params(Params())
+    np.save(tmp_path / "f.npy", render(cam, mount, [Box(-0.3, -0.05, 2.0, 2.2, 0.3)]))
+    mission = tmp_path / "m.yaml"
+    mission.write_text("camera:\n  driver: replay\n  calibration: vga.yaml\n")
+    assert run([str(tmp_path / "f.npy"), "--mission", str(mission), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["nearest_m"] == pytest.approx(2.0, abs=0.01) and out["turn"] == "RIGHT"
