@@ -37,7 +37,7 @@ def test_bias_and_drift_are_recovered():
     assert np.nanmax(np.abs(corrected - 2.0)) < 0.002
 
 
-def test_a_camera_with_distortion_is_handled(tmp_path):
+def test_a_camera_with_distortion_is_handled():
     from aroa_bt.perception.camera_model import CameraModel
 
     cam = CameraModel(512, 424, 364.967, 365.517, 257.188, 210.766, (0.131, -0.565, -0.0008, 0.0009, 0.745))

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import calib_synth as S
-from aroa_bt.calibration.chessboard import Board, Detection, detect_files, find_corners
+from aroa_bt.calibration.chessboard import Board, detect_files, find_corners
 from aroa_bt.calibration.intrinsics import calibrate_detections, calibrate_images
 from aroa_bt.errors import InputError
 from calib_data import BOARD
