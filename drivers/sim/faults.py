@@ -8,8 +8,9 @@ Times are simulation seconds from the start of the run; ``start`` defaults to 0 
     counts with probability ``p``. The firmware's glitch filter rejects that encoder and uses the
     other alone, so the pose stays fine; when both glitch in the same read (probability p^2) no
     pose is computed: the telemetry repeats the last good pose with ``pose_valid`` False and the
-    counts are taken up at the next good read. The telemetry's ``faults`` names the rejected
-    encoders (``encoder1_invalid``, ``encoder2_invalid``).
+    counts are taken up at the next good read. ``health().counters`` counts the glitches
+    (``glitches``), the reads with one encoder rejected (``one_encoder_reads``) and those with
+    no pose (``pose_invalid``).
 ``pose_freeze_after_turn: {turn: n}``
     The thesis's worst failure: after the n-th turn (1 = the first) has ended, the reported pose
     no longer changes although telemetry keeps coming and the rover keeps moving. Nothing in

@@ -29,7 +29,9 @@ What the firmware does (and this model does)
     * Glitch filter: an encoder whose count jumped by more than 15000 in one read is invalid;
       the other is used alone; with both invalid no pose is computed (``pose_valid`` False).
     * Telemetry at 20 Hz: pose (heading in degrees), state, the clock time, a sequence number,
-      the seq of the last command taken, validity and the rejected encoders.
+      the seq of the last command taken and whether the pose is valid. ``faults`` stays empty: the
+      firmware has nothing else to report (a rejected encoder is its own business; the counts
+      are in ``health().counters``).
 
 Faults (``faults.py``) act here on the encoders, the reported pose, the telemetry and the link.
 All randomness comes from the generators handed in (seeded by the simulation).
@@ -131,7 +133,6 @@ class SimRover:
         self._turn: _Turn | None = None
         self.est_x, self.est_y, self.est_heading = self.true_x, self.true_y, self.true_heading
         self._pose_valid = True
-        self._enc_faults: frozenset[str] = frozenset()
         self._frozen: Pose | None = None
         self.turns_done = 0
         self._reset_encoders()
@@ -143,7 +144,7 @@ class SimRover:
         self._closed = False
         self.commands: list[tuple[float, Command, float]] = []
         self.counters = {"commands": 0, "ignored": 0, "lost": 0, "telemetry": 0, "telemetry_lost": 0,
-                         "glitches": 0, "pose_invalid": 0}
+                         "glitches": 0, "one_encoder_reads": 0, "pose_invalid": 0}
         # Periodic events: counters from t0 so the times do not drift.
         self._k_phys = 1
         self._k_tel = 1
@@ -344,7 +345,8 @@ class SimRover:
                     reads[i] += GLITCH_JUMP
                     self.counters["glitches"] += 1
         valid = [abs(reads[i] - self._enc_prev[i]) <= GLITCH_THRESHOLD for i in (0, 1)]
-        self._enc_faults = frozenset(f"encoder{i + 1}_invalid" for i in (0, 1) if not valid[i])
+        if any(valid) and not all(valid):
+            self.counters["one_encoder_reads"] += 1
         if not any(valid):
             self._pose_valid = False
             self.counters["pose_invalid"] += 1
@@ -377,7 +379,7 @@ class SimRover:
         pose = self.reported_pose if self._pose_valid or last is None else last.pose
         self._telemetry = Telemetry(pose=pose, state=self.state, stamp=stamp, seq=self._tel_seq,
                                     command_seq=self._taken_seq, pose_valid=self._pose_valid,
-                                    faults=self._enc_faults)
+                                    faults=frozenset())
 
     # ------------------------------------------------------------------ physics
     def _physics_tick(self) -> None:

@@ -30,10 +30,11 @@ def test_encoder_glitches_are_filtered_and_the_pose_stays_fine():
     sim.rover.send(Command.FORWARD)
     log = _telemetry_log(sim, clock, 10.0)
     assert sim.rover.counters["glitches"] > 50
-    single = [t for t in log if len(t.faults) == 1]
+    counters = sim.rover.health().counters
     both = [t for t in log if not t.pose_valid]
-    assert single and both  # about 42 % and 9 % of the reads
-    assert all(t.faults == {"encoder1_invalid", "encoder2_invalid"} for t in both)
+    assert both and counters["pose_invalid"] == len(both)  # about 9 % of the reads
+    assert 40 < counters["one_encoder_reads"] < 130  # about 42 %: the pose stays valid
+    assert all(not t.faults for t in log)
     # No jump: the pose moves smoothly (at most 2 reads' worth between reports) and ends where the
     # clean run's does, to the scale difference of the two encoders.
     ys = [t.pose.y for t in log]

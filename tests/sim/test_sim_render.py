@@ -72,6 +72,23 @@ def test_floor_pixels_match_the_analytic_floor_depth():
         assert np.abs(depth[ok] - expect[ok]).max() < 1e-5
 
 
+def test_a_rolled_camera_sees_the_floor_nearer_on_its_lower_side():
+    roll = 5.0
+    rend = _renderer(Mount(-0.03, -0.10, 0.25, 0.0, roll))
+    depth = rend.render(Pose(0, 0, 0), [], noisy=False)
+    r = math.radians(roll)
+    xn = (np.arange(K.width) - K.cx) / K.fx
+    yn = (np.arange(K.height) - K.cy) / K.fy
+    with np.errstate(divide="ignore"):
+        # Rolled clockwise (seen from behind) the image's right side looks lower.
+        analytic = 0.25 / (xn[None, :] * math.sin(r) + yn[:, None] * math.cos(r))
+    ok = ~np.isnan(depth)
+    assert ok.sum() > 10000
+    assert np.abs(depth[ok] - analytic[ok]).max() < 1e-5
+    row = depth[260]
+    assert np.nanmean(row[400:]) < np.nanmean(row[:100])
+
+
 def test_nothing_beyond_4_5_m_nor_nearer_than_0_5_m():
     rend = _renderer()
     for k in range(rend.bank_size):
