@@ -8,7 +8,7 @@ camera, mount and envelope. The same holds for the depth correction (an additive
 which is folded into the bounds and the per-pixel factors, so a corrected frame costs nothing
 more than a raw one.
 
-Per frame the detector only: compares the pixels of the envelope's bounding rectangle with their
+Per frame the detector only: copies the envelope's bounding rectangle, compares its pixels with their
 two bounds (NaN compares false: invalid pixels drop out for free), counts valid pixels inside the
 envelope, and for the hits computes the column index and the forward distance (one multiply-add
 each) and keeps the minimum per column.
@@ -89,7 +89,6 @@ class Detector:
         ax = rot[0, 0] * xn + rot[0, 1] * yn + rot[0, 2]
         ay = rot[1, 0] * xn + rot[1, 1] * yn + rot[1, 2]
         az = rot[2, 0] * xn + rot[2, 1] * yn + rot[2, 2]
-        self._ray_x, self._ray_y = xn, yn
 
         # Bounds on the (corrected) camera depth z.
         z_lo = np.full((h, w), max(envelope.min_range, MIN_VALID_DEPTH))
