@@ -97,7 +97,7 @@ host-test: $(HOST_BIN)
 SIM_BIN := $(BUILD)/simavr/aroa_sim
 $(SIM_BIN): simavr/aroa_sim.c
 	@mkdir -p $(dir $@)
-	@echo '  SIM  $(notdir $@)'; cc -O2 -Wall -I/usr/include/simavr $< -o $@ -lsimavrparts -lsimavr -lelf -lpthread -lutil
+	@echo '  SIM  $(notdir $@)'; cc -O2 -Wall -I/usr/include/simavr $< -o $@ -lsimavrparts -lsimavr -lpthread -lutil
 simavr: $(SIM_BIN) $(ELF)
 
 clean:
