@@ -4,14 +4,18 @@ Frames are 16-bit PNG/TIFF images with a depth scale (metres per unit: TUM RGB-D
 libfreenect2 millimetres 0.001), float TIFF in metres, or ``.npy`` / ``.npz`` float metres. They
 are played at ``rate_hz`` on the executive's clock (``loop`` starts again at the end), or, with
 ``step=True``, one frame per ``advance()``. ``health()`` reports what a safety guard must stop on:
-frames dropped (a gap in ``seq``: in step mode ``advance(n)`` drops n - 1; played at a rate,
-frames a slow reader skips are not the camera's drops), a stall (no new frame for longer than ``camera_timeout``) and a
+frames dropped (a gap in ``seq``: with ``seq_from_names`` the file names' trailing numbers are
+the camera's sequence numbers, so a recording keeps its own drops; in step mode ``advance(n)``
+skips n - 1 files; frames a slow reader never fetched are not the camera's drops), a stall (no new frame for longer than ``camera_timeout``) and a
 frame with no valid depth at all.
 """
 
 from __future__ import annotations
 
+import bisect
 import math
+import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -95,12 +99,37 @@ def list_frames(source: str | Path) -> list[Path]:
     return [p]
 
 
+def recorded_sequence(files: list[Path]) -> list[int]:
+    """The camera's sequence number of each frame, from 0, read from the file names' trailing
+    number (``depth_000123.png``, as a recorder that names frames by their sequence number
+    writes them): a gap is frames the camera dropped."""
+    nums = []
+    for f in files:
+        m = re.search(r"(\d+)$", f.stem)
+        if m is None:
+            raise InputError(str(f), None, "expected the frame's sequence number at the end of the file name")
+        nums.append(int(m.group(1)))
+    for f, a, b in zip(files[1:], nums, nums[1:]):
+        if b <= a:
+            raise InputError(str(f), None, f"sequence number {b} does not follow {a} of the frame before it")
+    return [n - nums[0] for n in nums]
+
+
+@dataclass(frozen=True)
+class _Position:
+    index: int      # file
+    seq: int
+    stamp: float
+    gap: int        # frames dropped just before this one
+    dropped: int    # frames dropped so far
+
+
 class ReplayCamera:
     """Recorded frames as a live camera (implements ``DepthCamera``)."""
 
     def __init__(self, source: str | Path, clock: Clock, camera_model: CameraModel,
                  depth_scale: float | None = None, rate_hz: float = 30.0, loop: bool = False,
-                 step: bool = False, camera_timeout: float = 0.5) -> None:
+                 step: bool = False, camera_timeout: float = 0.5, seq_from_names: bool = False) -> None:
         if not rate_hz > 0:
             raise ValueError(f"rate_hz must be positive, got {rate_hz}")
         self.files = list_frames(source)
@@ -109,11 +138,12 @@ class ReplayCamera:
         self.camera_timeout = camera_timeout
         self._start = clock.now()
         self._cache: tuple[int, np.ndarray, bool] | None = None
-        # Step mode: the frame shown and when it came.
-        self._step_seq: int | None = None
-        self._step_stamp = self._start
-        self._gap = 0
-        self.dropped = 0
+        self._rel = recorded_sequence(self.files) if seq_from_names else list(range(len(self.files)))
+        #: Frame periods in one pass of the recording (a loop starts the next pass after it).
+        self._span = self._rel[-1] + 1
+        self._gaps = [0] + [b - a - 1 for a, b in zip(self._rel, self._rel[1:])]
+        self._cum = list(np.cumsum(self._gaps))
+        self._step_pos: _Position | None = None   # step mode: the frame shown
         self._closed = False
         self._load(0)  # a wrong file or size is an input error before anything moves
 
@@ -121,6 +151,11 @@ class ReplayCamera:
     def model(self) -> CameraModel:
         """The camera model of the frames (the same as ``camera``)."""
         return self.camera
+
+    @property
+    def dropped(self) -> int:
+        pos = self._position()
+        return 0 if pos is None else pos.dropped
 
     # -------------------------------------------------------------------------- frames
     def _load(self, index: int) -> tuple[np.ndarray, bool]:
@@ -136,59 +171,73 @@ class ReplayCamera:
         self._cache = (index, depth, any_valid)
         return depth, any_valid
 
-    def _current(self) -> tuple[int, float] | None:
-        """(seq, stamp) of the newest frame the camera has produced, None before the first."""
+    def _at(self, cycle: int, index: int, stamp: float, gap: int | None = None) -> _Position:
+        per_cycle = self._cum[-1]
+        g = self._gaps[index] if gap is None else gap
+        dropped = cycle * per_cycle + self._cum[index] + (g - self._gaps[index])
+        return _Position(index, cycle * self._span + self._rel[index], stamp, g, int(dropped))
+
+    def _position(self) -> _Position | None:
+        """The newest frame the camera has produced, None before the first."""
         if self.step:
-            return None if self._step_seq is None else (self._step_seq, self._step_stamp)
+            return self._step_pos
         k = int(math.floor((self.clock.now() - self._start) / self.period + 1e-9))
         if k < 0:
             return None
-        if not self.loop:
-            k = min(k, len(self.files) - 1)
-        return k, self._start + k * self.period
+        cycle, slot = divmod(k, self._span)
+        if not self.loop and cycle > 0:
+            cycle, slot = 0, self._span - 1
+        index = bisect.bisect_right(self._rel, slot) - 1
+        seq = cycle * self._span + self._rel[index]
+        return self._at(cycle, index, self._start + seq * self.period)
 
     def advance(self, frames: int = 1) -> bool:
-        """Step mode: the next frame arrives now (``frames`` > 1 drops the ones between).
+        """Step mode: the next frame arrives now; ``frames`` > 1 skips files, dropping them.
         False at the end of a recording that does not loop."""
         if not self.step:
             raise RuntimeError("advance() is for a ReplayCamera made with step=True")
-        seq = (-1 if self._step_seq is None else self._step_seq) + frames
-        if not self.loop and seq >= len(self.files):
+        if frames < 1:
+            raise ValueError(f"frames must be at least 1, got {frames}")
+        pos = self._step_pos
+        n = len(self.files)
+        flat = (-1 if pos is None else (pos.seq // self._span) * n + pos.index) + frames
+        cycle, index = divmod(flat, n)
+        if not self.loop and cycle > 0:
             return False
-        self._step_seq, self._step_stamp = seq, self.clock.now()
-        # The first frame's seq is frames - 1: what came before it was dropped too.
-        self._gap = frames - 1
-        self.dropped += self._gap
+        new = self._at(cycle, index, self.clock.now())
+        prev_seq = -1 if pos is None else pos.seq
+        gap = new.seq - prev_seq - 1
+        self._step_pos = _Position(index, new.seq, new.stamp, gap,
+                                   (0 if pos is None else pos.dropped) + gap)
         return True
 
     def latest(self) -> DepthFrame | None:
         if self._closed:
             return None
-        cur = self._current()
-        if cur is None:
+        pos = self._position()
+        if pos is None:
             return None
-        seq, stamp = cur
-        depth, _ = self._load(seq % len(self.files))
-        return DepthFrame(depth=depth, stamp=stamp, seq=seq, camera=self.camera)
+        depth, _ = self._load(pos.index)
+        return DepthFrame(depth=depth, stamp=pos.stamp, seq=pos.seq, camera=self.camera)
 
     # -------------------------------------------------------------------------- health
     def health(self) -> CameraHealth:
+        pos = self._position()
+        dropped = 0 if pos is None else pos.dropped
         if self._closed:
-            return CameraHealth(False, "camera closed", self.dropped)
-        cur = self._current()
-        if cur is None:
-            return CameraHealth(False, "no frame yet", self.dropped)
-        seq, stamp = cur
-        age = self.clock.now() - stamp
+            return CameraHealth(False, "camera closed", dropped)
+        if pos is None:
+            return CameraHealth(False, "no frame yet", dropped)
+        age = self.clock.now() - pos.stamp
         if age > self.camera_timeout:
             return CameraHealth(False, f"no new frame for {age:.2f} s (timeout {self.camera_timeout:g} s)",
-                                self.dropped)
-        if self._gap:
-            return CameraHealth(False, f"{self._gap} frame(s) dropped before frame {seq}", self.dropped)
-        _, any_valid = self._load(seq % len(self.files))
+                                dropped)
+        if pos.gap:
+            return CameraHealth(False, f"{pos.gap} frame(s) dropped before frame {pos.seq}", dropped)
+        _, any_valid = self._load(pos.index)
         if not any_valid:
-            return CameraHealth(False, f"frame {seq} has no valid depth", self.dropped)
-        return CameraHealth(True, "", self.dropped)
+            return CameraHealth(False, f"frame {pos.seq} has no valid depth", dropped)
+        return CameraHealth(True, "", dropped)
 
     def close(self) -> None:
         self._closed = True

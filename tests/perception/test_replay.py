@@ -163,3 +163,51 @@ def test_obstacle_sensor_scans_each_new_frame_once(tmp_path):
     s1 = sensor.latest_scan()
     assert s1.seq == 1 and s1.assess(4.5).nearest_m == pytest.approx(1.0, abs=0.01)
     assert s1.stamp == pytest.approx(1 / 30)
+
+
+def test_recorded_drops_from_sequence_numbers_in_names(tmp_path):
+    """Frames 0, 1 and 3 recorded (2 was dropped by the camera), played at 10 Hz, looping."""
+    rec = tmp_path / "rec"
+    rec.mkdir()
+    for n, v in ((0, 1.0), (1, 2.0), (3, 4.0)):
+        np.save(rec / f"depth_{n:06d}.npy", np.full((6, 8), v, np.float32))
+    clock = ManualClock()
+    cam = ReplayCamera(rec, clock, CAM, rate_hz=10.0, loop=True, seq_from_names=True)
+    clock.advance(0.1)
+    assert cam.latest().seq == 1 and cam.health().ok
+    clock.advance(0.1)                        # frame 2 never came: frame 1 is still the newest
+    f = cam.latest()
+    assert f.seq == 1 and f.stamp == pytest.approx(0.1) and cam.health().ok
+    clock.advance(0.1)
+    f = cam.latest()
+    assert f.seq == 3 and float(f.depth[0, 0]) == 4.0
+    h = cam.health()
+    assert not h.ok and h.dropped == 1 and "1 frame(s) dropped before frame 3" in h.reason
+    clock.advance(0.1)                        # the next pass of the loop
+    f = cam.latest()
+    assert f.seq == 4 and float(f.depth[0, 0]) == 1.0
+    assert cam.health().ok and cam.health().dropped == 1
+    # Without sequence numbers in the names the files play in order, seq 0, 1, 2.
+    plain = ReplayCamera(rec, ManualClock(0.0), CAM, rate_hz=10.0, step=True)
+    for _ in range(3):
+        plain.advance()
+    assert plain.latest().seq == 2 and plain.health().ok
+
+
+def test_names_without_sequence_numbers_are_refused(tmp_path):
+    rec = tmp_path / "rec"
+    rec.mkdir()
+    np.save(rec / "a.npy", np.ones((6, 8), np.float32))
+    with pytest.raises(InputError, match="sequence number"):
+        ReplayCamera(rec, ManualClock(), CAM, seq_from_names=True)
+
+
+def test_step_mode_loops_without_drops(tmp_path):
+    clock = ManualClock()
+    cam = ReplayCamera(_frames(tmp_path / "rec", [1.0, 2.0]), clock, CAM, step=True, loop=True)
+    seqs = []
+    for _ in range(5):
+        assert cam.advance()
+        seqs.append(cam.latest().seq)
+        assert cam.health().ok
+    assert seqs == [0, 1, 2, 3, 4] and float(cam.latest().depth[0, 0]) == 1.0
