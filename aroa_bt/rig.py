@@ -54,7 +54,9 @@ def _hardware_rover(mission: Mission, clock: Clock) -> RoverDriver:
     cfg = mission.rover
     from aroa_bt.drivers.arduino import ArduinoRover
 
-    return ArduinoRover(cfg["port"], cfg.get("baud", 115200), clock)
+    if "baud" in cfg:
+        return ArduinoRover(cfg["port"], cfg["baud"], clock)
+    return ArduinoRover(cfg["port"], clock=clock)
 
 
 def _hardware_camera(mission: Mission, clock: Clock):
@@ -62,7 +64,7 @@ def _hardware_camera(mission: Mission, clock: Clock):
     if cfg["driver"] == "kinect2":
         from aroa_bt.drivers.kinect2 import Kinect2Camera
 
-        cam = Kinect2Camera(clock, serial=cfg.get("serial"))
+        cam = Kinect2Camera(clock, serial=cfg.get("serial"), camera_timeout=mission.params.camera_timeout)
         return cam, cam.model
     if cfg["driver"] == "replay":
         from aroa_bt.drivers.replay import ReplayCamera
@@ -72,8 +74,10 @@ def _hardware_camera(mission: Mission, clock: Clock):
             raise InputError(f, "camera.source", "missing; expected a folder or file of depth frames")
         model = (load_camera_model(mission.file.parent / cfg["calibration"]) if "calibration" in cfg
                  else KINECT2_IR)
+        scale = cfg.get("depth_scale")
         cam = ReplayCamera(mission.file.parent / cfg["source"], clock, model,
-                           depth_scale=float(cfg.get("depth_scale", 0.001)),
-                           rate_hz=float(cfg.get("rate", 30.0)), loop=bool(cfg.get("loop", True)))
+                           depth_scale=float(scale) if scale is not None else None,
+                           rate_hz=float(cfg.get("rate", 30.0)), loop=bool(cfg.get("loop", True)),
+                           camera_timeout=mission.params.camera_timeout)
         return cam, model
     raise InputError(f, "camera.driver", f"no hardware camera driver {cfg['driver']!r}")

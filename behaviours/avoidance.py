@@ -73,9 +73,11 @@ class ConfirmStatic(_RouteAware):
         a = self.assess_route(scan)
         if a is None or not a.obstacle:
             self.ctx.record.event(DYNAMIC, "obstacle gone: dynamic, resuming the route")
+            self.feedback_message = "gone: dynamic"
             return Status.FAILURE
         self._set_output("confirmed_distance", a.nearest_m)
         self.ctx.record.event(STATIC, f"static obstacle at {a.nearest_m:.2f} m")
+        self.feedback_message = f"static at {a.nearest_m:.2f} m"
         return Status.SUCCESS
 
 
