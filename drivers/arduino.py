@@ -96,7 +96,8 @@ class ArduinoRover:
             "crc_errors", "framing_errors", "drops", "seq_jumps", "telemetry_frames", "acks",
             "commands_rejected", "ack_timeouts", "rtt_last_s", "rtt_max_s", "rtt_mean_s",
             "commands_sent", "heartbeats_sent", "hellos_sent", "handshakes", "firmware_resets",
-            "reconnects", "port_errors", "send_dropped", "rover_rx_bad", "rover_rx_gaps")}
+            "reconnects", "port_errors", "send_dropped", "rover_rx_bad", "rover_rx_gaps",
+            "rover_uptime_ms")}
 
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name=f"arduino-link {port}", daemon=True)
@@ -385,6 +386,7 @@ class ArduinoRover:
             self.counters["telemetry_frames"] += 1
             self.counters["rover_rx_bad"] = msg.rx_bad
             self.counters["rover_rx_gaps"] = msg.rx_gaps
+            self.counters["rover_uptime_ms"] = msg.uptime_ms
             self._telemetry = Telemetry(
                 pose=Pose(msg.x, msg.y, wrap_deg(math.degrees(msg.heading))),
                 state=state,

@@ -1,0 +1,112 @@
+"""Building the firmware and running it in simavr, for the firmware tests.
+
+Every helper skips (with the reason) when a tool is missing: the test script installs gcc-avr,
+avr-libc, arduino-core-avr, simavr, libsimavr-dev and g++ with apt-get.
+"""
+
+from __future__ import annotations
+
+import os
+import queue
+import shutil
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+FIRMWARE = ROOT / "firmware"
+BUILD = FIRMWARE / "build"
+ELF = BUILD / "aroa_rover.elf"
+SIM = BUILD / "simavr" / "aroa_sim"
+CORE = Path("/usr/share/arduino/hardware/arduino/avr/cores/arduino")
+
+
+def need(tool: str, package: str) -> None:
+    if shutil.which(tool) is None:
+        pytest.skip(f"{tool} not found (install the Debian package {package})")
+
+
+def make(*targets: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    need("make", "make")
+    return subprocess.run(["make", "-C", str(FIRMWARE), *targets], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def build_avr() -> None:
+    need("avr-gcc", "gcc-avr")
+    if not CORE.is_dir():
+        pytest.skip(f"the Arduino AVR core is not at {CORE} (install arduino-core-avr)")
+    r = make("all")
+    assert r.returncode == 0, f"firmware build failed:\n{r.stdout}\n{r.stderr}"
+
+
+def build_sim() -> None:
+    build_avr()
+    need("cc", "gcc")
+    if not Path("/usr/include/simavr/sim_avr.h").exists():
+        pytest.skip("simavr headers missing (install libsimavr-dev)")
+    r = make("simavr")
+    assert r.returncode == 0, f"simavr harness build failed:\n{r.stdout}\n{r.stderr}"
+
+
+class Simulation:
+    """aroa_sim running the firmware; ``port`` is its UART0 pty."""
+
+    def __init__(self, *flags: str) -> None:
+        self.proc = subprocess.Popen([str(SIM), str(ELF), *flags], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                     bufsize=1)
+        self.lines: queue.Queue[str] = queue.Queue()
+        self.speeds: list[tuple[int, int]] = []
+        self.port = ""
+        found = threading.Event()
+
+        def read() -> None:
+            for line in self.proc.stdout:
+                line = line.strip()
+                if line.startswith("PTY "):
+                    self.port = line.split(None, 1)[1]
+                    found.set()
+                elif line.startswith("SPEED "):
+                    _, a, b = line.split()
+                    self.speeds.append((int(a), int(b)))
+                self.lines.put(line)
+
+        threading.Thread(target=read, daemon=True).start()
+        if not found.wait(10):
+            self.close()
+            raise AssertionError(f"aroa_sim printed no PTY line: {self.proc.stderr.read()}")
+
+    def command(self, line: str) -> None:
+        self.proc.stdin.write(line + "\n")
+        self.proc.stdin.flush()
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            try:
+                self.command("quit")
+                self.proc.wait(2)
+            except (OSError, subprocess.TimeoutExpired):
+                self.proc.kill()
+                self.proc.wait()
+
+
+def wait_until(cond, timeout: float = 5.0, step: float = 0.01) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if cond():
+            return True
+        time.sleep(step)
+    return bool(cond())
+
+
+def inject(port: str, data: bytes) -> None:
+    """Write bytes onto the line towards the rover, beside the driver (a second opener)."""
+    fd = os.open(port, os.O_WRONLY | os.O_NOCTTY)
+    try:
+        os.write(fd, data)
+    finally:
+        os.close(fd)

@@ -1,0 +1,27 @@
+"""The firmware builds for the ATmega328P within its budget, and its logic passes on the host."""
+
+from __future__ import annotations
+
+import re
+
+from firmware_tools import build_avr, make, need
+
+
+def test_builds_within_flash_and_ram_budget():
+    build_avr()
+    r = make("size")
+    assert r.returncode == 0, r.stdout + r.stderr
+    flash = int(re.search(r"Flash:\s+(\d+) bytes", r.stdout).group(1))
+    ram = int(re.search(r"RAM:\s+(\d+) bytes", r.stdout).group(1))
+    assert 4000 < flash <= 16384, r.stdout  # <= 50 % of 32 KB, and more than an empty sketch
+    assert 300 < ram <= 819, r.stdout  # <= 40 % of 2 KB
+
+
+def test_host_logic_tests_pass():
+    need("g++", "g++")
+    r = make("host-test")
+    m = re.search(r"(\d+) passed, (\d+) failed", r.stdout)
+    assert m, f"no summary from the host tests:\n{r.stdout}\n{r.stderr}"
+    passed, failed = int(m.group(1)), int(m.group(2))
+    assert failed == 0 and r.returncode == 0, r.stdout
+    assert passed >= 100, r.stdout

@@ -1,0 +1,166 @@
+"""The built firmware in a simulated ATmega328P, driven by the real driver through its UART pty.
+
+The harness plays the RoboClaw (SoftwareSerial pins), the L3GD20 (TWI) and the IR rangers (ADC);
+see firmware/simavr/aroa_sim.c. Rates are checked on the rover's own uptime stamps, so a slow
+machine changes nothing.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from aroa_bt.drivers import protocol as p
+from aroa_bt.drivers.arduino import ArduinoRover
+from aroa_bt.drivers.rover import Command
+
+from firmware_tools import Simulation, build_sim, inject, wait_until
+
+pytestmark = pytest.mark.firmware
+
+
+def ready(rover) -> bool:
+    """Handshaken, encoders read and every ranger read once (unknown counts as blocked at boot)."""
+    t = rover.telemetry()
+    return rover.health().ok and t is not None and t.pose_valid and not t.faults
+
+
+@pytest.fixture(scope="module")
+def built():
+    build_sim()
+
+
+def start(*flags, **driver_args):
+    sim = Simulation(*flags)
+    rover = ArduinoRover(sim.port, 57600, **driver_args)
+    return sim, rover
+
+
+@pytest.fixture
+def rig(built):
+    sim, rover = start()
+    yield sim, rover
+    rover.close()
+    sim.close()
+
+
+def test_handshake_telemetry_rate_and_ack(rig):
+    sim, rover = rig
+    assert wait_until(lambda: ready(rover), 5), (rover.health(), rover.telemetry())
+    ack = rover.hello_ack
+    assert ack.version == p.VERSION and ack.telemetry_period_ms == 40 and ack.watchdog_ms == 500
+    t = rover.telemetry()
+    assert t.state == Command.STOP and t.pose_valid and t.faults == frozenset()
+    assert t.ir_ranges[2] == pytest.approx(0.12, abs=0.01)  # the floor under the down rangers
+    # Rate on the rover's clock: frames per second of its uptime
+    c0 = rover.health().counters
+    assert wait_until(lambda: rover.health().counters["rover_uptime_ms"] - c0["rover_uptime_ms"] >= 2000, 10)
+    c1 = rover.health().counters
+    rate = (c1["telemetry_frames"] - c0["telemetry_frames"]) / ((c1["rover_uptime_ms"] - c0["rover_uptime_ms"]) / 1000)
+    assert 23 <= rate <= 27, rate
+    assert c1["drops"] == 0 and c1["crc_errors"] == 0
+    # A command is acknowledged, taken, delivered to the RoboClaw, and the pose moves
+    seq = rover.send(Command.FORWARD)
+    assert wait_until(lambda: rover.result(seq) == p.TAKEN, 2)
+    assert wait_until(lambda: rover.telemetry().command_seq == seq and rover.telemetry().state == Command.FORWARD, 2)
+    assert wait_until(lambda: (3000, 3000) in sim.speeds, 2)
+    assert wait_until(lambda: rover.telemetry().pose.y > 0.02, 3)
+    assert rover.health().ok and 0 < rover.health().counters["rtt_last_s"] < 0.5
+    rover.send(Command.STOP)
+    assert wait_until(lambda: rover.telemetry().state == Command.STOP and sim.speeds[-1] == (0, 0), 2)
+
+
+def test_turn_to_heading_with_the_gyro(rig):
+    sim, rover = rig
+    assert wait_until(lambda: ready(rover), 5)
+    seq = rover.send(Command.TURN_RIGHT, 30.0)
+    assert wait_until(lambda: "calibrating" in rover.telemetry().faults, 2)
+    assert rover.telemetry().state == Command.TURN_RIGHT
+    # 1 s of calibration, then about 0.7 s at 45 deg/s; done when it reports STOP again
+    assert wait_until(lambda: rover.telemetry().command_seq == seq and rover.telemetry().state == Command.STOP, 6)
+    assert rover.telemetry().pose.heading == pytest.approx(30.0, abs=1.5)
+    assert (-2500, 2500) in sim.speeds and sim.speeds[-1] == (0, 0)
+
+
+def test_watchdog_stops_when_host_goes_silent(built):
+    sim, rover = start(heartbeat_period=3600.0)  # one heartbeat after the handshake, then silence
+    try:
+        assert wait_until(lambda: ready(rover), 5)
+        rover.send(Command.FORWARD)
+        assert wait_until(lambda: rover.telemetry().state == Command.FORWARD, 2)
+        assert wait_until(lambda: "watchdog_stop" in rover.telemetry().faults, 3)
+        t = rover.telemetry()
+        assert t.state == Command.STOP and "host_silent" in t.faults
+        assert sim.speeds[-1] == (0, 0)
+        h = rover.health()
+        assert not h.ok and "watchdog_stop" in h.reason
+        # A command clears it
+        rover.send(Command.STOP)
+        assert wait_until(lambda: rover.health().ok, 2), rover.health()
+    finally:
+        rover.close()
+        sim.close()
+
+
+def test_garbage_and_corrupted_frames_are_rejected(rig):
+    sim, rover = rig
+    assert wait_until(lambda: ready(rover), 5)
+    inject(sim.port, b"\x00\x42 line noise \xff\xfe\x17" * 4 + b"\x00")
+    wire = bytearray(p.encode(p.CommandMsg(1, int(Command.FORWARD), 0.0), 40000))
+    wire[4] ^= 0x20  # a FORWARD that got corrupted on the way
+    inject(sim.port, bytes(wire))
+    assert wait_until(lambda: rover.health().counters["rover_rx_bad"] >= 2, 2), rover.health().counters
+    assert rover.telemetry().state == Command.STOP  # the corrupted command moved nothing
+    assert wait_until(lambda: rover.health().ok, 2)
+    seq = rover.send(Command.FORWARD)  # and the link works on
+    assert wait_until(lambda: rover.result(seq) == p.TAKEN and rover.telemetry().state == Command.FORWARD, 2)
+    rover.send(Command.STOP)
+
+
+def test_firmware_reset_mid_run_is_noticed(rig):
+    sim, rover = rig
+    assert wait_until(lambda: ready(rover), 5)
+    rover.send(Command.FORWARD)
+    assert wait_until(lambda: rover.telemetry().state == Command.FORWARD, 2)
+    boot = rover.hello_ack.boot_id
+    sim.command("reset")
+    assert wait_until(lambda: rover.health().counters["firmware_resets"] == 1, 5), rover.health()
+    assert wait_until(lambda: rover.health().ok and rover.health().counters["handshakes"] == 2, 5)
+    t = rover.telemetry()
+    assert t.state == Command.STOP and t.command_seq == 0 and t.pose.y == 0.0
+    assert rover.hello_ack.boot_id == (boot + 1) & 0xFFFF  # the EEPROM boot counter
+
+
+def test_missing_roboclaw_and_gyro_are_faults_not_hangs(built):
+    sim, rover = start("--no-roboclaw", "--no-gyro")
+    try:
+        assert wait_until(lambda: rover.telemetry() is not None and
+                          {"gyro_missing", "roboclaw_no_ack"} <= rover.telemetry().faults, 5)
+        h = rover.health()
+        assert not h.ok and h.reason == "rover reports gyro_missing, roboclaw_no_ack"
+        t = rover.telemetry()
+        assert not t.pose_valid and "pose_invalid" in t.faults
+        seq = rover.send(Command.TURN_RIGHT, 45.0)
+        assert wait_until(lambda: rover.result(seq) == p.REFUSED_FAULT, 2)
+        seq = rover.send(Command.FORWARD)  # taken: the motor state is reported, the watchdog observable
+        assert wait_until(lambda: rover.result(seq) == p.TAKEN and rover.telemetry().state == Command.FORWARD, 2)
+        c0 = rover.health().counters
+        assert wait_until(lambda: rover.health().counters["rover_uptime_ms"] - c0["rover_uptime_ms"] >= 1000, 5)
+        c1 = rover.health().counters
+        assert c1["telemetry_frames"] - c0["telemetry_frames"] >= 23  # the loop never blocks
+        assert not sim.speeds
+    finally:
+        rover.close()
+        sim.close()
+
+
+def test_ir_obstacle_stops_forward(rig):
+    sim, rover = rig
+    assert wait_until(lambda: ready(rover), 5)
+    rover.send(Command.FORWARD)
+    assert wait_until(lambda: rover.telemetry().state == Command.FORWARD, 2)
+    sim.command("ir 0 2200")  # something 11 cm ahead of the front-right ranger
+    assert wait_until(lambda: "front_obstacle" in rover.telemetry().faults, 2)
+    assert rover.telemetry().state == Command.STOP and sim.speeds[-1] == (0, 0)
+    assert rover.telemetry().ir_ranges[0] == pytest.approx(0.11, abs=0.01)
+    seq = rover.send(Command.FORWARD)
+    assert wait_until(lambda: rover.result(seq) == p.REFUSED_FAULT, 2)
