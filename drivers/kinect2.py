@@ -92,7 +92,7 @@ class Kinect2Camera:
     """Live Kinect v2 depth (implements ``DepthCamera``)."""
 
     def __init__(self, clock: Clock, camera_model: CameraModel | None = None, serial: str | None = None,
-                 pipeline: str = "cpu", mirror: bool = True, camera_timeout: float = 0.5,
+                 pipeline: str = "auto", mirror: bool = True, camera_timeout: float = 0.5,
                  lib: Any = None) -> None:
         self.clock, self.mirror, self.camera_timeout = clock, mirror, camera_timeout
         self._lib = lib if lib is not None else import_pylibfreenect2()
@@ -115,16 +115,32 @@ class Kinect2Camera:
 
     def _open(self, serial: str | None, pipeline: str) -> None:
         lib = self._lib
-        names = {"cpu": "CpuPacketPipeline", "opengl": "OpenGLPacketPipeline", "opencl": "OpenCLPacketPipeline"}
-        if pipeline not in names or not hasattr(lib, names[pipeline]):
+        names = {"opencl": "OpenCLPacketPipeline", "opengl": "OpenGLPacketPipeline", "cpu": "CpuPacketPipeline"}
+        available = [k for k, v in names.items() if hasattr(lib, v)]
+        if pipeline == "auto":
+            # The GPU pipelines decode depth at full rate; the CPU one is the fallback.
+            order = available
+        elif pipeline in available:
+            order = [pipeline]
+        else:
             raise Kinect2Unavailable(f"depth pipeline {pipeline!r} is not available in this libfreenect2 "
-                                     f"build (available: {', '.join(k for k, v in names.items() if hasattr(lib, v))})")
+                                     f"build (available: {', '.join(available) or 'none'}, or auto)")
+        packet_pipeline, errors = None, []
+        for name in order:
+            try:
+                packet_pipeline = getattr(lib, names[name])()
+                self.pipeline = name
+                break
+            except Exception as e:  # noqa: BLE001 - e.g. no OpenCL device: try the next one
+                errors.append(f"{name}: {e}")
+        if packet_pipeline is None:
+            raise Kinect2Unavailable("no libfreenect2 depth pipeline could start (" + "; ".join(errors) + ")")
         fn = lib.Freenect2()
         if fn.enumerateDevices() == 0:
             raise Kinect2Unavailable("no Kinect v2 found: is it plugged into a USB 3 port and powered (12 V)?")
         serial = serial if serial is not None else fn.getDeviceSerialNumber(0)
         self._fn = fn
-        self._device = fn.openDevice(serial, pipeline=getattr(lib, names[pipeline])())
+        self._device = fn.openDevice(serial, pipeline=packet_pipeline)
         self._listener = lib.SyncMultiFrameListener(lib.FrameType.Ir | lib.FrameType.Depth)
         self._device.setIrAndDepthFrameListener(self._listener)
         self._device.startStreams(rgb=False, depth=True)

@@ -79,16 +79,21 @@ def load_frame(path: str, depth_scale: float | None) -> tuple[str, np.ndarray]:
     return "depth", read_depth_file(path, depth_scale)
 
 
+def _r(x: float | None) -> float | None:
+    """Micrometres are more than the camera resolves: keep the JSON readable."""
+    return None if x is None else round(float(x), 6)
+
+
 def result_dict(scan: ObstacleScan, a: Assessment, depth: float) -> dict[str, Any]:
     return {
-        "valid_fraction": round(scan.valid_fraction, 6),
+        "valid_fraction": _r(scan.valid_fraction),
         "blind": scan.blind,
         "detection_depth_m": depth,
         "obstacle": a.obstacle,
-        "nearest_m": a.nearest_m,
-        "nearest_offset_m": a.nearest_offset_m,
-        "weight_left": a.weight_left,
-        "weight_right": a.weight_right,
+        "nearest_m": _r(a.nearest_m),
+        "nearest_offset_m": _r(a.nearest_offset_m),
+        "weight_left": _r(a.weight_left),
+        "weight_right": _r(a.weight_right),
         "turn": a.turn.value if a.turn else None,
         "columns": int(scan.column_offsets.size),
         "columns_hit": int(np.count_nonzero(scan.column_nearest <= depth)),

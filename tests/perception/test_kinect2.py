@@ -203,3 +203,19 @@ def test_unavailable_camera_is_an_input_error(monkeypatch):
     monkeypatch.setitem(sys.modules, "pylibfreenect2", None)
     with pytest.raises(InputError, match="camera.driver"):
         Kinect2Camera(ManualClock())
+
+
+def test_pipeline_choice():
+    lib = FakeLib([])
+
+    def no_gpu():
+        raise RuntimeError("no OpenCL device")
+
+    lib.OpenCLPacketPipeline = no_gpu
+    cam = Kinect2Camera(ManualClock(), lib=lib)
+    try:
+        assert cam.pipeline == "cpu"       # auto: OpenCL failed, CPU works
+    finally:
+        cam.close()
+    with pytest.raises(Kinect2Unavailable, match="opengl"):
+        Kinect2Camera(ManualClock(), lib=FakeLib([]), pipeline="opengl")
