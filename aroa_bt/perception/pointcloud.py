@@ -179,8 +179,8 @@ def read_pcd(path: str | Path) -> np.ndarray:
             for i, n in enumerate("xyz"):
                 out[:, i] = table[:, col[names.index(n)]]
         elif mode == "binary":
-            dt = np.dtype([(n if c == 1 else n, "<" + k, (c,) if c > 1 else ())
-                           for n, k, c in zip(names, kinds, counts)])
+            # PCL pads nothing: the fields follow each other, point after point.
+            dt = np.dtype([(n, "<" + k, (c,) if c > 1 else ()) for n, k, c in zip(names, kinds, counts)])
             arr = np.frombuffer(body, dtype=dt, count=npts)
             for i, n in enumerate("xyz"):
                 out[:, i] = arr[n]
@@ -196,8 +196,6 @@ def read_pcd(path: str | Path) -> np.ndarray:
                 off += npts * s * c
         else:
             raise InputError(file, "DATA", f"expected ascii, binary or binary_compressed, got {mode}")
-    except (ValueError, IndexError) as e:
-        if isinstance(e, InputError):
-            raise
+    except (ValueError, IndexError, UnicodeDecodeError) as e:
         raise InputError(file, "DATA", f"point data does not match the header: {e}") from None
     return out.reshape(height, width, 3)

@@ -191,3 +191,13 @@ def test_opencv_sample_calibration_loads(data_file):
     assert cam.fx == pytest.approx(535.916, abs=1e-3) and cam.fy == cam.fx
     assert cam.cx == pytest.approx(342.283, abs=1e-3) and cam.cy == pytest.approx(235.571, abs=1e-3)
     assert cam.dist == pytest.approx((-0.26637, -0.038589, 0.0017832, -0.00028122, 0.23839), abs=1e-5)
+
+
+def test_truncated_binary_pcd(tmp_path):
+    path = tmp_path / "short.pcd"
+    xyz = _cloud(3, 4)
+    _write_pcd(path, xyz, "binary")
+    path.write_bytes(path.read_bytes()[:-10])
+    with pytest.raises(InputError) as e:
+        read_pcd(path)
+    assert e.value.key == "DATA"
