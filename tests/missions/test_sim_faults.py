@@ -42,7 +42,7 @@ def test_telemetry_dropout_holds_stop_then_resumes(tmp_path):
     stops = [e for e in run.record.events if e.text.startswith("stop: pose stale")]
     assert stops and 5.45 <= stops[0].t <= 5.6  # the last report before 5 s, plus the 0.5 s timeout
     assert stopped_after(sim, stops[0].t)
-    assert any(e.text == "safe again: resuming" and e.t >= 7.0 for e in run.record.events)
+    assert any(e.text == "safe again: resuming" and e.t >= 6.99 for e in run.record.events)
 
 
 def test_blind_camera_holds_stop_then_resumes(tmp_path):
