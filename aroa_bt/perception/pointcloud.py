@@ -180,7 +180,9 @@ def read_pcd(path: str | Path) -> np.ndarray:
                 out[:, i] = table[:, col[names.index(n)]]
         elif mode == "binary":
             # PCL pads nothing: the fields follow each other, point after point.
-            dt = np.dtype([(n, "<" + k, (c,) if c > 1 else ()) for n, k, c in zip(names, kinds, counts)])
+            # Padding fields are all named "_": give repeated names a suffix.
+            unique = [n if names.count(n) == 1 else f"{n}#{i}" for i, n in enumerate(names)]
+            dt = np.dtype([(n, "<" + k, (c,) if c > 1 else ()) for n, k, c in zip(unique, kinds, counts)])
             arr = np.frombuffer(body, dtype=dt, count=npts)
             for i, n in enumerate("xyz"):
                 out[:, i] = arr[n]

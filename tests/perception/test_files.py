@@ -201,3 +201,16 @@ def test_truncated_binary_pcd(tmp_path):
     with pytest.raises(InputError) as e:
         read_pcd(path)
     assert e.value.key == "DATA"
+
+
+def test_binary_pcd_with_padding_fields(tmp_path):
+    """PCL's PointXYZ is written with a padding field; PointXYZRGB with rgb and padding."""
+    xyz = _cloud(2, 3)
+    rec = np.zeros(6, dtype=[("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("p1", "u1", (4,)), ("rgb", "<f4"),
+                             ("p2", "u1", (4,))])
+    rec["x"], rec["y"], rec["z"] = xyz.reshape(-1, 3).T
+    head = ("VERSION 0.7\nFIELDS x y z _ rgb _\nSIZE 4 4 4 1 4 1\nTYPE F F F U F U\nCOUNT 1 1 1 4 1 4\n"
+            "WIDTH 3\nHEIGHT 2\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 6\nDATA binary\n")
+    path = tmp_path / "pad.pcd"
+    path.write_bytes(head.encode() + rec.tobytes())
+    np.testing.assert_array_equal(read_pcd(path), xyz)
