@@ -17,7 +17,7 @@ def nodes(root, cls):
 
 
 def test_pinned_version():
-    assert py_trees.__version__ == "2.6.0"
+    assert py_trees.version.__version__ == "2.6.0"
 
 
 def test_subtree_ports_are_remapped_to_the_parents_keys():
