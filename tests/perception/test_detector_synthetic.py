@@ -216,3 +216,18 @@ def test_raw_sensor_units_are_refused():
     det = Detector.from_params(KINECT2_IR, PARAMS)
     with pytest.raises(TypeError, match="metres"):
         det.scan(np.full((424, 512), 1500, np.uint16))
+
+
+def test_mount_offsets_by_hand():
+    """A hand-made frame, no renderer: the camera 0.1 m right of and 0.1 m behind the reference
+    point sees a wall at 1.1 m camera depth with its right half only. The wall is 1.0 m ahead of
+    the reference point, and only lateral offsets right of the camera (> +0.1 m) see it."""
+    cam = KINECT2_IR
+    depth = np.full((cam.height, cam.width), np.nan, np.float32)
+    u = np.arange(cam.width)
+    depth[:, u > cam.cx + 1] = 1.1
+    mount = Mount(offset_x=0.1, offset_y=-0.1, height=0.25)
+    scan = Detector(cam, mount, ENV).scan(depth)
+    off, near = scan.column_offsets, scan.column_nearest
+    np.testing.assert_allclose(near[off > 0.1 + 0.01], 1.0, atol=1e-5)
+    assert np.isinf(near[off < 0.1 - 0.01]).all()
