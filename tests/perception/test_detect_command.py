@@ -89,8 +89,12 @@ def test_real_pcd_and_tiff(data_file, tmp_path, capsys):
     stem = "frame_20121214T142255.814212"
     outs = []
     for name in (stem + ".pcd", stem + "_depth.tiff"):
-        assert run([str(data_file("depth_pcl_openni", name)), "--camera", str(cam), "--json"]) == 0
+        png = tmp_path / (name + ".png")
+        assert run([str(data_file("depth_pcl_openni", name)), "--camera", str(cam), "--json",
+                    "--plot", str(png)]) == 0
         outs.append(json.loads(capsys.readouterr().out))
+        img = cv2.imread(str(png))
+        assert img.shape[0] == 480 and np.all(img[:, :640] == (255, 0, 255), axis=-1).sum() > 1000
     assert outs[0]["nearest_m"] == pytest.approx(outs[1]["nearest_m"], abs=1e-3)
     assert outs[0]["turn"] == outs[1]["turn"]
 
