@@ -19,10 +19,14 @@ PCL_STEM = "frame_20121214T142255.814212"
 
 
 def openni_camera(xml_path) -> tuple[CameraModel, float]:
-    """The depth intrinsics and z factor from the grabber's XML."""
+    """The depth intrinsics and z factor from the grabber's XML (two top-level elements, <rgb>
+    and <depth>, after the declaration: wrapped in one root to parse)."""
     root = ET.fromstring("<r>" + xml_path.read_text().split("?>", 1)[1] + "</r>")
     depth = root.find("depth")
-    get = lambda k: float(depth.find(k).text)  # noqa: E731
+
+    def get(key: str) -> float:
+        return float(depth.find(key).text)
+
     cam = CameraModel(640, 480, get("focal_length_x"), get("focal_length_y"),
                       get("principal_point_x"), get("principal_point_y"))
     return cam, get("z_multiplication_factor")
