@@ -3,10 +3,9 @@
 #   make            build build/aroa_rover.elf and .hex, print flash and RAM use
 #   make size       the same sizes again
 #   make host-test  the firmware logic compiled with g++ and its tests run
-#   make simavr     the simulator harness build/simavr/aroa_sim (needs libsimavr-dev, libelf-dev)
+#   make simavr     the simulator harness build/simavr/aroa_sim (needs libsimavr-dev)
+#   make arduino-mk the same sketch built by arduino-mk (aroa_rover/Makefile)
 #   make clean
-#
-# arduino-mk builds the same sketch: see README.md in this folder.
 
 ARDUINO_DIR ?= /usr/share/arduino
 CORE_DIR := $(ARDUINO_DIR)/hardware/arduino/avr
@@ -46,7 +45,7 @@ SKETCH_OBJ := $(patsubst $(SKETCH)/%.cpp,$(BUILD)/sketch/%.o,$(LOGIC)) $(BUILD)/
 
 ELF := $(BUILD)/$(SKETCH).elf
 
-.PHONY: all size host-test simavr clean
+.PHONY: all size host-test simavr arduino-mk clean
 all: $(BUILD)/$(SKETCH).hex size
 
 $(BUILD)/core/%.c.o: $(CORE_DIR)/%.c
@@ -99,6 +98,9 @@ $(SIM_BIN): simavr/aroa_sim.c
 	@mkdir -p $(dir $@)
 	@echo '  SIM  $(notdir $@)'; cc -O2 -Wall -I/usr/include/simavr $< -o $@ -lsimavrparts -lsimavr -lpthread -lutil
 simavr: $(SIM_BIN) $(ELF)
+
+arduino-mk:
+	$(MAKE) -C $(SKETCH)
 
 clean:
 	rm -rf $(BUILD)

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import re
+from pathlib import Path
+
+import pytest
 
 from firmware_tools import build_avr, make, need
 
@@ -25,3 +28,13 @@ def test_host_logic_tests_pass():
     passed, failed = int(m.group(1)), int(m.group(2))
     assert failed == 0 and r.returncode == 0, r.stdout
     assert passed >= 100, r.stdout
+
+
+def test_arduino_mk_builds_the_same_sketch():
+    need("avr-gcc", "gcc-avr")
+    if not Path("/usr/share/arduino/Arduino.mk").exists():
+        pytest.skip("arduino-mk is not installed (Debian package arduino-mk)")
+    r = make("arduino-mk")
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    m = re.search(r"Program:\s+(\d+) bytes", r.stdout)
+    assert m and int(m.group(1)) <= 16384, r.stdout[-2000:]
