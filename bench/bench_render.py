@@ -3,11 +3,13 @@
     .venv/bin/python bench/bench_render.py [--reps N] [--seconds S]
 
 Prints the median time per 512 x 424 frame of:
-  * ``bank``: the simulator's renderer (precomputed floor and noise bank, obstacles ray-cast only
-    inside their projected rectangles);
-  * ``fresh noise``: the same ray casting, with the noise and dropouts drawn fresh each frame
+  * ``bank``: the simulator's renderer (precomputed floor and noise bank, the faces of boxes
+    rasterized, cylinders ray-cast only inside their projected rectangles);
+  * ``slab boxes``: the same with boxes ray-cast (slab test) inside their rectangles;
+  * ``fresh noise``: the same, with the noise and dropouts drawn fresh each frame
     (217k normals per frame), the baseline for the noise bank;
-  * ``full frame``: fresh noise and every pixel ray-cast against every obstacle (no rectangles);
+  * ``full frame``: fresh noise and every pixel ray-cast against every obstacle (no rectangles,
+    slab test for boxes);
 and then the simulated seconds per wall second of a ``--seconds`` long simulation (default 60)
 with the rover driving forward towards a box while every frame is rendered at 30 fps (no
 detection), next to the same run without reading the camera.
@@ -60,11 +62,13 @@ def fresh_noise(rend: DepthRenderer, rng: np.random.Generator):
 def time_renderers(reps: int) -> dict[str, float]:
     mount = Mount.from_params(Params())
     bank = DepthRenderer(mount, np.random.default_rng(0))
-    full = FullFrameRenderer(mount, np.random.default_rng(0))
+    slab = DepthRenderer(mount, np.random.default_rng(0), box_method="slab")
+    full = FullFrameRenderer(mount, np.random.default_rng(0), box_method="slab")
     rng = np.random.default_rng(1)
     placed = [(ob, ob.position(0.0)) for ob in WORLD.obstacles]
     fns = {
         "bank": lambda pose, k: bank.render(pose, placed, noise_index=k),
+        "slab boxes": lambda pose, k: slab.render(pose, placed, noise_index=k),
         "fresh noise": (lambda f: lambda pose, k: f(pose, placed))(fresh_noise(bank, rng)),
         "full frame": (lambda f: lambda pose, k: f(pose, placed))(fresh_noise(full, rng)),
     }
@@ -78,11 +82,16 @@ def time_renderers(reps: int) -> dict[str, float]:
     return {name: statistics.median(ts) * 1e3 for name, ts in times.items()}
 
 
-def sim_rate(seconds: float, read_frames: bool) -> tuple[float, int, float]:
+ROOM = World.from_mapping({"obstacles": [
+    {"type": "box", "center": [0.0, 7.0], "size": [0.6, 0.3], "height": 0.5},
+    {"type": "box", "center": [-0.8, 3.0], "size": [0.1, 8.0], "height": 1.0},
+    {"type": "box", "center": [0.8, 3.0], "size": [0.1, 8.0], "height": 1.0},
+]})
+
+
+def sim_rate(seconds: float, read_frames: bool, world: World) -> tuple[float, int, float]:
     """(sim s per wall s, frames rendered, true y at the end) of a forward run towards a box."""
     clock = ManualClock()
-    world = World.from_mapping({"obstacles": [{"type": "box", "center": [0.0, 7.0], "size": [0.6, 0.3],
-                                               "height": 0.5}]})
     sim = Simulation(world, clock, Params(), seed=1, start=Pose(0.0, 0.0, 0.0))
     sim.rover.send(Command.FORWARD)
     steps = int(round(seconds * 30))
@@ -107,11 +116,13 @@ def main() -> None:
     print(f"render, median per 512x424 frame over {args.reps * len(POSES)} frames, 4 obstacles:")
     for name, v in ms.items():
         print(f"  {name:12s} {v:7.2f} ms   x{v / base:5.1f} of bank")
-    for read in (True, False):
-        rate, rendered, y = sim_rate(args.seconds, read)
-        what = "rendering every frame (30 fps)" if read else "frames taken, never read"
-        print(f"simulation {args.seconds:g} s forward towards a box, {what}: "
-              f"{rate:6.1f} sim s per wall s ({rendered} frames rendered, rover at y = {y:.2f} m)")
+    box = World(ROOM.obstacles[:1])
+    for world, where in ((box, "towards a box"), (ROOM, "down a corridor (walls 0.8 m each side) to a box")):
+        for read in (True, False):
+            rate, rendered, y = sim_rate(args.seconds, read, world)
+            what = "rendering every frame (30 fps)" if read else "frames taken, never read"
+            print(f"simulation {args.seconds:g} s forward {where}, {what}: "
+                  f"{rate:6.1f} sim s per wall s ({rendered} frames rendered, rover at y = {y:.2f} m)")
 
 
 if __name__ == "__main__":

@@ -22,6 +22,7 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
+import cv2
 import numpy as np
 
 from aroa_bt.drivers.rover import Pose
@@ -37,7 +38,8 @@ NOISE_QUAD = 0.0015  # m/m^2: ... growing with the square of the depth
 DROPOUT = 0.005  # fraction of pixels without a depth in each frame
 NOISE_BANK = 8  # precomputed noise / dropout frames, one picked per frame
 SPECKLE_SIZE = 4  # px: side of a false-positive cluster
-_Z_NEAR = 0.02  # m: obstacles are clipped to camera z >= this before projecting
+_NOISE_CAP = KINECT_MAX_RANGE + 0.5  # m: 13 noise sigmas beyond the range
+_Z_NEAR = 0.05  # m: obstacles are clipped to camera z >= this before projecting
 
 
 @dataclass(frozen=True)
@@ -57,6 +59,12 @@ def world_from_heading(heading_deg: float) -> np.ndarray:
     return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+#: Faces of a box's corners (0-3 bottom ring, 4-7 top ring): corner indices, axis of the outward
+#: normal and its sign.
+_FACES = (((0, 1, 2, 3), 2, -1), ((4, 5, 6, 7), 2, 1), ((0, 1, 5, 4), 1, -1), ((1, 2, 6, 5), 0, 1),
+          ((2, 3, 7, 6), 1, 1), ((3, 0, 4, 7), 0, -1))
+_SHIFT = 4  # fractional bits of the polygon vertices handed to OpenCV
+_SUB = 1 << _SHIFT
 _EDGES = ((0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4), (1, 5), (2, 6), (3, 7))
 
 
@@ -64,7 +72,11 @@ class DepthRenderer:
     """Renders depth frames for one camera model and mount."""
 
     def __init__(self, mount: Mount, rng: np.random.Generator, model: CameraModel = KINECT2_IR,
-                 bank_size: int = NOISE_BANK) -> None:
+                 bank_size: int = NOISE_BANK, box_method: str = "faces") -> None:
+        if box_method not in ("faces", "slab"):
+            raise ValueError(f"box_method: expected faces or slab, got {box_method!r}")
+        #: ``faces`` rasterizes a box's visible faces; ``slab`` ray-casts it (the reference).
+        self.box_method = box_method
         self.model = model
         self.mount = mount
         self.rot = mount.rotation()  # camera -> rover
@@ -72,6 +84,7 @@ class DepthRenderer:
         w, h = model.width, model.height
         self.xn = ((np.arange(w) - model.cx) / model.fx)
         self.yn = ((np.arange(h) - model.cy) / model.fy)
+        self.xn32, self.yn32 = self.xn.astype(np.float32), self.yn.astype(np.float32)
         # Floor: rover-frame z of each ray (camera z = 1); it meets z = 0 at t = -height / dz.
         dz = self.rot[2, 0] * self.xn[None, :] + self.rot[2, 1] * self.yn[:, None] + self.rot[2, 2]
         with np.errstate(divide="ignore"):
@@ -89,14 +102,20 @@ class DepthRenderer:
     @staticmethod
     def _measure(depth: np.ndarray, noise: np.ndarray, drop: np.ndarray) -> np.ndarray:
         """True depths as the Kinect reports them: noise, dropouts, range limits."""
-        with np.errstate(invalid="ignore"):
-            out = depth + (NOISE_BASE + NOISE_QUAD * depth * depth) * noise
-            # A surface out of range gives no measurement, whatever its noise would be (the floor
-            # near the horizon is hundreds of metres away; its noise must not land it in range).
-            bad = (drop | ~(depth >= KINECT_MIN_RANGE) | ~(depth <= KINECT_MAX_RANGE)
-                   | ~(out >= KINECT_MIN_RANGE) | ~(out <= KINECT_MAX_RANGE))
-        out = out.astype(np.float32, copy=False)
-        out[bad] = np.nan
+        with np.errstate(invalid="ignore", over="ignore"):
+            # The noise stops growing past the range (at _NOISE_CAP): a surface out of range gives
+            # no measurement, whatever its noise (the floor near the horizon is hundreds of metres
+            # away; its noise must not land it in range).
+            out = np.minimum(depth, _NOISE_CAP, dtype=np.float32)
+            out *= out
+            out *= NOISE_QUAD
+            out += NOISE_BASE
+            out *= noise
+            out += depth
+            bad = out < KINECT_MIN_RANGE
+            bad |= ~(out <= KINECT_MAX_RANGE)  # NaN and inf as well
+            bad |= drop
+        np.copyto(out, np.float32(np.nan), where=bad)
         return out
 
     def camera_pose(self, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
@@ -112,30 +131,25 @@ class DepthRenderer:
         gives the true depths (range limits still applied), for tests.
         """
         k = noise_index % self.bank_size
-        if noisy:
-            out = self.noisy_floor[k].copy()
-        else:
-            out = self._exact(self.floor)
+        out = self.noisy_floor[k].copy() if noisy else self._exact(self.floor)
         r_wc, c = self.camera_pose(pose)
-        zbuf = None
+        zbuf = self.floor.copy()  # true depth of the nearest surface so far
+        touched = []  # rectangles where obstacles may have come nearer than the floor
         for obstacle, center in obstacles:
-            hit = self._cast(obstacle, center, r_wc, c)
-            if hit is None:
-                continue
-            (v0, v1, u0, u1), t = hit
-            if zbuf is None:
-                zbuf = self.floor.copy()
-            zb = zbuf[v0:v1, u0:u1]
-            nearer = t < zb
-            if not nearer.any():
-                continue
-            zb[nearer] = t[nearer]
-            if noisy:
-                meas = self._measure(t[nearer], self.noise[k, v0:v1, u0:u1][nearer],
-                                     self.drop[k, v0:v1, u0:u1][nearer])
+            if isinstance(obstacle, Box) and self.box_method == "faces":
+                touched += self._box_faces(obstacle, center, r_wc, c, zbuf)
             else:
-                meas = self._exact(t[nearer])
-            out[v0:v1, u0:u1][nearer] = meas
+                rect = self._cast(obstacle, center, r_wc, c, zbuf)
+                if rect is not None:
+                    touched.append(rect)
+        for v0, v1, u0, u1 in _merge(touched):
+            zb = zbuf[v0:v1, u0:u1]
+            hit = zb < self.floor[v0:v1, u0:u1]
+            if noisy:
+                meas = self._measure(zb, self.noise[k, v0:v1, u0:u1], self.drop[k, v0:v1, u0:u1])
+            else:
+                meas = self._exact(zb)
+            np.copyto(out[v0:v1, u0:u1], meas, where=hit)
         if speckle is not None:
             self._speckle(out, speckle)
         return out
@@ -147,20 +161,70 @@ class DepthRenderer:
         return out
 
     # ------------------------------------------------------------------ obstacles
-    def _cast(self, ob: Obstacle, center: tuple[float, float], r_wc: np.ndarray, c: np.ndarray):
-        """((v0, v1, u0, u1), t) for the pixels the obstacle may cover; t = inf where missed."""
+    @staticmethod
+    def _frame_of(ob: Obstacle, center: tuple[float, float]):
+        """(rotation obstacle -> mission frame, origin, half sizes) of a box or a cylinder's prism."""
         if isinstance(ob, Box):
-            b = world_from_heading(ob.yaw)
-            hx, hy = ob.size[0] / 2.0, ob.size[1] / 2.0
-        elif isinstance(ob, Cylinder):
-            b = np.eye(3)
-            hx = hy = ob.radius
-        else:
-            return None
-        origin = np.array([center[0], center[1], 0.0])
-        corners = np.array([[sx * hx, sy * hy, z] for z in (ob.base, ob.top)
-                            for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
-        cam = (corners @ b.T + origin - c) @ r_wc  # rows: corner positions in the camera frame
+            return world_from_heading(ob.yaw), np.array([center[0], center[1], 0.0]), ob.size[0] / 2.0, ob.size[1] / 2.0
+        if isinstance(ob, Cylinder):
+            return np.eye(3), np.array([center[0], center[1], 0.0]), ob.radius, ob.radius
+        raise TypeError(f"cannot render {type(ob).__name__}")
+
+    @staticmethod
+    def _corners(ob: Obstacle, hx: float, hy: float) -> np.ndarray:
+        return np.array([[sx * hx, sy * hy, z] for z in (ob.base, ob.top)
+                         for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
+
+    def _box_faces(self, ob: Box, center: tuple[float, float], r_wc: np.ndarray, c: np.ndarray,
+                   zbuf: np.ndarray) -> list[tuple[int, int, int, int]]:
+        """Draws the faces of a box that face the camera into ``zbuf``; returns the rectangles touched.
+
+        A face is a plane: along a pixel's ray (camera z = 1) its 1 / depth is affine in the
+        pixel's normalized coordinates, so a face costs a few operations per pixel of its
+        projection (rasterized by OpenCV) instead of a full ray-box test.
+        """
+        b, origin, hx, hy = self._frame_of(ob, center)
+        cam = (self._corners(ob, hx, hy) @ b.T + origin - c) @ r_wc  # corners in the camera frame
+        o = b.T @ (c - origin)  # the camera in the box's frame
+        lo, hi = (-hx, -hy, ob.base), (hx, hy, ob.top)
+        local_to_cam = (b.T @ r_wc).T
+        touched = []
+        for idx, axis, sign in _FACES:
+            if (sign > 0 and o[axis] <= hi[axis]) or (sign < 0 and o[axis] >= lo[axis]):
+                continue  # the camera is behind this face's plane: the face looks away
+            poly = _clip_near(cam[list(idx)])
+            if poly is None or poly[:, 2].min() > KINECT_MAX_RANGE + 0.2:
+                continue
+            u = self.model.fx * poly[:, 0] / poly[:, 2] + self.model.cx
+            v = self.model.fy * poly[:, 1] / poly[:, 2] + self.model.cy
+            rect = self._bounds(u, v, margin=1)
+            if rect is None:
+                continue
+            v0, v1, u0, u1 = rect
+            mask = np.zeros((v1 - v0, u1 - u0), np.uint8)
+            pts = _pixel_centres_polygon(np.stack([u - u0, v - v0], axis=1))
+            cv2.fillConvexPoly(mask, np.round(pts * _SUB).astype(np.int32), 1, lineType=cv2.LINE_8, shift=_SHIFT)
+            n = local_to_cam[:, axis] * sign  # the face's outward normal in the camera frame
+            dplane = float(n @ poly[0])
+            if abs(dplane) < 1e-9:
+                continue  # seen edge-on
+            a = (n / dplane).astype(np.float32)
+            inv = a[0] * self.xn32[None, u0:u1] + a[1] * self.yn32[v0:v1, None] + a[2]
+            sel = mask.view(bool)
+            sel &= inv > 0
+            with np.errstate(divide="ignore"):
+                depth = np.reciprocal(inv)
+            zb = zbuf[v0:v1, u0:u1]
+            np.minimum(zb, depth, out=zb, where=sel)
+            touched.append(rect)
+        return touched
+
+    def _cast(self, ob: Obstacle, center: tuple[float, float], r_wc: np.ndarray, c: np.ndarray,
+              zbuf: np.ndarray) -> tuple[int, int, int, int] | None:
+        """Ray-casts the pixels the obstacle's prism may cover into ``zbuf`` (slab test for boxes,
+        quadric for cylinders); returns the rectangle touched."""
+        b, origin, hx, hy = self._frame_of(ob, center)
+        cam = (self._corners(ob, hx, hy) @ b.T + origin - c) @ r_wc
         rect = self._rect(cam)
         if rect is None:
             return None
@@ -173,7 +237,9 @@ class DepthRenderer:
             t = _slab(o, d, (-hx, -hy, ob.base), (hx, hy, ob.top))
         else:
             t = _cylinder(o, d, ob.radius, ob.base, ob.top)
-        return rect, t
+        zb = zbuf[v0:v1, u0:u1]
+        np.minimum(zb, t, out=zb, casting="unsafe")
+        return rect
 
     def _rect(self, cam: np.ndarray) -> tuple[int, int, int, int] | None:
         """Image rectangle covering the part of the prism in front of the camera."""
@@ -190,9 +256,13 @@ class DepthRenderer:
             return None  # all of it beyond the range: nothing to see
         u = self.model.fx * p[:, 0] / p[:, 2] + self.model.cx
         v = self.model.fy * p[:, 1] / p[:, 2] + self.model.cy
+        return self._bounds(u, v, margin=1)
+
+    def _bounds(self, u: np.ndarray, v: np.ndarray, margin: int) -> tuple[int, int, int, int] | None:
+        """(v0, v1, u0, u1) of the pixels around projected points, clipped to the image."""
         w, h = self.model.width, self.model.height
-        u0, u1 = max(0, int(math.floor(u.min())) - 1), min(w, int(math.ceil(u.max())) + 2)
-        v0, v1 = max(0, int(math.floor(v.min())) - 1), min(h, int(math.ceil(v.max())) + 2)
+        u0, u1 = max(0, int(math.floor(u.min())) - margin), min(w, int(math.ceil(u.max())) + margin + 1)
+        v0, v1 = max(0, int(math.floor(v.min())) - margin), min(h, int(math.ceil(v.max())) + margin + 1)
         if u0 >= u1 or v0 >= v1:
             return None
         return v0, v1, u0, u1
@@ -209,6 +279,94 @@ class DepthRenderer:
         v0, v1 = max(0, v - half), min(self.model.height, v - half + SPECKLE_SIZE)
         if u0 < u1 and v0 < v1:
             out[v0:v1, u0:u1] = np.float32(p[2])
+
+
+def _merge(rects: list[tuple[int, int, int, int]]) -> list[tuple[int, int, int, int]]:
+    """Rectangles (v0, v1, u0, u1) covering ``rects``: overlapping ones become their union when
+    that is not much larger than the two, so no pixel is measured twice over and far apart
+    obstacles do not drag in the floor between them."""
+    out = list(rects)
+    merged = True
+    while merged and len(out) > 1:
+        merged = False
+        for i in range(len(out)):
+            for j in range(i + 1, len(out)):
+                a, b = out[i], out[j]
+                u = (min(a[0], b[0]), max(a[1], b[1]), min(a[2], b[2]), max(a[3], b[3]))
+                area = lambda r: (r[1] - r[0]) * (r[3] - r[2])  # noqa: E731
+                overlap = (min(a[1], b[1]) > max(a[0], b[0])) and (min(a[3], b[3]) > max(a[2], b[2]))
+                if overlap and area(u) <= 1.25 * (area(a) + area(b)):
+                    out[i] = u
+                    del out[j]
+                    merged = True
+                    break
+            if merged:
+                break
+    return out
+
+
+def _pixel_centres_polygon(pts: np.ndarray) -> np.ndarray:
+    """A convex image polygon shrunk so that OpenCV's fill, which takes every pixel from round(left)
+    to round(right), takes about the pixels whose centres lie inside the original.
+
+    Each edge moves inwards by the reach of a 1 x 1 px square along its normal (an erosion by
+    half a pixel each way). A polygon thinner than that keeps its shape (a one-pixel sliver).
+    Plain Python: the polygons have at most five corners.
+    """
+    p: list[tuple[float, float]] = []
+    for x, y in pts.tolist():
+        if not p or abs(x - p[-1][0]) > 1e-6 or abs(y - p[-1][1]) > 1e-6:
+            p.append((x, y))
+    if len(p) > 1 and abs(p[0][0] - p[-1][0]) <= 1e-6 and abs(p[0][1] - p[-1][1]) <= 1e-6:
+        p.pop()
+    n = len(p)
+    if n < 3:
+        return pts
+    area2 = sum(p[i][0] * p[(i + 1) % n][1] - p[(i + 1) % n][0] * p[i][1] for i in range(n))
+    if abs(area2) < 1e-9:
+        return pts
+    sign = 1.0 if area2 > 0 else -1.0
+    lines = []  # inward unit normal and offset of each edge, moved in by half a pixel
+    for i in range(n):
+        (x0, y0), (x1, y1) = p[i], p[(i + 1) % n]
+        nx, ny = -(y1 - y0) * sign, (x1 - x0) * sign
+        length = math.hypot(nx, ny)
+        nx, ny = nx / length, ny / length
+        lines.append((nx, ny, nx * x0 + ny * y0 + 0.5 * (abs(nx) + abs(ny))))
+    q = []
+    for i in range(n):
+        ax, ay, ca = lines[i - 1]
+        bx, by, cb = lines[i]
+        det = ax * by - ay * bx
+        if abs(det) < 1e-9:
+            continue  # two edges in line: the vertex between them adds nothing
+        q.append(((ca * by - cb * ay) / det, (ax * cb - bx * ca) / det))
+    m = len(q)
+    if m < 3:
+        return pts
+    area_q = sum(q[i][0] * q[(i + 1) % m][1] - q[(i + 1) % m][0] * q[i][1] for i in range(m))
+    if area_q * area2 <= 0 or abs(area_q) > abs(area2):
+        return pts  # too thin to shrink: it collapsed or turned inside out
+    return np.array(q)
+
+
+def _clip_near(poly: np.ndarray) -> np.ndarray | None:
+    """The part of a convex polygon (rows: camera-frame points) with z >= the near plane."""
+    inside = poly[:, 2] >= _Z_NEAR
+    if inside.all():
+        return poly
+    if not inside.any():
+        return None
+    out = []
+    n = len(poly)
+    for i in range(n):
+        p, q = poly[i], poly[(i + 1) % n]
+        if inside[i]:
+            out.append(p)
+        if inside[i] != inside[(i + 1) % n]:
+            f = (_Z_NEAR - p[2]) / (q[2] - p[2])
+            out.append(p + f * (q - p))
+    return np.array(out)
 
 
 def _slab(o: np.ndarray, d: list[np.ndarray], lo: tuple[float, ...], hi: tuple[float, ...]) -> np.ndarray:

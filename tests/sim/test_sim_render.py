@@ -266,3 +266,25 @@ def test_a_speckle_puts_a_few_points_inside_the_region_ahead():
     assert np.all(np.abs(rover[0] - 0.05) < 0.02)
     assert np.all(np.abs(rover[1] - 1.2) < 0.01)
     assert np.all(np.abs(rover[2] - 0.15) < 0.02)
+
+
+@pytest.mark.parametrize("pose", [Pose(0, 0, 0), Pose(0.3, 0.5, 35.0), Pose(-0.2, 1.5, -60.0), Pose(0.0, -0.6, 180.0)])
+def test_rasterized_box_faces_agree_with_ray_casting(pose):
+    scene = _placed(
+        {"type": "box", "center": [0.0, 2.0], "size": [0.6, 0.3], "height": 0.5, "yaw": 20},
+        {"type": "box", "center": [0.9, 0.0], "size": [0.1, 6.0], "height": 1.0},  # a wall beside, partly behind
+        {"type": "box", "center": [-0.5, 3.0], "size": [1.2, 0.6], "height": 0.05, "base": 0.7},  # a table top
+        {"type": "box", "center": [-1.0, 1.0], "size": [0.4, 0.4], "height": 0.2, "base": 0.1, "yaw": -40},
+        {"type": "cylinder", "center": [0.5, 2.5], "radius": 0.2, "height": 1.7},
+    )
+    rng = np.random.default_rng(0)
+    faces = DepthRenderer(MOUNT, rng, box_method="faces").render(pose, scene, noisy=False)
+    slab = DepthRenderer(MOUNT, rng, box_method="slab").render(pose, scene, noisy=False)
+    same_nan = np.isnan(faces) == np.isnan(slab)
+    both = ~np.isnan(faces) & ~np.isnan(slab)
+    close = np.zeros_like(both)
+    close[both] = np.abs(faces[both] - slab[both]) < 1e-3
+    # They may differ only on the one-pixel fringe of a silhouette.
+    agree = (same_nan & ~both) | close
+    assert agree.mean() > 0.999
+    assert (~np.isnan(slab)).sum() > 20000
