@@ -131,6 +131,10 @@ class Detector:
         self._bx = ((t[0] + hw) * inv_cw + corr * kx)[crop].astype(f32).ravel()
         self._ky = ay[crop].astype(f32).ravel()
         self._by = (t[1] + corr * ay)[crop].astype(f32).ravel()
+        # Read-only: one detector may serve several threads, nothing per frame writes to these.
+        for a in (self.envelope_mask, self.column_offsets, self._lo, self._hi, self._valid_lo,
+                  self._valid_hi, self._kx, self._bx, self._ky, self._by):
+            a.setflags(write=False)
 
     @classmethod
     def from_params(cls, camera: CameraModel, params: Params,
