@@ -100,7 +100,7 @@ $(SIM_BIN): simavr/aroa_sim.c
 simavr: $(SIM_BIN) $(ELF)
 
 arduino-mk:
-	$(MAKE) -C $(SKETCH)
+	$(MAKE) -C $(SKETCH) all size
 
 clean:
 	rm -rf $(BUILD)
