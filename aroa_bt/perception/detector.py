@@ -162,6 +162,8 @@ class Detector:
             raise TypeError(f"expected depth in metres as floats, got {np.asarray(depth).dtype} "
                             "(raw sensor units? read frames with read_depth_file and a depth scale)")
         d = np.asarray(depth, dtype=np.float32)
+        if d.ndim != 2:
+            raise ValueError(f"expected an HxW depth image, got shape {d.shape}")
         self._check_shape(d.shape)
         # One contiguous copy of the envelope's rectangle: cheaper than gathering from the frame.
         crop = np.ascontiguousarray(d[self._rows, self._cols])

@@ -231,3 +231,9 @@ def test_mount_offsets_by_hand():
     off, near = scan.column_offsets, scan.column_nearest
     np.testing.assert_allclose(near[off > 0.1 + 0.01], 1.0, atol=1e-5)
     assert np.isinf(near[off < 0.1 - 0.01]).all()
+
+
+def test_depth_with_a_channel_axis_is_refused():
+    det = Detector.from_params(KINECT2_IR, PARAMS)
+    with pytest.raises(ValueError, match="HxW"):
+        det.scan(np.ones((424, 512, 1), np.float32))
