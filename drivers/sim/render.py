@@ -11,9 +11,14 @@ Why it is fast:
       once per mount, and so is a bank of ``NOISE_BANK`` noisy copies of it (depth noise
       ``NOISE_BASE + NOISE_QUAD * z^2``, ``DROPOUT`` invalid pixels). A frame starts as a copy
       of one of them.
-    * Each obstacle's bounding prism is clipped to the space in front of the camera and projected;
-      only the pixels of that rectangle are ray-cast (slab test for boxes, quadric for cylinders),
-      and their noise and dropouts come from the same bank frame.
+    * A box is drawn face by face: only the (at most three) faces turned to the camera, each
+      clipped to the space in front of the camera, projected and filled by OpenCV at the pixel
+      centres; along a pixel's ray 1 / depth of a plane is affine in the pixel's coordinates, so
+      a face costs a few operations per pixel it covers. Cylinders are ray-cast (quadric and
+      caps) inside the projected rectangle of their bounding prism. ``box_method="slab"``
+      ray-casts boxes too (the reference the tests compare the faces with).
+    * The noise and dropouts of the obstacles' pixels come from the same bank frame, applied
+      only inside the rectangles the obstacles touched.
 """
 
 from __future__ import annotations
@@ -185,6 +190,8 @@ class DepthRenderer:
         """
         b, origin, hx, hy = self._frame_of(ob, center)
         cam = (self._corners(ob, hx, hy) @ b.T + origin - c) @ r_wc  # corners in the camera frame
+        if not self._in_view(cam):
+            return []
         o = b.T @ (c - origin)  # the camera in the box's frame
         lo, hi = (-hx, -hy, ob.base), (hx, hy, ob.top)
         local_to_cam = (b.T @ r_wc).T
@@ -225,6 +232,8 @@ class DepthRenderer:
         quadric for cylinders); returns the rectangle touched."""
         b, origin, hx, hy = self._frame_of(ob, center)
         cam = (self._corners(ob, hx, hy) @ b.T + origin - c) @ r_wc
+        if not self._in_view(cam):
+            return None
         rect = self._rect(cam)
         if rect is None:
             return None
@@ -240,6 +249,20 @@ class DepthRenderer:
         zb = zbuf[v0:v1, u0:u1]
         np.minimum(zb, t, out=zb, casting="unsafe")
         return rect
+
+    def _in_view(self, cam: np.ndarray) -> bool:
+        """False when all the corners (camera frame) lie beyond one side of the viewing frustum,
+        or all too near or too far: then nothing of the obstacle can be seen."""
+        x, y, z = cam[:, 0], cam[:, 1], cam[:, 2]
+        if z.max() < _Z_NEAR or z.min() > KINECT_MAX_RANGE + 0.2:
+            return False
+        m = self.model
+        # Each side of the image is a plane through the camera: u < -1 <=> fx x + (cx + 1) z < 0.
+        if (m.fx * x + (m.cx + 1) * z < 0).all() or (m.fx * x + (m.cx - m.width) * z > 0).all():
+            return False
+        if (m.fy * y + (m.cy + 1) * z < 0).all() or (m.fy * y + (m.cy - m.height) * z > 0).all():
+            return False
+        return True
 
     def _rect(self, cam: np.ndarray) -> tuple[int, int, int, int] | None:
         """Image rectangle covering the part of the prism in front of the camera."""

@@ -288,3 +288,19 @@ def test_rasterized_box_faces_agree_with_ray_casting(pose):
     agree = (same_nan & ~both) | close
     assert agree.mean() > 0.999
     assert (~np.isnan(slab)).sum() > 20000
+
+
+def test_obstacles_out_of_view_cost_nothing_and_change_nothing():
+    rend = _renderer()
+    behind = {"type": "box", "center": [0.0, -2.0], "size": [1, 1], "height": 1}
+    aside = {"type": "box", "center": [-3.0, 1.0], "size": [0.5, 0.5], "height": 1}  # 72 deg left of ahead
+    above = {"type": "box", "center": [0.0, 1.0], "size": [0.5, 0.5], "height": 0.1, "base": 2.5}
+    far = {"type": "cylinder", "center": [0.0, 6.0], "radius": 0.3, "height": 1.7}
+    r_wc, c = rend.camera_pose(Pose(0, 0, 0))
+    for ob, center in _placed(behind, aside, above, far):
+        b, origin, hx, hy = rend._frame_of(ob, center)
+        cam = (rend._corners(ob, hx, hy) @ b.T + origin - c) @ r_wc
+        assert not rend._in_view(cam)
+    near = _placed({"type": "box", "center": [0.5, 1.0], "size": [0.2, 0.2], "height": 0.3})[0]
+    b, origin, hx, hy = rend._frame_of(*near)
+    assert rend._in_view((rend._corners(near[0], hx, hy) @ b.T + origin - c) @ r_wc)
