@@ -337,6 +337,10 @@ class ArduinoRover:
                 self._handshaken = False
                 return
             self._version_error = ""
+            if not self._reset_reason and self._boot_id is not None and msg.boot_id != self._boot_id:
+                # It restarted while we were away (a USB replug resets the Arduino): its pose
+                # started again from zero, which the executive learns from this counter.
+                self.counters["firmware_resets"] += 1
             self._handshaken = True
             self._reset_reason = ""
             self._boot_id = msg.boot_id

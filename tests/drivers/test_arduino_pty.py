@@ -191,11 +191,12 @@ def test_port_vanishes_and_returns(peer, rover):
     assert rover.send(Command.STOP) > 0  # never raises; the command is dropped and counted
     assert rover.health().counters["send_dropped"] >= 1
     time.sleep(0.3)
-    peer.reboot()  # the peer restarts its session with the new port
+    peer.reboot(boot_id=9)  # unplugging the USB serial resets the Arduino
     peer.come_back()
     assert wait_until(lambda: healthy(rover), timeout=4), rover.health()
-    assert rover.health().counters["reconnects"] >= 1
-    assert rover.health().counters["handshakes"] == 2
+    h = rover.health()
+    assert h.counters["reconnects"] >= 1 and h.counters["handshakes"] == 2
+    assert h.counters["firmware_resets"] == 1  # a new boot id after the reconnection
 
 
 def test_port_missing_at_start(tmp_path):

@@ -9,6 +9,8 @@ import pytest
 
 from firmware_tools import build_avr, make, need
 
+pytestmark = pytest.mark.firmware
+
 
 def test_builds_within_flash_and_ram_budget():
     build_avr()
