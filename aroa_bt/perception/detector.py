@@ -60,7 +60,8 @@ def pixel_rays(camera: CameraModel) -> tuple[np.ndarray, np.ndarray]:
 def _linear_bounds(a: np.ndarray, low: float, high: float,
                    z_lo: np.ndarray, z_hi: np.ndarray) -> None:
     """Narrow [z_lo, z_hi] (in place) to the z > 0 where ``low <= z * a <= high``."""
-    with np.errstate(divide="ignore", invalid="ignore"):
+    # A ray almost parallel to a limit overflows to an infinite bound: what is meant.
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         pos, neg = a > 0, a < 0
         np.maximum(z_lo, np.where(pos, low / a, np.where(neg, high / a, -np.inf)), out=z_lo)
         np.minimum(z_hi, np.where(pos, high / a, np.where(neg, low / a, np.inf)), out=z_hi)
@@ -120,8 +121,11 @@ class Detector:
         self._lo = np.where(m, raw_lo[crop], np.inf).astype(f32)
         self._hi = np.where(m, raw_hi[crop], -np.inf).astype(f32)
         # NaN outside the envelope: `z >= NaN` is false, so two comparisons count the valid
-        # pixels inside it. +inf is no measurement either (unknown is not free).
-        self._valid_lo = np.where(m, MIN_VALID_DEPTH, np.nan).astype(f32)
+        # pixels inside it. Valid is a (corrected) depth from min_range up: nearer than the
+        # camera measures is not free space but something too close to see, so a view filled
+        # with it is blind. +inf is no measurement either (unknown is not free).
+        near_raw = np.maximum(max(envelope.min_range, MIN_VALID_DEPTH) - corr, MIN_VALID_DEPTH)
+        self._valid_lo = np.where(m, near_raw[crop], np.nan).astype(f32)
         self._valid_hi = np.where(m, np.finfo(f32).max, np.nan).astype(f32)
         # column = z * kx + bx, forward = z * ky + by (raw z, correction folded in).
         inv_cw = self.n_columns / (2.0 * hw)

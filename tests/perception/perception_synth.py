@@ -35,7 +35,7 @@ def render(camera: CameraModel, mount: Mount, boxes: list[Box] = (), floor: bool
     rot, t = mount.rotation(), mount.translation()
     a = [rot[i, 0] * xn + rot[i, 1] * yn + rot[i, 2] for i in range(3)]
     depth = np.full(xn.shape, np.inf)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         if floor:
             s = -t[2] / a[2]
             depth = np.where((s > 0) & (s < depth), s, depth)

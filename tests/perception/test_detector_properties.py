@@ -39,10 +39,12 @@ def test_same_as_the_reference(camera, mount, env, scene, seed):
     got = scan.column_nearest
     diff = ~np.isclose(got, want, atol=2e-4, rtol=0) & ~(np.isinf(got) & np.isinf(want))
     assert not diff.any(), (got[diff], want[diff])
-    # The valid fraction counts the envelope's pixels with a depth.
+    # The valid fraction counts the envelope's pixels with a depth the camera measures
+    # (min_range and beyond).
     mask = Detector(camera, mount, env).envelope_mask
     if mask.any():
-        expect = np.count_nonzero(np.isfinite(depth[mask]) & (depth[mask] > 0)) / mask.sum()
+        z = depth[mask]
+        expect = np.count_nonzero(np.isfinite(z) & (z >= np.float32(env.min_range))) / mask.sum()
         assert abs(scan.valid_fraction - expect) < 1e-9
 
 

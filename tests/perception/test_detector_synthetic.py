@@ -237,3 +237,16 @@ def test_depth_with_a_channel_axis_is_refused():
     det = Detector.from_params(KINECT2_IR, PARAMS)
     with pytest.raises(ValueError, match="HxW"):
         det.scan(np.ones((424, 512, 1), np.float32))
+
+
+def test_something_nearer_than_the_camera_measures_makes_it_blind():
+    """A box 0.3 m from the camera (below the 0.5 m minimum range) fills the view: the depths
+    it returns are not free space, the camera is blind. At 0.7 m it is an obstacle."""
+    mount = Mount.from_params(PARAMS)
+    det = Detector(KINECT2_IR, mount, ENV)
+    wall = Box(-2.0, 2.0, mount.offset_y + 0.3, mount.offset_y + 0.5, 2.0)
+    near = det.scan(render(KINECT2_IR, mount, [wall]))
+    assert near.blind and not near.assess(4.5).obstacle
+    wall = Box(-2.0, 2.0, mount.offset_y + 0.7, mount.offset_y + 0.9, 2.0)
+    ok = det.scan(render(KINECT2_IR, mount, [wall]))
+    assert not ok.blind and ok.assess(4.5).nearest_m == pytest.approx(0.6, abs=0.005)
