@@ -251,10 +251,15 @@ def parse(frame: Frame) -> Message:
 
 @dataclass(frozen=True)
 class Rejected:
-    """A dropped frame: kind 'crc', 'framing' or 'partial' (joined mid-frame) and why."""
+    """A dropped frame: kind 'crc', 'framing' or 'partial' (joined mid-frame) and why.
+
+    ``frame`` is set when the frame itself was sound (CRC good) but its type or length is not
+    one this side knows.
+    """
 
     kind: str
     reason: str
+    frame: Frame | None = None
 
 
 class FrameReader:
@@ -292,7 +297,11 @@ class FrameReader:
                 continue
             try:
                 frame = decode_payload(block)
-                out.append((frame, parse(frame)))
             except FrameError as exc:
                 out.append(Rejected(exc.kind, str(exc)))
+                continue
+            try:
+                out.append((frame, parse(frame)))
+            except FrameError as exc:
+                out.append(Rejected(exc.kind, str(exc), frame))
         return out

@@ -89,8 +89,12 @@ HOST_BIN := $(BUILD)/host/test_logic
 $(HOST_BIN): $(LOGIC) $(HEADERS) test/test_logic.cpp
 	@mkdir -p $(dir $@)
 	@echo '  HOST $(notdir $@)'; $(HOST_CXX) -std=gnu++11 -O1 -g -Wall -Wextra -I$(SKETCH) test/test_logic.cpp $(LOGIC) -o $@ -lm
-host-test: $(HOST_BIN)
+host-test: $(HOST_BIN) $(BUILD)/host/decode_stdin
 	@./$(HOST_BIN)
+# The firmware's decoder as a filter, for the cross-check against the Python codec
+$(BUILD)/host/decode_stdin: test/decode_stdin.cpp $(SKETCH)/link_codec.cpp $(SKETCH)/crc16.cpp $(HEADERS)
+	@mkdir -p $(dir $@)
+	@echo '  HOST $(notdir $@)'; $(HOST_CXX) -std=gnu++11 -O1 -Wall -I$(SKETCH) $< $(SKETCH)/link_codec.cpp $(SKETCH)/crc16.cpp -o $@
 
 # --- simavr harness ---------------------------------------------------------------------------
 SIM_BIN := $(BUILD)/simavr/aroa_sim
