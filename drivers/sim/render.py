@@ -44,7 +44,8 @@ DROPOUT = 0.005  # fraction of pixels without a depth in each frame
 NOISE_BANK = 8  # precomputed noise / dropout frames, one picked per frame
 SPECKLE_SIZE = 4  # px: side of a false-positive cluster
 _NOISE_CAP = KINECT_MAX_RANGE + 0.5  # m: 13 noise sigmas beyond the range
-_Z_NEAR = 0.05  # m: obstacles are clipped to camera z >= this before projecting
+_Z_NEAR = 0.002  # m: obstacles are clipped to camera z >= this before projecting (the projected
+# coordinates stay well inside what OpenCV fills with 4 fractional bits)
 
 
 @dataclass(frozen=True)

@@ -304,3 +304,21 @@ def test_obstacles_out_of_view_cost_nothing_and_change_nothing():
     near = _placed({"type": "box", "center": [0.5, 1.0], "size": [0.2, 0.2], "height": 0.3})[0]
     b, origin, hx, hy = rend._frame_of(*near)
     assert rend._in_view((rend._corners(near[0], hx, hy) @ b.T + origin - c) @ r_wc)
+
+
+def test_faces_and_ray_casting_agree_on_random_scenes_even_with_the_camera_touching_a_box():
+    rng = np.random.default_rng(1)
+    faces = DepthRenderer(MOUNT, np.random.default_rng(0), box_method="faces")
+    slab = DepthRenderer(MOUNT, np.random.default_rng(0), box_method="slab")
+    worst = 0.0
+    for _ in range(60):
+        obs = [{"type": "box", "center": [float(rng.uniform(-2, 2)), float(rng.uniform(-1, 4))],
+                "size": [float(rng.uniform(0.02, 2)), float(rng.uniform(0.02, 2))],
+                "height": float(rng.uniform(0.02, 1.5)), "base": float(rng.choice([0.0, rng.uniform(0, 1)])),
+                "yaw": float(rng.uniform(-180, 180))} for _ in range(int(rng.integers(1, 5)))]
+        pose = Pose(0.0, 0.0, float(rng.uniform(-30, 30)))
+        scene = _placed(*obs)
+        f, s = faces.render(pose, scene, noisy=False), slab.render(pose, scene, noisy=False)
+        agree = (np.isnan(f) & np.isnan(s)) | (np.abs(f - s) < 1e-3)
+        worst = max(worst, 1.0 - agree.mean())
+    assert worst < 0.005
