@@ -29,6 +29,7 @@ from .rover import Command, LinkHealth, Pose, Telemetry
 #: Rover flags that make the link not ok: the rover cannot be trusted to move as commanded.
 FATAL_FAULTS = frozenset({"gyro_missing", "roboclaw_no_ack", "watchdog_stop", "ir_fault"})
 
+DEFAULT_BAUD = 57600  # firmware/PROTOCOL.md
 _SEQ_JUMP = 1000  # a seq step larger than this is a restart of the sender, not lost frames
 
 
@@ -51,7 +52,7 @@ class ArduinoRover:
     reports none of ``fatal_faults``.
     """
 
-    def __init__(self, port: str, baud: int = 57600, clock: Clock | None = None, *,
+    def __init__(self, port: str, baud: int = DEFAULT_BAUD, clock: Clock | None = None, *,
                  telemetry_timeout: float = 0.25, heartbeat_period: float = 0.1,
                  hello_period: float = 0.5, reconnect_period: float = 0.5, ack_timeout: float = 0.5,
                  fatal_faults: Iterable[str] = FATAL_FAULTS,
@@ -183,7 +184,12 @@ class ArduinoRover:
         if self._reset_reason:
             return self._reset_reason
         if not self._handshaken:
-            return f"no handshake yet with the rover on {self.port} (HELLO not answered)"
+            reason = f"no handshake yet with the rover on {self.port} (HELLO not answered)"
+            bad = self.counters["crc_errors"] + self.counters["framing_errors"]
+            if bad >= 5:
+                reason += (f"; {bad:g} bad frames received: does the baud rate {self.baud} match "
+                           f"the firmware's ({DEFAULT_BAUD})?")
+            return reason
         if age is None:
             return f"no telemetry received yet on {self.port}"
         if age > self.telemetry_timeout:
@@ -226,6 +232,10 @@ class ArduinoRover:
                 self._port_error = f"open failed: {exc}"
             self._stop.wait(0.02)
             return
+        try:
+            ser.reset_input_buffer()  # bytes queued before we opened are old news, not telemetry
+        except Exception:  # noqa: BLE001 - not every URL handler supports it
+            pass
         with self._lock:
             if self._ever_opened:
                 self.counters["reconnects"] += 1

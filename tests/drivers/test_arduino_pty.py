@@ -259,3 +259,18 @@ def test_serial_exception_in_factory_is_reported(tmp_path):
         assert "permission denied" in d.health().reason
     finally:
         d.close()
+
+
+def test_garbage_only_names_the_baud_rate(peer):
+    # At the wrong baud rate every byte is garbage: the reason says what to check.
+    peer.answer_hello = False
+    peer.send_telemetry = False
+    d = ArduinoRover(peer.path, 115200)
+    try:
+        assert wait_until(lambda: d.connected)
+        for _ in range(8):
+            peer.write_raw(b"\x00\x91\x12\xf0\x66\x00")
+        assert wait_until(lambda: "baud rate 115200" in d.health().reason), d.health()
+        assert "57600" in d.health().reason and not d.health().ok
+    finally:
+        d.close()

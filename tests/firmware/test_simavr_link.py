@@ -164,3 +164,4 @@ def test_ir_obstacle_stops_forward(rig):
     assert rover.telemetry().ir_ranges[0] == pytest.approx(0.11, abs=0.01)
     seq = rover.send(Command.FORWARD)
     assert wait_until(lambda: rover.result(seq) == p.REFUSED_FAULT, 2)
+
