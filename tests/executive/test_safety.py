@@ -10,7 +10,7 @@ from aroa_bt.drivers.rover import Command, LinkHealth, Pose
 from aroa_bt.params import Params
 from aroa_bt.testing import blackboard_get
 
-from conftest import make_kit
+from exec_kit import make_kit
 
 S = py_trees.common.Status
 STOP, FWD = Command.STOP, Command.FORWARD

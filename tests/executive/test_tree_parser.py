@@ -9,7 +9,7 @@ from aroa_bt.behaviours.path import NextWaypoint
 from aroa_bt.behaviours.safety import IsSafe
 from aroa_bt.tree import load_tree
 
-from conftest import make_kit
+from exec_kit import make_kit
 
 
 def nodes(root, cls):
