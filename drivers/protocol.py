@@ -265,8 +265,9 @@ class Rejected:
 class FrameReader:
     """Splits a byte stream at 0x00 into frames; never raises on any input.
 
-    Bytes before the first delimiter are dropped as a partial frame (a receiver that joins
-    mid-stream cannot trust them), and so is an over-long run without a delimiter.
+    The bytes before the first delimiter may be the tail of a frame sent before we listened: if
+    they do not decode they are dropped as 'partial', not counted as an error (a good frame there
+    is kept: its CRC vouches for it). An over-long run without a delimiter is dropped.
     """
 
     def __init__(self, synced: bool = False) -> None:
@@ -289,16 +290,14 @@ class FrameReader:
             self._synced = True
             if not block:
                 continue  # back-to-back delimiters: idle line, not an error
-            if not synced:
-                out.append(Rejected("partial", "bytes before the first delimiter"))
-                continue
             if overflow:
-                out.append(Rejected("framing", f"no delimiter within {MAX_WIRE} bytes"))
+                out.append(Rejected("framing" if synced else "partial",
+                                    f"no delimiter within {MAX_WIRE} bytes"))
                 continue
             try:
                 frame = decode_payload(block)
             except FrameError as exc:
-                out.append(Rejected(exc.kind, str(exc)))
+                out.append(Rejected(exc.kind if synced else "partial", str(exc)))
                 continue
             try:
                 out.append((frame, parse(frame)))

@@ -57,12 +57,14 @@ FrameReader::Result FrameReader::feed(uint8_t byte, Frame& out) {
   len_ = 0;
   overflow_ = false;
   synced_ = true;
-  if (n == 0) return NOTHING;              // idle delimiters
-  if (!was_synced) return NOTHING;         // joined mid-frame: not an error of the sender
-  if (overflow || n > LINK_MAX_WIRE - 1) return REJECTED;
+  if (n == 0) return NOTHING;  // idle delimiters
+  // Before the first delimiter we may have joined mid-frame: a bad block there is not an error
+  // of the sender. A good one is kept; its CRC vouches for it.
+  Result bad = was_synced ? REJECTED : NOTHING;
+  if (overflow || n > LINK_MAX_WIRE - 1) return bad;
   int16_t m = cobs_decode(buf_, n);
-  if (m < LINK_MIN_PAYLOAD || m > LINK_MAX_PAYLOAD) return REJECTED;
-  if (crc16(buf_, (uint8_t)(m - 2)) != get_u16(buf_ + m - 2)) return REJECTED;
+  if (m < LINK_MIN_PAYLOAD || m > LINK_MAX_PAYLOAD) return bad;
+  if (crc16(buf_, (uint8_t)(m - 2)) != get_u16(buf_ + m - 2)) return bad;
   out.type = buf_[0];
   out.seq = get_u16(buf_ + 1);
   out.body = buf_ + 3;

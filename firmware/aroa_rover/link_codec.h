@@ -27,7 +27,8 @@ struct Frame {
   uint8_t body_len;
 };
 
-// Splits the byte stream at 0x00; bytes before the first delimiter are a partial frame.
+// Splits the byte stream at 0x00. Bytes before the first delimiter that do not decode are a
+// partial frame (dropped, not counted).
 class FrameReader {
  public:
   enum Result : int8_t { NOTHING = 0, FRAME = 1, REJECTED = -1 };

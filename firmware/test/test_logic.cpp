@@ -257,6 +257,11 @@ static void test_frame_vectors() {
     rejected += r == FrameReader::REJECTED;
   }
   CHECK(frames == 1 && rejected == 0);
+  // A good frame right at the start is kept
+  FrameReader fresh;
+  frames = 0;
+  for (uint8_t b : cmd) frames += fresh.feed(b, f) == FrameReader::FRAME;
+  CHECK(frames == 1);
 
   // Every single-bit error in the command frame is rejected, and the next frame still decodes.
   int accepted_bad = 0, recovered = 0;

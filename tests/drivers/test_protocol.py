@@ -58,8 +58,16 @@ def test_resynchronises_after_garbage_and_drops_leading_partial():
     reader = p.FrameReader()
     items = reader.feed(good[3:] + b"\x13\x37garbage" + b"\x00" + good + good)
     kinds = [i.kind if isinstance(i, p.Rejected) else "ok" for i in items]
-    assert kinds == ["partial", "framing", "ok", "ok"] or kinds == ["partial", "ok", "ok"]
+    assert kinds[0] == "partial" and kinds[-2:] == ["ok", "ok"]
+    assert set(kinds[1:-2]) <= {"framing", "crc"}
     assert [i[1] for i in items if not isinstance(i, p.Rejected)] == [p.Ack(5, p.TAKEN)] * 2
+
+
+def test_a_good_first_frame_is_kept():
+    # Listening from the very start of a frame: nothing is lost (the CRC vouches for it).
+    good = p.encode(p.Ack(6, p.TAKEN), 2)
+    items = p.FrameReader().feed(good)
+    assert len(items) == 1 and items[0][1] == p.Ack(6, p.TAKEN)
 
 
 def test_overlong_run_is_rejected_and_next_frame_accepted():
