@@ -183,11 +183,15 @@ class DepthRenderer:
 
     def _box_faces(self, ob: Box, center: tuple[float, float], r_wc: np.ndarray, c: np.ndarray,
                    zbuf: np.ndarray) -> list[tuple[int, int, int, int]]:
-        """Draws the faces of a box that face the camera into ``zbuf``; returns the rectangles touched.
+        """Draws a box into ``zbuf`` from the planes of its faces turned to the camera; returns the
+        rectangles touched.
 
-        A face is a plane: along a pixel's ray (camera z = 1) its 1 / depth is affine in the
-        pixel's normalized coordinates, so a face costs a few operations per pixel of its
-        projection (rasterized by OpenCV) instead of a full ray-box test.
+        Along a pixel's ray (camera z = 1) the 1 / depth of a plane is affine in the pixel's
+        normalized coordinates. A ray inside the box's silhouette enters the (convex) box where
+        it has crossed every visible face's plane: its depth is the largest of their depths, i.e.
+        1 / the smallest of their 1 / depths. So a box costs one OpenCV fill of its silhouette
+        (the hull of its visible faces) and a few operations per covered pixel, with no seams
+        between faces.
         """
         b, origin, hx, hy = self._frame_of(ob, center)
         cam = (self._corners(ob, hx, hy) @ b.T + origin - c) @ r_wc  # corners in the camera frame
@@ -196,36 +200,60 @@ class DepthRenderer:
         o = b.T @ (c - origin)  # the camera in the box's frame
         lo, hi = (-hx, -hy, ob.base), (hx, hy, ob.top)
         local_to_cam = (b.T @ r_wc).T
-        touched = []
+        planes, points = [], []
         for idx, axis, sign in _FACES:
             if (sign > 0 and o[axis] <= hi[axis]) or (sign < 0 and o[axis] >= lo[axis]):
                 continue  # the camera is behind this face's plane: the face looks away
             poly = _clip_near(cam[list(idx)])
-            if poly is None or poly[:, 2].min() > KINECT_MAX_RANGE + 0.2:
+            if poly is None:
                 continue
-            u = self.model.fx * poly[:, 0] / poly[:, 2] + self.model.cx
-            v = self.model.fy * poly[:, 1] / poly[:, 2] + self.model.cy
-            rect = self._bounds(u, v, margin=1)
-            if rect is None:
-                continue
-            v0, v1, u0, u1 = rect
-            mask = np.zeros((v1 - v0, u1 - u0), np.uint8)
-            pts = _pixel_centres_polygon(np.stack([u - u0, v - v0], axis=1))
-            cv2.fillConvexPoly(mask, np.round(pts * _SUB).astype(np.int32), 1, lineType=cv2.LINE_8, shift=_SHIFT)
             n = local_to_cam[:, axis] * sign  # the face's outward normal in the camera frame
-            dplane = float(n @ poly[0])
-            if abs(dplane) < 1e-9:
+            dplane = float(n @ poly[0])  # < 0: the camera is outside
+            if dplane > -1e-9:
                 continue  # seen edge-on
-            a = (n / dplane).astype(np.float32)
-            inv = a[0] * self.xn32[None, u0:u1] + a[1] * self.yn32[v0:v1, None] + a[2]
-            sel = mask.view(bool)
-            sel &= inv > 0
-            with np.errstate(divide="ignore"):
-                depth = np.reciprocal(inv)
-            zb = zbuf[v0:v1, u0:u1]
-            np.minimum(zb, depth, out=zb, where=sel)
-            touched.append(rect)
-        return touched
+            planes.append(n / dplane)
+            points.append(poly)
+        if not planes:
+            return []  # the camera is inside the box
+        pts3 = np.concatenate(points)
+        if pts3[:, 2].min() > KINECT_MAX_RANGE + 0.2:
+            return []
+        u = self.model.fx * pts3[:, 0] / pts3[:, 2] + self.model.cx
+        v = self.model.fy * pts3[:, 1] / pts3[:, 2] + self.model.cy
+        rect = self._bounds(u, v, margin=1)
+        if rect is None:
+            return []
+        v0, v1, u0, u1 = rect
+        # Each face clipped to the rectangle first: OpenCV's fixed-point fill overflows on the
+        # huge coordinates of a face that reaches nearly to the camera's plane. The clipped faces
+        # tile the clipped silhouette, so their hull is it.
+        clipped, start = [], 0
+        for poly in points:
+            k = len(poly)
+            part = _clip_box(np.stack([u[start:start + k] - u0, v[start:start + k] - v0], axis=1),
+                             u1 - u0, v1 - v0)
+            start += k
+            if part is not None:
+                clipped.append(part)
+        if not clipped:
+            return []
+        hull = cv2.convexHull(np.concatenate(clipped).astype(np.float32)).reshape(-1, 2).astype(np.float64)
+        mask = np.zeros((v1 - v0, u1 - u0), np.uint8)
+        cv2.fillConvexPoly(mask, np.round(_pixel_centres_polygon(hull) * _SUB).astype(np.int32), 1,
+                           lineType=cv2.LINE_8, shift=_SHIFT)
+        xs, ys = self.xn32[u0:u1], self.yn32[v0:v1]
+        inv = None
+        for a in planes:
+            a = a.astype(np.float32)
+            this = np.add.outer(a[1] * ys + a[2], a[0] * xs)
+            inv = this if inv is None else np.minimum(inv, this, out=inv)
+        sel = mask.view(bool)
+        sel &= inv > 0
+        with np.errstate(divide="ignore"):
+            depth = np.reciprocal(inv, out=inv)
+        zb = zbuf[v0:v1, u0:u1]
+        np.minimum(zb, depth, out=zb, where=sel)
+        return [rect]
 
     def _cast(self, ob: Obstacle, center: tuple[float, float], r_wc: np.ndarray, c: np.ndarray,
               zbuf: np.ndarray) -> tuple[int, int, int, int] | None:
@@ -333,8 +361,9 @@ def _pixel_centres_polygon(pts: np.ndarray) -> np.ndarray:
     """A convex image polygon shrunk so that OpenCV's fill, which takes every pixel from round(left)
     to round(right), takes about the pixels whose centres lie inside the original.
 
-    Each edge moves inwards by the reach of a 1 x 1 px square along its normal (an erosion by
-    half a pixel each way). A polygon thinner than that keeps its shape (a one-pixel sliver).
+    Each edge moves inwards by half a pixel times the larger component of its normal: the
+    rounding OpenCV adds to each scanline's ends (rows, for the flat edges). A polygon thinner
+    than that keeps its shape (a one-pixel sliver).
     Plain Python: the polygons have at most five corners.
     """
     p: list[tuple[float, float]] = []
@@ -356,7 +385,7 @@ def _pixel_centres_polygon(pts: np.ndarray) -> np.ndarray:
         nx, ny = -(y1 - y0) * sign, (x1 - x0) * sign
         length = math.hypot(nx, ny)
         nx, ny = nx / length, ny / length
-        lines.append((nx, ny, nx * x0 + ny * y0 + 0.5 * (abs(nx) + abs(ny))))
+        lines.append((nx, ny, nx * x0 + ny * y0 + 0.5 * max(abs(nx), abs(ny))))
     q = []
     for i in range(n):
         ax, ay, ca = lines[i - 1]
@@ -372,6 +401,31 @@ def _pixel_centres_polygon(pts: np.ndarray) -> np.ndarray:
     if area_q * area2 <= 0 or abs(area_q) > abs(area2):
         return pts  # too thin to shrink: it collapsed or turned inside out
     return np.array(q)
+
+
+def _clip_box(pts: np.ndarray, width: int, height: int, margin: float = 2.0) -> np.ndarray | None:
+    """A convex image polygon clipped to [-margin, width + margin] x [-margin, height + margin]
+    (Sutherland-Hodgman); the pixels inside the box are the same as before."""
+    poly = [tuple(p) for p in pts.tolist()]
+    for axis, limit, keep_below in ((0, -margin, False), (0, width + margin, True),
+                                    (1, -margin, False), (1, height + margin, True)):
+        if not poly:
+            return None
+        out = []
+        n = len(poly)
+        for i in range(n):
+            p, q = poly[i], poly[(i + 1) % n]
+            p_in = p[axis] <= limit if keep_below else p[axis] >= limit
+            q_in = q[axis] <= limit if keep_below else q[axis] >= limit
+            if p_in:
+                out.append(p)
+            if p_in != q_in:
+                f = (limit - p[axis]) / (q[axis] - p[axis])
+                out.append((p[0] + f * (q[0] - p[0]), p[1] + f * (q[1] - p[1])))
+        poly = out
+    if len(poly) < 3:
+        return None
+    return np.array(poly)
 
 
 def _clip_near(poly: np.ndarray) -> np.ndarray | None:
