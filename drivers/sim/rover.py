@@ -186,6 +186,11 @@ class SimRover:
             self._take(Command.STOP, 0.0)
             self._closed = True
 
+    def report(self) -> None:
+        """Publish a telemetry report now, off the 20 Hz grid (the simulation does at its start,
+        so a driver has telemetry before the clock first moves)."""
+        self._telemetry_tick(self._t)
+
     # ------------------------------------------------------------------ what the simulation reads
     @property
     def time(self) -> float:

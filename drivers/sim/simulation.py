@@ -37,7 +37,16 @@ _EPS = 1e-9
 
 
 class Simulation:
-    """A world with a rover and its camera on ``clock``; ``.rover`` and ``.camera`` are the drivers."""
+    """A world with a rover and its camera on ``clock``; ``.rover`` and ``.camera`` are the drivers.
+
+    ``Simulation(world, clock, params=Params(), seed=0, start=Pose(0, 0, 0))``: the rover starts
+    at ``start`` (true and estimated pose alike), still, in STOP, with one telemetry report and
+    one camera frame already taken at the clock's current time; times in the world (obstacle
+    motion, fault windows) count from then. ``params`` gives the camera mount and the footprint.
+    Read ``true_pose``, ``collisions``, ``min_clearance``, ``true_path`` and ``estimated_path``
+    ((t, x, y) at 10 Hz; the estimate is the pose the rover reports), ``path_length``,
+    ``collision_events`` / ``collision_points`` and ``summary()``.
+    """
 
     def __init__(self, world: World, clock: ManualClock, params: Params | None = None, seed: int = 0,
                  start: Pose = Pose(0.0, 0.0, 0.0)) -> None:
@@ -64,7 +73,7 @@ class Simulation:
         self._sample(self._t0)
         self._check_contacts(self._t0)
         self.camera.capture(self._t0, self.rover.true_pose, self._placed(self._t0))
-        self.rover._telemetry_tick(self._t0)
+        self.rover.report()
         clock.on_advance(self._on_advance)
 
     # ------------------------------------------------------------------ what a run reads
