@@ -213,3 +213,35 @@ def test_times_in_a_world_count_from_the_start_of_the_run():
     clock.advance(0.5)
     assert sim.rover.health().ok and np.isnan(sim.camera.latest().depth).all()
     assert sim.rover.telemetry().stamp == pytest.approx(102.1)
+
+
+def test_frames_come_at_30_fps_with_consecutive_numbers():
+    sim, clock = make_sim()
+    frames = {}
+    run_for(clock, 3.0, dt=0.01, each=lambda: frames.setdefault(sim.camera.latest().seq, sim.camera.latest()))
+    seqs = sorted(frames)
+    assert seqs == list(range(1, 92))  # one at the start, then 30 a second
+    stamps = [frames[s].stamp for s in seqs]
+    assert np.allclose(np.diff(stamps), 1 / 30, atol=1e-9)
+    f = frames[seqs[-1]]
+    assert f.depth.shape == (424, 512) and f.depth.dtype == np.float32
+    assert f.camera.fx == pytest.approx(364.967)
+
+
+def test_a_moving_obstacle_is_rendered_where_it_is_at_the_frame_time():
+    crossing = {"type": "box", "center": [-1.0, 2.0], "size": [0.3, 0.3], "height": 0.6,
+                "motion": {"waypoints": [[1.0, 2.0]], "speed": 0.5, "start": 0.0}}
+    sim, clock = make_sim([crossing])
+    centres = []
+    for _ in range(3):
+        run_for(clock, 1.0)
+        f = sim.camera.latest()
+        row = f.depth[200]  # just above the camera's height: only the box is there
+        cols = np.nonzero(~np.isnan(row))[0]
+        x_world = -1.0 + 0.5 * f.stamp
+        centres.append((cols.mean(), x_world))
+    for u, x in centres:
+        # Camera 0.03 m left of the reference point, 0.10 m behind; the box's near face 1.95 m ahead.
+        expect = 364.967 * (x + 0.03) / (2.0 - 0.15 + 0.10) + 257.188
+        assert u == pytest.approx(expect, abs=6)  # the face's centre, within the far face's overhang
+    assert centres[0][0] < centres[1][0] < centres[2][0]
