@@ -8,7 +8,9 @@ What the firmware does (and this model does)
     * TURN_RIGHT / TURN_LEFT with an absolute target heading (deg): the relative angle
       ``wrap(target - heading estimate)`` is turned in place. First the wheels stop and the
       gyro takes ``GYRO_CAL_SAMPLES`` = 100 still samples 10 ms apart (1 s; the state is already
-      the turn) for its bias and variance; then every 40 ms it reads the gyro, runs the one-state
+      the turn) for its bias and variance (the firmware defines GYRO_READING_INTERVAL_CAL_MS =
+      10 ms; the thesis's listing of ``calibrate_gyro`` waits the 40 ms loop interval instead,
+      which would make it 4 s); then every 40 ms it reads the gyro, runs the one-state
       Kalman filter (process noise 0.05, measurement noise = that variance, scale 1.01) and
       integrates the rate. As in the firmware, the sign of the error picks the direction (the
       shortest way, whichever turn command was sent), the sides run at +-2500 counts/s (about
