@@ -76,6 +76,7 @@ class ArduinoRover:
         self._reader = p.FrameReader()
         self._tx_seq = 0
         self._handshaken = False
+        self._fresh_session = False
         self._version_error = ""
         self._reset_reason = ""
         self._boot_id: int | None = None
@@ -190,8 +191,8 @@ class ArduinoRover:
                 reason += (f"; {bad:g} bad frames received: does the baud rate {self.baud} match "
                            f"the firmware's ({DEFAULT_BAUD})?")
             return reason
-        if age is None:
-            return f"no telemetry received yet on {self.port}"
+        if age is None or not self._fresh_session:
+            return f"no telemetry yet since the handshake on {self.port}"
         if age > self.telemetry_timeout:
             return f"no telemetry for {age:.2f} s on {self.port} (timeout {self.telemetry_timeout:g} s)"
         bad = sorted(self._last_flags & self.fatal_faults)
@@ -352,6 +353,7 @@ class ArduinoRover:
                 # started again from zero, which the executive learns from this counter.
                 self.counters["firmware_resets"] += 1
             self._handshaken = True
+            self._fresh_session = False  # telemetry sent before the rover took our HELLO is old
             self._reset_reason = ""
             self._boot_id = msg.boot_id
             self._last_uptime = None
@@ -396,6 +398,8 @@ class ArduinoRover:
         with self._lock:
             self._last_uptime = msg.uptime_ms
             self._last_flags = flags
+            if self._handshaken and "no_host" not in flags:
+                self._fresh_session = True
             self._telemetry_count += 1
             self.counters["telemetry_frames"] += 1
             self.counters["rover_rx_bad"] = msg.rx_bad
