@@ -267,9 +267,12 @@ class DepthRenderer:
         if rect is None:
             return None
         v0, v1, u0, u1 = rect
-        xs, ys = self.xn[u0:u1][None, :], self.yn[v0:v1][:, None]
-        m = b.T @ r_wc  # camera -> obstacle frame
-        o = b.T @ (c - origin)  # camera position in the obstacle frame
+        if isinstance(ob, Box):  # the reference: double precision
+            xs, ys = self.xn[u0:u1][None, :], self.yn[v0:v1][:, None]
+        else:  # single precision is ample at the Kinect's resolution and twice as fast
+            xs, ys = self.xn32[u0:u1][None, :], self.yn32[v0:v1][:, None]
+        m = (b.T @ r_wc).astype(xs.dtype)  # camera -> obstacle frame
+        o = (b.T @ (c - origin)).astype(xs.dtype)  # camera position in the obstacle frame
         d = [m[i, 0] * xs + m[i, 1] * ys + m[i, 2] for i in range(3)]
         if isinstance(ob, Box):
             t = _slab(o, d, (-hx, -hy, ob.base), (hx, hy, ob.top))
