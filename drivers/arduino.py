@@ -117,7 +117,10 @@ class ArduinoRover:
             self._pending[n] = time.monotonic()
             while len(self._pending) > 256:
                 self._pending.popitem(last=False)
-        msg = p.CommandMsg(wire_command_id(n), int(command), float(parameter))
+        value = float(parameter)
+        if math.isfinite(value) and abs(value) > 3.0e38:
+            value = math.copysign(math.inf, value)  # beyond float32: the rover answers BAD_PARAMETER
+        msg = p.CommandMsg(wire_command_id(n), int(command), value)
         if not self._write_msg(msg):
             with self._lock:
                 self.counters["send_dropped"] += 1
@@ -133,7 +136,8 @@ class ArduinoRover:
             counters = dict(self.counters)
             age = self._age()
             counters["telemetry_age_s"] = age if age is not None else math.inf
-            return LinkHealth(ok=not (reason := self._problem(age)), reason=reason, counters=counters)
+            reason = self._problem(age)
+            return LinkHealth(ok=not reason, reason=reason, counters=counters)
 
     def close(self) -> None:
         """Send STOP if the port is open, then stop the link thread and close the port."""

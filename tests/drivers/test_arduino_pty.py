@@ -274,3 +274,10 @@ def test_garbage_only_names_the_baud_rate(peer):
         assert "57600" in d.health().reason and not d.health().ok
     finally:
         d.close()
+
+
+def test_unrepresentable_parameter_does_not_raise(peer, rover):
+    assert wait_until(lambda: healthy(rover))
+    seq = rover.send(Command.TURN_LEFT, 1e300)
+    assert wait_until(lambda: len(peer.commands) >= 1)
+    assert peer.commands[-1].command_id == seq and math.isinf(peer.commands[-1].parameter)
