@@ -68,7 +68,8 @@ class Simulation:
         self._solid = [i for i, ob in enumerate(world.obstacles)
                        if ob.overlaps_heights(0.0, self.params.robot_height)]
         self._touching = [False] * len(world.obstacles)
-        self._static_checked = False
+        self._checked_pose: Pose | None = None
+        self._moving_obstacles = any(world.obstacles[i].moves for i in self._solid)
         self._k_frame = self._k_contact = self._k_path = 1
         self._sample(self._t0)
         self._check_contacts(self._t0)
@@ -139,11 +140,10 @@ class Simulation:
     def _check_contacts(self, t: float) -> None:
         if not self._solid:
             return
-        moving = self.rover.moving or any(self.world.obstacles[i].moves for i in self._solid)
-        if self._static_checked and not moving:
-            return  # nothing moved since the last check
-        self._static_checked = True
         p = self.rover.true_pose
+        if p == self._checked_pose and not self._moving_obstacles:
+            return  # nothing moved since the last check
+        self._checked_pose = p
         hx, hy = self.params.robot_width / 2.0, self.params.robot_length / 2.0
         reach = math.hypot(hx, hy)
         footprint = (p.x, p.y, hx, hy, p.heading)
