@@ -106,7 +106,9 @@ class World:
         f = str(file) if file is not None else None
         if data is None:
             data = {}
-        data = mapping(data, f, key_prefix or "world", "obstacles, faults and an optional description")
+        if not isinstance(data, Mapping):
+            raise InputError(f, key_prefix or None,
+                             f"expected a mapping with obstacles, faults and an optional description, got {data!r}")
         known_keys(data, ("obstacles", "faults", "description"), f, key_prefix)
         obstacles_key = join(key_prefix, "obstacles")
         raw = data.get("obstacles") or []

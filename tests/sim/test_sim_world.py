@@ -172,4 +172,4 @@ def test_unreadable_and_invalid_files_name_the_file(tmp_path):
     top.write_text("- 1\n- 2\n")
     with pytest.raises(InputError) as e:
         load_world(top)
-    assert e.value.file == str(top) and "mapping" in str(e.value)
+    assert e.value.file == str(top) and e.value.key is None and "mapping" in str(e.value)
