@@ -43,7 +43,6 @@ NOISE_QUAD = 0.0015  # m/m^2: ... growing with the square of the depth
 DROPOUT = 0.005  # fraction of pixels without a depth in each frame
 NOISE_BANK = 8  # precomputed noise / dropout frames, one picked per frame
 SPECKLE_SIZE = 4  # px: side of a false-positive cluster
-_NOISE_CAP = KINECT_MAX_RANGE + 0.5  # m: 13 noise sigmas beyond the range
 _Z_NEAR = 0.002  # m: obstacles are clipped to camera z >= this before projecting (the projected
 # coordinates stay well inside what OpenCV fills with 4 fractional bits)
 
@@ -109,17 +108,17 @@ class DepthRenderer:
     def _measure(depth: np.ndarray, noise: np.ndarray, drop: np.ndarray) -> np.ndarray:
         """True depths as the Kinect reports them: noise, dropouts, range limits."""
         with np.errstate(invalid="ignore", over="ignore"):
-            # The noise stops growing past the range (at _NOISE_CAP): a surface out of range gives
-            # no measurement, whatever its noise (the floor near the horizon is hundreds of metres
-            # away; its noise must not land it in range).
-            out = np.minimum(depth, _NOISE_CAP, dtype=np.float32)
-            out *= out
+            out = np.multiply(depth, depth, dtype=np.float32)
             out *= NOISE_QUAD
             out += NOISE_BASE
             out *= noise
             out += depth
-            bad = out < KINECT_MIN_RANGE
-            bad |= ~(out <= KINECT_MAX_RANGE)  # NaN and inf as well
+            # A surface out of range gives no measurement, whatever its noise would be (the floor
+            # near the horizon is hundreds of metres away; its noise must not land it in range).
+            bad = depth < KINECT_MIN_RANGE
+            bad |= ~(depth <= KINECT_MAX_RANGE)  # inf as well
+            bad |= out < KINECT_MIN_RANGE
+            bad |= out > KINECT_MAX_RANGE
             bad |= drop
         np.copyto(out, np.float32(np.nan), where=bad)
         return out

@@ -322,3 +322,17 @@ def test_faces_and_ray_casting_agree_on_random_scenes_even_with_the_camera_touch
         agree = (np.isnan(f) & np.isnan(s)) | (np.abs(f - s) < 1e-3)
         worst = max(worst, 1.0 - agree.mean())
     assert worst < 0.005
+
+
+def test_a_surface_just_beyond_the_range_never_shows_one_just_inside_does():
+    rend = _renderer()
+    for z, valid in ((4.52, False), (4.40, True)):
+        wall = {"type": "box", "center": [0.0, z - 0.10 + 0.5], "size": [6.0, 1.0], "height": 2.0}
+        v0, u0 = _pixel(-0.5, -0.6, z)
+        v1, u1 = _pixel(0.5, 0.2, z)
+        for k in range(rend.bank_size):
+            face = rend.render(Pose(0, 0, 0), _placed(wall), noise_index=k)[v0:v1, u0:u1]
+            if valid:
+                assert np.isnan(face).mean() < 0.05  # dropouts and the odd noisy pixel past 4.5 m
+            else:
+                assert np.isnan(face).all()
