@@ -3,7 +3,7 @@
     tree: aroa                     # a packaged tree by name, or a path to an XML file
     waypoints: [[0, 2], [1, 2]]    # mission frame, m (or waypoints_file: route.txt, `x y` per line)
     start: {x: 0, y: 0, heading: 0}
-    rover: {driver: sim}           # or {driver: arduino, port: /dev/ttyUSB0, baud: 115200}
+    rover: {driver: sim}           # or {driver: arduino, port: /dev/ttyUSB0, baud: 57600}
     camera: {driver: sim}          # or {driver: kinect2} / {driver: replay, source: frames/, ...}
     world: worlds/box.yaml         # for the simulator, relative to this file
     params: {confirm_wait: 2.0}    # overrides of `aroa params`

@@ -1,0 +1,45 @@
+"""The AROA tree driving the real Arduino driver over a pty, tick by tick on the wall clock: when the
+rover's telemetry goes stale the executive stops the rover."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import py_trees
+
+from aroa_bt.clock import WallClock
+from aroa_bt.drivers.arduino import ArduinoRover
+from aroa_bt.drivers.rover import Command
+from aroa_bt.testing import ScriptedObstacles, make_context, seed_route
+from aroa_bt.tree import load_tree
+
+from rover_peer import RoverPeer
+
+
+def test_stale_telemetry_over_the_link_stops_the_rover(tmp_path):
+    peer = RoverPeer(tmp_path)
+    clock = WallClock()
+    driver = ArduinoRover(peer.path, 57600, clock, reconnect_period=0.1)
+    try:
+        obstacles = ScriptedObstacles(clock)
+        root = load_tree("aroa", make_context(clock, driver, obstacles))
+        # The scripted rover reports heading 0.5 rad: put the waypoint straight ahead of it.
+        seed_route([(2 * math.sin(0.5), 2 * math.cos(0.5))])
+
+        def tick(n: int) -> None:
+            for _ in range(n):
+                time.sleep(1 / 30)
+                obstacles.clear()
+                root.tick_once()
+
+        tick(30)  # handshake, then the first telemetry
+        assert [c.command for c in peer.commands][-1] == Command.FORWARD
+        assert root.status == py_trees.common.Status.RUNNING
+        peer.send_telemetry = False
+        tick(15)
+        assert peer.commands[-1].command == Command.STOP
+        assert not driver.health().ok and "no telemetry" in driver.health().reason
+    finally:
+        driver.close()
+        peer.close()
