@@ -18,10 +18,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
-
 from aroa_bt.drivers.rover import Pose
-from aroa_bt.drivers.sim.inputs import known_keys, mapping, number, pair
+from aroa_bt.inputs import known_keys, mapping, number, pair, read_yaml
 from aroa_bt.errors import InputError
 from aroa_bt.params import Params
 from aroa_bt.tree import resolve_tree, validate
@@ -30,7 +28,7 @@ from aroa_bt.waypoints import Waypoint, read_waypoints_file
 MISSION_KEYS = ("name", "description", "tree", "waypoints", "waypoints_file", "start", "rover", "camera",
                 "world", "params")
 ROVER_DRIVERS = {"sim": (), "arduino": ("port", "baud")}
-CAMERA_DRIVERS = {"sim": (), "kinect2": ("serial",), "replay": ("source", "depth_scale", "rate", "loop", "calibration")}
+CAMERA_DRIVERS = {"sim": (), "kinect2": ("serial", "calibration"), "replay": ("source", "depth_scale", "rate", "loop", "calibration")}
 
 
 @dataclass(frozen=True)
@@ -50,12 +48,7 @@ class Mission:
 
 def load_mission(path: str | Path) -> Mission:
     file = Path(path)
-    try:
-        data = yaml.safe_load(file.read_text())
-    except OSError as e:
-        raise InputError(file, None, f"cannot read the mission ({e.strerror})") from None
-    except yaml.YAMLError as e:
-        raise InputError(file, None, f"not valid YAML: {e}") from None
+    data = read_yaml(file, "mission")
     f = str(file)
     data = mapping(data, f, "", "a mission: tree, waypoints, start, rover, camera, world, params")
     known_keys(data, MISSION_KEYS, f, "")

@@ -60,20 +60,22 @@ def _hardware_rover(mission: Mission, clock: Clock) -> RoverDriver:
 
 
 def _hardware_camera(mission: Mission, clock: Clock):
+    from aroa_bt.perception.camera_model import load_camera_model
+
     cfg, f = mission.camera, str(mission.file)
+    # A calibration file, when the mission names one, overrides the device's own intrinsics.
+    model = load_camera_model(mission.file.parent / cfg["calibration"]) if "calibration" in cfg else None
     if cfg["driver"] == "kinect2":
         from aroa_bt.drivers.kinect2 import Kinect2Camera
 
-        cam = Kinect2Camera(clock, serial=cfg.get("serial"), camera_timeout=mission.params.camera_timeout)
+        cam = Kinect2Camera(clock, model, serial=cfg.get("serial"), camera_timeout=mission.params.camera_timeout)
         return cam, cam.model
     if cfg["driver"] == "replay":
         from aroa_bt.drivers.replay import ReplayCamera
-        from aroa_bt.perception.camera_model import load_camera_model
 
         if "source" not in cfg:
             raise InputError(f, "camera.source", "missing; expected a folder or file of depth frames")
-        model = (load_camera_model(mission.file.parent / cfg["calibration"]) if "calibration" in cfg
-                 else KINECT2_IR)
+        model = model or KINECT2_IR
         scale = cfg.get("depth_scale")
         cam = ReplayCamera(mission.file.parent / cfg["source"], clock, model,
                            depth_scale=float(scale) if scale is not None else None,

@@ -20,6 +20,7 @@ import yaml
 from aroa_bt.calibration.chessboard import Board, find_corners, read_image
 from aroa_bt.calibration.intrinsics import camera_matrix, dist_coeffs
 from aroa_bt.errors import InputError
+from aroa_bt.inputs import parse_yaml
 from aroa_bt.perception.camera_model import CameraModel
 
 MIN_PAIRS = 3
@@ -128,7 +129,7 @@ def load_stereo(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
         if r is None or t is None:
             raise InputError(file, "rotation", "expected rotation and translation matrices")
         return np.asarray(r, float), np.asarray(t, float).ravel()
-    data = yaml.safe_load(text)
+    data = parse_yaml(text, file)
     try:
         r, t = np.array(data["rotation"], float), np.array(data["translation"], float)
     except (TypeError, KeyError, ValueError) as e:

@@ -37,35 +37,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=main)
 
 
-def mission_params(path: str | None) -> Params:
-    return read_mission(path)[0]
-
-
 def read_mission(path: str | None) -> tuple[Params, Path | None]:
-    """The mission's ``params:`` and its camera calibration file (``camera: calibration:``,
-    relative to the mission), if it names one."""
+    """The mission's parameters and its camera calibration file (``camera: calibration:``,
+    relative to the mission), if it names one; the whole mission is checked as ``aroa run`` does."""
     if path is None:
         return Params(), None
-    import yaml
+    from aroa_bt.mission import load_mission
 
-    try:
-        text = Path(path).read_text()
-    except OSError as e:
-        raise InputError(path, None, f"cannot read the mission: {e.strerror}") from None
-    try:
-        m = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        raise InputError(path, None, f"not valid YAML: {e}") from None
-    if m is None:
-        m = {}
-    if not isinstance(m, dict):
-        raise InputError(path, None, "expected a mapping (a mission with a params: section)")
-    params = Params.from_mapping(m.get("params"), file=path)
-    cam = m.get("camera")
-    calib = cam.get("calibration") if isinstance(cam, dict) else None
-    if calib is not None and not isinstance(calib, str):
-        raise InputError(path, "camera.calibration", f"expected a file name, got {calib!r}")
-    return params, (Path(path).parent / calib) if calib else None
+    mission = load_mission(path)
+    calib = mission.camera.get("calibration")
+    return mission.params, (mission.file.parent / calib) if calib else None
 
 
 def load_frame(path: str, depth_scale: float | None) -> tuple[str, np.ndarray]:

@@ -79,12 +79,9 @@ def load_camera_model(path: "str | _Path") -> CameraModel:
     text = p.read_text(errors="replace")
     if text.lstrip().startswith("%YAML"):
         return _load_iai(file)
-    import yaml
+    from aroa_bt.inputs import parse_yaml
 
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        raise InputError(file, None, f"not valid YAML: {e}") from None
+    data = parse_yaml(text, file)
     if not isinstance(data, dict):
         raise InputError(file, None, "expected a mapping with model: pinhole, width, height, fx, fy, cx, cy, dist")
     return _from_mapping(data, file)

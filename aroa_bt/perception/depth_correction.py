@@ -36,6 +36,7 @@ import numpy as np
 import yaml
 
 from aroa_bt.errors import InputError
+from aroa_bt.inputs import parse_yaml
 
 MODEL_NAME = "linear_depth_bias"
 
@@ -97,10 +98,7 @@ def load_depth_correction(path: str | Path) -> DepthCorrection:
     text = p.read_text(errors="replace")
     if text.lstrip().startswith("%YAML:1.0"):
         return _load_iai(file)
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        raise InputError(file, None, f"not valid YAML: {e}") from None
+    data = parse_yaml(text, file)
     if not isinstance(data, dict):
         raise InputError(file, None, f"expected a mapping with model: {MODEL_NAME}, shift_m, a, b, c")
     if data.get("model", MODEL_NAME) != MODEL_NAME:

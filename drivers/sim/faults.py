@@ -37,7 +37,7 @@ from typing import Any, Mapping
 
 from aroa_bt.errors import InputError
 
-from .inputs import join, known_keys, mapping, number
+from aroa_bt.inputs import join, known_keys, mapping, number
 
 
 @dataclass(frozen=True)

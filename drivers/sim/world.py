@@ -24,12 +24,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
-
 from aroa_bt.errors import InputError
 
+from aroa_bt.inputs import join, known_keys, mapping, number, pair, read_yaml, required
+
 from .faults import Faults
-from .inputs import join, known_keys, mapping, number, pair, required
 
 
 @dataclass(frozen=True)
@@ -124,16 +123,7 @@ class World:
 
 def load_world(path: str | Path) -> World:
     """Read and check a world file."""
-    p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as e:
-        raise InputError(p, None, f"cannot read the world file ({e.strerror or e})") from e
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        raise InputError(p, None, f"not valid YAML: {e}") from e
-    return World.from_mapping(data, p)
+    return World.from_mapping(read_yaml(path, "world file"), Path(path))
 
 
 _COMMON = ("type", "center", "height", "base", "motion")

@@ -52,7 +52,7 @@ def test_detection_depth_and_mission_params(box_frame, tmp_path, capsys):
     # The mission's mount is used: the frame (taken 0.25 m above the floor) read as if the camera
     # were 1.0 m high puts everything it sees 0.75 m higher, above the envelope's top.
     mission = tmp_path / "m.yaml"
-    mission.write_text("params:\n  camera_height: 1.0\n")
+    mission.write_text("waypoints: [[0, 1]]\nparams:\n  camera_height: 1.0\n")
     assert run([str(box_frame), "--json", "--mission", str(mission)]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["obstacle"] is False
@@ -71,7 +71,7 @@ def test_summary_and_plot(box_frame, tmp_path, capsys):
 
 def test_errors_are_input_errors(box_frame, tmp_path):
     bad = tmp_path / "m.yaml"
-    bad.write_text("params:\n  camera_hieght: 0.3\n")
+    bad.write_text("waypoints: [[0, 1]]\nparams:\n  camera_hieght: 0.3\n")
     with pytest.raises(InputError) as e:
         run([str(box_frame), "--mission", str(bad)])
     assert e.value.key == "params.camera_hieght"
@@ -108,7 +108,7 @@ def test_mission_camera_calibration_is_used(tmp_path, capsys):
     mount = Mount.from_params(Params())
     np.save(tmp_path / "f.npy", render(cam, mount, [Box(-0.3, -0.05, 2.0, 2.2, 0.3)]))
     mission = tmp_path / "m.yaml"
-    mission.write_text("camera:\n  driver: replay\n  calibration: vga.yaml\n")
+    mission.write_text("waypoints: [[0, 1]]\nrover: {driver: arduino, port: /dev/ttyUSB0}\ncamera:\n  driver: replay\n  source: frames\n  calibration: vga.yaml\n")
     assert run([str(tmp_path / "f.npy"), "--mission", str(mission), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["nearest_m"] == pytest.approx(2.0, abs=0.01) and out["turn"] == "RIGHT"

@@ -1,12 +1,34 @@
-"""Checks for the values of a world file: each failure names the file, the key path and what was
-expected (``InputError``)."""
+"""Reading and checking the YAML files people write (missions, worlds, calibrations): each failure
+names the file, the key path and what was expected (``InputError``)."""
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any, Mapping
 
+import yaml
+
 from aroa_bt.errors import InputError
+
+
+def read_text(path: str | Path, what: str) -> str:
+    try:
+        return Path(path).read_text(errors="replace")
+    except OSError as e:
+        raise InputError(path, None, f"cannot read the {what} ({e.strerror or e})") from None
+
+
+def parse_yaml(text: str, file: str | Path) -> Any:
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise InputError(file, None, f"not valid YAML: {e}") from None
+
+
+def read_yaml(path: str | Path, what: str) -> Any:
+    """The parsed YAML of ``path``; an unreadable or malformed file is an InputError."""
+    return parse_yaml(read_text(path, what), path)
 
 
 def is_number(value: Any) -> bool:
