@@ -144,16 +144,16 @@ def test_sequence_gaps_are_counted_as_drops(peer, rover):
 def test_partial_frames_and_garbage_are_rejected_then_recovered(peer, rover):
     assert wait_until(lambda: healthy(rover))
     good = p.encode(peer.telemetry_msg(), 999)
-    peer.write_raw(good[: len(good) // 2])  # a frame cut in the middle, then the next one
-    peer.write_raw(b"\x00")
     msg_type, body = p.body_of(peer.telemetry_msg())
     payload = bytes([msg_type, 0xE8, 0x03]) + body
     crc = p.crc16_xmodem(payload) ^ 0x0100  # a corrupted CRC on a well-framed frame
-    peer.write_raw(p.cobs_encode(payload + crc.to_bytes(2, "little")) + b"\x00")
-    peer.write_raw(b"\xde\xad\xbe\xef" * 20 + b"\x00")
-    assert wait_until(lambda: rover.health().counters["crc_errors"] >= 1)
-    h = rover.health()
-    assert h.counters["framing_errors"] + h.counters["crc_errors"] >= 3
+    # One write, so the peer's own telemetry cannot land in the middle of the injected bytes.
+    peer.write_raw(good[: len(good) // 2] + b"\x00"  # a frame cut in the middle, then the next one
+                   + p.cobs_encode(payload + crc.to_bytes(2, "little")) + b"\x00"
+                   + b"\xde\xad\xbe\xef" * 20 + b"\x00")
+    counters = lambda: rover.health().counters  # noqa: E731
+    assert wait_until(lambda: counters()["framing_errors"] + counters()["crc_errors"] >= 3)
+    assert counters()["crc_errors"] >= 1
     n = rover.health().counters["telemetry_frames"]
     assert wait_until(lambda: rover.health().counters["telemetry_frames"] > n + 3)
     assert healthy(rover)
