@@ -4,7 +4,8 @@
     waypoints: [[0, 2], [1, 2]]    # mission frame, m (or waypoints_file: route.txt, `x y` per line)
     start: {x: 0, y: 0, heading: 0}
     rover: {driver: sim}           # or {driver: arduino, port: /dev/ttyUSB0, baud: 57600}
-    camera: {driver: sim}          # or {driver: kinect2} / {driver: replay, source: frames/, ...}
+    camera: {driver: sim}          # or {driver: kinect2} / {driver: replay, source: frames/, ...};
+                                   # calibration: ir.yaml and depth_correction: depth.yaml from `aroa calibrate`
     world: worlds/box.yaml         # for the simulator, relative to this file
     params: {confirm_wait: 2.0}    # overrides of `aroa params`
 
@@ -28,7 +29,8 @@ from aroa_bt.waypoints import Waypoint, read_waypoints_file
 MISSION_KEYS = ("name", "description", "tree", "waypoints", "waypoints_file", "start", "rover", "camera",
                 "world", "params")
 ROVER_DRIVERS = {"sim": (), "arduino": ("port", "baud")}
-CAMERA_DRIVERS = {"sim": (), "kinect2": ("serial", "calibration"), "replay": ("source", "depth_scale", "rate", "loop", "calibration")}
+CAMERA_DRIVERS = {"sim": (), "kinect2": ("serial", "calibration", "depth_correction"),
+                  "replay": ("source", "depth_scale", "rate", "loop", "calibration", "depth_correction")}
 
 
 @dataclass(frozen=True)

@@ -44,9 +44,14 @@ def build_rig(mission: Mission, fast: bool = False, seed: int = 0) -> Rig:
         return Rig(clock, sim.rover, sensor, sim, [sim.rover.close, sim.camera.close])
 
     clock = WallClock()
-    rover = _hardware_rover(mission, clock)
     camera, model = _hardware_camera(mission, clock)
-    sensor = DepthObstacleSensor(camera, Detector.from_params(model, params))
+    correction = None
+    if "depth_correction" in mission.camera:
+        from aroa_bt.perception.depth_correction import load_depth_correction
+
+        correction = load_depth_correction(mission.file.parent / mission.camera["depth_correction"])
+    sensor = DepthObstacleSensor(camera, Detector.from_params(model, params, correction))
+    rover = _hardware_rover(mission, clock)  # opened last: every file is checked before the link
     return Rig(clock, rover, sensor, None, [rover.close, camera.close])
 
 

@@ -30,3 +30,27 @@ def test_silent_rover_is_never_moved(tmp_path):
     assert result["reason"] == "time limit: not arrived after 1.5 s"
     assert set(result["commands"]) == {"STOP"} and result["last_command"] == "STOP"
     assert result["final_error_true_m"] is None and result["collisions"] is None
+
+
+def test_calibration_files_reach_the_detection(tmp_path):
+    from aroa_bt.mission import load_mission
+    from aroa_bt.perception.camera_model import KINECT2_IR, save_camera_model
+    from aroa_bt.perception.depth_correction import DepthCorrection
+    from aroa_bt.rig import build_rig
+
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    np.save(frames / "0000.npy", np.full((424, 512), 2.0, np.float32))
+    cam = KINECT2_IR.__class__(512, 424, 360.0, 361.0, 256.0, 212.0)
+    save_camera_model(cam, tmp_path / "ir.yaml")
+    DepthCorrection(-0.02375, 0.01, 0.0, 0.0).save(tmp_path / "depth.yaml")
+    (tmp_path / "m.yaml").write_text(
+        "waypoints: [[0, 1]]\nrover: {driver: arduino, port: 'loop://'}\n"
+        "camera: {driver: replay, source: frames, calibration: ir.yaml, depth_correction: depth.yaml}\n")
+    rig = build_rig(load_mission(tmp_path / "m.yaml"))
+    try:
+        det = rig.obstacles.detector
+        assert det.camera == cam
+        assert det.correction == DepthCorrection(-0.02375, 0.01, 0.0, 0.0)
+    finally:
+        rig.close()
