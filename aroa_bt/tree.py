@@ -20,6 +20,7 @@ from typing import Iterable
 import py_trees
 from py_trees.parsers import behaviour_tree_xml as bt_xml
 from py_trees.ports import PortsMixin
+from py_trees.ports_utils import convert_str_to_type
 
 from aroa_bt.behaviours import avoidance, path, safety, sensing, timing
 from aroa_bt.behaviours.base import AroaBehaviour
@@ -132,10 +133,12 @@ def _check_node(file: Path, elem: ET.Element, nodes: dict[str, type], builtin: s
         cls = nodes[tag]
         ports = set(cls.input_ports()) | set(cls.output_ports())
         extra = set(inspect.signature(cls.__init__).parameters) - {"self", "name", "context", "child", "kwargs"}
-        for attr in elem.attrib:
+        for attr, value in elem.attrib.items():
             if attr != "name" and attr not in ports and attr not in extra:
                 known = ", ".join(sorted(ports | extra)) or "none"
                 raise InputError(file, f"{_node_label(elem)} {attr}=", f"no such port (ports of {tag}: {known})")
+            if attr in ports:
+                _check_port_value(file, elem, cls, attr, value)
         return
     low = tag.lower()
     if low in ("subtree", "subtreeplus"):
@@ -148,6 +151,25 @@ def _check_node(file: Path, elem: ET.Element, nodes: dict[str, type], builtin: s
     raise InputError(file, _node_label(elem),
                      f"unknown node (AROA nodes: {', '.join(sorted(nodes))}; built-in: Sequence, Selector, "
                      "Fallback, Parallel and the py_trees decorators)")
+
+
+def _check_port_value(file: Path, elem: ET.Element, cls: type, port: str, value: str) -> None:
+    """A port takes a ``{key}`` reference or, for an input, a constant of its type."""
+    where = f"{_node_label(elem)} {port}=\"{value}\""
+    if value.count("{") or value.count("}"):
+        if not (value.startswith("{") and value.endswith("}") and value.count("{") == 1 and value.count("}") == 1
+                and len(value) > 2):
+            raise InputError(file, where, "expected a blackboard reference such as {pose}")
+        return
+    if port in cls.output_ports():
+        raise InputError(file, where, "an output port takes a blackboard reference such as {goal}, not a constant")
+    data_type = cls.input_ports()[port].data_type
+    if data_type in (float, int, bool, str):
+        ok, _ = convert_str_to_type(value, data_type)
+        if ok:
+            return
+    name = getattr(data_type, "__name__", str(data_type))
+    raise InputError(file, where, f"expected a {name} value or a blackboard reference such as {{{port}}}")
 
 
 def load_tree(name_or_path: str | Path, context: Context, relative_to: Path | None = None) -> py_trees.behaviour.Behaviour:
