@@ -13,6 +13,7 @@ from rich.table import Table
 from rich.text import Text
 from rich.tree import Tree
 
+from aroa_bt.behaviours.path import distance
 from aroa_bt.record import Event
 from aroa_bt.runner import QuietView, Result, Run
 
@@ -133,7 +134,7 @@ class LiveView(QuietView):
             if scan.blind:
                 text += " [red]BLIND[/]"
             if front is not None and tel is not None:
-                d = ((front.x - tel.pose.x) ** 2 + (front.y - tel.pose.y) ** 2) ** 0.5
+                d = distance(tel.pose, front)
                 a = scan.assess(d, run.params.near_threshold, run.params.side_split_offset)
                 text += (f", obstacle {a.nearest_m:.2f} m ({a.nearest_offset_m:+.2f}), L {a.weight_left:.1f} / "
                          f"R {a.weight_right:.1f} -> {a.turn.value}" if a.obstacle else f", clear to {d:.2f} m")

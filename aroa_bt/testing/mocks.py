@@ -3,7 +3,6 @@ telemetry, and an obstacle sensor that plays scripted scans."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 
 import numpy as np
@@ -11,6 +10,7 @@ import numpy as np
 from aroa_bt.clock import Clock
 from aroa_bt.drivers.camera import CameraHealth
 from aroa_bt.drivers.rover import Command, LinkHealth, Pose, Telemetry
+from aroa_bt.frames import advance
 from aroa_bt.params import Params
 from aroa_bt.perception.geometry import Envelope
 from aroa_bt.perception.scan import ObstacleScan
@@ -78,9 +78,8 @@ class MockRover:
 
     def drive(self, distance: float) -> Telemetry:
         """The rover moved ``distance`` m along its heading (still driving)."""
-        h = math.radians(self.pose.heading)
-        return self.report(Pose(self.pose.x + distance * math.sin(h), self.pose.y + distance * math.cos(h),
-                                self.pose.heading), Command.FORWARD)
+        x, y = advance(self.pose.x, self.pose.y, self.pose.heading, distance)
+        return self.report(Pose(x, y, self.pose.heading), Command.FORWARD)
 
 
 class ScriptedObstacles:
