@@ -103,6 +103,7 @@ def bench_reaction(seeds: list[int]) -> None:
         run = Run(mission, rig)
         sim, sensor = rig.sim, rig.obstacles
         entered: list[float] = []
+        driving: list[bool] = []
         shown: list[float] = []
 
         def watch(t0: float, t1: float) -> None:
@@ -120,6 +121,7 @@ def bench_reaction(seeds: list[int]) -> None:
                         ex, ey = cx + dx - pose.x, cy + dy - pose.y
                         if abs(ex * math.cos(h) - ey * math.sin(h)) <= half and t > 5.0:
                             entered.append(t)
+                            driving.append(run.link.last_command == Command.FORWARD)
                             return
 
         rig.clock.on_advance(watch)
@@ -139,6 +141,10 @@ def bench_reaction(seeds: list[int]) -> None:
         stops = [t for t, c, _ in sim.rover.commands if c == Command.STOP and entered and t >= entered[0]]
         if not entered or not shown or not stops:
             print(f"   seed {seed}: the box never showed while driving")
+            continue
+        if not driving[0]:
+            # Stopped already (confirming a false-positive speckle): nothing to react to.
+            print(f"   seed {seed}: the rover was not driving when the box came ({entered[0]:.3f} s); not counted")
             continue
         from_entry.append(stops[0] - entered[0])
         from_frame.append(stops[0] - shown[0])
