@@ -11,7 +11,7 @@ import py_trees
 from aroa_bt.clock import WallClock
 from aroa_bt.drivers.arduino import ArduinoRover
 from aroa_bt.drivers.rover import Command
-from aroa_bt.testing import ScriptedObstacles, make_context, seed_route
+from aroa_bt.testing import ScriptedObstacles, blackboard_get, make_context, seed_route
 from aroa_bt.tree import load_tree
 
 from rover_peer import RoverPeer
@@ -33,12 +33,18 @@ def test_stale_telemetry_over_the_link_stops_the_rover(tmp_path):
                 obstacles.clear()
                 root.tick_once()
 
-        tick(30)  # handshake, then the first telemetry
-        assert [c.command for c in peer.commands][-1] == Command.FORWARD
+        # Held stopped until the handshake and the first telemetry, then driving.
+        for _ in range(150):
+            tick(1)
+            if peer.commands and peer.commands[-1].command == Command.FORWARD:
+                break
+        assert peer.commands[-1].command == Command.FORWARD
         assert root.status == py_trees.common.Status.RUNNING
         peer.send_telemetry = False
-        tick(15)
+        tick(15)  # 0.5 s: within the pose-freeze timeout, so only the silence can stop it
         assert peer.commands[-1].command == Command.STOP
+        reason = blackboard_get("/unsafe_reason")
+        assert "no telemetry" in reason, reason
         assert not driver.health().ok and "no telemetry" in driver.health().reason
     finally:
         driver.close()
