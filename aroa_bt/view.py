@@ -66,7 +66,8 @@ class LogView(QuietView):
         self.stream = stream or sys.stdout
 
     def start(self, run: Run) -> None:
-        print(f"mission {run.mission.name}: tree {run.mission.tree.name}, {len(run.route)} waypoints", file=self.stream)
+        print(f"mission {run.mission.name}: tree {run.mission.tree.name}, {len(run.route)} waypoints", file=self.stream,
+              flush=True)
         run.record.subscribe(self._event)
 
     def _event(self, ev: Event) -> None:

@@ -79,7 +79,9 @@ def test_ctrl_c_on_the_command_line_sends_stop_and_exits_130(tmp_path):
     out = tmp_path / "r.json"
     proc = subprocess.Popen([sys.executable, "-m", "aroa_bt.cli", "run", str(ROOT / "missions/nothing_in_front.yaml"),
                              "--view", "log", "--result", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    time.sleep(3.0)
+    first = proc.stdout.readline().decode()  # printed when the mission starts ticking
+    assert first.startswith("mission Nothing in front"), first
+    time.sleep(1.5)  # driving by now
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=30)
     assert proc.returncode == 130, stderr.decode()
