@@ -33,7 +33,7 @@ def _obstacle_outline(ob) -> np.ndarray:
 def plot_run(run: Run, result: Result, path: str | Path, size: int = 800) -> Path:
     sim = run.sim
     pts = [(w.x, w.y) for w in run.mission.waypoints] + [(w.x, w.y) for w in run.route.inserted]
-    pts += [(p[1], p[2]) for p in result.estimated_path] + [(run.mission.start.x, run.mission.start.y)]
+    pts += [(p[1], p[2]) for p in run.estimated_path] + [(run.mission.start.x, run.mission.start.y)]
     polys = []
     if sim is not None:
         pts += [(p[1], p[2]) for p in sim.true_path]
@@ -58,7 +58,7 @@ def plot_run(run: Run, result: Result, path: str | Path, size: int = 800) -> Pat
         cv2.line(img, px(lo[0], gy), px(hi[0], gy), _GRID, 1)
     for poly in polys:
         cv2.fillPoly(img, [np.array([px(*p) for p in poly], np.int32)], _OBST)
-    for series, colour in ((sim.true_path if sim is not None else [], _TRUE), (result.estimated_path, _EST)):
+    for series, colour in ((sim.true_path if sim is not None else [], _TRUE), (run.estimated_path, _EST)):
         if len(series) > 1:
             cv2.polylines(img, [np.array([px(p[1], p[2]) for p in series], np.int32)], False, colour, 2, cv2.LINE_AA)
     route = [(run.mission.start.x, run.mission.start.y)] + [(w.x, w.y) for w in run.mission.waypoints]

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from typing import Any, Protocol
 
 import py_trees
@@ -45,13 +45,9 @@ class Result:
     last_command: str | None = None
     interrupted: bool = False
     error: bool = False
-    #: (t, x, y) of the estimated pose, for plots; not part of the JSON result.
-    estimated_path: list[tuple[float, float, float]] = field(default_factory=list, repr=False)
 
     def to_json(self) -> dict[str, Any]:
-        d = asdict(self)
-        d.pop("estimated_path")
-        return d
+        return asdict(self)
 
     @property
     def exit_code(self) -> int:
@@ -90,9 +86,7 @@ class Run:
         self.root = root or load_tree(mission.tree, self.ctx)
         self.route = WaypointQueue(list(mission.waypoints))
         self._bb = py_trees.blackboard.Client(name="runner")
-        for key, access in (("/waypoints", py_trees.common.Access.WRITE),
-                            ("/abort_reason", py_trees.common.Access.READ)):
-            self._bb.register_key(key=key, access=access)
+        self._bb.register_key(key="/waypoints", access=py_trees.common.Access.WRITE)
         self._bb.set("/waypoints", self.route)
         self.ticks = 0
         self.estimated_path: list[tuple[float, float, float]] = []
@@ -146,8 +140,8 @@ class Run:
 
     def _stop_everything(self) -> None:
         try:
-            self.root.stop(Status.INVALID)
-        except Exception:
+            self.root.stop(Status.INVALID)  # terminate() of running behaviours
+        except BaseException:  # even a second Ctrl-C here must not skip the STOP below
             pass
         for attempt in range(2):  # a second Ctrl-C while stopping must not leave the rover moving
             try:
@@ -194,8 +188,7 @@ class Run:
             stops=self.record.counts[OBSTACLE_STOP], static_confirmations=self.record.counts[STATIC],
             commands=dict(self.link.counts),
             last_command=self.link.last_command.name if self.link.last_command is not None else None,
-            interrupted=interrupted, error=error,
-            estimated_path=list(self.estimated_path))
+            interrupted=interrupted, error=error)
 
 
 def _r(v: float | None) -> float | None:
