@@ -1,4 +1,4 @@
-"""The ``aroa`` command: one program that does everything (no four terminals)."""
+"""aroa: the AROA rover's mission executive: run missions, show trees, detect obstacles, calibrate the camera."""
 
 from __future__ import annotations
 
