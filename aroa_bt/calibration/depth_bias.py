@@ -53,9 +53,11 @@ class DepthBiasResult:
                 "flatness": self.flatness, "tilt_deg": self.tilt_deg}
 
 
-def check_wall(depth: np.ndarray, rays: tuple[np.ndarray, np.ndarray], name: str) -> tuple[float, float]:
-    """(plane-fit RMS, tilt deg) of one wall frame; InputError when it is no flat facing wall."""
-    pts, _ = back_project(depth, rays)
+def check_wall(depth: np.ndarray, rays: tuple[np.ndarray, np.ndarray],
+               name: str) -> tuple[float, float, np.ndarray]:
+    """(plane-fit RMS, tilt deg, flat indices of the valid pixels) of one wall frame; InputError
+    when it is no flat facing wall."""
+    pts, idx = back_project(depth, rays)
     frac = len(pts) / depth.size
     if frac < MIN_VALID_FRACTION:
         raise InputError(name, None, f"only {frac:.0%} of the pixels have depth, expected at least "
@@ -70,7 +72,7 @@ def check_wall(depth: np.ndarray, rays: tuple[np.ndarray, np.ndarray], name: str
     if tilt > MAX_TILT_DEG:
         raise InputError(name, None, f"the wall is turned {tilt:.1f} deg from facing the camera, expected at "
                          f"most {MAX_TILT_DEG:.0f} deg: face the camera square to the wall")
-    return rms, tilt
+    return rms, tilt, idx
 
 
 def fit_depth_bias(frames: Sequence[np.ndarray], distances: Sequence[float], camera: CameraModel,
@@ -93,10 +95,10 @@ def fit_depth_bias(frames: Sequence[np.ndarray], distances: Sequence[float], cam
     yn = DepthCorrection(c=1.0).map_for_size(w, h).ravel()
     flat, tilts, means, cols, errs = [], [], [], [], []
     for depth, dist, name in zip(frames, distances, names):
-        rms, tilt = check_wall(depth, rays, name)
+        # The pixels the wall check kept (finite and > 0): a 0 is "no reading", not a depth.
+        rms, tilt, valid = check_wall(depth, rays, name)
         flat.append(rms)
         tilts.append(tilt)
-        valid = np.flatnonzero(np.isfinite(depth.ravel()))
         err = dist - depth.ravel()[valid].astype(np.float64)
         means.append(float(err.mean()))
         cols.append(valid)

@@ -136,3 +136,15 @@ def test_a_frame_of_another_camera_is_refused(tmp_path, capsys):
 def test_a_distance_must_be_positive():
     with pytest.raises(InputError, match="--distances"):
         fit_depth_bias(_frames(), (0.8, -1.0, 2.5), KINECT2_IR)
+
+
+def test_zero_depth_pixels_are_left_out_of_the_fit():
+    # Sensors write 0 for "no reading": those pixels must not be fitted as an error of D - 0.
+    frames = _frames()
+    for f in frames:
+        f[:40, :] = 0.0
+    r = fit_depth_bias(frames, DISTANCES, KINECT2_IR)
+    c = r.correction
+    assert abs(c.a + BIAS[0]) < 0.002 and abs(c.b + BIAS[1]) < 0.002 and abs(c.c + BIAS[2]) < 0.002
+    assert r.rms == pytest.approx(0.003, rel=0.05)
+    assert r.n_points == sum(int(np.count_nonzero(np.isfinite(f) & (f > 0))) for f in frames)
