@@ -31,6 +31,25 @@ def read_yaml(path: str | Path, what: str) -> Any:
     return parse_yaml(read_text(path, what), path)
 
 
+def open_filestorage(path: str | Path) -> Any:
+    """``path`` opened for reading as an OpenCV FileStorage (``%YAML:1.0``); the caller releases it.
+    A file OpenCV cannot parse is an InputError."""
+    import cv2  # only the FileStorage readers need OpenCV
+
+    try:
+        fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
+    except (cv2.error, SystemError) as e:
+        # A parse error surfaces as cv2.error or, from some builds' bindings, as SystemError.
+        cause = e.__cause__ or e.__context__ or e
+        # cv2.error's ``func`` holds "file(line): what is wrong" for parse errors.
+        detail = getattr(cause, "func", None) or getattr(cause, "err", None) or str(cause)
+        raise InputError(path, None, f"not a readable OpenCV FileStorage YAML ({detail})") from None
+    if not fs.isOpened():
+        fs.release()
+        raise InputError(path, None, "not a readable OpenCV FileStorage YAML")
+    return fs
+
+
 def is_number(value: Any) -> bool:
     return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
 

@@ -20,7 +20,7 @@ import yaml
 from aroa_bt.calibration.chessboard import Board, find_corners, read_image
 from aroa_bt.calibration.intrinsics import camera_matrix, dist_coeffs
 from aroa_bt.errors import InputError
-from aroa_bt.inputs import parse_yaml
+from aroa_bt.inputs import open_filestorage, parse_yaml, read_text
 from aroa_bt.perception.camera_model import CameraModel
 
 MIN_PAIRS = 3
@@ -119,9 +119,9 @@ def save_stereo(result: StereoResult, path: str | Path, format: str = "aroa") ->
 def load_stereo(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """(R, T) from a file written by ``save_stereo`` (either format)."""
     file = str(path)
-    text = Path(path).read_text(errors="replace")
+    text = read_text(path, "stereo calibration file")
     if text.lstrip().startswith("%YAML"):
-        fs = cv2.FileStorage(file, cv2.FILE_STORAGE_READ)
+        fs = open_filestorage(file)
         try:
             r, t = fs.getNode("rotation").mat(), fs.getNode("translation").mat()
         finally:

@@ -76,25 +76,16 @@ def load_camera_model(path: "str | _Path") -> CameraModel:
     p = _Path(path)
     if not p.is_file():
         raise InputError(file, None, "camera calibration file not found")
-    text = p.read_text(errors="replace")
+    from aroa_bt.inputs import parse_yaml, read_text
+
+    text = read_text(p, "camera calibration file")
     if text.lstrip().startswith("%YAML"):
         return _load_iai(file)
-    from aroa_bt.inputs import parse_yaml
 
     data = parse_yaml(text, file)
     if not isinstance(data, dict):
         raise InputError(file, None, "expected a mapping with model: pinhole, width, height, fx, fy, cx, cy, dist")
     return _from_mapping(data, file)
-
-
-def _num(file: str, key: str, value: _Any, positive: bool = False) -> float:
-    from aroa_bt.errors import InputError
-
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not _math.isfinite(value):
-        raise InputError(file, key, f"expected a finite number, got {value!r}")
-    if positive and value <= 0:
-        raise InputError(file, key, f"expected > 0, got {value!r}")
-    return float(value)
 
 
 def _size(file: str, key: str, value: _Any) -> int:
@@ -113,23 +104,24 @@ def _dist(file: str, key: str, value: _Any) -> tuple[float, ...]:
     if not isinstance(value, (list, tuple)) or len(value) not in (0, 4, 5, 8, 12, 14):
         raise InputError(file, key, f"expected a list of 0, 4, 5, 8, 12 or 14 distortion coefficients "
                                     f"(k1 k2 p1 p2 [k3 ...], OpenCV order), got {value!r}")
-    return tuple(_num(file, f"{key}[{i}]", v) for i, v in enumerate(value))
+    from aroa_bt.inputs import number
+
+    return tuple(number(v, file, f"{key}[{i}]", "OpenCV's units") for i, v in enumerate(value))
 
 
 def _from_mapping(data: dict, file: str) -> CameraModel:
     from aroa_bt.errors import InputError
+    from aroa_bt.inputs import known_keys, number
 
-    for k in data:
-        if k not in _AROA_KEYS:
-            raise InputError(file, str(k), f"unknown key; expected some of {', '.join(_AROA_KEYS)}")
+    known_keys(data, _AROA_KEYS, file, "")
     if data.get("model", "pinhole") != "pinhole":
         raise InputError(file, "model", f"expected 'pinhole', got {data.get('model')!r}")
     for k in ("width", "height", "fx", "fy", "cx", "cy"):
         if k not in data:
             raise InputError(file, k, "missing")
     w, h = _size(file, "width", data["width"]), _size(file, "height", data["height"])
-    fx, fy = _num(file, "fx", data["fx"], True), _num(file, "fy", data["fy"], True)
-    cx, cy = _num(file, "cx", data["cx"]), _num(file, "cy", data["cy"])
+    fx, fy = (number(data[k], file, k, "pixels", low=0, low_open=True) for k in ("fx", "fy"))
+    cx, cy = (number(data[k], file, k, "pixels") for k in ("cx", "cy"))
     dist = _dist(file, "dist", data.get("dist", []))
     centre = data.get("pixel_centre", "opencv")
     if centre == "libfreenect2":
@@ -140,18 +132,13 @@ def _from_mapping(data: dict, file: str) -> CameraModel:
 
 
 def _load_iai(file: str) -> CameraModel:
-    import cv2
     import numpy as np
 
     from aroa_bt.errors import InputError
+    from aroa_bt.inputs import open_filestorage
 
+    fs = open_filestorage(file)
     try:
-        fs = cv2.FileStorage(file, cv2.FILE_STORAGE_READ)
-    except cv2.error as e:
-        raise InputError(file, None, f"not a readable OpenCV FileStorage YAML: {e.err}") from None
-    try:
-        if not fs.isOpened():
-            raise InputError(file, None, "not a readable OpenCV FileStorage YAML")
         # iai_kinect2 names (cameraMatrix...) or OpenCV's calibration sample (camera_matrix...).
         opencv = fs.getNode("cameraMatrix").empty() and not fs.getNode("camera_matrix").empty()
         k_key, d_key = ("camera_matrix", "distortion_coefficients") if opencv else ("cameraMatrix", "distortionCoefficients")
@@ -172,7 +159,8 @@ def _load_iai(file: str) -> CameraModel:
             node = fs.getNode(key)
             if not node.empty():
                 value = node.real()
-                if value <= 0 or value != int(value):
+                # .nan / .inf would pass the comparisons below and crash int().
+                if not _math.isfinite(value) or value <= 0 or value != int(value):
                     raise InputError(file, key, f"expected a positive whole number of pixels, got {value}")
                 if key.endswith("width"):
                     w = int(value)

@@ -27,7 +27,6 @@ The detector applies the correction through its precomputed bounds, so it costs 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,7 +35,7 @@ import numpy as np
 import yaml
 
 from aroa_bt.errors import InputError
-from aroa_bt.inputs import parse_yaml
+from aroa_bt.inputs import known_keys, number, open_filestorage, parse_yaml, read_text
 
 MODEL_NAME = "linear_depth_bias"
 
@@ -83,19 +82,13 @@ def _norm(n: int) -> np.ndarray:
     return (np.arange(n, dtype=np.float64) - half) / (half if half > 0 else 1.0)
 
 
-def _number(file: str, key: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise InputError(file, key, f"expected a finite number in metres, got {value!r}")
-    return float(value)
-
-
 def load_depth_correction(path: str | Path) -> DepthCorrection:
     """Read the project's YAML or iai_kinect2's ``calib_depth.yaml``."""
     file = str(path)
     p = Path(path)
     if not p.is_file():
         raise InputError(file, None, "depth correction file not found")
-    text = p.read_text(errors="replace")
+    text = read_text(p, "depth correction file")
     if text.lstrip().startswith("%YAML:1.0"):
         return _load_iai(file)
     data = parse_yaml(text, file)
@@ -103,21 +96,16 @@ def load_depth_correction(path: str | Path) -> DepthCorrection:
         raise InputError(file, None, f"expected a mapping with model: {MODEL_NAME}, shift_m, a, b, c")
     if data.get("model", MODEL_NAME) != MODEL_NAME:
         raise InputError(file, "model", f"expected {MODEL_NAME!r}, got {data.get('model')!r}")
-    known = {"model", "shift_m", "a", "b", "c"}
-    extra = sorted(set(map(str, data)) - known)
-    if extra:
-        raise InputError(file, extra[0], f"unknown key; expected some of {sorted(known)}")
-    return DepthCorrection(*(_number(file, k, data.get(k, 0.0)) for k in ("shift_m", "a", "b", "c")))
+    known_keys(data, ("model", "shift_m", "a", "b", "c"), file, "")
+    return DepthCorrection(*(number(data.get(k, 0.0), file, k, "metres") for k in ("shift_m", "a", "b", "c")))
 
 
 def _load_iai(file: str) -> DepthCorrection:
-    import cv2
-
-    fs = cv2.FileStorage(file, cv2.FILE_STORAGE_READ)
+    fs = open_filestorage(file)
     try:
         node = fs.getNode("depthShift")
         if node.empty() or not node.isReal() and not node.isInt():
             raise InputError(file, "depthShift", "expected the depth shift in millimetres (a number)")
-        return DepthCorrection(shift_m=_number(file, "depthShift", node.real()) / 1000.0)
+        return DepthCorrection(shift_m=number(node.real(), file, "depthShift", "millimetres") / 1000.0)
     finally:
         fs.release()

@@ -103,3 +103,14 @@ def test_save_rejects_an_unknown_format(rig, tmp_path):
     res = calibrate_pairs([(str(a), str(b)) for a, b in pairs[:3]], BOARD, left.model, right.model)
     with pytest.raises(ValueError):
         save_stereo(res, tmp_path / "x.yaml", format="json")
+
+
+def test_malformed_or_missing_stereo_file_is_an_input_error(tmp_path):
+    bad = tmp_path / "stereo.yaml"
+    bad.write_text("%YAML:1.0\n---\nrotation: [1, 2\n  translation: : ]\n")
+    with pytest.raises(InputError) as e:
+        load_stereo(bad)
+    assert e.value.file == str(bad)
+    with pytest.raises(InputError) as e:
+        load_stereo(tmp_path / "missing.yaml")
+    assert e.value.file == str(tmp_path / "missing.yaml")

@@ -214,3 +214,25 @@ def test_binary_pcd_with_padding_fields(tmp_path):
     path = tmp_path / "pad.pcd"
     path.write_bytes(head.encode() + rec.tobytes())
     np.testing.assert_array_equal(read_pcd(path), xyz)
+
+
+_MALFORMED_FILESTORAGE = "%YAML:1.0\n---\ncameraMatrix: [1, 2\n  depthShift: : ]\n"
+
+
+@pytest.mark.parametrize("load", [load_camera_model, load_depth_correction])
+def test_malformed_filestorage_file_is_an_input_error(tmp_path, load):
+    path = tmp_path / "calib.yaml"
+    path.write_text(_MALFORMED_FILESTORAGE)
+    with pytest.raises(InputError) as e:
+        load(path)
+    assert e.value.file == str(path) and "FileStorage" in str(e.value)
+
+
+@pytest.mark.parametrize("key", ["width", "height"])
+def test_iai_size_that_is_not_finite_names_the_key(tmp_path, key):
+    path = tmp_path / "calib_ir.yaml"
+    path.write_text("%YAML:1.0\n---\ncameraMatrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
+                    f"   data: [ 365., 0., 256., 0., 365., 212., 0., 0., 1. ]\n{key}: .nan\n")
+    with pytest.raises(InputError) as e:
+        load_camera_model(path)
+    assert e.value.key == key
