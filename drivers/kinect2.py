@@ -25,7 +25,7 @@ import numpy as np
 from aroa_bt.clock import Clock
 from aroa_bt.drivers.camera import CameraHealth, DepthFrame
 from aroa_bt.errors import InputError
-from aroa_bt.perception.camera_model import CameraModel
+from aroa_bt.perception.camera_model import KINECT2_IR_SIZE, CameraModel
 
 INSTALL_HINT = (
     "the live Kinect v2 needs libfreenect2 and its Python binding pylibfreenect2. libfreenect2 is not "
@@ -34,7 +34,7 @@ INSTALL_HINT = (
     "/usr/local), then run: pip install 'aroa-bt[kinect2]'"
 )
 
-WIDTH, HEIGHT = 512, 424
+WIDTH, HEIGHT = KINECT2_IR_SIZE
 
 
 class Kinect2Unavailable(InputError):
@@ -94,22 +94,28 @@ class Kinect2Camera:
     def __init__(self, clock: Clock, camera_model: CameraModel | None = None, serial: str | None = None,
                  pipeline: str = "auto", mirror: bool = True, camera_timeout: float = 0.5,
                  lib: Any = None) -> None:
+        # A calibration of another camera is refused before the device is touched.
+        if camera_model is not None and (camera_model.width, camera_model.height) != (WIDTH, HEIGHT):
+            raise InputError(None, "camera.calibration", f"expected a model of the Kinect v2 depth image, "
+                             f"{WIDTH}x{HEIGHT}, got {camera_model.width}x{camera_model.height}")
         self.clock, self.mirror, self.camera_timeout = clock, mirror, camera_timeout
         self._lib = lib if lib is not None else import_pylibfreenect2()
         self._lock = threading.Lock()
         self._frame: DepthFrame | None = None
         self._gap = 0
         self.dropped = 0
+        self._any_valid = False
         self._last_device_seq: int | None = None
         self._error: str | None = None
         self._running = False
-        self._open(serial, pipeline)
-        self.camera = camera_model if camera_model is not None else camera_model_from_ir_params(
-            self._device.getIrCameraParams(), mirror)
-        if (self.camera.width, self.camera.height) != (WIDTH, HEIGHT):
-            self.close()
-            raise ValueError(f"the Kinect v2 depth image is {WIDTH}x{HEIGHT}, the camera model is "
-                             f"{self.camera.width}x{self.camera.height}")
+        self._device: Any = None
+        try:
+            self._open(serial, pipeline)
+            self.camera = camera_model if camera_model is not None else camera_model_from_ir_params(
+                self._device.getIrCameraParams(), mirror)
+        except BaseException:
+            self.close()  # a device opened but not streaming must not stay claimed
+            raise
         self._thread = threading.Thread(target=self._run, name="kinect2-depth", daemon=True)
         self._thread.start()
 
@@ -189,34 +195,40 @@ class Kinect2Camera:
             return self._frame
 
     def health(self) -> CameraHealth:
+        # One snapshot under the lock: the thread updates all of these together.
         with self._lock:
             frame, error, gap = self._frame, self._error, self._gap
-            any_valid = getattr(self, "_any_valid", False)
+            any_valid, dropped = self._any_valid, self.dropped
         if error:
-            return CameraHealth(False, error, self.dropped)
+            return CameraHealth(False, error, dropped)
         if not self._running:
-            return CameraHealth(False, "camera closed", self.dropped)
+            return CameraHealth(False, "camera closed", dropped)
         if frame is None:
-            return CameraHealth(False, "no frame yet", self.dropped)
+            return CameraHealth(False, "no frame yet", dropped)
         age = self.clock.now() - frame.stamp
         if age > self.camera_timeout:
             return CameraHealth(False, f"no new frame for {age:.2f} s (timeout {self.camera_timeout:g} s)",
-                                self.dropped)
+                                dropped)
         if gap:
-            return CameraHealth(False, f"{gap} frame(s) dropped before frame {frame.seq}", self.dropped)
+            return CameraHealth(False, f"{gap} frame(s) dropped before frame {frame.seq}", dropped)
         if not any_valid:
-            return CameraHealth(False, f"frame {frame.seq} has no valid depth", self.dropped)
-        return CameraHealth(True, "", self.dropped)
+            return CameraHealth(False, f"frame {frame.seq} has no valid depth", dropped)
+        return CameraHealth(True, "", dropped)
 
     def close(self) -> None:
-        if not self._running:
-            return
         self._running = False
         thread = getattr(self, "_thread", None)
         if thread is not None and thread is not threading.current_thread():
             thread.join(timeout=1.0)
+        # Also reached from __init__ when opening failed half way: the device may not stream yet.
+        device, self._device = self._device, None
+        if device is None:
+            return
         try:
-            self._device.stop()
-            self._device.close()
+            device.stop()
+        except Exception:  # noqa: BLE001 - not streaming, or already gone
+            pass
+        try:
+            device.close()
         except Exception:  # noqa: BLE001 - closing a device that already went away
             pass

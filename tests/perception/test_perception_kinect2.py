@@ -90,6 +90,8 @@ class FakeLib:
         self.pending = list(frames)
         self.released = 0
         self.stopped = False
+        self.closed = False
+        self.opened = 0
         lib = self
 
         class Listener:
@@ -119,7 +121,7 @@ class FakeLib:
                 lib.stopped = True
 
             def close(self):
-                pass
+                lib.closed = True
 
         class Freenect2:
             def enumerateDevices(self):
@@ -129,9 +131,11 @@ class FakeLib:
                 return "001530565347"
 
             def openDevice(self, serial, pipeline):
-                return Device()
+                lib.opened += 1
+                return lib.Device()
 
         self.SyncMultiFrameListener = Listener
+        self.Device = Device
         self.Freenect2 = Freenect2
         self.CpuPacketPipeline = lambda: object()
 
@@ -219,3 +223,56 @@ def test_pipeline_choice():
         cam.close()
     with pytest.raises(Kinect2Unavailable, match="opengl"):
         Kinect2Camera(ManualClock(), lib=FakeLib([]), pipeline="opengl")
+
+
+def test_a_calibration_of_another_size_is_refused_before_the_device_opens():
+    from aroa_bt.errors import InputError
+    from aroa_bt.perception.camera_model import CameraModel
+
+    lib = FakeLib([])
+    with pytest.raises(InputError) as e:
+        Kinect2Camera(ManualClock(), CameraModel(640, 480, 525.0, 525.0, 319.5, 239.5), lib=lib)
+    assert e.value.key == "camera.calibration" and "512x424" in str(e.value)
+    assert lib.opened == 0
+
+
+@pytest.mark.parametrize("failing", ["getIrCameraParams", "startStreams"])
+def test_a_device_that_fails_while_opening_is_closed(failing):
+    lib = FakeLib([])
+
+    def fail(*args, **kwargs):
+        raise RuntimeError(f"{failing} failed")
+
+    setattr(lib.Device, failing, fail)
+    with pytest.raises(RuntimeError, match=failing):
+        Kinect2Camera(ManualClock(), lib=lib)
+    assert lib.opened == 1 and lib.closed
+
+
+def test_health_reports_the_drop_count_of_its_own_snapshot():
+    """health() reads the count together with the frame it judges, under the thread's lock."""
+    mm = np.full((424, 512), 2000.0, np.float32)
+    lib = FakeLib([FakeFrame(mm, 5)])
+    cam = Kinect2Camera(ManualClock(10.0), lib=lib)
+    try:
+        _wait(lambda: cam.latest() is not None)
+        lib.pending.append(FakeFrame(mm, 8))
+        _wait(lambda: cam.latest().seq == 8)
+        real = cam._lock
+
+        class Racing:
+            """The lock, with the frame thread counting more drops the moment health() lets go."""
+
+            def __enter__(self):
+                return real.__enter__()
+
+            def __exit__(self, *exc):
+                real.__exit__(*exc)
+                cam.dropped += 100
+
+        cam._lock = Racing()
+        h = cam.health()
+        cam._lock = real
+        assert h.reason.startswith("2 frame(s) dropped") and h.dropped == 2
+    finally:
+        cam.close()
