@@ -132,7 +132,6 @@ void Rover::on_frame(const Frame& f, uint32_t now) {
 }
 
 uint8_t Rover::take_command(uint8_t command, float parameter, uint32_t now) {
-  if (!(parameter == parameter) || parameter > 1e6f || parameter < -1e6f) return ACK_BAD_PARAMETER;
   switch (command) {
     case CMD_STOP: stop(STOPPED); return ACK_TAKEN;
     case CMD_STOPPED_BY_USER: stop(USER_STOPPED); return ACK_TAKEN;
@@ -143,6 +142,8 @@ uint8_t Rover::take_command(uint8_t command, float parameter, uint32_t now) {
       return ACK_TAKEN;
     case CMD_TURN_RIGHT:
     case CMD_TURN_LEFT:
+      // Only a turn uses its parameter: STOP must never be refused over one.
+      if (!(parameter == parameter) || parameter > 1e6f || parameter < -1e6f) return ACK_BAD_PARAMETER;
       if (!gyro_ok_) return ACK_REFUSED_FAULT;
       target_deg_ = wrap_deg(parameter);
       turn_cmd_ = command;

@@ -640,6 +640,17 @@ static void test_bad_frames_gaps_and_new_session() {
   rig.run(20, 100);
   CHECK(rig.ack_result(11) == ACK_UNKNOWN_COMMAND && rig.ack_result(12) == ACK_BAD_PARAMETER);
   CHECK(rig.rover.mode() == Rover::FORWARD);
+  // STOP ignores its parameter: a NaN or huge one is no reason to keep driving
+  rig.host.command(13, CMD_STOP, NAN);
+  rig.run(20, 100);
+  CHECK(rig.ack_result(13) == ACK_TAKEN && rig.rover.mode() == Rover::STOPPED);
+  rig.host.command(14, CMD_FORWARD);
+  rig.host.command(15, CMD_STOPPED_BY_USER, 1e30f);
+  rig.run(20, 100);
+  CHECK(rig.ack_result(15) == ACK_TAKEN && rig.rover.mode() == Rover::USER_STOPPED);
+  rig.host.command(16, CMD_FORWARD, INFINITY);
+  rig.run(20, 100);
+  CHECK(rig.ack_result(16) == ACK_TAKEN && rig.rover.mode() == Rover::FORWARD);
   // A HELLO mid-run is a new host session: stop, commands counted from 0
   rig.host.hello();
   rig.run(20, 100);
