@@ -121,4 +121,6 @@ def _driver(raw: Any, f: str, key: str, drivers: Mapping[str, tuple[str, ...]]) 
     out["driver"] = name
     if "baud" in out:
         out["baud"] = int(number(out["baud"], f, f"{key}.baud", "baud", low=1200))
+    if "rate" in out:
+        out["rate"] = number(out["rate"], f, f"{key}.rate", "Hz", low=0, low_open=True)
     return out

@@ -44,12 +44,9 @@ def build_rig(mission: Mission, fast: bool = False, seed: int = 0) -> Rig:
         return Rig(clock, sim.rover, sensor, sim, [sim.rover.close, sim.camera.close])
 
     clock = WallClock()
-    camera, model = _hardware_camera(mission, clock)
-    correction = None
-    if "depth_correction" in mission.camera:
-        from aroa_bt.perception.depth_correction import load_depth_correction
-
-        correction = load_depth_correction(mission.file.parent / mission.camera["depth_correction"])
+    # Every file is read before any device opens: a bad one must not leave a camera streaming.
+    model, correction = _camera_files(mission)
+    camera, model = _hardware_camera(mission, clock, model)
     sensor = DepthObstacleSensor(camera, Detector.from_params(model, params, correction))
     rover = _hardware_rover(mission, clock)  # opened last: every file is checked before the link
     return Rig(clock, rover, sensor, None, [rover.close, camera.close])
@@ -64,12 +61,20 @@ def _hardware_rover(mission: Mission, clock: Clock) -> RoverDriver:
     return ArduinoRover(cfg["port"], clock=clock)
 
 
-def _hardware_camera(mission: Mission, clock: Clock):
+def _camera_files(mission: Mission):
+    """(camera model or None, depth correction or None) from the files the mission names."""
     from aroa_bt.perception.camera_model import load_camera_model
+    from aroa_bt.perception.depth_correction import load_depth_correction
 
-    cfg, f = mission.camera, str(mission.file)
+    cfg, base = mission.camera, mission.file.parent
     # A calibration file, when the mission names one, overrides the device's own intrinsics.
-    model = load_camera_model(mission.file.parent / cfg["calibration"]) if "calibration" in cfg else None
+    model = load_camera_model(base / cfg["calibration"]) if "calibration" in cfg else None
+    correction = load_depth_correction(base / cfg["depth_correction"]) if "depth_correction" in cfg else None
+    return model, correction
+
+
+def _hardware_camera(mission: Mission, clock: Clock, model):
+    cfg, f = mission.camera, str(mission.file)
     if cfg["driver"] == "kinect2":
         from aroa_bt.drivers.kinect2 import Kinect2Camera
 

@@ -54,3 +54,38 @@ def test_calibration_files_reach_the_detection(tmp_path):
         assert det.correction == DepthCorrection(-0.02375, 0.01, 0.0, 0.0)
     finally:
         rig.close()
+
+
+def test_a_bad_depth_correction_is_found_before_the_kinect_opens(tmp_path, monkeypatch):
+    import pytest
+
+    import aroa_bt.drivers.kinect2 as kinect2
+    from aroa_bt.errors import InputError
+    from aroa_bt.mission import load_mission
+    from aroa_bt.rig import build_rig
+
+    opened = []
+    monkeypatch.setattr(kinect2, "Kinect2Camera", lambda *a, **k: opened.append(a) or pytest.fail("opened"))
+    (tmp_path / "depth.yaml").write_text("model: linear_depth_bias\na: lots\n")
+    (tmp_path / "m.yaml").write_text(
+        "waypoints: [[0, 1]]\nrover: {driver: arduino, port: 'loop://'}\n"
+        "camera: {driver: kinect2, depth_correction: depth.yaml}\n")
+    mission = load_mission(tmp_path / "m.yaml")
+    with pytest.raises(InputError) as e:
+        build_rig(mission)
+    assert e.value.key == "a" and opened == []
+
+
+def test_a_replay_rate_that_is_not_positive_is_an_input_error(tmp_path):
+    import pytest
+
+    from aroa_bt.errors import InputError
+    from aroa_bt.mission import load_mission
+
+    for rate in ("0", "-5", ".nan", "fast"):
+        (tmp_path / "m.yaml").write_text(
+            "waypoints: [[0, 1]]\nrover: {driver: arduino, port: 'loop://'}\n"
+            f"camera: {{driver: replay, source: frames, rate: {rate}}}\n")
+        with pytest.raises(InputError) as e:
+            load_mission(tmp_path / "m.yaml")
+        assert e.value.key == "camera.rate" and "Hz" in str(e.value)
