@@ -106,7 +106,7 @@ void Rover::on_frame(const Frame& f, uint32_t now) {
   if (f.type == MSG_HELLO) have_rx_seq_ = false;  // a new host session counts afresh
   if (have_rx_seq_) {
     uint16_t gap = (uint16_t)(f.seq - rx_seq_ - 1);
-    if (gap != 0 && gap < 1000) rx_gaps_ += (uint8_t)gap;
+    if (gap != 0 && gap <= 1000) rx_gaps_ += (uint8_t)gap;  // more is a host restart (PROTOCOL.md)
   }
   rx_seq_ = f.seq;
   have_rx_seq_ = true;

@@ -635,6 +635,15 @@ static void test_bad_frames_gaps_and_new_session() {
   CHECK(rig.ack_result(10) == ACK_TAKEN && rig.rover.rx_gaps() == 4);  // the corrupted one and three
   const Host::Msg* t = rig.host.last(MSG_TELEMETRY);
   CHECK(t->body[35] == 2 && t->body[36] == 4);
+  // A jump of 1000 frames is still a gap; more is a restart of the host, not counted
+  rig.host.seq += 1000;
+  rig.host.heartbeat();
+  rig.run(10);
+  CHECK(rig.rover.rx_gaps() == (uint8_t)(4 + 1000));
+  rig.host.seq += 1001;
+  rig.host.heartbeat();
+  rig.run(10);
+  CHECK(rig.rover.rx_gaps() == (uint8_t)(4 + 1000));
   rig.host.command(11, 9);
   rig.host.command(12, CMD_TURN_RIGHT, NAN);
   rig.run(20, 100);
