@@ -114,11 +114,10 @@ void Rover::on_frame(const Frame& f, uint32_t now) {
   host_silent_ = false;
 
   if (f.type == MSG_HELLO) {
-    if (f.body[0] == AROA_PROTOCOL_VERSION) {
-      no_host_ = false;
-      last_cmd_ = 0;
-      if (mode_ != STOPPED) stop(STOPPED);  // a new session starts from rest
-    }
+    // Either way a new session starts from rest; a host of another version is no host at all.
+    no_host_ = f.body[0] != AROA_PROTOCOL_VERSION;
+    last_cmd_ = 0;
+    if (mode_ != STOPPED) stop(STOPPED);
     hello_ack_pending_ = true;
   } else if (f.type == MSG_COMMAND) {
     uint16_t id = get_u16(f.body);

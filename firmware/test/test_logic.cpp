@@ -665,6 +665,19 @@ static void test_bad_frames_gaps_and_new_session() {
   rig.run(20, 100);
   CHECK(rig.rover.mode() == Rover::STOPPED && rig.rover.last_command_id() == 0);
   CHECK(rig.host.count(MSG_HELLO_ACK) == 2);
+  // A HELLO of another version mid-session disconnects: stopped, no_host, commands refused
+  rig.host.command(20, CMD_FORWARD);
+  rig.run(20, 100);
+  CHECK(rig.rover.mode() == Rover::FORWARD);
+  rig.host.send(MSG_HELLO, Bytes{2});
+  rig.run(50, 100);
+  CHECK(rig.rover.mode() == Rover::STOPPED && (rig.tele_flags() & F_NO_HOST) && rig.host.count(MSG_HELLO_ACK) == 3);
+  rig.host.command(21, CMD_FORWARD);
+  rig.run(20, 100);
+  CHECK(rig.ack_result(21) == ACK_NO_HANDSHAKE && rig.rover.mode() == Rover::STOPPED);
+  rig.host.hello();
+  rig.run(50, 100);
+  CHECK(!(rig.tele_flags() & F_NO_HOST));
   // A full TX buffer delays telemetry; it is never written partially
   rig.hw.room = 10;
   size_t tele = rig.host.count(MSG_TELEMETRY);
