@@ -28,6 +28,8 @@ from aroa_bt.perception.camera_model import CameraModel
 FRAME_SUFFIXES = (".png", ".tif", ".tiff", ".npy", ".npz")
 #: libfreenect2 and PCL write depth in millimetres.
 DEFAULT_DEPTH_SCALE = 0.001
+#: The frame number at the end of a file name (``depth_000123``): it orders and counts the frames.
+_TRAILING_NUMBER = re.compile(r"(\d+)$")
 
 
 def read_depth_file(path: str | Path, depth_scale: float | None = None) -> np.ndarray:
@@ -47,7 +49,7 @@ def read_depth_file(path: str | Path, depth_scale: float | None = None) -> np.nd
     if suffix == ".npy":
         try:
             arr = np.load(p, allow_pickle=False)
-        except ValueError as e:
+        except (ValueError, EOFError) as e:  # EOFError: an empty file
             raise InputError(file, None, f"not a numpy array file: {e}") from None
     elif suffix == ".npz":
         try:
@@ -86,11 +88,20 @@ def read_depth_file(path: str | Path, depth_scale: float | None = None) -> np.nd
     return depth
 
 
+def _frame_order(f: Path) -> tuple[str, int, str]:
+    """Names in recording order: depth_9 before depth_10, however the numbers are padded."""
+    m = _TRAILING_NUMBER.search(f.stem)
+    if m is None:
+        return (f.stem, -1, f.name)
+    return (f.stem[:m.start()], int(m.group(1)), f.name)
+
+
 def list_frames(source: str | Path) -> list[Path]:
-    """The frame files of a folder (sorted by name) or the one file."""
+    """The frame files of a folder (in order of the names' trailing numbers) or the one file."""
     p = Path(source)
     if p.is_dir():
-        files = sorted(f for f in p.iterdir() if f.suffix.lower() in FRAME_SUFFIXES and f.is_file())
+        files = sorted((f for f in p.iterdir() if f.suffix.lower() in FRAME_SUFFIXES and f.is_file()),
+                       key=_frame_order)
         if not files:
             raise InputError(str(p), None, f"no depth frames ({', '.join(FRAME_SUFFIXES)}) in this folder")
         return files
@@ -105,7 +116,7 @@ def recorded_sequence(files: list[Path]) -> list[int]:
     writes them): a gap is frames the camera dropped."""
     nums = []
     for f in files:
-        m = re.search(r"(\d+)$", f.stem)
+        m = _TRAILING_NUMBER.search(f.stem)
         if m is None:
             raise InputError(str(f), None, "expected the frame's sequence number at the end of the file name")
         nums.append(int(m.group(1)))

@@ -45,7 +45,8 @@ def test_read_depth_file_formats_and_scales(tmp_path):
 
 @pytest.mark.parametrize("name,content,match", [("a.txt", b"x", "unknown depth frame type"),
                                                 ("b.png", b"not a png", "cannot decode"),
-                                                ("c.npy", b"garbage", "numpy")])
+                                                ("c.npy", b"garbage", "numpy"),
+                                                ("d.npy", b"", "numpy")])
 def test_read_depth_file_bad_files(tmp_path, name, content, match):
     (tmp_path / name).write_bytes(content)
     with pytest.raises(InputError, match=match) as e:
@@ -211,3 +212,18 @@ def test_step_mode_loops_without_drops(tmp_path):
         seqs.append(cam.latest().seq)
         assert cam.health().ok
     assert seqs == [0, 1, 2, 3, 4] and float(cam.latest().depth[0, 0]) == 1.0
+
+
+def test_frames_play_in_the_order_of_their_unpadded_numbers(tmp_path):
+    rec = tmp_path / "rec"
+    rec.mkdir()
+    for n in (8, 9, 10, 11):
+        np.save(rec / f"depth_{n}.npy", np.full((6, 8), float(n), np.float32))
+    cam = ReplayCamera(rec, ManualClock(0.0), CAM, step=True, seq_from_names=True)
+    played = []
+    for _ in range(4):
+        cam.advance()
+        f = cam.latest()
+        played.append((f.seq, float(f.depth[0, 0])))
+        assert cam.health().ok
+    assert played == [(0, 8.0), (1, 9.0), (2, 10.0), (3, 11.0)]
