@@ -151,12 +151,24 @@ def read_pcd(path: str | Path) -> np.ndarray:
         if key not in header:
             raise InputError(file, key, "missing from the PCD header")
     names = header["FIELDS"]
-    try:
-        sizes = [int(s) for s in header["SIZE"]]
-        counts = [int(c) for c in header.get("COUNT", ["1"] * len(names))]
-        width, height = int(header["WIDTH"][0]), int(header["HEIGHT"][0])
-    except ValueError:
-        raise InputError(file, "SIZE", "expected whole numbers in SIZE, COUNT, WIDTH and HEIGHT") from None
+
+    def whole(key: str, vals: list[str], one: bool = False) -> list[int]:
+        # Each value a positive whole number; WIDTH and HEIGHT hold exactly one.
+        try:
+            nums = [int(v) for v in vals]
+        except ValueError:
+            nums = []
+        if not nums or min(nums) <= 0 or (one and len(nums) != 1):
+            what = "one positive whole number" if one else "positive whole numbers"
+            raise InputError(file, key, f"expected {what}, got {' '.join(vals) or 'nothing'}")
+        return nums
+
+    sizes = whole("SIZE", header["SIZE"])
+    counts = whole("COUNT", header["COUNT"]) if "COUNT" in header else [1] * len(names)
+    (width,), (height,) = whole("WIDTH", header["WIDTH"], True), whole("HEIGHT", header["HEIGHT"], True)
+    if len(header["DATA"]) != 1:
+        got = " ".join(header["DATA"]) or "nothing"
+        raise InputError(file, "DATA", f"expected ascii, binary or binary_compressed, got {got}")
     types = header["TYPE"]
     if not (len(names) == len(sizes) == len(types) == len(counts)):
         raise InputError(file, "FIELDS", "FIELDS, SIZE, TYPE and COUNT have different lengths")

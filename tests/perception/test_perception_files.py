@@ -236,3 +236,17 @@ def test_iai_size_that_is_not_finite_names_the_key(tmp_path, key):
     with pytest.raises(InputError) as e:
         load_camera_model(path)
     assert e.value.key == key
+
+
+@pytest.mark.parametrize("key,line", [("WIDTH", "WIDTH -2"), ("WIDTH", "WIDTH"), ("HEIGHT", "HEIGHT 0"),
+                                      ("HEIGHT", "HEIGHT two"), ("DATA", "DATA"), ("SIZE", "SIZE 4 -4 4"),
+                                      ("COUNT", "COUNT 1 1 x")])
+def test_bad_pcd_header_values_name_the_key(tmp_path, key, line):
+    lines = {"FIELDS": "FIELDS x y z", "SIZE": "SIZE 4 4 4", "TYPE": "TYPE F F F", "COUNT": "COUNT 1 1 1",
+             "WIDTH": "WIDTH 2", "HEIGHT": "HEIGHT 1", "DATA": "DATA ascii"}
+    lines[key] = line
+    path = tmp_path / "bad.pcd"
+    path.write_text("VERSION 0.7\n" + "\n".join(lines.values()) + "\n1 2 3\n4 5 6\n")
+    with pytest.raises(InputError) as e:
+        read_pcd(path)
+    assert e.value.key == key
