@@ -51,6 +51,11 @@
 // GP2D12 rangers: A0 front-right, A1 front-left, A2 down-right, A3 down-left
 #define IR_COUNT 4
 #define IR_FRONT_STOP_MM 200         // nearer than this ahead: FORWARD stops
+#define GP2D12_FIT_K 48000UL         // fit of the datasheet curve: mm = K / (adc - OFFSET)
+#define GP2D12_FIT_OFFSET 20
+// The reading rises as the object nears, also below the fit's 10 cm: ahead is blocked at or
+// above the ADC of IR_FRONT_STOP_MM (260).
+#define IR_FRONT_STOP_ADC (GP2D12_FIT_K / IR_FRONT_STOP_MM + GP2D12_FIT_OFFSET)
 #define IR_CLIFF_MM 200              // a down ranger farther than this: no floor, FORWARD stops
 #define IR_ADC_MIN 30                // below: output lower than a GP2D12 can give (unplugged)
 #define IR_ADC_MAX 700               // above: higher than it can give (shorted)

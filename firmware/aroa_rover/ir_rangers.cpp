@@ -1,9 +1,9 @@
 #include "ir_rangers.h"
 
 uint16_t gp2d12_mm(uint16_t adc) {
-  // Fit of the datasheet curve: d[cm] = 4800 / (adc - 20); valid 10 - 80 cm.
+  // Fit of the datasheet curve (config.h); valid 10 - 80 cm.
   if (adc <= 80 || adc > 560) return 0;
-  uint32_t mm = 48000UL / (uint32_t)(adc - 20);
+  uint32_t mm = GP2D12_FIT_K / (uint32_t)(adc - GP2D12_FIT_OFFSET);
   if (mm < 100 || mm > 800) return 0;
   return (uint16_t)mm;
 }
@@ -23,9 +23,8 @@ void IrRangers::sample(uint8_t i, uint16_t adc) {
   mm_[i] = d;
   bool stop;
   if (i < 2) {
-    // Ahead: nearer than the threshold, a reading above the valid range (closer than 10 cm
-    // reads high), or a broken sensor.
-    stop = broken || (d != 0 && d < IR_FRONT_STOP_MM) || (d == 0 && adc > 560);
+    // Ahead: on the raw reading, so something nearer than the fit's 10 cm (mm 0) still stops.
+    stop = broken || adc >= IR_FRONT_STOP_ADC;
   } else {
     // Down: the floor must be seen within the threshold; no reading or too far is a cliff.
     stop = broken || d == 0 || d > IR_CLIFF_MM;

@@ -394,6 +394,19 @@ static void test_ir_rangers() {
   CHECK(!ir.front_obstacle());  // needs IR_CONFIRM readings
   ir.sample(0, 320);
   CHECK(ir.front_obstacle() && ir.mm(0) == 160);
+  // Nearer than the fit's 10 cm (mm 0) and up to the electrical limit: blocked
+  for (uint16_t adc : {260, 501, 530, 560, 561, 600, 700}) {
+    IrRangers near;
+    near.sample(1, adc);
+    near.sample(1, adc);
+    near.sample(0, 70);
+    near.sample(0, 70);
+    CHECK(near.front_obstacle() && !near.fault());
+  }
+  IrRangers edge;  // just beyond 20 cm: clear
+  for (int k = 0; k < 2; k++)
+    for (uint8_t i = 0; i < 4; i++) edge.sample(i, i < 2 ? IR_FRONT_STOP_ADC - 1 : 420);
+  CHECK(!edge.front_obstacle() && IR_FRONT_STOP_ADC == 260);
   ir.sample(3, 100);  // down ranger reads 60 cm: a step down
   ir.sample(3, 100);
   CHECK(ir.cliff());
