@@ -61,6 +61,8 @@ class SimCamera:
         self._t0 = t0  # fault windows count from the start of the run
         self._seq = 0
         self._dropped = 0
+        self._gap = 0  # frames dropped just before the newest frame, as the Kinect driver counts
+        self._last_kept = 0
         self._pending: _Capture | None = None
         self._frame: DepthFrame | None = None
         self._closed = False
@@ -79,6 +81,7 @@ class SimCamera:
         if drop is not None and drop.active(when) and self._fault_rng.random() < drop.rate:
             self._dropped += 1
             return
+        self._gap, self._last_kept = self._seq - self._last_kept - 1, self._seq
         blind = self.faults.camera_blind is not None and self.faults.camera_blind.active(when)
         k = int(self._rng.integers(self.renderer.bank_size))
         speckle = None
@@ -105,6 +108,8 @@ class SimCamera:
     def health(self) -> CameraHealth:
         if self._closed:
             return CameraHealth(False, "closed", self._dropped)
+        if self._gap:
+            return CameraHealth(False, f"{self._gap} frame(s) dropped before frame {self._last_kept}", self._dropped)
         return CameraHealth(True, "", self._dropped)
 
     def close(self) -> None:

@@ -146,3 +146,22 @@ def test_false_positives_come_in_about_one_frame_in_a_hundred():
     n = len(sim.camera.false_positives)
     assert 12 <= n <= 50
     assert sim.camera.rendered == 0
+
+
+def test_a_dropped_camera_frame_shows_in_health_like_the_kinect():
+    sim, clock = make_sim(faults={"camera_drop": {"rate": 0.3}})
+    seen = []
+
+    def look():
+        f, h = sim.camera.latest(), sim.camera.health()
+        seen.append((f.seq, h))
+
+    run_for(clock, 5.0, dt=1 / 30, each=look)
+    last = None
+    for seq, h in seen:
+        if last is not None and seq > last + 1:
+            assert not h.ok and h.reason == f"{seq - last - 1} frame(s) dropped before frame {seq}"
+        elif last is not None and seq == last + 1:
+            assert h.ok
+        last = seq
+    assert any(not h.ok for _, h in seen) and any(h.ok for _, h in seen)
