@@ -12,6 +12,9 @@
 #define ROBOCLAW_RX_PIN 12           // the thesis's wiring: RoboClaw S2 -> D12, S1 <- D13
 #define ROBOCLAW_TX_PIN 13
 #define ROBOCLAW_ADDRESS 0x80
+// The RoboClaw stops its motors after this long (100 ms units) without a packet: the last line of
+// defence if this AVR hangs or resets. Speeds are refreshed every SPEED_REFRESH_MS, well within.
+#define ROBOCLAW_SERIAL_TIMEOUT_DS 5
 
 // Timing, ms
 #define TELEMETRY_PERIOD_MS 40       // 25 Hz

@@ -31,6 +31,13 @@ uint8_t rc_simple(uint8_t address, uint8_t command, uint8_t* out) {
   return with_crc(out, 2);
 }
 
+uint8_t rc_serial_timeout(uint8_t address, uint8_t tenths_s, uint8_t* out) {
+  out[0] = address;
+  out[1] = RC_SET_SERIAL_TIMEOUT;
+  out[2] = tenths_s;
+  return with_crc(out, 3);
+}
+
 uint8_t rc_velocity_pid(uint8_t address, uint8_t command, uint32_t d, uint32_t p, uint32_t i,
                         uint32_t qpps, uint8_t* out) {
   out[0] = address;

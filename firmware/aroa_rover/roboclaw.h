@@ -7,6 +7,7 @@
 #include "hal.h"
 
 enum : uint8_t {
+  RC_SET_SERIAL_TIMEOUT = 14,  // RoboClaw user manual: [address, 14, value (100 ms units), CRC]
   RC_READ_ENC_M1 = 16, RC_READ_ENC_M2 = 17, RC_RESET_ENCODERS = 20,
   RC_SET_VELOCITY_PID_M1 = 28, RC_SET_VELOCITY_PID_M2 = 29,
   RC_SPEED_M1 = 35, RC_SPEED_M2 = 36, RC_SPEED_M1M2 = 37,
@@ -18,6 +19,7 @@ enum : uint8_t {
 uint8_t rc_speed(uint8_t address, uint8_t command, int32_t speed, uint8_t* out);        // 35, 36
 uint8_t rc_speed_m1m2(uint8_t address, int32_t m1, int32_t m2, uint8_t* out);
 uint8_t rc_simple(uint8_t address, uint8_t command, uint8_t* out);                      // e.g. 20
+uint8_t rc_serial_timeout(uint8_t address, uint8_t tenths_s, uint8_t* out);          // 14
 uint8_t rc_velocity_pid(uint8_t address, uint8_t command, uint32_t d, uint32_t p, uint32_t i,
                         uint32_t qpps, uint8_t* out);
 // A ReadEncM1/M2 reply: value (4), status (1), CRC (2) over address, command and data.

@@ -22,8 +22,8 @@ void Rover::begin(uint16_t boot_id, uint8_t reset_cause) {
   target_deg_ = heading_deg_ = turn_start_deg_ = 0.0f;
   m1_ = m2_ = sent_m1_ = sent_m2_ = 0;
   speeds_sent_ = false;
-  pid_pending_ = true;
-  pid_step_ = 0;
+  setup_pending_ = true;
+  setup_step_ = 0;
   claw_was_faulty_ = false;
   enc_phase_ = 0;
   enc1_ok_ = false;
@@ -235,10 +235,11 @@ void Rover::service_roboclaw(uint32_t now) {
     bool ok = s == RoboClawLink::DONE;
     uint8_t c = claw_.command();
     if (c == RC_SPEED_M1M2 && !ok) speeds_sent_ = false;  // try again at once
-    if (c == RC_SET_VELOCITY_PID_M1 && ok) pid_step_ = 1;
+    if (c == RC_SET_SERIAL_TIMEOUT && ok) setup_step_ = 1;
+    if (c == RC_SET_VELOCITY_PID_M1 && ok) setup_step_ = 2;
     if (c == RC_SET_VELOCITY_PID_M2 && ok) {
-      pid_pending_ = false;
-      pid_step_ = 0;
+      setup_pending_ = false;
+      setup_step_ = 0;
     }
     if (c == RC_READ_ENC_M1) {
       enc1_ok_ = ok;
@@ -252,8 +253,8 @@ void Rover::service_roboclaw(uint32_t now) {
     if (claw_.faulty()) claw_was_faulty_ = true;
     else if (claw_was_faulty_ && ok) {
       claw_was_faulty_ = false;
-      pid_pending_ = true;  // it may have restarted: configure it again
-      pid_step_ = 0;
+      setup_pending_ = true;  // it may have restarted: configure it again
+      setup_step_ = 0;
     }
   }
   uint8_t pkt[RC_MAX_PACKET];
@@ -265,10 +266,15 @@ void Rover::service_roboclaw(uint32_t now) {
     claw_.start_write(pkt, rc_speed_m1m2(ROBOCLAW_ADDRESS, m1_, m2_, pkt));
   } else if (enc_phase_ == 1) {
     claw_.start_read_encoder(RC_READ_ENC_M2);
-  } else if (pid_pending_ && !claw_.faulty()) {
-    // M1 then M2; the flag clears when M2 is acknowledged.
-    uint8_t cmd = pid_step_ ? RC_SET_VELOCITY_PID_M2 : RC_SET_VELOCITY_PID_M1;
-    claw_.start_write(pkt, rc_velocity_pid(ROBOCLAW_ADDRESS, cmd, PID_KD, PID_KP, PID_KI, PID_QPPS, pkt));
+  } else if (setup_pending_ && !claw_.faulty()) {
+    // The serial timeout first (it stops the motors if this AVR hangs or resets), then the PID
+    // of M1 and M2; the flag clears when M2 is acknowledged.
+    if (setup_step_ == 0) {
+      claw_.start_write(pkt, rc_serial_timeout(ROBOCLAW_ADDRESS, ROBOCLAW_SERIAL_TIMEOUT_DS, pkt));
+    } else {
+      uint8_t cmd = setup_step_ == 1 ? RC_SET_VELOCITY_PID_M1 : RC_SET_VELOCITY_PID_M2;
+      claw_.start_write(pkt, rc_velocity_pid(ROBOCLAW_ADDRESS, cmd, PID_KD, PID_KP, PID_KI, PID_QPPS, pkt));
+    }
   } else if ((uint32_t)(now - last_enc_ms_) >= ENCODER_PERIOD_MS) {
     last_enc_ms_ = now;
     claw_.start_read_encoder(RC_READ_ENC_M1);

@@ -77,8 +77,8 @@ class Rover {
   float target_deg_, heading_deg_, turn_start_deg_;
   int32_t m1_, m2_, sent_m1_, sent_m2_;
   bool speeds_sent_;
-  bool pid_pending_, claw_was_faulty_;
-  uint8_t enc_phase_, pid_step_;
+  bool setup_pending_, claw_was_faulty_;
+  uint8_t enc_phase_, setup_step_;  // setup: 0 serial timeout, 1 PID M1, 2 PID M2
   bool enc1_ok_;
   uint32_t enc1_;
 

@@ -16,7 +16,8 @@
  *     them into encoder counts it returns to ReadEncM1/M2; or none (--no-roboclaw).
  *
  * Commands on stdin, one per line: "reset" (an external reset of the AVR), "ir I MILLIVOLTS",
- * "quit". State lines go to stdout: "SPEED m1 m2" whenever the RoboClaw is told new speeds.
+ * "quit". State lines go to stdout: "SPEED m1 m2" whenever the RoboClaw is told new speeds,
+ * "SERIAL_TIMEOUT n" when told its packet timeout.
  */
 #include <fcntl.h>
 #include <stdint.h>
@@ -117,6 +118,7 @@ static int claw_packet(void) {
   int need;
   switch (p[1]) {
     case 16: case 17: need = 2; break;
+    case 14: need = 5; break;
     case 20: need = 4; break;
     case 35: case 36: need = 8; break;
     case 37: need = 12; break;
@@ -148,6 +150,9 @@ static int claw_packet(void) {
     }
     claw.speed1 = s1;
     claw.speed2 = s2;
+  } else if (p[1] == 14) {
+    printf("SERIAL_TIMEOUT %d\n", p[2]); /* 100 ms units */
+    fflush(stdout);
   } else if (p[1] == 20) {
     motion_update();
     claw.enc1 = claw.enc2 = 0;

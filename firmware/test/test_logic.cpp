@@ -215,6 +215,8 @@ static void test_crc_and_roboclaw_packets() {
   n = rc_speed_m1m2(0x80, 3000, -3000, p);
   CHECK(n == 12 && p[1] == 37 && get_be32(p + 2) == 3000 && (int32_t)get_be32(p + 6) == -3000);
   CHECK(crc16(p, 10) == ((uint16_t)p[10] << 8 | p[11]));
+  CHECK(bytes(p, rc_serial_timeout(0x80, 5, p)).size() == 5 && p[1] == 14 && p[2] == 5);
+  CHECK(crc16(p, 3) == ((uint16_t)p[3] << 8 | p[4]));
   n = rc_velocity_pid(0x80, RC_SET_VELOCITY_PID_M1, 0x4000, 0x10000, 0x8000, 44000, p);
   CHECK(n == 20 && get_be32(p + 2) == 0x4000 && get_be32(p + 6) == 0x10000 && get_be32(p + 14) == 44000);
   // A ReadEncM1 reply: value 0x00012345, status 0, CRC over 80 10 and the data
@@ -417,6 +419,13 @@ static void test_ir_rangers() {
 static void test_boot_telemetry_and_handshake() {
   Rig rig;
   rig.run(1000);
+  // The RoboClaw is set up to stop by itself 0.5 s after the last packet, then the PID
+  std::vector<uint8_t> setup;
+  for (auto& p : rig.hw.claw_packets)
+    if (p[1] == RC_SET_SERIAL_TIMEOUT || p[1] == RC_SET_VELOCITY_PID_M1 || p[1] == RC_SET_VELOCITY_PID_M2) setup.push_back(p[1]);
+  CHECK(setup == (std::vector<uint8_t>{RC_SET_SERIAL_TIMEOUT, RC_SET_VELOCITY_PID_M1, RC_SET_VELOCITY_PID_M2}));
+  for (auto& p : rig.hw.claw_packets)
+    if (p[1] == RC_SET_SERIAL_TIMEOUT) CHECK(p[2] == ROBOCLAW_SERIAL_TIMEOUT_DS && p[2] * 100 > SPEED_REFRESH_MS);
   size_t n = rig.host.count(MSG_TELEMETRY);
   CHECK(n >= 24 && n <= 26);  // 25 Hz
   CHECK(rig.tele_flags() & F_NO_HOST);
@@ -578,6 +587,7 @@ static void test_roboclaw_absent_and_corrupt() {
   rig.run(20, 100);
   CHECK(rig.ack_result(1) == ACK_TAKEN && rig.rover.speed_right() == FORWARD_SPEED);
   // It comes back: fault cleared, PID configured again, speeds delivered
+  size_t before = rig.hw.claw_packets.size();
   rig.hw.claw_present = true;
   rig.run(300, 100);
   CHECK(!(rig.tele_flags() & F_ROBOCLAW_NO_ACK) && rig.hw.speed1 == FORWARD_SPEED);
@@ -587,6 +597,10 @@ static void test_roboclaw_absent_and_corrupt() {
     pid2 |= p[1] == RC_SET_VELOCITY_PID_M2;
   }
   CHECK(pid1 && pid2);
+  // The serial timeout is configured again too (the RoboClaw may have restarted)
+  size_t timeouts = 0;
+  for (size_t i = before; i < rig.hw.claw_packets.size(); i++) timeouts += rig.hw.claw_packets[i][1] == RC_SET_SERIAL_TIMEOUT;
+  CHECK(timeouts == 1);
   CHECK(!(rig.tele_flags() & F_POSE_INVALID));
   // Corrupted encoder 1 replies (CRC): encoder 1 invalid, encoder 2 carries the pose
   rig.hw.claw_corrupt_enc1 = true;

@@ -61,6 +61,7 @@ class Simulation:
                                      bufsize=1)
         self.lines: queue.Queue[str] = queue.Queue()
         self.speeds: list[tuple[int, int]] = []
+        self.serial_timeouts: list[int] = []  # RoboClaw packet timeouts set, 100 ms units
         self.port = ""
         found = threading.Event()
 
@@ -73,6 +74,8 @@ class Simulation:
                 elif line.startswith("SPEED "):
                     _, a, b = line.split()
                     self.speeds.append((int(a), int(b)))
+                elif line.startswith("SERIAL_TIMEOUT "):
+                    self.serial_timeouts.append(int(line.split()[1]))
                 self.lines.put(line)
 
         threading.Thread(target=read, daemon=True).start()

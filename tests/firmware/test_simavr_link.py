@@ -63,6 +63,7 @@ def test_handshake_telemetry_rate_and_ack(rig):
     assert wait_until(lambda: rover.result(seq) == p.TAKEN, 2)
     assert wait_until(lambda: rover.telemetry().command_seq == seq and rover.telemetry().state == Command.FORWARD, 2)
     assert wait_until(lambda: (3000, 3000) in sim.speeds, 2)
+    assert sim.serial_timeouts == [5]  # the RoboClaw stops by itself 0.5 s after the last packet
     assert wait_until(lambda: rover.telemetry().pose.y > 0.02, 3)
     assert rover.health().ok and 0 < rover.health().counters["rtt_last_s"] < 0.5
     rover.send(Command.STOP)
