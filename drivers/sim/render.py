@@ -80,6 +80,11 @@ class DepthRenderer:
                  bank_size: int = NOISE_BANK, box_method: str = "faces") -> None:
         if box_method not in ("faces", "slab"):
             raise ValueError(f"box_method: expected faces or slab, got {box_method!r}")
+        # Rays, face fills and projections here are all pinhole: a distorted model would render
+        # images that the Detector (which undistorts with pixel_rays) reads differently.
+        if any(model.dist):
+            raise ValueError(f"the simulated camera renders undistorted images only; got a model with "
+                             f"distortion {model.dist} (use model.without_distortion())")
         #: ``faces`` rasterizes a box's visible faces; ``slab`` ray-casts it (the reference).
         self.box_method = box_method
         self.model = model

@@ -336,3 +336,15 @@ def test_a_surface_just_beyond_the_range_never_shows_one_just_inside_does():
                 assert np.isnan(face).mean() < 0.05  # dropouts and the odd noisy pixel past 4.5 m
             else:
                 assert np.isnan(face).all()
+
+
+def test_a_camera_model_with_distortion_is_refused():
+    """The renderer projects with the pinhole model only, while the Detector undistorts: a
+    distorted model would give frames the Detector reads at the wrong place."""
+    from aroa_bt.perception.camera_model import CameraModel
+
+    distorted = CameraModel(K.width, K.height, K.fx, K.fy, K.cx, K.cy, (0.09, -0.27, 0.001, -0.002, 0.09))
+    with pytest.raises(ValueError, match="distortion"):
+        DepthRenderer(MOUNT, np.random.default_rng(0), distorted)
+    zeros = CameraModel(K.width, K.height, K.fx, K.fy, K.cx, K.cy, (0.0,) * 5)
+    DepthRenderer(MOUNT, np.random.default_rng(0), zeros)  # all-zero coefficients are no distortion
