@@ -107,14 +107,46 @@ def test_iai_kinect2_depth_shift_loads(data_file):
     assert (corr.a, corr.b, corr.c) == (0.0, 0.0, 0.0)
 
 
+def _board_seen_through(cam: CameraModel, corners_cam: np.ndarray, depth_m: float,
+                        background_m: float) -> np.ndarray:
+    """Depth image of a flat board square to the optical axis, drawn by projecting its outline
+    forward with OpenCV's distortion model (cv2.projectPoints), not with the Detector's rays."""
+    import cv2
+
+    outline = np.concatenate([np.linspace(a, b, 400) for a, b in zip(corners_cam, np.roll(corners_cam, -1, 0))])
+    k = np.array([[cam.fx, 0.0, cam.cx], [0.0, cam.fy, cam.cy], [0.0, 0.0, 1.0]])
+    uv, _ = cv2.projectPoints(outline, np.zeros(3), np.zeros(3), k, np.array(cam.dist))
+    mask = np.zeros((cam.height, cam.width), np.uint8)
+    cv2.fillPoly(mask, [np.round(uv.reshape(-1, 2) * 16).astype(np.int32)], 1, shift=4)
+    return np.where(mask > 0, depth_m, background_m).astype(np.float32)
+
+
 def test_real_calibration_undistorts_and_detects(data_file):
-    """With the real Kinect v2 IR calibration (distortion on) a flat wall 2 m ahead, rendered
-    through the same rays, is found at 2 m in every column."""
+    """With the real Kinect v2 IR calibration, a board 1.2 m ahead whose left edge falls in the
+    top-right corner of the image (where the Kinect's distortion is largest) is found with its
+    edge where it is; the same frame read without the distortion puts the edge centimetres off."""
     from aroa_bt.perception.geometry import Mount
-    from perception_synth import Box, render
 
     cam = load_camera_model(data_file("kinect2_calibration", "calib_ir.yaml"))
-    mount = Mount.from_params(Params())
-    depth = render(cam, mount, [Box(-2, 2, 2.0, 2.2, 1.0)])
-    scan = Detector.from_params(cam, Params()).scan(depth)
-    np.testing.assert_allclose(scan.column_nearest, 2.0, atol=1e-3)
+    assert any(cam.dist)
+    params = Params(robot_width=2.0, robot_height=1.0)  # an envelope that reaches the corner
+    t = Mount.from_params(params).translation()         # level camera: rover = camera + t
+    z, top, bottom = 1.2, 0.95, 0.85                    # board at camera depth z, from bottom to top
+    x0, x1 = 0.62 * z, 1.0 * z                          # camera x of the board's left/right edges
+    y0, y1 = t[2] - top, t[2] - bottom                  # camera y points down
+    corners = np.array([[x0, y0, z], [x0, y1, z], [x1, y1, z], [x1, y0, z]])
+    depth = _board_seen_through(cam, corners, z, 6.0)   # 6 m: a far wall beyond max_range
+    rows, cols = np.flatnonzero((depth < 6).any(axis=1)), np.flatnonzero((depth < 6).any(axis=0))
+    assert rows[0] == 0 and rows[-1] < 40 and cols[0] > 480  # the edge is in the corner
+    edge = x0 + t[0]                                    # rover-frame lateral of the left edge
+
+    def detected_edge(model: CameraModel) -> float:
+        scan = Detector.from_params(model, params).scan(depth)
+        hit = np.flatnonzero(np.isfinite(scan.column_nearest))
+        np.testing.assert_allclose(scan.column_nearest[hit], z + t[1], atol=1e-5)
+        width = scan.column_offsets[1] - scan.column_offsets[0]
+        return float(scan.column_offsets[hit[0]] - width / 2)  # left side of the first column hit
+
+    width = params.column_width
+    assert abs(detected_edge(cam) - edge) <= width              # the column holding the edge
+    assert detected_edge(cam.without_distortion()) - edge > 2.5 * width
