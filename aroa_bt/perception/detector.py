@@ -135,9 +135,13 @@ class Detector:
         self._bx = ((t[0] + hw) * inv_cw + corr * kx)[crop].astype(f32).ravel()
         self._ky = ay[crop].astype(f32).ravel()
         self._by = (t[1] + corr * ay)[crop].astype(f32).ravel()
+        # For clouds (scan_points): the correction over the rectangle and the mount, once.
+        self._corr_crop = corr[crop].astype(f32) if correction is not None else None
+        self._rot32, self._t32 = rot.astype(f32), t.astype(f32)
         # Read-only: one detector may serve several threads, nothing per frame writes to these.
         for a in (self.envelope_mask, self.column_offsets, self._lo, self._hi, self._valid_lo,
-                  self._valid_hi, self._kx, self._bx, self._ky, self._by):
+                  self._valid_hi, self._kx, self._bx, self._ky, self._by, self._rot32, self._t32,
+                  *(() if self._corr_crop is None else (self._corr_crop,))):
             a.setflags(write=False)
 
     @classmethod
@@ -201,13 +205,13 @@ class Detector:
         x, y, z = crop[..., 0], crop[..., 1], crop[..., 2]
         valid = np.isfinite(x) & np.isfinite(y) & (z >= self._valid_lo) & (z <= self._valid_hi)
         n_valid = int(np.count_nonzero(valid))
-        if self.correction is not None:
+        if self._corr_crop is not None:
             # The correction moves a point along its own ray by corr metres of depth.
-            corr = self.correction.pixel_map(self.camera)[self._rows, self._cols].astype(np.float32)
+            corr = self._corr_crop
             with np.errstate(divide="ignore", invalid="ignore"):
                 s = (z + corr) / z
             x, y, z = x * s, y * s, z + corr
-        rot, t = self.mount.rotation().astype(np.float32), self.mount.translation().astype(np.float32)
+        rot, t = self._rot32, self._t32
         env = self.envelope
         lat = rot[0, 0] * x + rot[0, 1] * y + rot[0, 2] * z + t[0]
         fwd = rot[1, 0] * x + rot[1, 1] * y + rot[1, 2] * z + t[1]

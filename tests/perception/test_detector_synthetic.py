@@ -250,3 +250,26 @@ def test_something_nearer_than_the_camera_measures_makes_it_blind():
     wall = Box(-2.0, 2.0, mount.offset_y + 0.7, mount.offset_y + 0.9, 2.0)
     ok = det.scan(render(KINECT2_IR, mount, [wall]))
     assert not ok.blind and ok.assess(4.5).nearest_m == pytest.approx(0.6, abs=0.005)
+
+
+def test_scan_points_uses_what_the_detector_precomputed(monkeypatch):
+    """Per cloud nothing is recomputed from the camera or the mount: the correction map and the
+    rotation are worked out once, in the constructor."""
+    mount = Mount(height=0.3, pitch=8.0, roll=1.0)
+    corr = DepthCorrection(shift_m=-0.02, b=-0.024, c=0.03)
+    depth = render(KINECT2_IR, mount, [Box(-0.2, 0.1, 1.0, 1.3, 0.25)], noise=0.005, seed=3)
+    raw = depth - corr.pixel_map(KINECT2_IR).astype(np.float32)
+    xn, yn = pixel_rays(KINECT2_IR)
+    xyz = np.stack([xn * raw, yn * raw, raw], axis=-1).astype(np.float32)
+    det = Detector(KINECT2_IR, mount, ENV, correction=corr)
+    expected = det.scan(raw)
+
+    def recomputed(*args, **kwargs):
+        raise AssertionError("recomputed per cloud")
+
+    monkeypatch.setattr(DepthCorrection, "pixel_map", recomputed)
+    monkeypatch.setattr(Mount, "rotation", recomputed)
+    got = det.scan_points(xyz)
+    fin = np.isfinite(expected.column_nearest)
+    assert fin.any() and np.array_equal(fin, np.isfinite(got.column_nearest))
+    np.testing.assert_allclose(got.column_nearest[fin], expected.column_nearest[fin], atol=1e-3)
