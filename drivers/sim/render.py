@@ -73,6 +73,19 @@ _SUB = 1 << _SHIFT
 _EDGES = ((0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4), (1, 5), (2, 6), (3, 7))
 
 
+class _ZBuffer:
+    """True depth of the nearest surface so far: the floor's until an obstacle is drawn. The
+    full-frame copy is made only then, so a frame with nothing in view costs none."""
+
+    def __init__(self, floor: np.ndarray) -> None:
+        self._floor, self._buf = floor, None
+
+    def view(self, v0: int, v1: int, u0: int, u1: int) -> np.ndarray:
+        if self._buf is None:
+            self._buf = self._floor.copy()
+        return self._buf[v0:v1, u0:u1]
+
+
 class DepthRenderer:
     """Renders depth frames for one camera model and mount."""
 
@@ -143,7 +156,7 @@ class DepthRenderer:
         k = noise_index % self.bank_size
         out = self.noisy_floor[k].copy() if noisy else self._exact(self.floor)
         r_wc, c = self.camera_pose(pose)
-        zbuf = self.floor.copy()  # true depth of the nearest surface so far
+        zbuf = _ZBuffer(self.floor)
         touched = []  # rectangles where obstacles may have come nearer than the floor
         for obstacle, center in obstacles:
             if isinstance(obstacle, Box) and self.box_method == "faces":
@@ -153,7 +166,7 @@ class DepthRenderer:
                 if rect is not None:
                     touched.append(rect)
         for v0, v1, u0, u1 in _merge(touched):
-            zb = zbuf[v0:v1, u0:u1]
+            zb = zbuf.view(v0, v1, u0, u1)
             hit = zb < self.floor[v0:v1, u0:u1]
             if noisy:
                 meas = self._measure(zb, self.noise[k, v0:v1, u0:u1], self.drop[k, v0:v1, u0:u1])
@@ -186,7 +199,7 @@ class DepthRenderer:
                          for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
 
     def _box_faces(self, ob: Box, center: tuple[float, float], r_wc: np.ndarray, c: np.ndarray,
-                   zbuf: np.ndarray) -> list[tuple[int, int, int, int]]:
+                   zbuf: _ZBuffer) -> list[tuple[int, int, int, int]]:
         """Draws a box into ``zbuf`` from the planes of its faces turned to the camera; returns the
         rectangles touched.
 
@@ -255,12 +268,12 @@ class DepthRenderer:
         sel &= inv > 0
         with np.errstate(divide="ignore"):
             depth = np.reciprocal(inv, out=inv)
-        zb = zbuf[v0:v1, u0:u1]
+        zb = zbuf.view(v0, v1, u0, u1)
         np.minimum(zb, depth, out=zb, where=sel)
         return [rect]
 
     def _cast(self, ob: Obstacle, center: tuple[float, float], r_wc: np.ndarray, c: np.ndarray,
-              zbuf: np.ndarray) -> tuple[int, int, int, int] | None:
+              zbuf: _ZBuffer) -> tuple[int, int, int, int] | None:
         """Ray-casts the pixels the obstacle's prism may cover into ``zbuf`` (slab test for boxes,
         quadric for cylinders); returns the rectangle touched."""
         b, origin, hx, hy = self._frame_of(ob, center)
@@ -282,7 +295,7 @@ class DepthRenderer:
             t = _slab(o, d, (-hx, -hy, ob.base), (hx, hy, ob.top))
         else:
             t = _cylinder(o, d, ob.radius, ob.base, ob.top)
-        zb = zbuf[v0:v1, u0:u1]
+        zb = zbuf.view(v0, v1, u0, u1)
         np.minimum(zb, t, out=zb, casting="unsafe")
         return rect
 

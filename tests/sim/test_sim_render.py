@@ -348,3 +348,25 @@ def test_a_camera_model_with_distortion_is_refused():
         DepthRenderer(MOUNT, np.random.default_rng(0), distorted)
     zeros = CameraModel(K.width, K.height, K.fx, K.fy, K.cx, K.cy, (0.0,) * 5)
     DepthRenderer(MOUNT, np.random.default_rng(0), zeros)  # all-zero coefficients are no distortion
+
+
+@pytest.mark.parametrize("method", ["faces", "slab"])
+def test_a_frame_with_no_obstacle_in_view_copies_no_z_buffer(method):
+    """Most frames see no obstacle: then the renderer does not copy the full floor image."""
+    copies = []
+
+    class Counting(np.ndarray):
+        def copy(self, *args, **kwargs):
+            copies.append(self.shape)
+            return super().copy(*args, **kwargs)
+
+    rend = DepthRenderer(MOUNT, np.random.default_rng(0), box_method=method)
+    plain = rend.render(Pose(0, 0, 0), [])
+    rend.floor = rend.floor.view(Counting)
+    behind = _placed({"type": "box", "center": [0.0, -2.0], "size": [0.5, 0.5], "height": 0.5},
+                     {"type": "cylinder", "center": [3.0, -1.0], "radius": 0.2, "height": 1.0})
+    np.testing.assert_array_equal(rend.render(Pose(0, 0, 0), behind), plain)
+    assert copies == []
+    ahead = _placed({"type": "box", "center": [0.0, 2.0], "size": [0.5, 0.5], "height": 0.5})
+    d = rend.render(Pose(0, 0, 0), ahead)
+    assert copies and np.nanmin(d) < 2.0  # an obstacle in view is still drawn
