@@ -8,16 +8,14 @@ from __future__ import annotations
 
 import math
 
+from aroa_bt.frames import rover_to_mission
+
 
 def rect_corners(cx: float, cy: float, half_x: float, half_y: float, yaw_deg: float) -> list[tuple[float, float]]:
     """Corners of a rectangle whose own x is ``yaw_deg`` clockwise from the mission x axis."""
-    h = math.radians(yaw_deg)
-    c, s = math.cos(h), math.sin(h)
-    out = []
-    for ox, oy in ((-half_x, -half_y), (half_x, -half_y), (half_x, half_y), (-half_x, half_y)):
-        # As aroa_bt.frames.rover_to_mission: (offset, forward) -> mission.
-        out.append((cx + oy * s + ox * c, cy + oy * c - ox * s))
-    return out
+    # The rectangle's own (x, y) are a rover frame's (offset, forward) at that heading.
+    return [rover_to_mission(cx, cy, yaw_deg, ox, oy)
+            for ox, oy in ((-half_x, -half_y), (half_x, -half_y), (half_x, half_y), (-half_x, half_y))]
 
 
 def _axes(poly: list[tuple[float, float]]) -> list[tuple[float, float]]:
