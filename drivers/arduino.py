@@ -1,8 +1,13 @@
 """The rover's Arduino over its serial link (``firmware/PROTOCOL.md``), as a :class:`RoverDriver`.
 
-A background thread owns the port: it reads and decodes frames, sends the handshake and the
-heartbeats, and reopens the port when it disappears. ``send``, ``telemetry`` and ``health`` only
-take a lock and never wait for the line, so a behaviour-tree tick is never blocked.
+A background thread owns the port: it reads and decodes frames, writes every frame (``send`` only
+queues its command), sends the handshake and the heartbeats, and reopens the port when it
+disappears. ``send``, ``telemetry`` and ``health`` only take a lock and never wait for the line, so
+a behaviour-tree tick is never blocked.
+
+Heartbeats go out only while the executive is alive: once it has made no ``send``, ``health`` or
+``telemetry`` call for ``executive_timeout`` (0.3 s) they stop, so the firmware's 0.5 s watchdog
+stops the motors when the executive hangs, even though this thread runs on.
 
 Two time lines are used on purpose: telemetry stamps and ages are on the executive's ``clock``
 (what the safety guard compares), while the link's own timers (heartbeat, handshake retry,
@@ -15,7 +20,7 @@ from __future__ import annotations
 import math
 import threading
 import time
-from collections import OrderedDict
+from collections import OrderedDict, deque
 from typing import Any, Callable, Iterable
 
 import serial
@@ -31,6 +36,7 @@ FATAL_FAULTS = frozenset({"gyro_missing", "roboclaw_no_ack", "watchdog_stop", "i
 
 DEFAULT_BAUD = 57600  # firmware/PROTOCOL.md
 _SEQ_JUMP = 1000  # a seq step larger than this is a restart of the sender, not lost frames
+_OUTBOX_MAX = 32  # commands queued for the link thread; beyond, the oldest is dropped (counted)
 
 
 def unwrap_command_id(wire_id: int, sent: int) -> int:
@@ -48,14 +54,16 @@ class ArduinoRover:
     """The rover's Arduino on ``port`` (a device path or a pyserial URL such as ``loop://``).
 
     Health is ok only while the port is open, the handshake is done with a firmware of this
-    protocol version, telemetry is fresher than ``telemetry_timeout`` (on ``clock``) and the rover
-    reports none of ``fatal_faults``.
+    protocol version, writes go through, telemetry is fresher than ``telemetry_timeout`` (on
+    ``clock``) and the rover reports none of ``fatal_faults``. Heartbeats are sent only while the
+    executive has called ``send``, ``health`` or ``telemetry`` within ``executive_timeout``
+    (wall clock).
     """
 
     def __init__(self, port: str, baud: int = DEFAULT_BAUD, clock: Clock | None = None, *,
                  telemetry_timeout: float = 0.25, heartbeat_period: float = 0.1,
                  hello_period: float = 0.5, reconnect_period: float = 0.5, ack_timeout: float = 0.5,
-                 fatal_faults: Iterable[str] = FATAL_FAULTS,
+                 executive_timeout: float = 0.3, close_timeout: float = 0.5, fatal_faults: Iterable[str] = FATAL_FAULTS,
                  serial_factory: Callable[..., Any] | None = None) -> None:
         self.port = port
         self.baud = baud
@@ -65,16 +73,22 @@ class ArduinoRover:
         self.hello_period = hello_period
         self.reconnect_period = reconnect_period
         self.ack_timeout = ack_timeout
+        self.executive_timeout = executive_timeout
+        self.close_timeout = close_timeout
         self.fatal_faults = frozenset(fatal_faults)
         self._factory = serial_factory or self._open_port
 
         self._lock = threading.Lock()  # the state below
-        self._wlock = threading.Lock()  # writes to the port and the tx frame counter
         self._ser: Any = None
         self._port_error = "not opened yet"
         self._next_open = 0.0
         self._reader = p.FrameReader()
-        self._tx_seq = 0
+        self._tx_seq = 0  # link thread only: it is the one writer, so frames go out in seq order
+        self._outbox: deque[tuple[int, p.CommandMsg]] = deque()  # (command number, message)
+        self._last_written = 0  # number of the last command written or dropped by the link thread
+        self._write_error = ""
+        self._resync = False  # a write was cut short: the next one starts with a delimiter
+        self._last_call = time.monotonic()  # the executive's last send/health/telemetry (wall)
         self._handshaken = False
         self._fresh_session = False
         self._version_error = ""
@@ -98,8 +112,8 @@ class ArduinoRover:
             "crc_errors", "framing_errors", "drops", "seq_jumps", "telemetry_frames", "acks",
             "commands_rejected", "ack_timeouts", "rtt_last_s", "rtt_max_s", "rtt_mean_s",
             "commands_sent", "heartbeats_sent", "hellos_sent", "handshakes", "firmware_resets",
-            "reconnects", "port_errors", "send_dropped", "rover_rx_bad", "rover_rx_gaps",
-            "rover_uptime_ms")}
+            "reconnects", "port_errors", "send_dropped", "write_timeouts", "rover_rx_bad",
+            "rover_rx_gaps", "rover_uptime_ms")}
 
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name=f"arduino-link {port}", daemon=True)
@@ -108,31 +122,39 @@ class ArduinoRover:
     # --- RoverDriver ------------------------------------------------------------------------
 
     def send(self, command: Command, parameter: float = 0.0) -> int:
-        """Send a command now (no wait for its ACK); returns its number 1, 2, ..."""
+        """Queue a command for the link thread (no wait for the line or its ACK); returns its number 1, 2, ..."""
         command = Command(command)
-        with self._lock:
-            self._commands_sent += 1
-            n = self._commands_sent
-            self.counters["commands_sent"] += 1
-            self._pending[n] = time.monotonic()
-            while len(self._pending) > 256:
-                self._pending.popitem(last=False)
         value = float(parameter)
         if math.isfinite(value) and abs(value) > 3.0e38:
             value = math.copysign(math.inf, value)  # beyond float32: the rover answers BAD_PARAMETER
-        msg = p.CommandMsg(wire_command_id(n), int(command), value)
-        if not self._write_msg(msg):
-            with self._lock:
+        with self._lock:
+            now = time.monotonic()
+            self._last_call = now
+            self._commands_sent += 1
+            n = self._commands_sent
+            self.counters["commands_sent"] += 1
+            if self._ser is None:
                 self.counters["send_dropped"] += 1
-                self._pending.pop(n, None)
+                self._last_written = n
+                return n
+            if len(self._outbox) >= _OUTBOX_MAX:  # the line is stuck; the newest command matters most
+                old, _ = self._outbox.popleft()
+                self._pending.pop(old, None)
+                self.counters["send_dropped"] += 1
+            self._outbox.append((n, p.CommandMsg(wire_command_id(n), int(command), value)))
+            self._pending[n] = now
+            while len(self._pending) > 256:
+                self._pending.popitem(last=False)
         return n
 
     def telemetry(self) -> Telemetry | None:
         with self._lock:
+            self._last_call = time.monotonic()
             return self._telemetry
 
     def health(self) -> LinkHealth:
         with self._lock:
+            self._last_call = time.monotonic()
             counters = dict(self.counters)
             age = self._age()
             counters["telemetry_age_s"] = age if age is not None else math.inf
@@ -140,15 +162,13 @@ class ArduinoRover:
             return LinkHealth(ok=not reason, reason=reason, counters=counters)
 
     def close(self) -> None:
-        """Send STOP if the port is open, then stop the link thread and close the port."""
-        if self._ser is not None:
-            self.send(Command.STOP)
-            try:
-                with self._wlock:
-                    if self._ser is not None:
-                        self._ser.flush()
-            except Exception:  # noqa: BLE001 - closing anyway
-                pass
+        """Send STOP if the port is open (waiting at most ``close_timeout`` for the link thread to
+        write it), then stop the link thread and close the port."""
+        if self._ser is not None and self._thread.is_alive():
+            n = self.send(Command.STOP)
+            end = time.monotonic() + self.close_timeout
+            while time.monotonic() < end and self._last_written < n:
+                time.sleep(0.005)
         self._stop.set()
         self._thread.join(timeout=2.0)
         self._drop_port("closed")
@@ -184,6 +204,8 @@ class ArduinoRover:
     def _problem(self, age: float | None) -> str:
         if self._ser is None:
             return f"port {self.port} is not open ({self._port_error}); retrying every {self.reconnect_period:g} s"
+        if self._write_error:
+            return self._write_error
         if self._version_error:
             return self._version_error
         if self._reset_reason:
@@ -207,7 +229,8 @@ class ArduinoRover:
     # --- the link thread --------------------------------------------------------------------
 
     def _open_port(self) -> Any:
-        return serial.serial_for_url(self.port, baudrate=self.baud, timeout=0.02, write_timeout=0.2)
+        # A short read timeout: queued commands wait at most that long for the thread to write them.
+        return serial.serial_for_url(self.port, baudrate=self.baud, timeout=0.01, write_timeout=0.2)
 
     def _run(self) -> None:
         while not self._stop.is_set():
@@ -222,6 +245,7 @@ class ArduinoRover:
                 continue
             if data:
                 self._receive(data)
+            self._flush_outbox()
             self._periodic()
 
     def _try_open(self) -> None:
@@ -248,13 +272,20 @@ class ArduinoRover:
             self._ser = ser
             self._reader = p.FrameReader()
             self._handshaken = False
+            self._write_error = ""
             self._rx_seq = None
             self._last_hello = -math.inf
+        self._resync = False
         self._write(b"\x00")  # ends whatever partial frame the rover's receiver holds
 
     def _drop_port(self, reason: str) -> None:
-        with self._wlock:
+        with self._lock:
             ser, self._ser = self._ser, None
+            while self._outbox:  # not written: dropped, as a send() while the port is gone
+                n, _ = self._outbox.popleft()
+                self._pending.pop(n, None)
+                self.counters["send_dropped"] += 1
+                self._last_written = n
         if ser is not None:
             try:
                 ser.close()
@@ -276,35 +307,64 @@ class ArduinoRover:
                 del self._pending[n]
                 self.counters["ack_timeouts"] += 1
             handshaken, version_error = self._handshaken, self._version_error
+            executive_alive = now - self._last_call <= self.executive_timeout
         if not handshaken and not version_error and now - self._last_hello >= self.hello_period:
             self._last_hello = now
             if self._write_msg(p.Hello()):
                 with self._lock:
                     self.counters["hellos_sent"] += 1
-        if handshaken and now - self._last_heartbeat >= self.heartbeat_period:
+        # No heartbeat for a hung executive: the rover's watchdog must see the silence.
+        if handshaken and executive_alive and now - self._last_heartbeat >= self.heartbeat_period:
             self._last_heartbeat = now
             if self._write_msg(p.Heartbeat()):
                 with self._lock:
                     self.counters["heartbeats_sent"] += 1
 
+    def _flush_outbox(self) -> None:
+        """Write the queued commands, oldest first; a failed write leaves the rest for the next pass."""
+        while True:
+            with self._lock:
+                if not self._outbox:
+                    return
+                n, msg = self._outbox.popleft()
+            ok = self._write_msg(msg)
+            with self._lock:
+                if not ok:
+                    self.counters["send_dropped"] += 1
+                    self._pending.pop(n, None)
+                self._last_written = n
+            if not ok:
+                return
+
     def _write_msg(self, msg: p.Message) -> bool:
-        with self._wlock:
-            seq = self._tx_seq
-            self._tx_seq = (self._tx_seq + 1) & 0xFFFF
+        seq = self._tx_seq
+        self._tx_seq = (seq + 1) & 0xFFFF
         return self._write(p.encode(msg, seq))
 
     def _write(self, data: bytes) -> bool:
-        with self._wlock:
-            ser = self._ser
-            if ser is None:
-                return False
-            try:
-                ser.write(data)
-                return True
-            except Exception as exc:  # noqa: BLE001 - any failure of the port means it is gone
-                failure = f"write failed: {exc}"
-        self._drop_port(failure)
-        return False
+        ser = self._ser
+        if ser is None:
+            return False
+        if self._resync:
+            data = b"\x00" + data
+        try:
+            ser.write(data)
+        except serial.SerialTimeoutException:
+            # The line does not drain: not ok, but the port is still there. Closing it would reset
+            # a real Arduino (DTR) for nothing.
+            self._resync = True
+            with self._lock:
+                self.counters["write_timeouts"] += 1
+                self._write_error = f"writes to {self.port} time out (the line does not drain)"
+            return False
+        except Exception as exc:  # noqa: BLE001 - any other failure of the port means it is gone
+            self._drop_port(f"write failed: {exc}")
+            return False
+        self._resync = False
+        if self._write_error:
+            with self._lock:
+                self._write_error = ""
+        return True
 
     # --- reception --------------------------------------------------------------------------
 

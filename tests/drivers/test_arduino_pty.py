@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import math
+import os
+import threading
 import time
+import tty
 
 import pytest
 import serial
@@ -61,13 +64,87 @@ def test_handshake_telemetry_and_ack(peer, rover):
     assert rover.send(Command.FORWARD) == 2
 
 
+def keep_calling(rover, seconds):
+    """The executive ticking: a telemetry() call every 30 ms for ``seconds``."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        rover.telemetry()
+        time.sleep(0.03)
+
+
 def test_heartbeats_keep_coming(peer, rover):
     assert wait_until(lambda: healthy(rover))
     n = peer.heartbeats
-    time.sleep(0.5)
-    assert peer.heartbeats - n >= 3  # every 0.1 s, the firmware's watchdog is 0.5 s
+    keep_calling(rover, 0.5)
+    assert peer.heartbeats - n >= 4  # every 0.1 s, the firmware's watchdog is 0.5 s
     seqs = peer.host_seqs
     assert all((b - a) & 0xFFFF == 1 for a, b in zip(seqs, seqs[1:]))
+
+
+def test_heartbeats_stop_when_the_executive_stops_calling(peer, rover):
+    # A hung executive must not be kept alive by the link thread: the firmware watchdog stops it.
+    assert wait_until(lambda: healthy(rover))
+    keep_calling(rover, 0.2)
+    time.sleep(0.35)  # no call for longer than executive_timeout (0.3 s)
+    n = peer.heartbeats
+    time.sleep(0.6)  # longer than the firmware's watchdog
+    assert peer.heartbeats == n
+    keep_calling(rover, 0.3)  # it ticks again: heartbeats again
+    assert peer.heartbeats - n >= 2
+
+
+def test_frames_from_several_threads_go_out_in_seq_order(peer, rover):
+    assert wait_until(lambda: healthy(rover))
+    first = len(peer.host_seqs)
+
+    def burst():
+        for _ in range(20):
+            rover.send(Command.STOP)
+            time.sleep(0.003)
+
+    threads = [threading.Thread(target=burst) for _ in range(3)]
+    for t in threads:
+        t.start()
+    keep_calling(rover, 0.3)
+    for t in threads:
+        t.join()
+    assert wait_until(lambda: len(peer.commands) == 60)
+    seqs = peer.host_seqs[first:]
+    assert all((b - a) & 0xFFFF == 1 for a, b in zip(seqs, seqs[1:]))
+    assert [c.command_id for c in peer.commands] == list(range(1, 61))
+
+
+def test_send_never_blocks_on_a_line_that_does_not_drain(tmp_path):
+    # A pty nobody reads, its buffer full: writes time out in the link thread, never in send().
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    path = os.ttyname(slave)
+    filler = os.open(path, os.O_WRONLY | os.O_NONBLOCK | os.O_NOCTTY)
+    try:
+        while True:
+            os.write(filler, b"\x55" * 4096)
+    except BlockingIOError:
+        pass
+    d = ArduinoRover(path, 57600)
+    try:
+        assert wait_until(lambda: d.connected)
+        worst = 0.0
+        for _ in range(20):
+            t0 = time.monotonic()
+            d.send(Command.FORWARD)
+            worst = max(worst, time.monotonic() - t0)
+            time.sleep(0.01)
+        assert worst < 0.02, worst
+        h = d.health()
+        assert not h.ok and "time out" in h.reason and h.counters["write_timeouts"] >= 1, h
+        assert d.connected and h.counters["port_errors"] == 0  # not taken for a vanished port
+        t0 = time.monotonic()
+        d.close()
+        assert time.monotonic() - t0 < 3.0  # the STOP is waited for at most close_timeout
+    finally:
+        d.close()
+        for fd in (filler, slave, master):
+            os.close(fd)
 
 
 def test_command_before_handshake_is_refused(peer, tmp_path):
@@ -100,7 +177,10 @@ def test_stale_telemetry_on_the_executive_clock(peer):
     try:
         assert wait_until(lambda: d.health().ok)
         peer.send_telemetry = False
-        time.sleep(0.1)  # whatever was in flight has arrived
+        frames = lambda: d.health().counters["telemetry_frames"]  # noqa: E731
+        n = frames()
+        while wait_until(lambda: frames() != n, 0.15):  # until whatever was in flight has arrived
+            n = frames()
         clock.advance(0.3)
         h = d.health()
         assert not h.ok and "no telemetry for 0.3" in h.reason, h
