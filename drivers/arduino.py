@@ -57,13 +57,15 @@ class ArduinoRover:
     protocol version, writes go through, telemetry is fresher than ``telemetry_timeout`` (on
     ``clock``) and the rover reports none of ``fatal_faults``. Heartbeats are sent only while the
     executive has called ``send``, ``health`` or ``telemetry`` within ``executive_timeout``
-    (wall clock).
+    (wall clock). After a HELLO_ACK of another version, HELLO is retried every
+    ``version_retry_period``; reopening the port starts afresh.
     """
 
     def __init__(self, port: str, baud: int = DEFAULT_BAUD, clock: Clock | None = None, *,
                  telemetry_timeout: float = 0.25, heartbeat_period: float = 0.1,
                  hello_period: float = 0.5, reconnect_period: float = 0.5, ack_timeout: float = 0.5,
-                 executive_timeout: float = 0.3, close_timeout: float = 0.5, fatal_faults: Iterable[str] = FATAL_FAULTS,
+                 executive_timeout: float = 0.3, version_retry_period: float = 2.0,
+                 close_timeout: float = 0.5, fatal_faults: Iterable[str] = FATAL_FAULTS,
                  serial_factory: Callable[..., Any] | None = None) -> None:
         self.port = port
         self.baud = baud
@@ -74,6 +76,7 @@ class ArduinoRover:
         self.reconnect_period = reconnect_period
         self.ack_timeout = ack_timeout
         self.executive_timeout = executive_timeout
+        self.version_retry_period = version_retry_period
         self.close_timeout = close_timeout
         self.fatal_faults = frozenset(fatal_faults)
         self._factory = serial_factory or self._open_port
@@ -272,6 +275,7 @@ class ArduinoRover:
             self._ser = ser
             self._reader = p.FrameReader()
             self._handshaken = False
+            self._version_error = ""  # the firmware may have been flashed meanwhile: ask again
             self._write_error = ""
             self._rx_seq = None
             self._last_hello = -math.inf
@@ -308,7 +312,8 @@ class ArduinoRover:
                 self.counters["ack_timeouts"] += 1
             handshaken, version_error = self._handshaken, self._version_error
             executive_alive = now - self._last_call <= self.executive_timeout
-        if not handshaken and not version_error and now - self._last_hello >= self.hello_period:
+        hello_period = self.version_retry_period if version_error else self.hello_period
+        if not handshaken and now - self._last_hello >= hello_period:
             self._last_hello = now
             if self._write_msg(p.Hello()):
                 with self._lock:

@@ -171,6 +171,33 @@ def test_version_mismatch_is_reported(peer):
         d.close()
 
 
+def test_version_mismatch_is_retried_slowly(peer):
+    peer.hello_version = 9
+    d = ArduinoRover(peer.path, 57600, version_retry_period=0.2)
+    try:
+        assert wait_until(lambda: "version 9" in d.health().reason), d.health()
+        n = peer.hellos
+        peer.hello_version = p.VERSION  # the firmware has been updated
+        assert wait_until(lambda: d.health().ok), d.health()
+        assert peer.hellos > n
+    finally:
+        d.close()
+
+
+def test_version_mismatch_is_forgotten_when_the_port_reopens(peer):
+    peer.hello_version = 9
+    d = ArduinoRover(peer.path, 57600, reconnect_period=0.1, version_retry_period=60.0)
+    try:
+        assert wait_until(lambda: "version 9" in d.health().reason), d.health()
+        peer.vanish()
+        assert wait_until(lambda: "not open" in d.health().reason), d.health()
+        peer.hello_version = p.VERSION  # reflashed while unplugged
+        peer.come_back()
+        assert wait_until(lambda: d.health().ok), d.health()
+    finally:
+        d.close()
+
+
 def test_stale_telemetry_on_the_executive_clock(peer):
     clock = ManualClock(100.0)
     d = ArduinoRover(peer.path, 57600, clock)
