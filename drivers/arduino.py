@@ -491,7 +491,8 @@ class ArduinoRover:
             return ""
         if self._boot_id is not None and msg.boot_id != self._boot_id:
             return f"boot id {self._boot_id} -> {msg.boot_id}"
-        if self._last_uptime is not None and msg.uptime_ms < self._last_uptime:
+        # Back by less than half the u32 range: a restart; more is millis() wrapping after 49.7 days.
+        if self._last_uptime is not None and 0 < (self._last_uptime - msg.uptime_ms) & 0xFFFFFFFF < 2**31:
             return f"uptime went back from {self._last_uptime} to {msg.uptime_ms} ms"
         if "no_host" in flags:
             return "the rover reports no host since its boot"

@@ -89,17 +89,24 @@ class RoverPeer:
 
     # --- the firmware's side of the protocol -------------------------------------------------
 
-    def reboot(self, boot_id: int | None = None) -> None:
-        """A firmware reset: new boot id, uptime from 0, seq from 0, no host, stopped."""
+    def reboot(self, boot_id: int | None = None, no_host: bool = True) -> None:
+        """A firmware reset: new boot id, uptime from 0, seq from 0, no host, stopped.
+
+        ``no_host=False`` leaves that flag clear, so only the uptime tells of the reset."""
         with self.lock:
             if boot_id is not None:
                 self.boot_id = boot_id
             self._t0 = time.monotonic()
             self._uptime_offset = 0
             self._seq = 0
-            self.flags = p.FLAG["no_host"]
+            if no_host:
+                self.flags |= p.FLAG["no_host"]
             self.state = 1
             self.last_command_id = 0
+
+    def set_uptime(self, ms: int) -> None:
+        with self.lock:
+            self._uptime_offset = ms - int((time.monotonic() - self._t0) * 1000)
 
     def send(self, msg: p.Message) -> None:
         with self.lock:
@@ -114,7 +121,7 @@ class RoverPeer:
 
     def telemetry_msg(self) -> p.TelemetryMsg:
         with self.lock:
-            uptime = int((time.monotonic() - self._t0) * 1000) + self._uptime_offset
+            uptime = (int((time.monotonic() - self._t0) * 1000) + self._uptime_offset) & 0xFFFFFFFF  # millis() wraps
             return p.TelemetryMsg(self.boot_id, uptime, self.x, 0.0, 0.5, self.state,
                                   self.last_command_id, 0, 0, (150, 0, 80, 81), self.flags, 0, 0)
 

@@ -283,10 +283,24 @@ def test_firmware_reset_is_noticed_and_recovered(peer, rover):
 
 def test_reset_with_same_boot_id_noticed_by_uptime(peer, rover):
     assert wait_until(lambda: healthy(rover))
-    time.sleep(0.2)
+    assert wait_until(lambda: rover.health().counters["rover_uptime_ms"] > 300)
     peer.answer_hello = False
-    peer.reboot()
-    assert wait_until(lambda: "firmware reset" in rover.health().reason)
+    peer.reboot(no_host=False)  # same boot id, no_host clear: only the uptime tells
+    assert wait_until(lambda: "uptime went back" in rover.health().reason), rover.health()
+    assert "firmware reset" in rover.health().reason
+
+
+def test_uptime_wrap_after_49_days_is_not_a_reset(peer, rover):
+    assert wait_until(lambda: healthy(rover))
+    uptime = lambda: rover.health().counters["rover_uptime_ms"]  # noqa: E731
+    peer.set_uptime(2**31)  # two steps forward of less than half the range each
+    assert wait_until(lambda: uptime() >= 2**31)
+    peer.set_uptime(2**32 - 300)
+    assert wait_until(lambda: uptime() >= 2**32 - 300)
+    assert wait_until(lambda: uptime() < 2**31)  # millis() wrapped
+    keep_calling(rover, 0.2)
+    h = rover.health()
+    assert h.ok and h.counters["firmware_resets"] == 0, h
 
 
 def test_port_vanishes_and_returns(peer, rover):
