@@ -103,7 +103,6 @@ class ArduinoRover:
         self._last_heartbeat = -math.inf
         self._rx_seq: int | None = None
         self._telemetry: Telemetry | None = None
-        self._telemetry_count = 0
         self._last_flags: frozenset[str] = frozenset()
         self._commands_sent = 0
         self._pending: OrderedDict[int, float] = OrderedDict()  # command number -> wall time sent
@@ -469,7 +468,6 @@ class ArduinoRover:
             self._last_flags = flags
             if self._handshaken and "no_host" not in flags:
                 self._fresh_session = True
-            self._telemetry_count += 1
             self.counters["telemetry_frames"] += 1
             self.counters["rover_rx_bad"] = msg.rx_bad
             self.counters["rover_rx_gaps"] = msg.rx_gaps
@@ -478,7 +476,7 @@ class ArduinoRover:
                 pose=Pose(msg.x, msg.y, wrap_deg(math.degrees(msg.heading))),
                 state=state,
                 stamp=stamp,
-                seq=self._telemetry_count,
+                seq=int(self.counters["telemetry_frames"]),
                 command_seq=unwrap_command_id(msg.last_command_id, self._commands_sent),
                 pose_valid="pose_invalid" not in flags,
                 faults=flags,
