@@ -246,6 +246,12 @@ def test_sequence_gaps_are_counted_as_drops(peer, rover):
     peer.seq_skip = 5
     assert wait_until(lambda: rover.health().counters["drops"] == 8)
     assert healthy(rover)
+    # PROTOCOL.md: a jump of more than 1000 is a restart of the rover, up to 1000 lost frames
+    peer.seq_skip = 1000
+    assert wait_until(lambda: rover.health().counters["drops"] == 1008)
+    peer.seq_skip = 1001
+    assert wait_until(lambda: rover.health().counters["seq_jumps"] == 1)
+    assert rover.health().counters["drops"] == 1008
 
 
 def test_partial_frames_and_garbage_are_rejected_then_recovered(peer, rover):
