@@ -6,6 +6,7 @@ sent and how many of each were sent (for the result), around any ``RoverDriver``
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 
 from aroa_bt.clock import Clock
@@ -23,6 +24,9 @@ class RoverLink:
         self.counts: Counter[str] = Counter()
 
     def send(self, command: Command, parameter: float = 0.0) -> int:
+        if not math.isfinite(parameter):
+            # A heading computed from a broken pose: never hand it to the rover.
+            raise ValueError(f"{command.name} with a non-finite parameter {parameter!r}")
         self.last_seq = self.driver.send(command, float(parameter))
         self.last_command, self.last_parameter = command, float(parameter)
         self.last_sent_at = self.clock.now()

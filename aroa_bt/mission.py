@@ -109,18 +109,29 @@ def _start(raw: Any, f: str) -> Pose:
                 number(raw.get("heading", 0.0), f, "start.heading", "deg", low=-180.0, low_open=True, high=180.0))
 
 
+#: What each driver setting is: text (a port or a file, relative to the mission), a number, a flag.
+_TEXT = ("port", "serial", "source", "calibration", "depth_correction")
+_NUMBERS = {"baud": ("baud", 1200.0, False), "rate": ("Hz", 0.0, True), "depth_scale": ("m per unit", 0.0, True)}
+
+
 def _driver(raw: Any, f: str, key: str, drivers: Mapping[str, tuple[str, ...]]) -> dict[str, Any]:
     if raw is None:
         return {"driver": "sim"}
     raw = mapping(raw, f, key, f"`driver:` one of {', '.join(drivers)}")
     name = raw.get("driver", "sim")
-    if name not in drivers:
+    if not isinstance(name, str) or name not in drivers:
         raise InputError(f, f"{key}.driver", f"expected one of {', '.join(drivers)}, got {name!r}")
     known_keys(raw, ("driver",) + drivers[name], f, key)
     out = dict(raw)
     out["driver"] = name
+    for k in _TEXT:
+        if k in out:
+            out[k] = _text(out[k], f, f"{key}.{k}")
+    for k, (unit, low, open_) in _NUMBERS.items():
+        if k in out:
+            out[k] = number(out[k], f, f"{key}.{k}", unit, low=low, low_open=open_)
     if "baud" in out:
-        out["baud"] = int(number(out["baud"], f, f"{key}.baud", "baud", low=1200))
-    if "rate" in out:
-        out["rate"] = number(out["rate"], f, f"{key}.rate", "Hz", low=0, low_open=True)
+        out["baud"] = int(out["baud"])
+    if "loop" in out and not isinstance(out["loop"], bool):
+        raise InputError(f, f"{key}.loop", f"expected true or false, got {out['loop']!r}")
     return out

@@ -56,6 +56,7 @@ class Params:
     pose_timeout: float = _p(0.5, "s", "no new telemetry for this long: the pose is stale", 0.01, 10.0)
     pose_freeze_timeout: float = _p(1.5, "s", "driving forward and the pose has not moved for this long: stale", 0.1, 30.0)
     pose_jump_limit: float = _p(0.5, "m", "a pose that jumps farther than this between reports is implausible", 0.01, 10.0)
+    heading_jump_limit: float = _p(5.0, "deg", "driving forward, a heading that changes more than this between reports is implausible", 0.1, 180.0)
     # --- the runner ---
     tick_rate: float = _p(30.0, "Hz", "behaviour tree ticks per second", 1.0, 1000.0)
     time_limit: float = _p(600.0, "s", "a mission that has not arrived by then ends as a safe failure", 1.0, 86400.0)

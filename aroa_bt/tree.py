@@ -106,7 +106,6 @@ def validate(file: Path, nodes: dict[str, type] | None = None) -> None:
     """Check a tree file before parsing; raises InputError naming the file and the node."""
     nodes = nodes if nodes is not None else aroa_nodes()
     index = _subtree_index(file)
-    builtin = bt_xml.COMPOSITE_NODES_TAGS | set(bt_xml.DECORATOR_NODES)
     files = set(index.values()) | {file}
     for f in files:
         root = _read_xml(f)
@@ -117,20 +116,25 @@ def validate(file: Path, nodes: dict[str, type] | None = None) -> None:
                         raise InputError(f, f"<BehaviorTree ID=\"{bt.attrib.get('ID')}\">",
                                          f"expected exactly one root node, found {len(list(bt))}")
                     continue
-                _check_node(f, elem, nodes, builtin, index)
+                _check_node(f, elem, nodes, index)
     root = _read_xml(file)
     main = root.attrib.get("main_tree_to_execute")
     if main is None:
         raise InputError(file, "<root>", "expected a `main_tree_to_execute` attribute")
     if main not in index:
         raise InputError(file, f"main_tree_to_execute=\"{main}\"", f"no BehaviorTree with that ID (defined: {', '.join(sorted(index))})")
+    _check_subtree_cycles(index, main)
 
 
-def _check_node(file: Path, elem: ET.Element, nodes: dict[str, type], builtin: set[str],
-                index: dict[str, Path]) -> None:
+def _check_node(file: Path, elem: ET.Element, nodes: dict[str, type], index: dict[str, Path]) -> None:
     tag = elem.tag
     if tag in nodes:
         cls = nodes[tag]
+        is_decorator = issubclass(cls, py_trees.decorators.Decorator)
+        if is_decorator and len(elem) != 1:
+            raise InputError(file, _node_label(elem), f"a decorator takes exactly one child, found {len(elem)}")
+        if not is_decorator and len(elem):
+            raise InputError(file, _node_label(elem), f"{tag} is a leaf: it takes no children, found {len(elem)}")
         ports = set(cls.input_ports()) | set(cls.output_ports())
         extra = set(inspect.signature(cls.__init__).parameters) - {"self", "name", "context", "child", "kwargs"}
         for attr, value in elem.attrib.items():
@@ -146,11 +150,51 @@ def _check_node(file: Path, elem: ET.Element, nodes: dict[str, type], builtin: s
         if sid not in index:
             raise InputError(file, f"<SubTree ID=\"{sid}\">", f"no BehaviorTree with that ID (defined: {', '.join(sorted(index))})")
         return
-    if low in builtin or low in _STRUCTURAL:
+    if low in bt_xml.COMPOSITE_NODES_TAGS:
+        allowed = {"name", "policy"} if low == "parallel" else {"name", "memory"}
+        _check_attributes(file, elem, allowed)
+        memory = elem.attrib.get("memory")
+        if memory is not None and memory.lower() not in ("true", "false"):
+            raise InputError(file, f"{_node_label(elem)} memory=\"{memory}\"", "expected true or false")
+        return
+    if low in bt_xml.DECORATOR_NODES:
+        params = set(inspect.signature(bt_xml.DECORATOR_NODES[low].__init__).parameters) - {"self", "child"}
+        _check_attributes(file, elem, params)
+        if len(elem) != 1:
+            raise InputError(file, _node_label(elem), f"a decorator takes exactly one child, found {len(elem)}")
+        return
+    if low in _STRUCTURAL:
         return
     raise InputError(file, _node_label(elem),
                      f"unknown node (AROA nodes: {', '.join(sorted(nodes))}; built-in: Sequence, Selector, "
                      "Fallback, Parallel and the py_trees decorators)")
+
+
+def _check_attributes(file: Path, elem: ET.Element, allowed: set[str]) -> None:
+    for attr in elem.attrib:
+        if attr not in allowed:
+            raise InputError(file, f"{_node_label(elem)} {attr}=", f"no such attribute (expected: {', '.join(sorted(allowed))})")
+
+
+def _check_subtree_cycles(index: dict[str, Path], main: str) -> None:
+    """A tree that instantiates itself, directly or not, would never finish building."""
+    trees = {}
+    for f in set(index.values()):
+        for bt in _read_xml(f).findall("BehaviorTree"):
+            trees[bt.attrib.get("ID", "")] = (f, bt)
+
+    def visit(tree_id: str, path: tuple[str, ...]) -> None:
+        f, bt = trees[tree_id]
+        for elem in bt.iter():
+            if elem.tag.lower() in ("subtree", "subtreeplus"):
+                sid = elem.attrib.get("ID", "")
+                if sid in path + (tree_id,):
+                    raise InputError(f, f"<SubTree ID=\"{sid}\">", "a subtree that contains itself: "
+                                     + " -> ".join(path + (tree_id, sid)))
+                if sid in trees:
+                    visit(sid, path + (tree_id,))
+
+    visit(main, ())
 
 
 def _check_port_value(file: Path, elem: ET.Element, cls: type, port: str, value: str) -> None:

@@ -81,7 +81,7 @@ class LogView(QuietView):
 class LiveView(QuietView):
     """The tree redrawn every tick beside the pose, route, scan, command, health and events."""
 
-    def __init__(self, console: Console | None = None, max_fps: float = 20.0) -> None:
+    def __init__(self, console: Console | None = None, max_fps: float = 10.0) -> None:
         self.console = console or Console()
         self.min_period = 1.0 / max_fps
         self._last = 0.0

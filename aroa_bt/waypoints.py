@@ -34,13 +34,6 @@ class WaypointQueue:
     def front(self) -> Waypoint | None:
         return self._points[0] if self._points else None
 
-    @property
-    def last(self) -> Waypoint | None:
-        """The mission's final waypoint (the last still queued, or the last reached)."""
-        if self._points:
-            return self._points[-1]
-        return self.reached[-1] if self.reached else None
-
     def pop(self) -> Waypoint:
         wp = self._points.pop(0)
         self.reached.append(wp)

@@ -1,13 +1,14 @@
 """Obstacle avoidance (SPEC 6, 7): stop, confirm static, choose the side, scan-turn, insert a waypoint.
 
-Detection is on only while the rover drives forward, with the detection depth set to the distance
-to the next waypoint (an obstacle beyond the waypoint is not in the way).
+Detection is on while the rover drives forward or is about to (stopped, facing the next
+waypoint), with the detection depth set to the distance to that waypoint (an obstacle beyond the
+waypoint is not in the way); it is off while the rover turns in place.
 """
 
 from __future__ import annotations
 
 from aroa_bt.behaviours.base import AroaBehaviour, Status, port
-from aroa_bt.behaviours.path import Turn, distance
+from aroa_bt.behaviours.path import Turn, distance, heading_error
 from aroa_bt.drivers.rover import Command, Pose
 from aroa_bt.frames import rover_to_mission
 from aroa_bt.perception.scan import Assessment, ObstacleScan, Side
@@ -35,21 +36,34 @@ class _RouteAware(AroaBehaviour):
 
 
 class ObstacleAhead(_RouteAware):
-    """SUCCESS when, driving forward, the scan shows an obstacle nearer than the next waypoint."""
+    """SUCCESS when the rover drives forward, or is stopped facing the next waypoint and about to
+    drive, and the scan shows an obstacle nearer than that waypoint. Off while a turn is under way."""
 
     KIND = "Condition"
     OUTPUT_PORTS = {"obstacle_distance": port(float, "forward distance of the nearest obstacle, m")}
 
+    def _detecting(self) -> bool:
+        link = self.ctx.rover
+        if link.last_command == Command.FORWARD:
+            return True
+        if link.last_command in (Command.TURN_LEFT, Command.TURN_RIGHT):
+            tel = link.telemetry()
+            if tel is None or tel.command_seq < link.last_seq or tel.state != Command.STOP:
+                return False  # still turning
+        front = self.get_input("waypoints").front
+        # Stopped: the path following is about to drive if the waypoint is ahead; look first.
+        return front is not None and abs(heading_error(self.get_input("pose"), front)) <= self.ctx.params.heading_tolerance
+
     def update(self) -> Status:
-        if self.ctx.rover.last_command != Command.FORWARD:
-            self.feedback_message = "detection off (not driving forward)"
+        if not self._detecting():
+            self.feedback_message = "detection off (turning)"
             return Status.FAILURE
         a = self.assess_route()
         if a is None or not a.obstacle:
             self.feedback_message = "clear"
             return Status.FAILURE
         self._set_output("obstacle_distance", a.nearest_m)
-        side = "right" if a.nearest_offset_m > 0 else "left"
+        side = "right" if a.nearest_offset_m > self.ctx.params.side_split_offset else "left"
         self.ctx.record.event(OBSTACLE_STOP, f"obstacle at {a.nearest_m:.2f} m ({abs(a.nearest_offset_m):.2f} m {side})")
         self.feedback_message = f"obstacle at {a.nearest_m:.2f} m"
         return Status.SUCCESS
@@ -129,7 +143,7 @@ class ScanTurn(AroaBehaviour):
         if self.turn is not None:
             status = self.turn.poll()
             if status == Status.FAILURE:
-                return self._abort(f"scan turn to {self.turn.target:.1f} deg not done in {p.turn_timeout:g} s")
+                return self._abort(f"scan {self.turn.failure}")
             if status == Status.RUNNING:
                 self.feedback_message = f"turning, {self.total:g} deg so far"
                 return Status.RUNNING
@@ -150,13 +164,14 @@ class ScanTurn(AroaBehaviour):
 
     def _abort(self, reason: str) -> Status:
         self.ctx.rover.stop()
+        self.turn = None
         self._set_output("abort_reason", reason)
         self.feedback_message = reason
         return Status.FAILURE
 
     def terminate(self, new_status: Status) -> None:
         if new_status == Status.INVALID and self.turn is not None:
-            self.ctx.rover.stop()
+            self.turn.cancel()
 
 
 class InsertWaypoint(AroaBehaviour):

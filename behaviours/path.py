@@ -22,33 +22,66 @@ def distance(pose: Pose, goal: Waypoint) -> float:
 
 
 class Turn:
-    """One in-place turn to an absolute heading, done when the rover has taken the command and
-    reports STOP again. Shared by the path following and the avoidance scan."""
+    """One in-place turn to an absolute heading, shared by the path following and the avoidance scan.
+
+    A rover still driving is stopped first: every action ends in STOP, and the firmware samples
+    the gyro's bias, which needs the rover still, before it turns. The turn is done when the
+    rover has taken the command, reports STOP again and its heading is at the target: a rover
+    that says it is done while its heading has not followed has lost its pose (the thesis's
+    failure after a turn), and that fails the turn with ``failure`` set, as a timeout does.
+    """
 
     def __init__(self, ctx: Context, target: float, right: bool) -> None:
         self.ctx = ctx
         self.target = wrap_deg(target)
         self.command = Command.TURN_RIGHT if right else Command.TURN_LEFT
         self.started = ctx.clock.now()
-        self.seq = ctx.rover.send(self.command, self.target)
+        self.failure = ""
         #: Stamp of the telemetry that reported the turn done.
         self.done_at: float | None = None
+        tel = ctx.rover.telemetry()
+        moving = ctx.rover.last_command == Command.FORWARD or (tel is not None and tel.state == Command.FORWARD)
+        self.stop_seq = ctx.rover.stop() if moving else None
+        self.seq = None if moving else ctx.rover.send(self.command, self.target)
+
+    @property
+    def sent(self) -> bool:
+        """The turn command itself has gone out (not only the STOP before it)."""
+        return self.seq is not None
 
     def poll(self) -> Status:
-        """SUCCESS when done, FAILURE after the turn timeout, RUNNING meanwhile."""
-        ctx = self.ctx
+        """SUCCESS when done, FAILURE (with ``failure``) on a lost pose or a timeout, RUNNING meanwhile."""
+        ctx, p = self.ctx, self.ctx.params
         tel = ctx.rover.telemetry()
-        if tel is not None and tel.command_seq >= self.seq and tel.state == Command.STOP:
+        now = ctx.clock.now()
+        if self.seq is None:
+            if tel is not None and tel.command_seq >= self.stop_seq and tel.state == Command.STOP:
+                self.seq = ctx.rover.send(self.command, self.target)
+        elif tel is not None and tel.command_seq >= self.seq and tel.state == Command.STOP:
+            off = abs(wrap_deg(tel.pose.heading - self.target))
+            if off > p.heading_tolerance:
+                ctx.rover.stop()
+                self.failure = (f"pose not updated after a turn: the rover reports the turn to {self.target:.1f} deg "
+                                f"done at {tel.pose.heading:.1f} deg")
+                return Status.FAILURE
             self.done_at = tel.stamp
             return Status.SUCCESS
-        now = ctx.clock.now()
-        if now - self.started > ctx.params.turn_timeout:
+        if now - self.started > p.turn_timeout:
             ctx.rover.stop()
+            self.failure = f"turn to {self.target:.1f} deg not done in {p.turn_timeout:g} s"
             return Status.FAILURE
-        if (tel is None or tel.command_seq < self.seq) and now - ctx.rover.last_sent_at >= ctx.params.resend_period:
+        if now - ctx.rover.last_sent_at >= p.resend_period and (tel is None or tel.command_seq < ctx.rover.last_seq):
             # Not taken yet (lost, or the rover was busy): ask again.
-            self.seq = ctx.rover.send(self.command, self.target)
+            if self.seq is None:
+                self.stop_seq = ctx.rover.stop()
+            else:
+                self.seq = ctx.rover.send(self.command, self.target)
         return Status.RUNNING
+
+    def cancel(self) -> None:
+        """Interrupted before it was done: the rover must not keep turning."""
+        if self.done_at is None and not self.failure:
+            self.ctx.rover.stop()
 
 
 class MissionComplete(AroaBehaviour):
@@ -105,9 +138,11 @@ class HeadingAligned(AroaBehaviour):
 
 class TurnToBearing(AroaBehaviour):
     """Turns in place towards the goal: right for a positive (wrapped) error or a goal straight
-    behind, left otherwise. RUNNING until the rover reports the turn done; FAILURE on timeout."""
+    behind, left otherwise. RUNNING until the rover reports the turn done. A timeout, or a turn
+    the rover calls done while its pose did not follow, fails it and the mission (``abort_reason``)."""
 
     INPUT_PORTS = {"pose": port(Pose, "estimated pose"), "goal": port(Waypoint, "current waypoint")}
+    OUTPUT_PORTS = {"abort_reason": port(str, "why the mission must end", required=False)}
 
     def initialise(self) -> None:
         pose, goal = self.get_input("pose"), self.get_input("goal")
@@ -118,8 +153,13 @@ class TurnToBearing(AroaBehaviour):
     def update(self) -> Status:
         status = self.turn.poll()
         if status == Status.FAILURE:
-            self.feedback_message = f"turn to {self.turn.target:.1f} deg not done in {self.ctx.params.turn_timeout:g} s"
+            self._set_output("abort_reason", self.turn.failure)
+            self.feedback_message = self.turn.failure
         return status
+
+    def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID and hasattr(self, "turn"):
+            self.turn.cancel()
 
 
 class DriveForward(AroaBehaviour):

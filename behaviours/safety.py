@@ -7,6 +7,7 @@ import math
 
 from aroa_bt.behaviours.base import AroaBehaviour, Status, port
 from aroa_bt.drivers.rover import Command, Telemetry
+from aroa_bt.frames import wrap_deg
 from aroa_bt.perception.scan import ObstacleScan
 from aroa_bt.record import SAFETY_CLEAR, SAFETY_STOP
 
@@ -85,15 +86,22 @@ class IsSafe(AroaBehaviour):
     def _check_pose(self, tel: Telemetry, now: float) -> str:
         p = self.ctx.params
         pose = tel.pose
+        if not all(math.isfinite(v) for v in (pose.x, pose.y, pose.heading)):
+            return f"implausible pose: ({pose.x}, {pose.y}) {pose.heading} deg is not a number"
+        forward = self.ctx.rover.last_command == Command.FORWARD
         if tel.seq != self._last_pose_seq:
             if self._last_pose is not None:
                 jump = math.hypot(pose.x - self._last_pose.x, pose.y - self._last_pose.y)
                 if jump > p.pose_jump_limit:
                     return f"implausible pose: jumped {jump:.2f} m between two reports"
-                if jump > 1e-4 or abs(pose.heading - self._last_pose.heading) > 1e-3:
+                turned = abs(wrap_deg(pose.heading - self._last_pose.heading))
+                # The heading comes from the gyro during turns only (SPEC 5): driving straight it holds.
+                if forward and turned > p.heading_jump_limit:
+                    return f"implausible pose: heading changed {turned:.1f} deg while driving forward"
+                if jump > 1e-4 or turned > 1e-3:
                     self._pose_changed_at = now
             self._last_pose, self._last_pose_seq = pose, tel.seq
-        if self.ctx.rover.last_command == Command.FORWARD:
+        if forward:
             if self._forward_since is None:
                 self._forward_since = self.ctx.rover.last_sent_at
             still = now - max(self._pose_changed_at, self._forward_since)

@@ -25,7 +25,8 @@
           <HoldStop name="StopForAbort"/>
         </Sequence>
         <SuccessIsRunning name="FollowThenGoOn">
-          <SubTree ID="FollowPath" name="Follow" pose="{pose}" waypoints="{waypoints}"/>
+          <SubTree ID="FollowPath" name="Follow" pose="{pose}" waypoints="{waypoints}"
+                   abort_reason="{abort_reason}"/>
         </SuccessIsRunning>
       </Selector>
     </Sequence>

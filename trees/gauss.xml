@@ -21,7 +21,8 @@
           </Sequence>
         </SuccessIsRunning>
         <SuccessIsRunning name="FollowThenGoOn">
-          <SubTree ID="FollowPath" name="Follow" pose="{pose}" waypoints="{waypoints}"/>
+          <SubTree ID="FollowPath" name="Follow" pose="{pose}" waypoints="{waypoints}"
+                   abort_reason="{abort_reason}"/>
         </SuccessIsRunning>
       </Selector>
     </Sequence>

@@ -26,7 +26,7 @@
           <!-- memory: a turn once started runs until the rover reports it done -->
           <Selector name="Aligned" memory="true">
             <HeadingAligned name="HeadingAligned" pose="{pose}" goal="{goal}"/>
-            <TurnToBearing name="TurnToBearing" pose="{pose}" goal="{goal}"/>
+            <TurnToBearing name="TurnToBearing" pose="{pose}" goal="{goal}" abort_reason="{abort_reason}"/>
           </Selector>
           <DriveForward name="DriveForward"/>
         </Sequence>

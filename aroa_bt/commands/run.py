@@ -29,10 +29,15 @@ def main(args: argparse.Namespace) -> int:
     from aroa_bt.view import make_view
 
     mission = load_mission(args.mission)  # every input checked before any driver opens
-    # SIGTERM ends a mission like Ctrl-C: the runner sends STOP on the way out.
-    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    # SIGTERM and a lost terminal (SIGHUP) end a mission like Ctrl-C: the runner sends STOP on the way out.
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, signal.default_int_handler)
     rig = build_rig(mission, fast=args.fast, seed=args.seed)
-    run = Run(mission, rig)
+    try:
+        run = Run(mission, rig)
+    except BaseException:
+        rig.close()  # the devices are open: release them (nothing has been sent yet)
+        raise
     result = run.execute(make_view(args.view))
     if args.result:
         args.result.write_text(json.dumps(result.to_json(), indent=2) + "\n")

@@ -116,13 +116,22 @@ def _route(kit, forward_obstacle=None):
     run(node(kit, sensing.SenseObstacles))
 
 
-def test_obstacle_ahead_only_while_driving_forward(kit):
+def test_obstacle_ahead_while_driving_or_about_to(kit):
     _route(kit, 1.0)
     b = node(kit, avoidance.ObstacleAhead)
-    assert run(b) == S.FAILURE  # nothing sent yet: detection off
-    kit.ctx.rover.send(Command.FORWARD)
+    # Stopped, facing the waypoint: the rover is about to drive, so it looks first.
     assert run(b) == S.SUCCESS and blackboard_get("/obstacle_distance") == pytest.approx(1.0)
+    kit.ctx.rover.send(Command.FORWARD)
+    assert run(b) == S.SUCCESS
     _route(kit, 2.5)  # beyond the waypoint
+    assert run(b) == S.FAILURE
+    # Turning: off until the rover reports the turn done.
+    _route(kit, 1.0)
+    kit.ctx.rover.send(Command.TURN_RIGHT, 30.0)
+    kit.rover.report()  # taken, turning
+    assert run(b) == S.FAILURE
+    kit.rover.finish_turn()
+    blackboard_set("/pose", kit.rover.pose)  # now facing 30 deg away from the waypoint: no drive next
     assert run(b) == S.FAILURE
 
 

@@ -115,3 +115,68 @@ def test_pose_jump_aborts_the_mission(kit):
     assert blackboard_get("/abort_reason").startswith("implausible pose: jumped")
     kit.tick(report=False)
     assert kit.root.status == S.FAILURE
+
+
+def test_turn_reported_done_without_the_heading_following_aborts(kit):
+    """The thesis's failure: the firmware says the turn is done but the pose never changed."""
+    kit.load(route=[(1.0, 0.0)])
+    kit.tick()
+    assert kit.rover.last == (Command.TURN_RIGHT, 90.0)
+    kit.clock.advance(1.0)
+    kit.rover.report(state=STOP)  # done, heading still 0
+    kit.obstacles.clear()
+    kit.root.tick_once()
+    assert kit.root.status == S.FAILURE and kit.rover.last[0] == STOP
+    assert blackboard_get("/abort_reason").startswith("pose not updated after a turn")
+    assert kit.rover.commands.count(FWD) == 0
+
+
+def test_non_finite_pose_stops_and_never_becomes_a_command(kit):
+    driving(kit)
+    kit.rover.report(Pose(float("nan"), 0.0, 0.0))
+    kit.tick(report=False)
+    assert kit.rover.last[0] == STOP
+    assert all(abs(p) < 1e6 for _, _, p in kit.rover.sent)  # no NaN target went out
+    assert "is not a number" in blackboard_get("/abort_reason")
+
+
+def test_heading_jump_while_driving_aborts(kit):
+    driving(kit)
+    kit.rover.drive(0.01)
+    kit.tick(report=False)
+    kit.rover.report(Pose(kit.rover.pose.x, kit.rover.pose.y, 170.0))
+    kit.tick(report=False)
+    assert kit.rover.last[0] == STOP
+    assert blackboard_get("/abort_reason") == "implausible pose: heading changed 170.0 deg while driving forward"
+
+
+def test_drift_while_driving_stops_before_turning(kit):
+    kit.load(route=[(0.0, 2.0)])
+    kit.tick()
+    assert kit.rover.last[0] == FWD
+    kit.rover.drive(0.2)
+    kit.tick(report=False)
+    assert kit.rover.last[0] == FWD
+    kit.rover.report(Pose(0.08, 0.25, 0.0))  # pushed sideways: the goal is now 2.6 deg to the left
+    kit.tick(report=False)
+    assert kit.rover.last[0] == STOP  # not a turn while still rolling forward
+    kit.tick(report=False)  # the rover has not reported STOP yet
+    assert kit.rover.last[0] == STOP
+    kit.rover.report(state=STOP)
+    kit.tick(report=False)
+    assert kit.rover.last[0] == Command.TURN_LEFT
+
+
+def test_interrupted_turn_stops_the_rover(kit):
+    from aroa_bt.behaviours.path import TurnToBearing
+    from aroa_bt.testing import blackboard_set
+    from aroa_bt.waypoints import Waypoint
+
+    blackboard_set("/pose", Pose(0.0, 0.0, 0.0))
+    blackboard_set("/goal", Waypoint(1.0, 0.0))
+    b = TurnToBearing(name="t", context=kit.ctx)
+    b.setup_ports({"pose": "/pose", "goal": "/goal", "abort_reason": "/abort_reason"})
+    b.tick_once()
+    assert kit.rover.last[0] == Command.TURN_RIGHT and b.status == S.RUNNING
+    b.stop(S.INVALID)
+    assert kit.rover.last[0] == STOP
