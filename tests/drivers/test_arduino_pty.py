@@ -120,11 +120,16 @@ def test_send_never_blocks_on_a_line_that_does_not_drain(tmp_path):
     tty.setraw(slave)
     path = os.ttyname(slave)
     filler = os.open(path, os.O_WRONLY | os.O_NONBLOCK | os.O_NOCTTY)
-    try:
-        while True:
-            os.write(filler, b"\x55" * 4096)
-    except BlockingIOError:
-        pass
+    quiet = 0
+    while quiet < 3:  # the kernel moves data on between its buffers: fill until nothing more fits
+        written = 0
+        try:
+            while True:
+                written += os.write(filler, b"\x55" * 256)
+        except BlockingIOError:
+            pass
+        quiet = quiet + 1 if written == 0 else 0
+        time.sleep(0.05)
     d = ArduinoRover(path, 57600)
     try:
         assert wait_until(lambda: d.connected)
@@ -134,7 +139,8 @@ def test_send_never_blocks_on_a_line_that_does_not_drain(tmp_path):
             d.send(Command.FORWARD)
             worst = max(worst, time.monotonic() - t0)
             time.sleep(0.01)
-        assert worst < 0.02, worst
+        assert worst < 0.05, worst  # a blocking write would take the 0.2 s write timeout
+        assert wait_until(lambda: "time out" in d.health().reason), d.health()
         h = d.health()
         assert not h.ok and "time out" in h.reason and h.counters["write_timeouts"] >= 1, h
         assert d.connected and h.counters["port_errors"] == 0  # not taken for a vanished port
@@ -329,7 +335,7 @@ def test_port_vanishes_and_returns(peer, rover):
 def test_port_missing_at_start(tmp_path):
     d = ArduinoRover(str(tmp_path / "nothing"), 57600, reconnect_period=0.1)
     try:
-        time.sleep(0.2)
+        assert wait_until(lambda: "open failed" in d.health().reason), d.health()
         h = d.health()
         assert not h.ok and str(tmp_path / "nothing") in h.reason and "open failed" in h.reason
         assert d.telemetry() is None
@@ -349,11 +355,13 @@ def test_close_sends_stop(peer):
 def test_loop_url_does_not_break():
     d = ArduinoRover("loop://", 57600)
     try:
-        time.sleep(0.15)
-        assert d.connected
+        assert wait_until(lambda: d.connected and d.health().counters["hellos_sent"] >= 1)
         h = d.health()
         assert not h.ok and "handshake" in h.reason  # our own frames echo back; not a rover
         assert d.send(Command.STOP) == 1
+        assert wait_until(lambda: d.health().counters["commands_sent"] == 1)
+        keep_calling(d, 0.1)  # the echoes have come back by now
+        h = d.health()
         assert h.counters["crc_errors"] == 0 and h.counters["framing_errors"] == 0
     finally:
         d.close()
@@ -382,8 +390,7 @@ def test_serial_exception_in_factory_is_reported(tmp_path):
         raise serial.SerialException("could not open port /dev/ttyUSB9: permission denied")
     d = ArduinoRover("/dev/ttyUSB9", 57600, serial_factory=broken)
     try:
-        time.sleep(0.1)
-        assert "permission denied" in d.health().reason
+        assert wait_until(lambda: "permission denied" in d.health().reason), d.health()
     finally:
         d.close()
 

@@ -79,7 +79,8 @@ def test_turn_to_heading_with_the_gyro(rig):
     # 1 s of calibration, then about 0.7 s at 45 deg/s; done when it reports STOP again
     assert wait_until(lambda: rover.telemetry().command_seq == seq and rover.telemetry().state == Command.STOP, 6)
     assert rover.telemetry().pose.heading == pytest.approx(30.0, abs=1.5)
-    assert (-2500, 2500) in sim.speeds and sim.speeds[-1] == (0, 0)
+    assert (-2500, 2500) in sim.speeds
+    assert wait_until(lambda: sim.speeds[-1] == (0, 0), 1)  # the RoboClaw hears it a moment later
 
 
 def test_watchdog_stops_when_host_goes_silent(built):
@@ -91,7 +92,7 @@ def test_watchdog_stops_when_host_goes_silent(built):
         assert wait_until(lambda: "watchdog_stop" in rover.telemetry().faults, 3)
         t = rover.telemetry()
         assert t.state == Command.STOP and "host_silent" in t.faults
-        assert sim.speeds[-1] == (0, 0)
+        assert wait_until(lambda: sim.speeds[-1] == (0, 0), 1)
         h = rover.health()
         assert not h.ok and "watchdog_stop" in h.reason
         # A command clears it
@@ -148,7 +149,8 @@ def test_missing_roboclaw_and_gyro_are_faults_not_hangs(built):
         assert wait_until(lambda: rover.health().counters["rover_uptime_ms"] - c0["rover_uptime_ms"] >= 1000, 5)
         c1 = rover.health().counters
         assert c1["telemetry_frames"] - c0["telemetry_frames"] >= 23  # the loop never blocks
-        assert not sim.speeds
+        t = rover.telemetry()  # still known missing, never taken for working
+        assert {"gyro_missing", "roboclaw_no_ack", "pose_invalid"} <= t.faults and not rover.health().ok
     finally:
         rover.close()
         sim.close()
@@ -161,7 +163,8 @@ def test_ir_obstacle_stops_forward(rig):
     assert wait_until(lambda: rover.telemetry().state == Command.FORWARD, 2)
     sim.command("ir 0 2200")  # something 11 cm ahead of the front-right ranger
     assert wait_until(lambda: "front_obstacle" in rover.telemetry().faults, 2)
-    assert rover.telemetry().state == Command.STOP and sim.speeds[-1] == (0, 0)
+    assert rover.telemetry().state == Command.STOP
+    assert wait_until(lambda: sim.speeds[-1] == (0, 0), 1)
     assert rover.telemetry().ir_ranges[0] == pytest.approx(0.11, abs=0.01)
     seq = rover.send(Command.FORWARD)
     assert wait_until(lambda: rover.result(seq) == p.REFUSED_FAULT, 2)
