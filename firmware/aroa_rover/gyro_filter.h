@@ -21,7 +21,6 @@ class GyroHeading {
   // (clockwise positive with GYRO_SIGN as mounted).
   float update(int16_t raw_z, float dt_s);
   float angle_deg() const { return angle_deg_; }
-  float rate() const { return x_; }  // filtered rate, digits
 
  private:
   float bias_, r_, p_, x_, angle_deg_;

@@ -10,25 +10,12 @@ static uint8_t with_crc(uint8_t* out, uint8_t n) {
   return n + 2;
 }
 
-uint8_t rc_speed(uint8_t address, uint8_t command, int32_t speed, uint8_t* out) {
-  out[0] = address;
-  out[1] = command;
-  put_be32(out + 2, (uint32_t)speed);
-  return with_crc(out, 6);
-}
-
 uint8_t rc_speed_m1m2(uint8_t address, int32_t m1, int32_t m2, uint8_t* out) {
   out[0] = address;
   out[1] = RC_SPEED_M1M2;
   put_be32(out + 2, (uint32_t)m1);
   put_be32(out + 6, (uint32_t)m2);
   return with_crc(out, 10);
-}
-
-uint8_t rc_simple(uint8_t address, uint8_t command, uint8_t* out) {
-  out[0] = address;
-  out[1] = command;
-  return with_crc(out, 2);
 }
 
 uint8_t rc_serial_timeout(uint8_t address, uint8_t tenths_s, uint8_t* out) {

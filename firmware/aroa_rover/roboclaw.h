@@ -8,17 +8,15 @@
 
 enum : uint8_t {
   RC_SET_SERIAL_TIMEOUT = 14,  // RoboClaw user manual: [address, 14, value (100 ms units), CRC]
-  RC_READ_ENC_M1 = 16, RC_READ_ENC_M2 = 17, RC_RESET_ENCODERS = 20,
+  RC_READ_ENC_M1 = 16, RC_READ_ENC_M2 = 17,
   RC_SET_VELOCITY_PID_M1 = 28, RC_SET_VELOCITY_PID_M2 = 29,
-  RC_SPEED_M1 = 35, RC_SPEED_M2 = 36, RC_SPEED_M1M2 = 37,
+  RC_SPEED_M1M2 = 37,
 };
 
 #define RC_MAX_PACKET 20
 
 // Each returns the packet length written to out (CRC high byte first).
-uint8_t rc_speed(uint8_t address, uint8_t command, int32_t speed, uint8_t* out);        // 35, 36
 uint8_t rc_speed_m1m2(uint8_t address, int32_t m1, int32_t m2, uint8_t* out);
-uint8_t rc_simple(uint8_t address, uint8_t command, uint8_t* out);                      // e.g. 20
 uint8_t rc_serial_timeout(uint8_t address, uint8_t tenths_s, uint8_t* out);          // 14
 uint8_t rc_velocity_pid(uint8_t address, uint8_t command, uint32_t d, uint32_t p, uint32_t i,
                         uint32_t qpps, uint8_t* out);
@@ -29,7 +27,6 @@ class RoboClawLink {
  public:
   enum Status : uint8_t { IDLE, BUSY, DONE, FAILED };
   explicit RoboClawLink(Hardware& hw) : hw_(hw), state_(IDLE), misses_(0), got_(0), want_(0) {}
-  bool idle() const { return state_ == IDLE; }
   // A write packet; done when the 0xFF acknowledgement arrives.
   void start_write(const uint8_t* packet, uint8_t n);
   // ReadEncM1/M2; the value is in `encoder()` once done.

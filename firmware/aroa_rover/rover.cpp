@@ -159,14 +159,16 @@ uint8_t Rover::take_command(uint8_t command, float parameter, uint32_t now) {
   }
 }
 
-void Rover::queue_ack(uint16_t id, uint8_t result) {
-  if (acks_ == ACK_QUEUE) {  // the host sent faster than the line drains: drop the oldest
-    for (uint8_t i = 1; i < ACK_QUEUE; i++) {
-      ack_id_[i - 1] = ack_id_[i];
-      ack_result_[i - 1] = ack_result_[i];
-    }
-    acks_--;
+void Rover::drop_oldest_ack() {
+  for (uint8_t i = 1; i < acks_; i++) {
+    ack_id_[i - 1] = ack_id_[i];
+    ack_result_[i - 1] = ack_result_[i];
   }
+  acks_--;
+}
+
+void Rover::queue_ack(uint16_t id, uint8_t result) {
+  if (acks_ == ACK_QUEUE) drop_oldest_ack();  // the host sent faster than the line drains
   ack_id_[acks_] = id;
   ack_result_[acks_] = result;
   acks_++;
@@ -320,11 +322,7 @@ void Rover::service_output(uint32_t now) {
     put_u16(body, ack_id_[0]);
     body[2] = ack_result_[0];
     send(MSG_ACK, body, 3);
-    for (uint8_t i = 1; i < acks_; i++) {
-      ack_id_[i - 1] = ack_id_[i];
-      ack_result_[i - 1] = ack_result_[i];
-    }
-    acks_--;
+    drop_oldest_ack();
   }
   if ((int32_t)(now - next_telemetry_ms_) < 0) return;
   if (hello_ack_pending_ || acks_ || hw_.host_room() < 2 + 5 + TELEMETRY_BODY + 2) return;  // next pass

@@ -63,6 +63,7 @@ class Rover {
   void service_output(uint32_t now);
   void send(uint8_t type, const uint8_t* body, uint8_t n);
   void queue_ack(uint16_t id, uint8_t result);
+  void drop_oldest_ack();
 
   Hardware& hw_;
   FrameReader reader_;

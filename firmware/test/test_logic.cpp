@@ -207,11 +207,14 @@ struct Rig {
 static void test_crc_and_roboclaw_packets() {
   CHECK(crc16((const uint8_t*)"123456789", 9) == 0x31C3);
   uint8_t p[RC_MAX_PACKET];
-  CHECK(bytes(p, rc_speed(0x80, RC_SPEED_M1, 1000, p)) == hex("80 23 00 00 03 e8 1b 33"));
-  CHECK(bytes(p, rc_simple(0x80, RC_RESET_ENCODERS, p)) == hex("80 14 49 2d"));
-  uint8_t n = rc_speed(0x80, RC_SPEED_M2, -2500, p);
-  CHECK(n == 8 && p[1] == 36 && get_be32(p + 2) == (uint32_t)-2500);
-  CHECK(crc16(p, 6) == ((uint16_t)p[6] << 8 | p[7]));
+  // The vendor library's vectors (SOURCES.md): SpeedM1(0x80, 1000) and ResetEncoders(0x80), whose
+  // CRC (high byte first) is the one every packet here ends in.
+  Bytes speed_m1 = hex("80 23 00 00 03 e8 1b 33"), reset_enc = hex("80 14 49 2d");
+  CHECK(crc16(speed_m1.data(), 6) == 0x1b33 && get_be32(&speed_m1[2]) == 1000);
+  CHECK(crc16(reset_enc.data(), 2) == 0x492d);
+  uint8_t n = rc_speed_m1m2(0x80, 1000, -2500, p);  // SpeedM1's layout, then M2's speed
+  CHECK(n == 12 && bytes(p, 10) == hex("80 25 00 00 03 e8 ff ff f6 3c"));
+  CHECK(crc16(p, 10) == ((uint16_t)p[10] << 8 | p[11]));
   n = rc_speed_m1m2(0x80, 3000, -3000, p);
   CHECK(n == 12 && p[1] == 37 && get_be32(p + 2) == 3000 && (int32_t)get_be32(p + 6) == -3000);
   CHECK(crc16(p, 10) == ((uint16_t)p[10] << 8 | p[11]));
@@ -372,7 +375,6 @@ static void test_gyro_calibration_and_kalman() {
   GyroHeading g;
   g.start(12.0f, 2.0f);
   for (int i = 0; i < 25; i++) g.update(1012, 0.04f);
-  CHECK_NEAR(g.rate(), 1010.0, 1.0);
   CHECK_NEAR(g.angle_deg(), 1010.0 * GYRO_DPS_PER_DIGIT * 1.0 * GYRO_SIGN, 0.3);
   // Noise is smoothed: alternating +-50 digits around the bias integrates to nearly nothing
   GyroHeading n;
@@ -380,7 +382,6 @@ static void test_gyro_calibration_and_kalman() {
   n.update(0, 0.04f);  // the first reading seeds the state (the thesis's initial step)
   for (int i = 0; i < 100; i++) n.update((i & 1) ? 50 : -50, 0.04f);
   CHECK(fabs(n.angle_deg()) < 0.05);
-  CHECK(fabs(n.rate()) < 10);
 }
 
 static void test_ir_rangers() {
@@ -713,6 +714,15 @@ static void test_bad_frames_gaps_and_new_session() {
   rig.hw.room = 64;
   rig.run(100, 100);
   CHECK(rig.host.count(MSG_TELEMETRY) > tele);
+  // More commands than the ACK queue holds while the line is full: the oldest ACKs are dropped
+  rig.hw.room = 5;
+  for (uint16_t id = 31; id <= 36; id++) rig.host.command(id, CMD_STOP);
+  rig.run(20);
+  size_t acks = rig.host.count(MSG_ACK);
+  rig.hw.room = 64;
+  rig.run(20);
+  CHECK(rig.host.count(MSG_ACK) == acks + ACK_QUEUE);
+  CHECK(rig.ack_result(32) == -1 && rig.ack_result(33) == ACK_TAKEN && rig.ack_result(36) == ACK_TAKEN);
 }
 
 int main() {

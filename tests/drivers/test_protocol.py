@@ -9,7 +9,7 @@ from hypothesis import given, settings, strategies as st
 
 from aroa_bt.drivers import protocol as p
 
-# Shared with the firmware's host tests (firmware/test/test_main.cpp): the same bytes on both sides.
+# Shared with the firmware's host tests (firmware/test/test_logic.cpp): the same bytes on both sides.
 VECTORS = {
     "heartbeat seq 1": (p.Heartbeat(), 1, "03 03 01 03 61 6a 00"),
     "hello seq 0": (p.Hello(), 0, "02 01 01 04 01 95 66 00"),
