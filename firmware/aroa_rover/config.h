@@ -27,6 +27,7 @@
 #define GYRO_CAL_PERIOD_MS 10
 #define GYRO_CAL_SAMPLES 100
 #define GYRO_RETRY_MS 1000
+#define GYRO_SETTLE_MS 300           // heading integration runs on this long after a turn stops
 #define IR_PERIOD_MS 10              // one ranger per step, round robin
 
 // Motion (SPEC 5)

@@ -29,12 +29,12 @@ void Rover::begin(uint16_t boot_id, uint8_t reset_cause) {
   enc1_ok_ = false;
   enc1_ = 0;
   no_host_ = true;
-  host_silent_ = watchdog_stop_ = false;
+  host_silent_ = watchdog_stop_ = settling_ = false;
   tx_seq_ = last_cmd_ = rx_seq_ = 0;
   have_rx_seq_ = false;
   rx_bad_ = rx_gaps_ = ir_next_ = 0;
   boot_ms_ = last_host_ms_ = last_speed_ms_ = last_enc_ms_ = now;
-  last_gyro_ms_ = last_ir_ms_ = now;
+  last_gyro_ms_ = last_ir_ms_ = settle_start_ms_ = now;
   next_telemetry_ms_ = now;
   hello_ack_pending_ = false;
   acks_ = 0;
@@ -74,6 +74,10 @@ uint16_t Rover::flags() const {
 }
 
 void Rover::stop(Mode m) {
+  if (mode_ == TURNING) {  // the motors take a moment to stop: that rotation is heading too
+    settling_ = true;
+    settle_start_ms_ = hw_.now_ms();
+  }
   mode_ = m;
   set_speeds(0, 0);
 }
@@ -194,7 +198,8 @@ void Rover::service_ir(uint32_t now) {
 }
 
 void Rover::service_gyro(uint32_t now) {
-  if (mode_ != CALIBRATING && mode_ != TURNING) {
+  if (mode_ == CALIBRATING || (uint32_t)(now - settle_start_ms_) >= GYRO_SETTLE_MS) settling_ = false;
+  if (mode_ != CALIBRATING && mode_ != TURNING && !settling_) {
     if (!gyro_ok_ && (uint32_t)(now - last_gyro_try_ms_) >= GYRO_RETRY_MS) {
       last_gyro_try_ms_ = now;
       gyro_ok_ = hw_.gyro_init();
@@ -210,6 +215,7 @@ void Rover::service_gyro(uint32_t now) {
     gyro_ok_ = false;
     last_gyro_try_ms_ = now;
     stop(STOPPED);  // no heading, no turn
+    settling_ = false;
     return;
   }
   if (mode_ == CALIBRATING) {
@@ -222,6 +228,7 @@ void Rover::service_gyro(uint32_t now) {
     return;
   }
   heading_deg_ = wrap_deg(turn_start_deg_ + gyro_.update(z, (float)dt_ms * 0.001f));
+  if (mode_ != TURNING) return;  // settling after the turn: integrate only
   float err = wrap_deg(target_deg_ - heading_deg_);
   if (err > HEADING_TOLERANCE_DEG) set_speeds(-TURN_SPEED, TURN_SPEED);        // right: clockwise
   else if (err < -HEADING_TOLERANCE_DEG) set_speeds(TURN_SPEED, -TURN_SPEED);  // left

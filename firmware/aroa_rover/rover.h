@@ -84,11 +84,12 @@ class Rover {
   uint32_t enc1_;
 
   bool gyro_ok_, no_host_, host_silent_, watchdog_stop_;
+  bool settling_;  // a turn just stopped: its heading integration runs on (GYRO_SETTLE_MS)
   uint16_t boot_id_, tx_seq_, last_cmd_, rx_seq_;
   bool have_rx_seq_;
   uint8_t reset_cause_, rx_bad_, rx_gaps_, ir_next_;
   uint32_t boot_ms_, last_host_ms_, next_telemetry_ms_, last_speed_ms_, last_enc_ms_;
-  uint32_t last_gyro_ms_, last_gyro_try_ms_, last_ir_ms_;
+  uint32_t last_gyro_ms_, last_gyro_try_ms_, last_ir_ms_, settle_start_ms_;
 
   bool hello_ack_pending_;
   uint8_t acks_;

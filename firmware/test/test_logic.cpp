@@ -61,6 +61,9 @@ struct FakeHardware : Hardware {
   bool gyro_present = true;
   int16_t gyro_bias = 12;
   double gyro_dps_at_turn_speed = 45.0;
+  uint32_t coast_ms = 0;  // the rover keeps turning this long after the motors are told to stop
+  double coast_dps = 0;
+  uint32_t coast_from = 0;
   uint16_t adc[4] = {70, 70, 420, 420};  // nothing within 80 cm ahead, floor at about 12 cm
 
   uint32_t now_ms() override { return t; }
@@ -109,6 +112,12 @@ struct FakeHardware : Hardware {
     double dps = 0;
     if (speed1 < 0 && speed2 > 0) dps = gyro_dps_at_turn_speed;
     if (speed1 > 0 && speed2 < 0) dps = -gyro_dps_at_turn_speed;
+    if (dps != 0) {
+      coast_dps = dps;
+      coast_from = t;
+    } else if (t - coast_from < coast_ms) {
+      dps = coast_dps;
+    }
     z = (int16_t)lround(dps / GYRO_DPS_PER_DIGIT / GYRO_SCALE) + gyro_bias;
     return true;
   }
@@ -535,6 +544,25 @@ static void test_turn_to_heading() {
   CHECK_NEAR(wrap.rover.heading_deg(), -170.0, HEADING_TOLERANCE_DEG + 0.01);
 }
 
+static void test_turn_overshoot_is_counted() {
+  // The rover turns on for 200 ms after the motors stop: 9 deg at 45 deg/s, all of it heading.
+  Rig rig;
+  rig.hw.coast_ms = 200;
+  rig.connect();
+  rig.host.command(1, CMD_TURN_RIGHT, 90.0f);
+  rig.run(1100, 100);
+  uint32_t waited = 0;
+  while (rig.rover.mode() == Rover::TURNING && waited < 5000) {
+    rig.run(10, 100);
+    waited += 10;
+  }
+  rig.run(500, 100);
+  CHECK_NEAR(rig.rover.heading_deg(), 99.0, 2.0);
+  float settled = rig.rover.heading_deg();
+  rig.run(1000, 100);  // after GYRO_SETTLE_MS nothing more is integrated
+  CHECK(rig.rover.heading_deg() == settled);
+}
+
 static void test_turn_watchdog_and_stop_during_turn() {
   Rig rig;
   rig.connect();
@@ -735,6 +763,7 @@ int main() {
   test_boot_telemetry_and_handshake();
   test_forward_watchdog_and_heartbeats();
   test_turn_to_heading();
+  test_turn_overshoot_is_counted();
   test_turn_watchdog_and_stop_during_turn();
   test_gyro_missing();
   test_roboclaw_absent_and_corrupt();
