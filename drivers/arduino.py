@@ -325,7 +325,8 @@ class ArduinoRover:
                     self.counters["heartbeats_sent"] += 1
 
     def _flush_outbox(self) -> None:
-        """Write the queued commands, oldest first; a failed write leaves the rest for the next pass."""
+        """Write the queued commands, oldest first. One that timed out is tried again on the next
+        pass (it may be the STOP); one the port vanished under is dropped with the rest."""
         while True:
             with self._lock:
                 if not self._outbox:
@@ -333,12 +334,16 @@ class ArduinoRover:
                 n, msg = self._outbox.popleft()
             ok = self._write_msg(msg)
             with self._lock:
-                if not ok:
+                if ok:
+                    self._last_written = n
+                elif self._ser is not None:
+                    self._outbox.appendleft((n, msg))
+                    return
+                else:
                     self.counters["send_dropped"] += 1
                     self._pending.pop(n, None)
-                self._last_written = n
-            if not ok:
-                return
+                    self._last_written = n
+                    return
 
     def _write_msg(self, msg: p.Message) -> bool:
         seq = self._tx_seq

@@ -153,6 +153,48 @@ def test_send_never_blocks_on_a_line_that_does_not_drain(tmp_path):
             os.close(fd)
 
 
+def test_a_command_that_timed_out_goes_out_once_the_line_drains(tmp_path):
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    path = os.ttyname(slave)
+    filler = os.open(path, os.O_WRONLY | os.O_NONBLOCK | os.O_NOCTTY)
+    quiet = 0
+    while quiet < 3:
+        written = 0
+        try:
+            while True:
+                written += os.write(filler, b"\x55" * 256)
+        except BlockingIOError:
+            pass
+        quiet = quiet + 1 if written == 0 else 0
+        time.sleep(0.05)
+    os.set_blocking(master, False)
+    d = ArduinoRover(path, 57600)
+    try:
+        assert wait_until(lambda: d.connected)
+        d.send(Command.FORWARD)
+        stop = d.send(Command.STOP)
+        # Opening delimiter, FORWARD, HELLO, then FORWARD again or STOP: all timed out
+        assert wait_until(lambda: d.health().counters["write_timeouts"] >= 4), d.health()
+        reader, commands = p.FrameReader(), []
+        end = time.monotonic() + 3.0
+        while time.monotonic() < end and not any(c.command_id == stop for c in commands):
+            d.health()  # the executive is alive
+            try:
+                data = os.read(master, 65536)  # the line drains at last
+            except BlockingIOError:
+                data = b""
+            commands += [m for item in reader.feed(data) if not isinstance(item, p.Rejected)
+                         for m in [item[1]] if isinstance(m, p.CommandMsg)]
+            time.sleep(0.01)
+        assert [c.command for c in commands] == [Command.FORWARD, Command.STOP]
+        assert wait_until(lambda: "time out" not in d.health().reason), d.health()
+    finally:
+        d.close()
+        for fd in (filler, slave, master):
+            os.close(fd)
+
+
 def test_command_before_handshake_is_refused(peer, tmp_path):
     peer.answer_hello = False
     d = ArduinoRover(peer.path, 57600)
