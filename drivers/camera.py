@@ -32,6 +32,25 @@ class CameraHealth:
     dropped: int = 0
 
 
+def judge_frame(*, closed: bool, stamp: float | None, seq: int, now: float, timeout: float, gap: int,
+                any_valid: bool, dropped: int) -> CameraHealth:
+    """The health every depth camera reports of its newest frame, judged the same way for all:
+    closed, no frame yet, stalled (older than ``timeout``), frames dropped just before it, or no
+    valid depth in it."""
+    if closed:
+        return CameraHealth(False, "camera closed", dropped)
+    if stamp is None:
+        return CameraHealth(False, "no frame yet", dropped)
+    age = now - stamp
+    if age > timeout:
+        return CameraHealth(False, f"no new frame for {age:.2f} s (timeout {timeout:g} s)", dropped)
+    if gap:
+        return CameraHealth(False, f"{gap} frame(s) dropped before frame {seq}", dropped)
+    if not any_valid:
+        return CameraHealth(False, f"frame {seq} has no valid depth", dropped)
+    return CameraHealth(True, "", dropped)
+
+
 class DepthCamera(Protocol):
     def latest(self) -> DepthFrame | None:
         """The newest frame, or None before the first. Never blocks."""

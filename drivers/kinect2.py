@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from aroa_bt.clock import Clock
-from aroa_bt.drivers.camera import CameraHealth, DepthFrame
+from aroa_bt.drivers.camera import CameraHealth, DepthFrame, judge_frame
 from aroa_bt.errors import InputError
 from aroa_bt.perception.camera_model import KINECT2_IR_SIZE, CameraModel
 
@@ -201,19 +201,9 @@ class Kinect2Camera:
             any_valid, dropped = self._any_valid, self.dropped
         if error:
             return CameraHealth(False, error, dropped)
-        if not self._running:
-            return CameraHealth(False, "camera closed", dropped)
-        if frame is None:
-            return CameraHealth(False, "no frame yet", dropped)
-        age = self.clock.now() - frame.stamp
-        if age > self.camera_timeout:
-            return CameraHealth(False, f"no new frame for {age:.2f} s (timeout {self.camera_timeout:g} s)",
-                                dropped)
-        if gap:
-            return CameraHealth(False, f"{gap} frame(s) dropped before frame {frame.seq}", dropped)
-        if not any_valid:
-            return CameraHealth(False, f"frame {frame.seq} has no valid depth", dropped)
-        return CameraHealth(True, "", dropped)
+        return judge_frame(closed=not self._running, stamp=None if frame is None else frame.stamp,
+                           seq=0 if frame is None else frame.seq, now=self.clock.now(),
+                           timeout=self.camera_timeout, gap=gap, any_valid=any_valid, dropped=dropped)
 
     def close(self) -> None:
         self._running = False

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from aroa_bt.clock import Clock
-from aroa_bt.drivers.camera import CameraHealth, DepthFrame
+from aroa_bt.drivers.camera import CameraHealth, DepthFrame, judge_frame
 from aroa_bt.errors import InputError
 from aroa_bt.perception.camera_model import CameraModel
 
@@ -234,21 +234,11 @@ class ReplayCamera:
     # -------------------------------------------------------------------------- health
     def health(self) -> CameraHealth:
         pos = self._position()
-        dropped = 0 if pos is None else pos.dropped
-        if self._closed:
-            return CameraHealth(False, "camera closed", dropped)
-        if pos is None:
-            return CameraHealth(False, "no frame yet", dropped)
-        age = self.clock.now() - pos.stamp
-        if age > self.camera_timeout:
-            return CameraHealth(False, f"no new frame for {age:.2f} s (timeout {self.camera_timeout:g} s)",
-                                dropped)
-        if pos.gap:
-            return CameraHealth(False, f"{pos.gap} frame(s) dropped before frame {pos.seq}", dropped)
-        _, any_valid = self._load(pos.index)
-        if not any_valid:
-            return CameraHealth(False, f"frame {pos.seq} has no valid depth", dropped)
-        return CameraHealth(True, "", dropped)
+        any_valid = pos is not None and not self._closed and self._load(pos.index)[1]
+        return judge_frame(closed=self._closed, stamp=None if pos is None else pos.stamp,
+                           seq=0 if pos is None else pos.seq, now=self.clock.now(), timeout=self.camera_timeout,
+                           gap=0 if pos is None else pos.gap, any_valid=any_valid,
+                           dropped=0 if pos is None else pos.dropped)
 
     def close(self) -> None:
         self._closed = True
