@@ -50,6 +50,20 @@ def open_filestorage(path: str | Path) -> Any:
     return fs
 
 
+def read_calibration(path: str | Path, what: str, expected: str) -> dict | None:
+    """A calibration file in either form people have: None for an OpenCV FileStorage file
+    (``%YAML:1.0``, read it with ``open_filestorage``), else the mapping of the project's YAML."""
+    if not Path(path).is_file():
+        raise InputError(path, None, f"{what} not found")
+    text = read_text(path, what)
+    if text.lstrip().startswith("%YAML"):
+        return None
+    data = parse_yaml(text, path)
+    if not isinstance(data, dict):
+        raise InputError(path, None, f"expected a mapping with {expected}")
+    return data
+
+
 def is_number(value: Any) -> bool:
     return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
 

@@ -91,7 +91,7 @@ def calibrate_images(paths: Sequence[str | Path], board: Board, fix_aspect: bool
 
 
 def camera_matrix(model: CameraModel) -> np.ndarray:
-    return np.array([[model.fx, 0.0, model.cx], [0.0, model.fy, model.cy], [0.0, 0.0, 1.0]])
+    return model.matrix()
 
 
 def dist_coeffs(model: CameraModel) -> np.ndarray:

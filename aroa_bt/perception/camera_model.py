@@ -7,7 +7,16 @@ with ``u + 0.5``; a model read from libfreenect2 is converted by subtracting 0.5
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from aroa_bt.errors import InputError
+from aroa_bt.inputs import known_keys, number, open_filestorage, read_calibration
 
 
 @dataclass(frozen=True)
@@ -26,6 +35,10 @@ class CameraModel:
                           dist: tuple[float, ...] = ()) -> "CameraModel":
         """libfreenect2's (c + 0.5 - cx) becomes OpenCV's (c - (cx - 0.5))."""
         return cls(width, height, fx, fy, cx - 0.5, cy - 0.5, tuple(dist))
+
+    def matrix(self) -> "np.ndarray":
+        """The 3x3 camera matrix K, as OpenCV takes it."""
+        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
 
     def without_distortion(self) -> "CameraModel":
         return CameraModel(self.width, self.height, self.fx, self.fy, self.cx, self.cy, ())
@@ -60,58 +73,40 @@ KINECT2_IR = CameraModel(
 #
 #   ``pixel_centre: libfreenect2`` (x = (u + 0.5 - cx) z / fx) is accepted and converted.
 
-import math as _math
-from pathlib import Path as _Path
-from typing import Any as _Any
-
 KINECT2_IR_SIZE = (512, 424)
 _AROA_KEYS = ("model", "pixel_centre", "width", "height", "fx", "fy", "cx", "cy", "dist")
 
 
-def load_camera_model(path: "str | _Path") -> CameraModel:
+def load_camera_model(path: "str | Path") -> CameraModel:
     """A camera model from iai_kinect2's ``calib_ir.yaml`` or the project's YAML form."""
-    from aroa_bt.errors import InputError
 
     file = str(path)
-    p = _Path(path)
-    if not p.is_file():
-        raise InputError(file, None, "camera calibration file not found")
-    from aroa_bt.inputs import parse_yaml, read_text
-
-    text = read_text(p, "camera calibration file")
-    if text.lstrip().startswith("%YAML"):
+    data = read_calibration(path, "camera calibration file",
+                            "model: pinhole, width, height, fx, fy, cx, cy, dist")
+    if data is None:
         return _load_iai(file)
-
-    data = parse_yaml(text, file)
-    if not isinstance(data, dict):
-        raise InputError(file, None, "expected a mapping with model: pinhole, width, height, fx, fy, cx, cy, dist")
     return _from_mapping(data, file)
 
 
-def _size(file: str, key: str, value: _Any) -> int:
-    from aroa_bt.errors import InputError
+def _size(file: str, key: str, value: Any) -> int:
 
     if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
         raise InputError(file, key, f"expected a positive whole number of pixels, got {value!r}")
     return int(value)
 
 
-def _dist(file: str, key: str, value: _Any) -> tuple[float, ...]:
-    from aroa_bt.errors import InputError
+def _dist(file: str, key: str, value: Any) -> tuple[float, ...]:
 
     if value is None:
         return ()
     if not isinstance(value, (list, tuple)) or len(value) not in (0, 4, 5, 8, 12, 14):
         raise InputError(file, key, f"expected a list of 0, 4, 5, 8, 12 or 14 distortion coefficients "
                                     f"(k1 k2 p1 p2 [k3 ...], OpenCV order), got {value!r}")
-    from aroa_bt.inputs import number
 
     return tuple(number(v, file, f"{key}[{i}]", "OpenCV's units") for i, v in enumerate(value))
 
 
 def _from_mapping(data: dict, file: str) -> CameraModel:
-    from aroa_bt.errors import InputError
-    from aroa_bt.inputs import known_keys, number
 
     known_keys(data, _AROA_KEYS, file, "")
     if data.get("model", "pinhole") != "pinhole":
@@ -132,10 +127,7 @@ def _from_mapping(data: dict, file: str) -> CameraModel:
 
 
 def _load_iai(file: str) -> CameraModel:
-    import numpy as np
 
-    from aroa_bt.errors import InputError
-    from aroa_bt.inputs import open_filestorage
 
     fs = open_filestorage(file)
     try:
@@ -160,7 +152,7 @@ def _load_iai(file: str) -> CameraModel:
             if not node.empty():
                 value = node.real()
                 # .nan / .inf would pass the comparisons below and crash int().
-                if not _math.isfinite(value) or value <= 0 or value != int(value):
+                if not math.isfinite(value) or value <= 0 or value != int(value):
                     raise InputError(file, key, f"expected a positive whole number of pixels, got {value}")
                 if key.endswith("width"):
                     w = int(value)
@@ -174,26 +166,23 @@ def _load_iai(file: str) -> CameraModel:
         fs.release()
 
 
-def save_camera_model(model: CameraModel, path: "str | _Path", format: str = "aroa") -> None:
+def save_camera_model(model: CameraModel, path: "str | Path", format: str = "aroa") -> None:
     """Write ``model`` as the project's YAML (``format="aroa"``) or iai_kinect2's ``calib_ir.yaml``
     form (``format="iai"``; width and height are added, kinect2_bridge ignores them)."""
-    import numpy as np
 
     if format == "aroa":
-        import yaml
-
         data = {"model": "pinhole", "pixel_centre": "opencv", "width": model.width, "height": model.height,
                 "fx": float(model.fx), "fy": float(model.fy), "cx": float(model.cx), "cy": float(model.cy),
                 "dist": [float(v) for v in model.dist]}
         header = ("# Pinhole depth camera (aroa_bt.perception.camera_model). pixel_centre opencv: the\n"
                   "# top-left pixel's centre is (0, 0), x = (u - cx) z / fx. dist: k1 k2 p1 p2 k3.\n")
-        _Path(path).write_text(header + yaml.safe_dump(data, sort_keys=False))
+        Path(path).write_text(header + yaml.safe_dump(data, sort_keys=False))
         return
     if format != "iai":
         raise ValueError(f"format must be 'aroa' or 'iai', got {format!r}")
     import cv2
 
-    k = np.array([[model.fx, 0.0, model.cx], [0.0, model.fy, model.cy], [0.0, 0.0, 1.0]])
+    k = model.matrix()
     dist = np.array(model.dist if model.dist else (0.0,) * 5, dtype=np.float64).reshape(1, -1)
     proj = np.zeros((4, 4))
     proj[:3, :3] = k
@@ -209,6 +198,6 @@ def save_camera_model(model: CameraModel, path: "str | _Path", format: str = "ar
     finally:
         fs.release()
     # kinect2_bridge's older OpenCV reads only the 1.0 header that it writes itself.
-    text = _Path(path).read_text()
+    text = Path(path).read_text()
     if text.startswith("%YAML") and not text.startswith("%YAML:1.0"):
-        _Path(path).write_text("%YAML:1.0" + text[text.index("\n"):])
+        Path(path).write_text("%YAML:1.0" + text[text.index("\n"):])

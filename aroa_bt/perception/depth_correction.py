@@ -35,7 +35,7 @@ import numpy as np
 import yaml
 
 from aroa_bt.errors import InputError
-from aroa_bt.inputs import known_keys, number, open_filestorage, parse_yaml, read_text
+from aroa_bt.inputs import known_keys, number, open_filestorage, read_calibration
 
 MODEL_NAME = "linear_depth_bias"
 
@@ -85,15 +85,9 @@ def _norm(n: int) -> np.ndarray:
 def load_depth_correction(path: str | Path) -> DepthCorrection:
     """Read the project's YAML or iai_kinect2's ``calib_depth.yaml``."""
     file = str(path)
-    p = Path(path)
-    if not p.is_file():
-        raise InputError(file, None, "depth correction file not found")
-    text = read_text(p, "depth correction file")
-    if text.lstrip().startswith("%YAML:1.0"):
+    data = read_calibration(path, "depth correction file", f"model: {MODEL_NAME}, shift_m, a, b, c")
+    if data is None:
         return _load_iai(file)
-    data = parse_yaml(text, file)
-    if not isinstance(data, dict):
-        raise InputError(file, None, f"expected a mapping with model: {MODEL_NAME}, shift_m, a, b, c")
     if data.get("model", MODEL_NAME) != MODEL_NAME:
         raise InputError(file, "model", f"expected {MODEL_NAME!r}, got {data.get('model')!r}")
     known_keys(data, ("model", "shift_m", "a", "b", "c"), file, "")

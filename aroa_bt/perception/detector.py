@@ -43,7 +43,7 @@ def pixel_rays(camera: CameraModel) -> tuple[np.ndarray, np.ndarray]:
     h, w = camera.height, camera.width
     u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
     if camera.dist and any(camera.dist):
-        k = np.array([[camera.fx, 0.0, camera.cx], [0.0, camera.fy, camera.cy], [0.0, 0.0, 1.0]])
+        k = camera.matrix()
         pts = np.stack([u.ravel(), v.ravel()], axis=1).reshape(-1, 1, 2)
         # Iterate more than the default 5 times: the Kinect v2's k3 is large at the corners.
         crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-10)

@@ -42,6 +42,25 @@ def rover(peer):
     d.close()
 
 
+def full_pty() -> tuple[int, int, str, int]:
+    """A pty whose output buffer is full and that nobody reads: (master, slave, path, filler fd)."""
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    path = os.ttyname(slave)
+    filler = os.open(path, os.O_WRONLY | os.O_NONBLOCK | os.O_NOCTTY)
+    quiet = 0
+    while quiet < 3:  # the kernel moves data on between its buffers: fill until nothing more fits
+        written = 0
+        try:
+            while True:
+                written += os.write(filler, b"\x55" * 256)
+        except BlockingIOError:
+            pass
+        quiet = quiet + 1 if written == 0 else 0
+        time.sleep(0.05)
+    return master, slave, path, filler
+
+
 def healthy(d):
     return d.health().ok
 
@@ -116,20 +135,7 @@ def test_frames_from_several_threads_go_out_in_seq_order(peer, rover):
 
 def test_send_never_blocks_on_a_line_that_does_not_drain(tmp_path):
     # A pty nobody reads, its buffer full: writes time out in the link thread, never in send().
-    master, slave = os.openpty()
-    tty.setraw(slave)
-    path = os.ttyname(slave)
-    filler = os.open(path, os.O_WRONLY | os.O_NONBLOCK | os.O_NOCTTY)
-    quiet = 0
-    while quiet < 3:  # the kernel moves data on between its buffers: fill until nothing more fits
-        written = 0
-        try:
-            while True:
-                written += os.write(filler, b"\x55" * 256)
-        except BlockingIOError:
-            pass
-        quiet = quiet + 1 if written == 0 else 0
-        time.sleep(0.05)
+    master, slave, path, filler = full_pty()
     d = ArduinoRover(path, 57600)
     try:
         assert wait_until(lambda: d.connected)
@@ -154,20 +160,7 @@ def test_send_never_blocks_on_a_line_that_does_not_drain(tmp_path):
 
 
 def test_a_command_that_timed_out_goes_out_once_the_line_drains(tmp_path):
-    master, slave = os.openpty()
-    tty.setraw(slave)
-    path = os.ttyname(slave)
-    filler = os.open(path, os.O_WRONLY | os.O_NONBLOCK | os.O_NOCTTY)
-    quiet = 0
-    while quiet < 3:
-        written = 0
-        try:
-            while True:
-                written += os.write(filler, b"\x55" * 256)
-        except BlockingIOError:
-            pass
-        quiet = quiet + 1 if written == 0 else 0
-        time.sleep(0.05)
+    master, slave, path, filler = full_pty()
     os.set_blocking(master, False)
     d = ArduinoRover(path, 57600)
     try:
