@@ -1,9 +1,16 @@
 """The rover's Arduino over its serial link (``firmware/PROTOCOL.md``), as a :class:`RoverDriver`.
 
 A background thread owns the port: it reads and decodes frames, writes every frame (``send`` only
-queues its command), sends the handshake and the heartbeats, and reopens the port when it
-disappears. ``send``, ``telemetry`` and ``health`` only take a lock and never wait for the line, so
-a behaviour-tree tick is never blocked.
+queues its command), sends the handshake and the heartbeats, resends unacknowledged commands, and
+reopens the port when it disappears. ``send``, ``telemetry`` and ``health`` only take a lock and
+never wait for the line, so a behaviour-tree tick is never blocked. Three small state machines do
+the bookkeeping: the session (``arduino_session``), the outbox with its acks and resends
+(``arduino_outbox``) and the telemetry with its reset detection (``arduino_telemetry``).
+
+The port must open within ``connect_timeout`` when the driver starts, or it raises
+:class:`DeviceError` naming the port: a mission does not wait for its time limit on a port that is
+not there. A port lost later is reopened every ``reconnect_period`` while the executive, seeing the
+link not ok, holds STOP.
 
 Heartbeats go out only while the executive is alive: once it has made no ``send``, ``health`` or
 ``telemetry`` call for ``executive_timeout`` (0.3 s) they stop, so the firmware's 0.5 s watchdog
@@ -11,8 +18,8 @@ stops the motors when the executive hangs, even though this thread runs on.
 
 Two time lines are used on purpose: telemetry stamps and ages are on the executive's ``clock``
 (what the safety guard compares), while the link's own timers (heartbeat, handshake retry,
-reconnect, round-trip time) are on the monotonic wall clock, because the firmware's watchdog runs
-in real time whatever the executive's clock does.
+reconnect, resends, round-trip time, the host ms stamps) are on the monotonic wall clock, because
+the firmware's watchdog runs in real time whatever the executive's clock does.
 """
 
 from __future__ import annotations
@@ -20,34 +27,27 @@ from __future__ import annotations
 import math
 import threading
 import time
-from collections import OrderedDict, deque
 from typing import Any, Callable, Iterable
 
 import serial
 
 from aroa_bt.clock import Clock, WallClock
-from aroa_bt.frames import wrap_deg
+from aroa_bt.errors import DeviceError
+from aroa_bt.params import Params
 
 from . import protocol as p
-from .rover import Command, LinkHealth, Pose, Telemetry
+from .arduino_outbox import Outbox, host_ms, unwrap_command_id, wire_command_id
+from .arduino_session import Session
+from .arduino_telemetry import TelemetryTracker
+from .rover import Command, LinkHealth, Telemetry
+
+__all__ = ["ArduinoRover", "DEFAULT_BAUD", "FATAL_FAULTS", "unwrap_command_id", "wire_command_id"]
 
 #: Rover flags that make the link not ok: the rover cannot be trusted to move as commanded.
 FATAL_FAULTS = frozenset({"gyro_missing", "roboclaw_no_ack", "watchdog_stop", "ir_fault"})
 
 DEFAULT_BAUD = 57600  # firmware/PROTOCOL.md
-_SEQ_JUMP = 1000  # a seq step larger than this is a restart of the sender, not lost frames
-_OUTBOX_MAX = 32  # commands queued for the link thread; beyond, the oldest is dropped (counted)
-
-
-def unwrap_command_id(wire_id: int, sent: int) -> int:
-    """The host's command number for a 16-bit wire id (1..65535), given ``sent`` commands so far."""
-    if wire_id == 0 or sent < wire_id:
-        return wire_id
-    return wire_id + ((sent - wire_id) // 65535) * 65535
-
-
-def wire_command_id(n: int) -> int:
-    return ((n - 1) % 65535) + 1
+_DEFAULTS = Params()
 
 
 class ArduinoRover:
@@ -55,15 +55,20 @@ class ArduinoRover:
 
     Health is ok only while the port is open, the handshake is done with a firmware of this
     protocol version, writes go through, telemetry is fresher than ``telemetry_timeout`` (on
-    ``clock``) and the rover reports none of ``fatal_faults``. Heartbeats are sent only while the
-    executive has called ``send``, ``health`` or ``telemetry`` within ``executive_timeout``
-    (wall clock). After a HELLO_ACK of another version, HELLO is retried every
-    ``version_retry_period``; reopening the port starts afresh.
+    ``clock``), fewer than ``missing_ack_limit`` commands in a row went unacknowledged, and the
+    rover reports none of ``fatal_faults``. Heartbeats are sent only while the executive has called
+    ``send``, ``health`` or ``telemetry`` within ``executive_timeout`` (wall clock). After a
+    HELLO_ACK of another version, HELLO is retried every ``version_retry_period``; reopening the
+    port starts afresh. ``command_max_age`` is used until the rover's HELLO_ACK gives its own.
     """
 
     def __init__(self, port: str, baud: int = DEFAULT_BAUD, clock: Clock | None = None, *,
                  telemetry_timeout: float = 0.25, heartbeat_period: float = 0.1,
-                 hello_period: float = 0.5, reconnect_period: float = 0.5, ack_timeout: float = 0.5,
+                 hello_period: float = 0.5, reconnect_period: float = 0.5,
+                 connect_timeout: float = _DEFAULTS.connect_timeout,
+                 resend_period: float = _DEFAULTS.command_resend_period,
+                 command_max_age: float = 0.3,
+                 missing_ack_limit: int = int(_DEFAULTS.missing_ack_limit),
                  executive_timeout: float = 0.3, version_retry_period: float = 2.0,
                  close_timeout: float = 0.5, fatal_faults: Iterable[str] = FATAL_FAULTS,
                  serial_factory: Callable[..., Any] | None = None) -> None:
@@ -72,54 +77,47 @@ class ArduinoRover:
         self.clock: Clock = clock or WallClock()
         self.telemetry_timeout = telemetry_timeout
         self.heartbeat_period = heartbeat_period
-        self.hello_period = hello_period
         self.reconnect_period = reconnect_period
-        self.ack_timeout = ack_timeout
         self.executive_timeout = executive_timeout
-        self.version_retry_period = version_retry_period
         self.close_timeout = close_timeout
         self.fatal_faults = frozenset(fatal_faults)
         self._factory = serial_factory or self._open_port
 
         self._lock = threading.Lock()  # the state below
+        self.counters: dict[str, float] = {k: 0.0 for k in (
+            "crc_errors", "framing_errors", "heartbeats_sent", "reconnects", "port_errors",
+            "write_timeouts", "version1_frames")}
+        self._session = Session(port, self.counters, hello_period, version_retry_period)
+        self._outbox = Outbox(self.counters, resend_period, command_max_age, missing_ack_limit)
+        self._telemetry = TelemetryTracker(self.counters)
         self._ser: Any = None
         self._port_error = "not opened yet"
         self._next_open = 0.0
         self._reader = p.FrameReader()
         self._tx_seq = 0  # link thread only: it is the one writer, so frames go out in seq order
-        self._outbox: deque[tuple[int, p.CommandMsg]] = deque()  # (command number, message)
-        self._last_written = 0  # number of the last command written or dropped by the link thread
         self._write_error = ""
         self._resync = False  # a write was cut short: the next one starts with a delimiter
         self._last_call = time.monotonic()  # the executive's last send/health/telemetry (wall)
-        self._handshaken = False
-        self._fresh_session = False
-        self._version_error = ""
-        self._reset_reason = ""
-        self._boot_id: int | None = None
-        self._last_uptime: int | None = None
-        self._hello_ack: p.HelloAck | None = None
-        self._last_hello = -math.inf
         self._last_heartbeat = -math.inf
-        self._rx_seq: int | None = None
-        self._telemetry: Telemetry | None = None
-        self._last_flags: frozenset[str] = frozenset()
-        self._commands_sent = 0
-        self._pending: OrderedDict[int, float] = OrderedDict()  # command number -> wall time sent
-        self._results: OrderedDict[int, int] = OrderedDict()  # command number -> ACK result
-        self._rtt_sum = 0.0
-        self._rtt_n = 0
         self._ever_opened = False
-        self.counters: dict[str, float] = {k: 0.0 for k in (
-            "crc_errors", "framing_errors", "drops", "seq_jumps", "telemetry_frames", "acks",
-            "commands_rejected", "ack_timeouts", "rtt_last_s", "rtt_max_s", "rtt_mean_s",
-            "commands_sent", "heartbeats_sent", "hellos_sent", "handshakes", "firmware_resets",
-            "reconnects", "port_errors", "send_dropped", "write_timeouts", "rover_rx_bad",
-            "rover_rx_gaps", "rover_uptime_ms")}
 
+        self._first_open(connect_timeout)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name=f"arduino-link {port}", daemon=True)
         self._thread.start()
+
+    def _first_open(self, timeout: float) -> None:
+        """Open the port, retrying every ``reconnect_period``, or raise DeviceError after ``timeout``."""
+        end = time.monotonic() + timeout
+        while True:
+            if self._try_open():
+                return
+            left = end - time.monotonic()
+            if left <= 0:
+                raise DeviceError(f"serial port {self.port}",
+                                  f"did not open within {timeout:g} s ({self._port_error}); is the rover's "
+                                  f"USB cable plugged in, and is this the port it appears as?")
+            time.sleep(min(self.reconnect_period, left))
 
     # --- RoverDriver ------------------------------------------------------------------------
 
@@ -132,27 +130,12 @@ class ArduinoRover:
         with self._lock:
             now = time.monotonic()
             self._last_call = now
-            self._commands_sent += 1
-            n = self._commands_sent
-            self.counters["commands_sent"] += 1
-            if self._ser is None:
-                self.counters["send_dropped"] += 1
-                self._last_written = n
-                return n
-            if len(self._outbox) >= _OUTBOX_MAX:  # the line is stuck; the newest command matters most
-                old, _ = self._outbox.popleft()
-                self._pending.pop(old, None)
-                self.counters["send_dropped"] += 1
-            self._outbox.append((n, p.CommandMsg(wire_command_id(n), int(command), value)))
-            self._pending[n] = now
-            while len(self._pending) > 256:
-                self._pending.popitem(last=False)
-        return n
+            return self._outbox.add(command, value, now, self._ser is not None)
 
     def telemetry(self) -> Telemetry | None:
         with self._lock:
             self._last_call = time.monotonic()
-            return self._telemetry
+            return self._telemetry.latest
 
     def health(self) -> LinkHealth:
         with self._lock:
@@ -169,7 +152,7 @@ class ArduinoRover:
         if self._ser is not None and self._thread.is_alive():
             n = self.send(Command.STOP)
             end = time.monotonic() + self.close_timeout
-            while time.monotonic() < end and self._last_written < n:
+            while time.monotonic() < end and self._outbox.last_written < n:
                 time.sleep(0.005)
         self._stop.set()
         self._thread.join(timeout=2.0)
@@ -185,12 +168,12 @@ class ArduinoRover:
     def result(self, seq: int) -> int | None:
         """The ACK result of command ``seq`` (``protocol.TAKEN``...), None if not acknowledged."""
         with self._lock:
-            return self._results.get(seq)
+            return self._outbox.results.get(seq)
 
     @property
     def hello_ack(self) -> p.HelloAck | None:
         with self._lock:
-            return self._hello_ack
+            return self._session.hello_ack
 
     @property
     def connected(self) -> bool:
@@ -199,33 +182,30 @@ class ArduinoRover:
     # --- health -----------------------------------------------------------------------------
 
     def _age(self) -> float | None:
-        if self._telemetry is None:
+        latest = self._telemetry.latest
+        if latest is None:
             return None
-        return max(0.0, self.clock.now() - self._telemetry.stamp)
+        return max(0.0, self.clock.now() - latest.stamp)
 
     def _problem(self, age: float | None) -> str:
         if self._ser is None:
             return f"port {self.port} is not open ({self._port_error}); retrying every {self.reconnect_period:g} s"
         if self._write_error:
             return self._write_error
-        if self._version_error:
-            return self._version_error
-        if self._reset_reason:
-            return self._reset_reason
-        if not self._handshaken:
-            reason = f"no handshake yet with the rover on {self.port} (HELLO not answered)"
-            bad = self.counters["crc_errors"] + self.counters["framing_errors"]
-            if bad >= 5:
-                reason += (f"; {bad:g} bad frames received: does the baud rate {self.baud} match "
-                           f"the firmware's ({DEFAULT_BAUD})?")
+        bad = self.counters["crc_errors"] + self.counters["framing_errors"]
+        reason = self._session.problem(bad, self.baud, DEFAULT_BAUD)
+        if reason:
             return reason
-        if age is None or not self._fresh_session:
+        if age is None:
             return f"no telemetry yet since the handshake on {self.port}"
         if age > self.telemetry_timeout:
             return f"no telemetry for {age:.2f} s on {self.port} (timeout {self.telemetry_timeout:g} s)"
-        bad = sorted(self._last_flags & self.fatal_faults)
-        if bad:
-            return "rover reports " + ", ".join(bad)
+        reason = self._outbox.problem()
+        if reason:
+            return f"{reason} on {self.port}"
+        faults = sorted(self._telemetry.flags & self.fatal_faults)
+        if faults:
+            return "rover reports " + ", ".join(faults)
         return ""
 
     # --- the link thread --------------------------------------------------------------------
@@ -238,7 +218,11 @@ class ArduinoRover:
         while not self._stop.is_set():
             ser = self._ser
             if ser is None:
-                self._try_open()
+                now = time.monotonic()
+                if now < self._next_open:
+                    self._stop.wait(min(0.05, self._next_open - now))
+                elif not self._try_open():
+                    self._stop.wait(0.02)
                 continue
             try:
                 data = ser.read(max(1, min(ser.in_waiting, 4096)))
@@ -247,22 +231,17 @@ class ArduinoRover:
                 continue
             if data:
                 self._receive(data)
-            self._flush_outbox()
             self._periodic()
+            self._flush_outbox()
 
-    def _try_open(self) -> None:
-        now = time.monotonic()
-        if now < self._next_open:
-            self._stop.wait(min(0.05, self._next_open - now))
-            return
-        self._next_open = now + self.reconnect_period
+    def _try_open(self) -> bool:
+        self._next_open = time.monotonic() + self.reconnect_period
         try:
             ser = self._factory()
         except Exception as exc:  # noqa: BLE001 - reported in health, retried
             with self._lock:
                 self._port_error = f"open failed: {exc}"
-            self._stop.wait(0.02)
-            return
+            return False
         try:
             ser.reset_input_buffer()  # bytes queued before we opened are old news, not telemetry
         except Exception:  # noqa: BLE001 - not every URL handler supports it
@@ -273,22 +252,17 @@ class ArduinoRover:
             self._ever_opened = True
             self._ser = ser
             self._reader = p.FrameReader()
-            self._handshaken = False
-            self._version_error = ""  # the firmware may have been flashed meanwhile: ask again
+            self._session.reopened()
+            self._telemetry.new_session()
             self._write_error = ""
-            self._rx_seq = None
-            self._last_hello = -math.inf
         self._resync = False
         self._write(b"\x00")  # ends whatever partial frame the rover's receiver holds
+        return True
 
     def _drop_port(self, reason: str) -> None:
         with self._lock:
             ser, self._ser = self._ser, None
-            while self._outbox:  # not written: dropped, as a send() while the port is gone
-                n, _ = self._outbox.popleft()
-                self._pending.pop(n, None)
-                self.counters["send_dropped"] += 1
-                self._last_written = n
+            self._outbox.drop_all()  # not written: dropped, as a send() while the port is gone
         if ser is not None:
             try:
                 ser.close()
@@ -298,52 +272,43 @@ class ArduinoRover:
             if reason != "closed" and ser is not None:
                 self.counters["port_errors"] += 1
             self._port_error = reason
-            self._handshaken = False
+            self._session.lost()
             self._next_open = time.monotonic() + self.reconnect_period
 
     def _periodic(self) -> None:
         now = time.monotonic()
         with self._lock:
-            for n, sent in list(self._pending.items()):
-                if now - sent <= self.ack_timeout:
-                    break
-                del self._pending[n]
-                self.counters["ack_timeouts"] += 1
-            handshaken, version_error = self._handshaken, self._version_error
+            self._outbox.due(now)
+            hello = self._session.hello_due(now)
+            handshaken = self._session.handshaken
             executive_alive = now - self._last_call <= self.executive_timeout
-        hello_period = self.version_retry_period if version_error else self.hello_period
-        if not handshaken and now - self._last_hello >= hello_period:
-            self._last_hello = now
-            if self._write_msg(p.Hello()):
-                with self._lock:
-                    self.counters["hellos_sent"] += 1
+        if hello:
+            self._write_msg(p.Hello(p.VERSION, host_ms(now)))
         # No heartbeat for a hung executive: the rover's watchdog must see the silence.
         if handshaken and executive_alive and now - self._last_heartbeat >= self.heartbeat_period:
             self._last_heartbeat = now
-            if self._write_msg(p.Heartbeat()):
+            if self._write_msg(p.Heartbeat(host_ms(now))):
                 with self._lock:
                     self.counters["heartbeats_sent"] += 1
 
     def _flush_outbox(self) -> None:
-        """Write the queued commands, oldest first. One that timed out is tried again on the next
-        pass (it may be the STOP); one the port vanished under is dropped with the rest."""
+        """Write the queued commands and resends, oldest first. One that timed out is tried again on
+        the next pass (it may be the STOP); the port vanishing drops them all."""
         while True:
             with self._lock:
-                if not self._outbox:
-                    return
-                n, msg = self._outbox.popleft()
+                item = self._outbox.next_to_write()
+            if item is None:
+                return
+            n, msg = item
             ok = self._write_msg(msg)
             with self._lock:
                 if ok:
-                    self._last_written = n
+                    self._outbox.written(n, time.monotonic())
                 elif self._ser is not None:
-                    self._outbox.appendleft((n, msg))
+                    self._outbox.put_back(n)
                     return
                 else:
-                    self.counters["send_dropped"] += 1
-                    self._pending.pop(n, None)
-                    self._last_written = n
-                    return
+                    return  # _drop_port has dropped the rest
 
     def _write_msg(self, msg: p.Message) -> bool:
         seq = self._tx_seq
@@ -379,124 +344,40 @@ class ArduinoRover:
 
     def _receive(self, data: bytes) -> None:
         stamp = self.clock.now()
-        for item in self._reader.feed(data):
-            if isinstance(item, p.Rejected):
-                if item.kind == "crc":
-                    self._count("crc_errors")
-                elif item.kind == "framing":
-                    self._count("framing_errors")
-                continue
-            frame, msg = item
-            if isinstance(msg, p.TelemetryMsg):
-                self._on_telemetry(frame, msg, stamp)
-            elif isinstance(msg, p.Ack):
-                self._track_seq(frame.seq)
-                self._on_ack(msg)
-            elif isinstance(msg, p.HelloAck):
-                self._rx_seq = None  # a fresh session: the gap count starts again
-                self._track_seq(frame.seq)
-                self._on_hello_ack(msg)
-            # Host-to-rover types (e.g. our own frames on loop://) are not for us: ignored.
-
-    def _count(self, name: str, by: float = 1.0) -> None:
-        with self._lock:
-            self.counters[name] += by
-
-    def _track_seq(self, seq: int) -> None:
-        with self._lock:
-            if self._rx_seq is not None:
-                gap = (seq - self._rx_seq - 1) & 0xFFFF
-                if 0 < gap <= _SEQ_JUMP:
-                    self.counters["drops"] += gap
-                elif gap > _SEQ_JUMP:
-                    self.counters["seq_jumps"] += 1
-            self._rx_seq = seq
-
-    def _on_hello_ack(self, msg: p.HelloAck) -> None:
-        with self._lock:
-            self._hello_ack = msg
-            if msg.version != p.VERSION:
-                self._version_error = (f"rover on {self.port} speaks protocol version {msg.version}, "
-                                       f"this driver version {p.VERSION}: update the firmware or the driver")
-                self._handshaken = False
-                return
-            self._version_error = ""
-            if not self._reset_reason and self._boot_id is not None and msg.boot_id != self._boot_id:
-                # It restarted while we were away (a USB replug resets the Arduino): its pose
-                # started again from zero, which the executive learns from this counter.
-                self.counters["firmware_resets"] += 1
-            self._handshaken = True
-            self._fresh_session = False  # telemetry sent before the rover took our HELLO is old
-            self._reset_reason = ""
-            self._boot_id = msg.boot_id
-            self._last_uptime = None
-            self.counters["handshakes"] += 1
-            self._last_heartbeat = -math.inf
-
-    def _on_ack(self, msg: p.Ack) -> None:
         now = time.monotonic()
+        items = self._reader.feed(data)
         with self._lock:
-            n = unwrap_command_id(msg.command_id, self._commands_sent)
-            self._results[n] = msg.result
-            while len(self._results) > 256:
-                self._results.popitem(last=False)
-            self.counters["acks"] += 1
-            if msg.result != p.TAKEN:
-                self.counters["commands_rejected"] += 1
-            sent = self._pending.pop(n, None)
-            if sent is not None:
-                rtt = now - sent
-                self._rtt_sum += rtt
-                self.counters["rtt_last_s"] = rtt
-                self.counters["rtt_max_s"] = max(self.counters["rtt_max_s"], rtt)
-                self._rtt_n += 1
-                self.counters["rtt_mean_s"] = self._rtt_sum / self._rtt_n
+            for item in items:
+                if isinstance(item, p.Rejected):
+                    if item.kind in ("crc", "partial") and p.is_version1_frame(item.block):
+                        self.counters["version1_frames"] += 1
+                        self._session.on_version1_frame()
+                    elif item.kind == "crc":
+                        self.counters["crc_errors"] += 1
+                    elif item.kind == "framing":
+                        self.counters["framing_errors"] += 1
+                    continue
+                frame, msg = item
+                if isinstance(msg, p.TelemetryMsg):
+                    self._on_telemetry(frame, msg, stamp)
+                elif isinstance(msg, p.Ack):
+                    self._telemetry.track_seq(frame.seq)
+                    self._outbox.on_ack(msg, now)
+                elif isinstance(msg, p.HelloAck):
+                    self._telemetry.new_session()
+                    self._telemetry.track_seq(frame.seq)
+                    if self._session.on_hello_ack(msg):
+                        self._outbox.max_age = msg.command_max_age_ms / 1000.0 or self._outbox.max_age
+                        self._last_heartbeat = -math.inf
+                # Host-to-rover types (e.g. our own frames on loop://) are not for us: ignored.
 
     def _on_telemetry(self, frame: p.Frame, msg: p.TelemetryMsg, stamp: float) -> None:
-        try:
-            state = Command(msg.state)
-        except ValueError:
-            self._count("framing_errors")
-            return
-        flags = msg.flag_names()
-        with self._lock:
-            reset = self._detect_reset(msg, flags)
-            if reset:
-                self.counters["firmware_resets"] += 1
-                self._reset_reason = f"firmware reset detected on {self.port} ({reset}); handshaking again"
-                self._handshaken = False
-                self._last_hello = -math.inf
-                self._rx_seq = None
-        self._track_seq(frame.seq)
-        with self._lock:
-            self._last_uptime = msg.uptime_ms
-            self._last_flags = flags
-            if self._handshaken and "no_host" not in flags:
-                self._fresh_session = True
-            self.counters["telemetry_frames"] += 1
-            self.counters["rover_rx_bad"] = msg.rx_bad
-            self.counters["rover_rx_gaps"] = msg.rx_gaps
-            self.counters["rover_uptime_ms"] = msg.uptime_ms
-            self._telemetry = Telemetry(
-                pose=Pose(msg.x, msg.y, wrap_deg(math.degrees(msg.heading))),
-                state=state,
-                stamp=stamp,
-                seq=int(self.counters["telemetry_frames"]),
-                command_seq=unwrap_command_id(msg.last_command_id, self._commands_sent),
-                pose_valid="pose_invalid" not in flags,
-                faults=flags,
-                ir_ranges=tuple(mm / 1000.0 if mm else math.nan for mm in msg.ir_mm),
-            )
-
-    def _detect_reset(self, msg: p.TelemetryMsg, flags: frozenset[str]) -> str:
-        """Why this telemetry shows the firmware restarted since our handshake ('' if not)."""
-        if not self._handshaken:
-            return ""
-        if self._boot_id is not None and msg.boot_id != self._boot_id:
-            return f"boot id {self._boot_id} -> {msg.boot_id}"
-        # Back by less than half the u32 range: a restart; more is millis() wrapping after 49.7 days.
-        if self._last_uptime is not None and 0 < (self._last_uptime - msg.uptime_ms) & 0xFFFFFFFF < 2**31:
-            return f"uptime went back from {self._last_uptime} to {msg.uptime_ms} ms"
-        if "no_host" in flags:
-            return "the rover reports no host since its boot"
-        return ""
+        session = self._session
+        if session.handshaken:
+            why = self._telemetry.reset_seen(msg, session.boot_id)
+            if why:
+                session.on_reset(why)
+                self._telemetry.new_session()
+        if self._telemetry.on_telemetry(frame, msg, stamp, self._outbox.sent):
+            if session.handshaken and "no_host" not in msg.flag_names():
+                session.fresh = True

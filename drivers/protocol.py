@@ -1,4 +1,5 @@
-"""The host side of the AROA link codec: COBS frames with CRC-16/XMODEM (``firmware/PROTOCOL.md``).
+"""The host side of the AROA link codec: COBS frames with CRC-32C and a schema byte per message
+(``firmware/PROTOCOL.md``, protocol version 2).
 
 Decoding never raises on bytes from the line: :class:`FrameReader` turns any byte stream into
 frames and counted rejects. Only :func:`decode_payload` and :func:`parse` raise
@@ -7,13 +8,15 @@ frames and counted rejects. Only :func:`decode_payload` and :func:`parse` raise
 
 from __future__ import annotations
 
+import dataclasses
 import struct
 from dataclasses import dataclass
 from typing import Union
 
-VERSION = 1
+VERSION = 2
 
-MIN_PAYLOAD = 5  # type, seq (2), crc (2)
+CRC_SIZE = 4
+MIN_PAYLOAD = 3 + CRC_SIZE  # type, seq (2), crc (4)
 MAX_PAYLOAD = 60
 MAX_WIRE = MAX_PAYLOAD + 2  # COBS overhead byte and the delimiter
 
@@ -31,8 +34,12 @@ UNKNOWN_COMMAND = 1
 NO_HANDSHAKE = 2
 BAD_PARAMETER = 3
 REFUSED_FAULT = 4
+STALE = 5
+SUPERSEDED = 6
 RESULT_NAMES = {TAKEN: "taken", UNKNOWN_COMMAND: "unknown command", NO_HANDSHAKE: "no handshake",
-                BAD_PARAMETER: "bad parameter", REFUSED_FAULT: "refused (fault)"}
+                BAD_PARAMETER: "bad parameter", REFUSED_FAULT: "refused (fault)",
+                STALE: "stale (older than the rover's command age limit)",
+                SUPERSEDED: "superseded (a newer command was already taken)"}
 
 #: Telemetry flag bits, in bit order (bit 0 first).
 FLAG_NAMES = (
@@ -41,15 +48,71 @@ FLAG_NAMES = (
 )
 FLAG = {name: 1 << i for i, name in enumerate(FLAG_NAMES)}
 
-_BODY = {
-    HELLO: struct.Struct("<B"),
-    COMMAND: struct.Struct("<HBf"),
-    HEARTBEAT: struct.Struct("<"),
-    HELLO_ACK: struct.Struct("<BHBBH"),
-    ACK: struct.Struct("<HB"),
-    TELEMETRY: struct.Struct("<HIfffBHhh4HHBB"),
+_CODES = {"u8": "B", "u16": "H", "u32": "I", "i16": "h", "f32": "f"}
+
+#: Every message's layout: its name and (field, type) in wire order (PROTOCOL.md, "Messages").
+LAYOUTS: dict[int, tuple[str, tuple[tuple[str, str], ...]]] = {
+    HELLO: ("HELLO", (("version", "u8"), ("host_ms", "u32"))),
+    COMMAND: ("COMMAND", (("command_id", "u16"), ("command", "u8"), ("parameter", "f32"),
+                          ("issued_ms", "u32"))),
+    HEARTBEAT: ("HEARTBEAT", (("host_ms", "u32"),)),
+    HELLO_ACK: ("HELLO_ACK", (("version", "u8"), ("boot_id", "u16"), ("reset_cause", "u8"),
+                              ("telemetry_period_ms", "u8"), ("watchdog_ms", "u16"),
+                              ("command_max_age_ms", "u16"))),
+    ACK: ("ACK", (("command_id", "u16"), ("result", "u8"))),
+    TELEMETRY: ("TELEMETRY", (("boot_id", "u16"), ("uptime_ms", "u32"), ("x", "f32"), ("y", "f32"),
+                              ("heading", "f32"), ("state", "u8"), ("last_command_id", "u16"),
+                              ("speed_right", "i16"), ("speed_left", "i16"), ("ir_fr", "u16"),
+                              ("ir_fl", "u16"), ("ir_dr", "u16"), ("ir_dl", "u16"), ("flags", "u16"),
+                              ("rx_bad", "u8"), ("rx_gaps", "u8"), ("gyro_bias_mdps", "i16"))),
 }
+
+
+def layout_text(msg_type: int) -> str:
+    """The text a message's schema byte is computed from, e.g. ``ACK command_id:u16 result:u8``."""
+    name, fields = LAYOUTS[msg_type]
+    return " ".join([name] + [f"{f}:{t}" for f, t in fields])
+
+
+def crc32c(data: bytes, crc: int = 0) -> int:
+    """CRC-32C (Castagnoli): reflected poly 0x82F63B78, init and final xor 0xFFFFFFFF.
+
+    ``crc`` continues an earlier result (``crc32c(b, crc32c(a)) == crc32c(a + b)``)."""
+    crc ^= 0xFFFFFFFF
+    for byte in data:
+        crc = _CRC32C_TABLE[(crc ^ byte) & 0xFF] ^ (crc >> 8)
+    return crc ^ 0xFFFFFFFF
+
+
+def _crc32c_table() -> list[int]:
+    table = []
+    for i in range(256):
+        c = i
+        for _ in range(8):
+            c = (c >> 1) ^ 0x82F63B78 if c & 1 else c >> 1
+        table.append(c)
+    return table
+
+
+_CRC32C_TABLE = _crc32c_table()
+
+
+def schema_byte(msg_type: int) -> int:
+    """The message's schema byte (as MAVLink's CRC_EXTRA): the four bytes of CRC-32C of its
+    layout text xor-ed together. It goes into the frame CRC first, so two builds that lay a
+    message out differently reject each other's frames of that type."""
+    h = crc32c(layout_text(msg_type).encode("ascii"))
+    return (h ^ (h >> 8) ^ (h >> 16) ^ (h >> 24)) & 0xFF
+
+
+_BODY = {t: struct.Struct("<" + "".join(_CODES[c] for _, c in fields)) for t, (_, fields) in LAYOUTS.items()}
+_SCHEMA = {t: schema_byte(t) for t in LAYOUTS}
 _HEADER = struct.Struct("<BH")
+
+
+def frame_crc(payload_without_crc: bytes) -> int:
+    """The CRC of a payload (type, seq, body): CRC-32C over the type's schema byte, then the payload."""
+    return crc32c(bytes([_SCHEMA[payload_without_crc[0]]]) + payload_without_crc)
 
 
 class FrameError(ValueError):
@@ -61,13 +124,23 @@ class FrameError(ValueError):
 
 
 def crc16_xmodem(data: bytes, crc: int = 0) -> int:
-    """CRC-16/XMODEM: poly 0x1021, init 0, no reflection, no final xor (the RoboClaw's CRC)."""
+    """CRC-16/XMODEM: poly 0x1021, init 0, no reflection, no final xor (the RoboClaw's CRC, and
+    protocol version 1's, which the driver still recognises to name an old firmware)."""
     for byte in data:
         crc ^= byte << 8
         for _ in range(8):
             crc = ((crc << 1) ^ 0x1021) if crc & 0x8000 else (crc << 1)
             crc &= 0xFFFF
     return crc
+
+
+def is_version1_frame(block: bytes) -> bool:
+    """Is this COBS block (delimiter stripped) a sound frame of protocol version 1 (CRC-16)?"""
+    try:
+        payload = cobs_decode(block)
+    except FrameError:
+        return False
+    return 5 <= len(payload) <= MAX_PAYLOAD and crc16_xmodem(payload[:-2]) == int.from_bytes(payload[-2:], "little")
 
 
 def cobs_encode(data: bytes) -> bytes:
@@ -112,9 +185,11 @@ def cobs_decode(data: bytes) -> bytes:
 
 
 def encode_frame(msg_type: int, seq: int, body: bytes = b"") -> bytes:
-    """The wire bytes of one frame, delimiter included."""
+    """The wire bytes of one frame of a known type, delimiter included."""
+    if msg_type not in _SCHEMA:
+        raise ValueError(f"unknown message type 0x{msg_type:02x}")
     payload = _HEADER.pack(msg_type, seq & 0xFFFF) + body
-    payload += struct.pack("<H", crc16_xmodem(payload))
+    payload += struct.pack("<I", frame_crc(payload))
     if len(payload) > MAX_PAYLOAD:
         raise ValueError(f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD}")
     return cobs_encode(payload) + b"\x00"
@@ -128,7 +203,11 @@ class Frame:
 
 
 def decode_payload(block: bytes) -> Frame:
-    """One COBS block (delimiter stripped) -> Frame; FrameError if it must be dropped."""
+    """One COBS block (delimiter stripped) -> Frame; FrameError if it must be dropped.
+
+    The checks, in this order (the firmware's FrameReader makes the same): length of the block,
+    COBS, payload length, a known type, the CRC with that type's schema byte, the type's body
+    length."""
     if len(block) > MAX_WIRE - 1:
         raise FrameError("framing", f"frame of {len(block)} bytes is longer than {MAX_WIRE - 1}")
     payload = cobs_decode(block)
@@ -136,11 +215,17 @@ def decode_payload(block: bytes) -> Frame:
         raise FrameError("framing", f"payload of {len(payload)} bytes is shorter than {MIN_PAYLOAD}")
     if len(payload) > MAX_PAYLOAD:
         raise FrameError("framing", f"payload of {len(payload)} bytes is longer than {MAX_PAYLOAD}")
-    (crc,) = struct.unpack_from("<H", payload, len(payload) - 2)
-    if crc16_xmodem(payload[:-2]) != crc:
+    if payload[0] not in _SCHEMA:
+        raise FrameError("framing", f"unknown message type 0x{payload[0]:02x}")
+    (crc,) = struct.unpack_from("<I", payload, len(payload) - CRC_SIZE)
+    if frame_crc(payload[:-CRC_SIZE]) != crc:
         raise FrameError("crc", "CRC mismatch")
     msg_type, seq = _HEADER.unpack_from(payload)
-    return Frame(msg_type, seq, payload[3:-2])
+    body = payload[3:-CRC_SIZE]
+    if len(body) != _BODY[msg_type].size:
+        raise FrameError("framing", f"type 0x{msg_type:02x} needs a {_BODY[msg_type].size}-byte body, "
+                                    f"got {len(body)}")
+    return Frame(msg_type, seq, body)
 
 
 # --- messages -------------------------------------------------------------------------------
@@ -148,6 +233,7 @@ def decode_payload(block: bytes) -> Frame:
 @dataclass(frozen=True)
 class Hello:
     version: int = VERSION
+    host_ms: int = 0
 
 
 @dataclass(frozen=True)
@@ -155,11 +241,12 @@ class CommandMsg:
     command_id: int
     command: int
     parameter: float = 0.0
+    issued_ms: int = 0  # the host's ms clock when the executive issued it (kept by resends)
 
 
 @dataclass(frozen=True)
 class Heartbeat:
-    pass
+    host_ms: int = 0
 
 
 @dataclass(frozen=True)
@@ -169,6 +256,7 @@ class HelloAck:
     reset_cause: int
     telemetry_period_ms: int
     watchdog_ms: int
+    command_max_age_ms: int = 0
 
 
 @dataclass(frozen=True)
@@ -192,32 +280,27 @@ class TelemetryMsg:
     flags: int
     rx_bad: int
     rx_gaps: int
+    gyro_bias_mdps: int = 0  # the learnt gyro bias, millidegrees/s
 
     def flag_names(self) -> frozenset[str]:
         return frozenset(n for n, bit in FLAG.items() if self.flags & bit)
 
 
 Message = Union[Hello, CommandMsg, Heartbeat, HelloAck, Ack, TelemetryMsg]
+_CLASSES = {HELLO: Hello, COMMAND: CommandMsg, HEARTBEAT: Heartbeat, HELLO_ACK: HelloAck, ACK: Ack,
+            TELEMETRY: TelemetryMsg}
+_TYPES = {cls: t for t, cls in _CLASSES.items()}
 
 
 def body_of(msg: Message) -> tuple[int, bytes]:
     """(type, body bytes) of a message."""
-    if isinstance(msg, Hello):
-        return HELLO, _BODY[HELLO].pack(msg.version)
-    if isinstance(msg, CommandMsg):
-        return COMMAND, _BODY[COMMAND].pack(msg.command_id, msg.command, msg.parameter)
-    if isinstance(msg, Heartbeat):
-        return HEARTBEAT, b""
-    if isinstance(msg, HelloAck):
-        return HELLO_ACK, _BODY[HELLO_ACK].pack(msg.version, msg.boot_id, msg.reset_cause,
-                                                msg.telemetry_period_ms, msg.watchdog_ms)
-    if isinstance(msg, Ack):
-        return ACK, _BODY[ACK].pack(msg.command_id, msg.result)
+    msg_type = _TYPES.get(type(msg))
+    if msg_type is None:
+        raise TypeError(f"not a link message: {msg!r}")
+    values = dataclasses.astuple(msg)
     if isinstance(msg, TelemetryMsg):
-        return TELEMETRY, _BODY[TELEMETRY].pack(
-            msg.boot_id, msg.uptime_ms, msg.x, msg.y, msg.heading, msg.state, msg.last_command_id,
-            msg.speed_right, msg.speed_left, *msg.ir_mm, msg.flags, msg.rx_bad, msg.rx_gaps)
-    raise TypeError(f"not a link message: {msg!r}")
+        values = values[:9] + tuple(msg.ir_mm) + values[10:]
+    return msg_type, _BODY[msg_type].pack(*values)
 
 
 def encode(msg: Message, seq: int) -> bytes:
@@ -227,39 +310,23 @@ def encode(msg: Message, seq: int) -> bytes:
 
 
 def parse(frame: Frame) -> Message:
-    """The message in a frame whose CRC was good; FrameError('framing') for a bad type or length."""
-    layout = _BODY.get(frame.type)
-    if layout is None:
-        raise FrameError("framing", f"unknown message type 0x{frame.type:02x}")
-    if len(frame.body) != layout.size:
-        raise FrameError("framing", f"type 0x{frame.type:02x} needs a {layout.size}-byte body, "
-                                    f"got {len(frame.body)}")
-    v = layout.unpack(frame.body)
-    if frame.type == HELLO:
-        return Hello(*v)
-    if frame.type == COMMAND:
-        return CommandMsg(*v)
-    if frame.type == HEARTBEAT:
-        return Heartbeat()
-    if frame.type == HELLO_ACK:
-        return HelloAck(*v)
-    if frame.type == ACK:
-        return Ack(*v)
-    return TelemetryMsg(v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], tuple(v[9:13]),
-                        v[13], v[14], v[15])
+    """The message in a decoded frame (its type and body length are already checked)."""
+    v = _BODY[frame.type].unpack(frame.body)
+    if frame.type == TELEMETRY:
+        return TelemetryMsg(*v[:9], tuple(v[9:13]), *v[13:])
+    return _CLASSES[frame.type](*v)
 
 
 @dataclass(frozen=True)
 class Rejected:
     """A dropped frame: kind 'crc', 'framing' or 'partial' (joined mid-frame) and why.
 
-    ``frame`` is set when the frame itself was sound (CRC good) but its type or length is not
-    one this side knows.
+    ``block`` is the COBS block as received (delimiter stripped), for diagnosis.
     """
 
     kind: str
     reason: str
-    frame: Frame | None = None
+    block: bytes = b""
 
 
 class FrameReader:
@@ -297,10 +364,7 @@ class FrameReader:
             try:
                 frame = decode_payload(block)
             except FrameError as exc:
-                out.append(Rejected(exc.kind if synced else "partial", str(exc)))
+                out.append(Rejected(exc.kind if synced else "partial", str(exc), block))
                 continue
-            try:
-                out.append((frame, parse(frame)))
-            except FrameError as exc:
-                out.append(Rejected(exc.kind, str(exc), frame))
+            out.append((frame, parse(frame)))
         return out

@@ -5,6 +5,7 @@
 #   make host-test  the firmware logic compiled with g++ and its tests run
 #   make simavr     the simulator harness build/simavr/aroa_sim (needs libsimavr-dev)
 #   make arduino-mk the same sketch built by arduino-mk (aroa_rover/Makefile)
+#   make AVR_WDT=1  the AVR's own watchdog on (250 ms), for Optiboot boards only: build/wdt/
 #   make clean
 
 ARDUINO_DIR ?= /usr/share/arduino
@@ -25,6 +26,10 @@ INCLUDES := -I$(CORE_DIR)/cores/arduino -I$(CORE_DIR)/variants/standard $(addpre
 # The RoboClaw replies with at most 7 bytes: a 16-byte SoftwareSerial buffer instead of 64.
 DEFS := -mmcu=$(MCU) -DF_CPU=$(F_CPU) -DARDUINO=10807 -DARDUINO_AVR_DUEMILANOVE -DARDUINO_ARCH_AVR \
         -D_SS_MAX_RX_BUFF=16
+ifeq ($(AVR_WDT),1)
+BUILD := build/wdt
+DEFS += -DAROA_AVR_WDT
+endif
 CFLAGS := -Os -g -Wall -flto -mcall-prologues -ffunction-sections -fdata-sections -std=gnu11 $(DEFS) $(INCLUDES)
 # Debian's core needs DECIMAL_DIG for C++ (avr-libc's float.h only defines it for C).
 CXXFLAGS := -Os -g -Wall -flto -mcall-prologues -ffunction-sections -fdata-sections -std=gnu++11 -fno-exceptions \
@@ -92,9 +97,9 @@ $(HOST_BIN): $(LOGIC) $(HEADERS) test/test_logic.cpp
 host-test: $(HOST_BIN) $(BUILD)/host/decode_stdin
 	@./$(HOST_BIN)
 # The firmware's decoder as a filter, for the cross-check against the Python codec
-$(BUILD)/host/decode_stdin: test/decode_stdin.cpp $(SKETCH)/link_codec.cpp $(SKETCH)/crc16.cpp $(HEADERS)
+$(BUILD)/host/decode_stdin: test/decode_stdin.cpp $(SKETCH)/link_codec.cpp $(SKETCH)/crc32c.cpp $(HEADERS)
 	@mkdir -p $(dir $@)
-	@echo '  HOST $(notdir $@)'; $(HOST_CXX) -std=gnu++11 -O1 -Wall -I$(SKETCH) $< $(SKETCH)/link_codec.cpp $(SKETCH)/crc16.cpp -o $@
+	@echo '  HOST $(notdir $@)'; $(HOST_CXX) -std=gnu++11 -O1 -Wall -I$(SKETCH) $< $(SKETCH)/link_codec.cpp $(SKETCH)/crc32c.cpp -o $@
 
 # --- simavr harness ---------------------------------------------------------------------------
 SIM_BIN := $(BUILD)/simavr/aroa_sim

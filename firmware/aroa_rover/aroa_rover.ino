@@ -7,6 +7,9 @@
 #include <SoftwareSerial.h>
 #include <Wire.h>
 #include <avr/eeprom.h>
+#ifdef AROA_AVR_WDT
+#include <avr/wdt.h>
+#endif
 #include "config.h"
 #include "rover.h"
 
@@ -16,6 +19,9 @@ void save_reset_cause() __attribute__((naked, used, section(".init3")));
 void save_reset_cause() {
   reset_cause_at_boot = MCUSR;
   MCUSR = 0;
+#ifdef AROA_AVR_WDT
+  wdt_disable();  // after a watchdog reset it is still running, at its shortest period
+#endif
 }
 
 static SoftwareSerial claw_serial(ROBOCLAW_RX_PIN, ROBOCLAW_TX_PIN);
@@ -93,6 +99,16 @@ void setup() {
   Wire.setClock(400000);
   Wire.setWireTimeout(3000, true);  // a stuck bus costs 3 ms, never a hang
   rover.begin(boot_id, reset_cause_at_boot);
+#ifdef AROA_AVR_WDT
+  // Only with a bootloader that survives a watchdog reset (Optiboot): the Duemilanove's old one
+  // loops after it. make AVR_WDT=1 (README).
+  wdt_enable(WDTO_250MS);
+#endif
 }
 
-void loop() { rover.poll(); }
+void loop() {
+  rover.poll();
+#ifdef AROA_AVR_WDT
+  wdt_reset();
+#endif
+}

@@ -4,7 +4,7 @@
 
 #include <stdint.h>
 
-#define AROA_PROTOCOL_VERSION 1
+#define AROA_PROTOCOL_VERSION 2
 
 // Links
 #define HOST_BAUD 57600UL            // see PROTOCOL.md: safe beside the SoftwareSerial RoboClaw
@@ -19,22 +19,35 @@
 // Timing, ms
 #define TELEMETRY_PERIOD_MS 40       // 25 Hz
 #define WATCHDOG_MS 500              // no valid host frame for this long: stop
+// A command the host issued longer ago than this (its issued_ms against the host clock as this
+// rover has learnt it, PROTOCOL.md) is refused STALE instead of run late.
+#define COMMAND_MAX_AGE_MS 300
+// The learnt host clock offset is let go by 1 ms this often, so a rover clock that runs faster
+// than the host's (up to 1/HOST_LAG_LEAK_MS = 244 ppm) never makes fresh commands look old.
+#define HOST_LAG_LEAK_MS 4096
 #define SPEED_REFRESH_MS 200         // the speed command is repeated this often
 #define ENCODER_PERIOD_MS 40
 #define ROBOCLAW_REPLY_TIMEOUT_MS 10
 #define ROBOCLAW_MISSES_FOR_FAULT 3
-#define GYRO_PERIOD_MS 40            // heading integration step during a turn (thesis)
-#define GYRO_CAL_PERIOD_MS 10
-#define GYRO_CAL_SAMPLES 100
+#define GYRO_PERIOD_MS 40            // one gyro reading, always (the thesis's turn step)
+#define GYRO_BIAS_MIN_SAMPLES 25     // 1 s of still readings: the bias is known, turns need no pause
+#define GYRO_BIAS_WINDOW 250         // then an exponential mean over about 10 s of still readings
 #define GYRO_RETRY_MS 1000
-#define GYRO_SETTLE_MS 300           // heading integration runs on this long after a turn stops
+#define GYRO_SETTLE_MS 300           // the motors were told to stop this long ago: readings may be still
 #define IR_PERIOD_MS 10              // one ranger per step, round robin
 
-// Motion (SPEC 5)
-#define FORWARD_SPEED 3000L          // counts/s, about 0.1 m/s
+// Motion (SPEC 5). FORWARD and BACKWARD take their speed in m/s (0: the default).
+#define DEFAULT_FORWARD_MPS 0.10f    // the thesis's speed
+#define DEFAULT_BACKWARD_MPS 0.05f   // Nav2's BackUp
+#define MAX_LINEAR_MPS 0.30f         // more is refused BAD_PARAMETER
 #define TURN_SPEED 2500L
 #define HEADING_TOLERANCE_DEG 1.1f
 #define COUNTS_PER_METRE 27700.0f
+#define FORWARD_SPEED 2770L          // counts/s of DEFAULT_FORWARD_MPS
+// Heading from the encoders while driving straight: clockwise yaw = (left - right) / track. Mixed
+// into the gyro heading with this weight per encoder read (a complementary filter, about 0.8 s).
+#define ENCODER_TRACK_M 0.29f        // effective track of the skid-steer platform
+#define ENCODER_YAW_WEIGHT 0.05f
 #define ENCODER_GLITCH_COUNTS 15000L
 #define ENCODER_REBASE_READS 5       // an encoder stuck invalid this many reads is re-based
 
@@ -47,7 +60,6 @@
 // Gyro L3GD20 (+-250 dps)
 #define GYRO_DPS_PER_DIGIT 0.00875f
 #define GYRO_SCALE 1.01f
-#define KALMAN_PROCESS_NOISE 0.05f
 // +1: the integrated z rate is clockwise positive, as mounted on the thesis's rover (its turn
 // code adds the integral to a clockwise heading). -1 if the board is mounted the other way up.
 #define GYRO_SIGN 1
@@ -66,6 +78,8 @@
 #define IR_CONFIRM 2                 // consecutive readings before a stop
 
 // Commands and states (SPEC 3)
-enum : uint8_t { CMD_STOP = 1, CMD_FORWARD = 2, CMD_TURN_RIGHT = 3, CMD_TURN_LEFT = 4, CMD_STOPPED_BY_USER = 5 };
+enum : uint8_t {
+  CMD_STOP = 1, CMD_FORWARD = 2, CMD_TURN_RIGHT = 3, CMD_TURN_LEFT = 4, CMD_STOPPED_BY_USER = 5, CMD_BACKWARD = 6,
+};
 
 #endif

@@ -1,4 +1,4 @@
-// CRC-16/XMODEM (poly 0x1021, init 0): the RoboClaw's CRC, also used by the host link.
+// CRC-16/XMODEM (poly 0x1021, init 0): the RoboClaw's packet CRC (the host link uses CRC-32C).
 #ifndef AROA_CRC16_H
 #define AROA_CRC16_H
 #include <stdint.h>

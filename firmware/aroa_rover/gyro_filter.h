@@ -1,30 +1,20 @@
-// Gyro heading for turns (SPEC 5): bias and variance from still samples, then the thesis's
-// one-state Kalman filter on the z rate (in digits), integrated to degrees.
+// Gyro heading (SPEC 5, PROTOCOL.md "Heading"): the z-rate bias learnt from still readings.
 #ifndef AROA_GYRO_FILTER_H
 #define AROA_GYRO_FILTER_H
 #include <stdint.h>
+#include "config.h"
 
-// Welford's running mean and variance of the still samples.
-struct GyroCalibration {
+// Mean of the still readings (digits): the plain mean of the first GYRO_BIAS_WINDOW readings, then
+// an exponential mean with weight 1 / GYRO_BIAS_WINDOW (it follows a slow temperature drift).
+struct GyroBias {
   uint8_t n;
-  float mean, m2;
-  void reset() { n = 0; mean = m2 = 0.0f; }
-  void add(float z);
-  float variance() const { return n > 1 ? m2 / (float)(n - 1) : 0.0f; }
-};
-
-class GyroHeading {
- public:
-  // Start a turn's integration with the calibration's bias and variance (R).
-  void start(float bias, float variance);
-  // One raw z reading taken dt_s after the previous: the heading change so far, degrees
-  // (clockwise positive with GYRO_SIGN as mounted).
-  float update(int16_t raw_z, float dt_s);
-  float angle_deg() const { return angle_deg_; }
-
- private:
-  float bias_, r_, p_, x_, angle_deg_;
-  bool first_;
+  float mean;
+  void reset() { n = 0; mean = 0.0f; }
+  void add(float z) {
+    if (n < GYRO_BIAS_WINDOW) n++;
+    mean += (z - mean) / (float)n;
+  }
+  bool known() const { return n >= GYRO_BIAS_MIN_SAMPLES; }
 };
 
 #endif

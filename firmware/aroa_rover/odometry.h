@@ -18,8 +18,10 @@ class Odometry {
   Odometry() { reset(); }
   void reset();
   // One pair of encoder reads. `turning`: the rover spins in place, so one encoder alone says
-  // nothing about translation. heading_rad: mission frame, clockwise from +y.
-  void update(bool ok1, uint32_t enc1, bool ok2, uint32_t enc2, float heading_rad, bool turning);
+  // nothing about translation. heading_rad: mission frame, clockwise from +y. Returns which
+  // encoders moved by a usable step (bit 0: M1, bit 1: M2), their counts in d1, d2.
+  uint8_t update(bool ok1, uint32_t enc1, bool ok2, uint32_t enc2, float heading_rad, bool turning,
+                 int32_t& d1, int32_t& d2);
   float x, y;  // m
   bool pose_valid() const { return e1.valid || e2.valid; }
   EncoderTrack e1, e2;

@@ -19,7 +19,9 @@ void Rover::begin(uint16_t boot_id, uint8_t reset_cause) {
   reset_cause_ = reset_cause;
   mode_ = STOPPED;
   turn_cmd_ = CMD_TURN_RIGHT;
-  target_deg_ = heading_deg_ = turn_start_deg_ = 0.0f;
+  target_deg_ = heading_deg_ = 0.0f;
+  enc_heading_deg_ = NAN;
+  enc_moved_ = false;
   m1_ = m2_ = sent_m1_ = sent_m2_ = 0;
   speeds_sent_ = false;
   setup_pending_ = true;
@@ -29,17 +31,20 @@ void Rover::begin(uint16_t boot_id, uint8_t reset_cause) {
   enc1_ok_ = false;
   enc1_ = 0;
   no_host_ = true;
-  host_silent_ = watchdog_stop_ = settling_ = false;
-  tx_seq_ = last_cmd_ = rx_seq_ = 0;
+  host_silent_ = watchdog_stop_ = false;
+  tx_seq_ = last_cmd_ = rx_seq_ = rx_cmd_ = 0;
+  rx_cmd_result_ = ACK_TAKEN;
+  host_lag_ms_ = 0;
   have_rx_seq_ = false;
   rx_bad_ = rx_gaps_ = ir_next_ = 0;
   boot_ms_ = last_host_ms_ = last_speed_ms_ = last_enc_ms_ = now;
-  last_gyro_ms_ = last_ir_ms_ = settle_start_ms_ = now;
+  last_gyro_ms_ = last_ir_ms_ = last_motion_ms_ = last_leak_ms_ = now;
   next_telemetry_ms_ = now;
   hello_ack_pending_ = false;
   acks_ = 0;
   odo_.reset();
-  cal_.reset();
+  bias_.reset();
+  last_rate_dps_ = 0.0f;
   uint8_t delimiter = 0;
   hw_.host_write(&delimiter, 1);  // ends any partial frame in the host's receiver
   gyro_ok_ = hw_.gyro_init();  // bounded by the I2C timeout; a missing gyro is a fault, not a hang
@@ -49,6 +54,7 @@ void Rover::begin(uint16_t boot_id, uint8_t reset_cause) {
 uint8_t Rover::state_code() const {
   switch (mode_) {
     case FORWARD: return CMD_FORWARD;
+    case BACKWARD: return CMD_BACKWARD;
     case CALIBRATING:
     case TURNING: return turn_cmd_;
     case USER_STOPPED: return CMD_STOPPED_BY_USER;
@@ -74,10 +80,6 @@ uint16_t Rover::flags() const {
 }
 
 void Rover::stop(Mode m) {
-  if (mode_ == TURNING) {  // the motors take a moment to stop: that rotation is heading too
-    settling_ = true;
-    settle_start_ms_ = hw_.now_ms();
-  }
   mode_ = m;
   set_speeds(0, 0);
 }
@@ -92,6 +94,7 @@ void Rover::poll() {
     if (r == FrameReader::FRAME) on_frame(f, now);
     else if (r == FrameReader::REJECTED) rx_bad_++;
   }
+  if (m1_ || m2_) last_motion_ms_ = now;  // still readings start GYRO_SETTLE_MS after this
   service_watchdog(now);
   service_ir(now);
   service_gyro(now);
@@ -102,9 +105,9 @@ void Rover::poll() {
 // --- host link -------------------------------------------------------------------------------
 
 void Rover::on_frame(const Frame& f, uint32_t now) {
-  static const uint8_t body_len[] = {0, 1, 7, 0};  // by host type 0x01..0x03
+  static const uint8_t body_len[] = {0, HELLO_BODY, COMMAND_BODY, HEARTBEAT_BODY};  // by host type
   if (f.type < MSG_HELLO || f.type > MSG_HEARTBEAT || f.body_len != body_len[f.type]) {
-    rx_bad_++;
+    rx_bad_++;  // a rover's frame (an echo) or a layout of another build
     return;
   }
   if (f.type == MSG_HELLO) have_rx_seq_ = false;  // a new host session counts afresh
@@ -120,44 +123,86 @@ void Rover::on_frame(const Frame& f, uint32_t now) {
   if (f.type == MSG_HELLO) {
     // Either way a new session starts from rest; a host of another version is no host at all.
     no_host_ = f.body[0] != AROA_PROTOCOL_VERSION;
-    last_cmd_ = 0;
+    last_cmd_ = rx_cmd_ = 0;
+    learn_host_lag(get_u32(f.body + 1), now, true);
     if (mode_ != STOPPED) stop(STOPPED);
     hello_ack_pending_ = true;
-  } else if (f.type == MSG_COMMAND) {
-    uint16_t id = get_u16(f.body);
-    uint8_t result = no_host_ ? (uint8_t)ACK_NO_HANDSHAKE : take_command(f.body[2], get_f32(f.body + 3), now);
-    if (result == ACK_TAKEN) {
-      last_cmd_ = id;
-      watchdog_stop_ = false;
-    }
-    queue_ack(id, result);
+  } else if (f.type == MSG_HEARTBEAT) {
+    learn_host_lag(get_u32(f.body), now, false);
+  } else {
+    on_command(f.body, now);
   }
 }
 
-uint8_t Rover::take_command(uint8_t command, float parameter, uint32_t now) {
+void Rover::learn_host_lag(uint32_t host_ms, uint32_t now, bool afresh) {
+  int32_t lag = (int32_t)(now - host_ms);
+  if (afresh || lag < host_lag_ms_) host_lag_ms_ = lag;
+}
+
+void Rover::on_command(const uint8_t* body, uint32_t now) {
+  uint16_t id = get_u16(body);
+  uint8_t command = body[2];
+  uint8_t result;
+  bool stop_cmd = command == CMD_STOP || command == CMD_STOPPED_BY_USER;
+  uint16_t ahead = (uint16_t)(id - rx_cmd_);
+  if (no_host_) {
+    result = ACK_NO_HANDSHAKE;
+  } else if (rx_cmd_ != 0 && ahead == 0) {
+    queue_ack(id, rx_cmd_result_);  // a resend whose ACK was lost: answered, not run again
+    return;
+  } else if (rx_cmd_ != 0 && ahead >= 0x8000 && !stop_cmd) {
+    result = ACK_SUPERSEDED;  // older than one already received: the host wants the newer one
+  } else {
+    uint32_t issued = get_u32(body + 7);
+    learn_host_lag(issued, now, false);
+    int32_t age = (int32_t)(now - issued) - host_lag_ms_;
+    // Stopping late is still stopping: STOP is never refused.
+    result = age > COMMAND_MAX_AGE_MS && !stop_cmd ? (uint8_t)ACK_STALE : take_command(command, get_f32(body + 3));
+    if (rx_cmd_ == 0 || ahead < 0x8000) {
+      rx_cmd_ = id;
+      rx_cmd_result_ = result;
+    }
+  }
+  if (result == ACK_TAKEN) {
+    last_cmd_ = id;
+    watchdog_stop_ = false;
+  }
+  queue_ack(id, result);
+}
+
+uint8_t Rover::drive(Mode m, float mps, float default_mps) {
+  // NaN fails every comparison: refused with the infinities and the negatives.
+  if (!(mps >= 0.0f && mps <= MAX_LINEAR_MPS)) return ACK_BAD_PARAMETER;
+  // The front rangers look ahead and down in front: they refuse FORWARD only. Backing away
+  // from a front obstacle or a step is what the host may want (PROTOCOL.md, BACKWARD).
+  if (m == FORWARD && (ir_.front_obstacle() || ir_.cliff())) return ACK_REFUSED_FAULT;
+  int32_t counts = lroundf((mps == 0.0f ? default_mps : mps) * COUNTS_PER_METRE);
+  if (m == BACKWARD) counts = -counts;
+  if (mode_ != m) enc_heading_deg_ = NAN;  // a new straight run: the encoders anchor afresh
+  mode_ = m;
+  set_speeds(counts, counts);
+  return ACK_TAKEN;
+}
+
+uint8_t Rover::take_command(uint8_t command, float parameter) {
   switch (command) {
     case CMD_STOP: stop(STOPPED); return ACK_TAKEN;
     case CMD_STOPPED_BY_USER: stop(USER_STOPPED); return ACK_TAKEN;
-    case CMD_FORWARD:
-      if (ir_.front_obstacle() || ir_.cliff()) return ACK_REFUSED_FAULT;
-      mode_ = FORWARD;
-      set_speeds(FORWARD_SPEED, FORWARD_SPEED);
-      return ACK_TAKEN;
+    case CMD_FORWARD: return drive(FORWARD, parameter, DEFAULT_FORWARD_MPS);
+    case CMD_BACKWARD: return drive(BACKWARD, parameter, DEFAULT_BACKWARD_MPS);
     case CMD_TURN_RIGHT:
     case CMD_TURN_LEFT:
-      // Only a turn uses its parameter: STOP must never be refused over one.
       if (!(parameter == parameter) || parameter > 1e6f || parameter < -1e6f) return ACK_BAD_PARAMETER;
       if (!gyro_ok_) return ACK_REFUSED_FAULT;
       target_deg_ = wrap_deg(parameter);
       turn_cmd_ = command;
-      if (mode_ == CALIBRATING || mode_ == TURNING) return ACK_TAKEN;  // a resend: keep going
+      if (mode_ == CALIBRATING || mode_ == TURNING) return ACK_TAKEN;  // a new target: keep going
       if (fabsf(wrap_deg(target_deg_ - heading_deg_)) <= HEADING_TOLERANCE_DEG) {
         stop(STOPPED);  // already there: the turn is done
         return ACK_TAKEN;
       }
-      stop(CALIBRATING);  // the bias is measured with the rover still
-      cal_.reset();
-      last_gyro_ms_ = now;
+      // The gyro is integrated all the time: a turn waits only while no bias is known yet.
+      stop(bias_.known() ? TURNING : CALIBRATING);
       return ACK_TAKEN;
     default: return ACK_UNKNOWN_COMMAND;
   }
@@ -179,9 +224,13 @@ void Rover::queue_ack(uint16_t id, uint8_t result) {
 }
 
 void Rover::service_watchdog(uint32_t now) {
+  if ((uint32_t)(now - last_leak_ms_) >= HOST_LAG_LEAK_MS) {
+    last_leak_ms_ += HOST_LAG_LEAK_MS;
+    host_lag_ms_++;
+  }
   if ((uint32_t)(now - last_host_ms_) <= WATCHDOG_MS) return;
   host_silent_ = true;
-  if (mode_ == FORWARD || mode_ == CALIBRATING || mode_ == TURNING) {
+  if (mode_ != STOPPED && mode_ != USER_STOPPED) {
     stop(STOPPED);
     watchdog_stop_ = true;
   }
@@ -198,41 +247,55 @@ void Rover::service_ir(uint32_t now) {
 }
 
 void Rover::service_gyro(uint32_t now) {
-  if (mode_ == CALIBRATING || (uint32_t)(now - settle_start_ms_) >= GYRO_SETTLE_MS) settling_ = false;
-  if (mode_ != CALIBRATING && mode_ != TURNING && !settling_) {
-    if (!gyro_ok_ && (uint32_t)(now - last_gyro_try_ms_) >= GYRO_RETRY_MS) {
+  bool still_mode = mode_ == STOPPED || mode_ == USER_STOPPED || mode_ == CALIBRATING;
+  if (!gyro_ok_) {
+    if (still_mode && (uint32_t)(now - last_gyro_try_ms_) >= GYRO_RETRY_MS) {
       last_gyro_try_ms_ = now;
       gyro_ok_ = hw_.gyro_init();
+      last_gyro_ms_ = now;
+      last_rate_dps_ = 0.0f;
     }
     return;
   }
-  uint32_t period = mode_ == CALIBRATING ? GYRO_CAL_PERIOD_MS : GYRO_PERIOD_MS;
   uint32_t dt_ms = now - last_gyro_ms_;
-  if (dt_ms < period) return;
+  if (dt_ms < GYRO_PERIOD_MS) return;
   last_gyro_ms_ = now;
-  int16_t z;
-  if (!hw_.gyro_read_z(z)) {
+  int16_t raw;
+  if (!hw_.gyro_read_z(raw)) {
     gyro_ok_ = false;
     last_gyro_try_ms_ = now;
-    stop(STOPPED);  // no heading, no turn
-    settling_ = false;
+    if (mode_ == TURNING || mode_ == CALIBRATING) stop(STOPPED);  // no heading, no turn
     return;
   }
-  if (mode_ == CALIBRATING) {
-    cal_.add((float)z);
-    if (cal_.n >= GYRO_CAL_SAMPLES) {
-      gyro_.start(cal_.mean, cal_.variance());
-      turn_start_deg_ = heading_deg_;
-      mode_ = TURNING;
-    }
-    return;
-  }
-  heading_deg_ = wrap_deg(turn_start_deg_ + gyro_.update(z, (float)dt_ms * 0.001f));
-  if (mode_ != TURNING) return;  // settling after the turn: integrate only
+  // Still: told to stand for GYRO_SETTLE_MS and no wheel moved. The reading is then all bias, and
+  // the heading is held (the true rate is zero); otherwise the corrected rate is integrated.
+  bool still = still_mode && (uint32_t)(now - last_motion_ms_) >= GYRO_SETTLE_MS && !enc_moved_;
+  if (still) bias_.add((float)raw);
+  // Trapezoids: the mean of this rate and the last one over the time between them. (The thesis's
+  // Kalman filter on the rate only delayed it; an integral needs no smoothing.)
+  float rate = (float)GYRO_SIGN * GYRO_SCALE * GYRO_DPS_PER_DIGIT * ((float)raw - bias_.mean);
+  if (!still) heading_deg_ = wrap_deg(heading_deg_ + 0.5f * (last_rate_dps_ + rate) * (float)dt_ms * 0.001f);
+  last_rate_dps_ = still ? 0.0f : rate;
+  if (mode_ == CALIBRATING && bias_.known()) mode_ = TURNING;
+  if (mode_ != TURNING) return;
   float err = wrap_deg(target_deg_ - heading_deg_);
   if (err > HEADING_TOLERANCE_DEG) set_speeds(-TURN_SPEED, TURN_SPEED);        // right: clockwise
   else if (err < -HEADING_TOLERANCE_DEG) set_speeds(TURN_SPEED, -TURN_SPEED);  // left
   else stop(STOPPED);
+}
+
+void Rover::on_encoders(uint8_t valid, int32_t d1, int32_t d2) {
+  enc_moved_ = ((valid & 1) && d1 != 0) || ((valid & 2) && d2 != 0);
+  if (mode_ != FORWARD && mode_ != BACKWARD) return;
+  if (valid != 3) {  // one side unknown: no encoder yaw this step, anchor again after it
+    enc_heading_deg_ = NAN;
+    return;
+  }
+  // Complementary filter: the gyro's short-term heading pulled towards the encoders' over the
+  // straight run (skid-steer encoder yaw is poor in turns: never used there).
+  if (enc_heading_deg_ != enc_heading_deg_) enc_heading_deg_ = heading_deg_;
+  enc_heading_deg_ = wrap_deg(enc_heading_deg_ + (float)(d2 - d1) / (COUNTS_PER_METRE * ENCODER_TRACK_M) / kDegToRad);
+  heading_deg_ = wrap_deg(heading_deg_ + ENCODER_YAW_WEIGHT * wrap_deg(enc_heading_deg_ - heading_deg_));
 }
 
 // --- motor controller ----------------------------------------------------------------------------
@@ -255,8 +318,9 @@ void Rover::service_roboclaw(uint32_t now) {
       enc1_ = claw_.encoder();
       enc_phase_ = 1;
     } else if (c == RC_READ_ENC_M2) {
-      bool turning = mode_ == TURNING;
-      odo_.update(enc1_ok_, enc1_, ok, claw_.encoder(), heading_deg_ * kDegToRad, turning);
+      int32_t d1, d2;
+      uint8_t valid = odo_.update(enc1_ok_, enc1_, ok, claw_.encoder(), heading_deg_ * kDegToRad, mode_ == TURNING, d1, d2);
+      on_encoders(valid, d1, d2);
       enc_phase_ = 0;
     }
     if (claw_.faulty()) claw_was_faulty_ = true;
@@ -312,27 +376,30 @@ void Rover::telemetry_body(uint8_t* b) const {
   put_u16(b + 33, flags());
   b[35] = rx_bad_;
   b[36] = rx_gaps_;
+  put_u16(b + 37, (uint16_t)(int16_t)lroundf(bias_.mean * (GYRO_DPS_PER_DIGIT * 1000.0f)));
 }
 
 void Rover::service_output(uint32_t now) {
   uint8_t body[TELEMETRY_BODY];
-  if (hello_ack_pending_ && hw_.host_room() >= 2 + 5 + HELLO_ACK_BODY + 1) {
+  // Room for a frame: its payload, the COBS byte and the delimiter (and a margin of one).
+  if (hello_ack_pending_ && hw_.host_room() >= LINK_MIN_PAYLOAD + HELLO_ACK_BODY + 3) {
     body[0] = AROA_PROTOCOL_VERSION;
     put_u16(body + 1, boot_id_);
     body[3] = reset_cause_;
     body[4] = TELEMETRY_PERIOD_MS;
     put_u16(body + 5, WATCHDOG_MS);
+    put_u16(body + 7, COMMAND_MAX_AGE_MS);
     send(MSG_HELLO_ACK, body, HELLO_ACK_BODY);
     hello_ack_pending_ = false;
   }
-  while (acks_ && hw_.host_room() >= 2 + 5 + 3 + 1) {
+  while (acks_ && hw_.host_room() >= LINK_MIN_PAYLOAD + ACK_BODY + 3) {
     put_u16(body, ack_id_[0]);
     body[2] = ack_result_[0];
-    send(MSG_ACK, body, 3);
+    send(MSG_ACK, body, ACK_BODY);
     drop_oldest_ack();
   }
   if ((int32_t)(now - next_telemetry_ms_) < 0) return;
-  if (hello_ack_pending_ || acks_ || hw_.host_room() < 2 + 5 + TELEMETRY_BODY + 2) return;  // next pass
+  if (hello_ack_pending_ || acks_ || hw_.host_room() < LINK_MIN_PAYLOAD + TELEMETRY_BODY + 3) return;  // next pass
   next_telemetry_ms_ += TELEMETRY_PERIOD_MS;
   if ((int32_t)(now - next_telemetry_ms_) > TELEMETRY_PERIOD_MS) next_telemetry_ms_ = now + TELEMETRY_PERIOD_MS;
   telemetry_body(body);

@@ -5,7 +5,8 @@
  *
  * UART0 is bridged to a pty by simavr's uart_pty; the first stdout line is "PTY <path>", the
  * port the host driver opens. The simulation is paced to real time (--fast: as fast as it runs),
- * because the firmware's watchdog and the host's heartbeats are both timed in real time.
+ * because the firmware's watchdog and the host's heartbeats are both timed in real time; it may
+ * fall behind on a busy machine but never runs faster than real time to catch up.
  *
  * The parts, played here:
  *   - 4 GP2D12 rangers on ADC0..3: nothing ahead (0.34 V), floor 12 cm below (2.05 V);
@@ -13,11 +14,17 @@
  *     right side backs and the left drives at the turn speed), or none (--no-gyro);
  *   - a RoboClaw on the SoftwareSerial pins (D13 -> its S1, D12 <- its S2, 38400 baud): it checks
  *     each packet's CRC, acknowledges writes with 0xFF, keeps the commanded speeds and integrates
- *     them into encoder counts it returns to ReadEncM1/M2; or none (--no-roboclaw).
+ *     them into encoder counts it returns to ReadEncM1/M2, and stops both motors when no valid
+ *     packet has come for its serial timeout (command 14, 100 ms units; 0 = never), as the real
+ *     one does; or none (--no-roboclaw).
  *
- * Commands on stdin, one per line: "reset" (an external reset of the AVR), "ir I MILLIVOLTS",
- * "quit". State lines go to stdout: "SPEED m1 m2" whenever the RoboClaw is told new speeds,
- * "SERIAL_TIMEOUT n" when told its packet timeout.
+ * Commands on stdin, one per line: "reset" (an external reset of the AVR), "hang" (the AVR's main
+ * program is stuck in an endless loop from now on, its interrupts still running, as a firmware
+ * bug would leave it), "ir I MILLIVOLTS", "quit". State lines go to stdout: "SPEED m1 m2" whenever
+ * the RoboClaw's speeds change, "SERIAL_TIMEOUT n" when told its packet timeout, "TIMEOUT_STOP ms"
+ * when that timeout stops the motors, "HANG ms" and "RESET" when done (ms: simulated time). A firmware built with
+ * make AVR_WDT=1 restarts by the AVR's own watchdog (simavr's) after a hang, and says so in its
+ * HELLO_ACK's reset cause.
  */
 #include <fcntl.h>
 #include <stdint.h>
@@ -73,13 +80,36 @@ static struct {
   double enc1, enc2;
   avr_cycle_count_t last_motion;
   avr_cycle_count_t last_byte;
+  avr_cycle_count_t last_packet; /* the last valid packet addressed to it */
+  int timeout_ds;                /* its serial timeout, 100 ms units; 0: none */
 } claw;
+
+
 
 static void motion_update(void) {
   double dt = (double)(avr->cycle - claw.last_motion) / F_CPU;
   claw.enc1 += claw.speed1 * dt;
   claw.enc2 += claw.speed2 * dt;
   claw.last_motion = avr->cycle;
+}
+
+static void claw_set_speeds(int32_t s1, int32_t s2) {
+  motion_update();
+  if (s1 != claw.speed1 || s2 != claw.speed2) {
+    printf("SPEED %d %d\n", s1, s2);
+    fflush(stdout);
+  }
+  claw.speed1 = s1;
+  claw.speed2 = s2;
+}
+
+/* The RoboClaw's own safety: no valid packet for its timeout, motors off. */
+static void claw_check_timeout(void) {
+  if (!claw.timeout_ds || (!claw.speed1 && !claw.speed2)) return;
+  if (avr->cycle - claw.last_packet < (avr_cycle_count_t)claw.timeout_ds * (F_CPU / 10)) return;
+  claw_set_speeds(0, 0);
+  printf("TIMEOUT_STOP %llu\n", (unsigned long long)(avr->cycle / (F_CPU / 1000)));
+  fflush(stdout);
 }
 
 static avr_cycle_count_t claw_tx_bit(avr_t* a, avr_cycle_count_t when, void* param) {
@@ -127,6 +157,7 @@ static int claw_packet(void) {
   }
   if (claw.len < need) return 0;
   if (p[1] == 16 || p[1] == 17) {
+    claw.last_packet = avr->cycle;
     motion_update();
     uint8_t r[7];
     uint32_t v = (uint32_t)(int32_t)(p[1] == 16 ? claw.enc1 : claw.enc2);
@@ -138,19 +169,15 @@ static int claw_packet(void) {
   }
   uint16_t c = crc16(p, need - 2, 0);
   if (((uint16_t)p[need - 2] << 8 | p[need - 1]) != c) return 1; /* bad CRC: silence */
+  claw.last_packet = avr->cycle;
   if (p[1] == 37 || p[1] == 35 || p[1] == 36) {
-    motion_update();
     int32_t s1 = claw.speed1, s2 = claw.speed2;
     if (p[1] == 37) { s1 = (int32_t)be32(p + 2); s2 = (int32_t)be32(p + 6); }
     else if (p[1] == 35) s1 = (int32_t)be32(p + 2);
     else s2 = (int32_t)be32(p + 2);
-    if (s1 != claw.speed1 || s2 != claw.speed2) {
-      printf("SPEED %d %d\n", s1, s2);
-      fflush(stdout);
-    }
-    claw.speed1 = s1;
-    claw.speed2 = s2;
+    claw_set_speeds(s1, s2);
   } else if (p[1] == 14) {
+    claw.timeout_ds = p[2];
     printf("SERIAL_TIMEOUT %d\n", p[2]); /* 100 ms units */
     fflush(stdout);
   } else if (p[1] == 20) {
@@ -288,6 +315,15 @@ static int handle_stdin(void) {
     line[len] = 0;
     len = 0;
     if (!strcmp(line, "quit")) return 1;
+    if (!strcmp(line, "hang")) {
+      /* rjmp .-2 in the unused top of the flash, and the program counter sent there */
+      uint32_t at = (avr->flashend - 1) & ~1u;
+      avr->flash[at] = 0xFF;
+      avr->flash[at + 1] = 0xCF;
+      avr->pc = at;
+      printf("HANG %llu\n", (unsigned long long)(avr->cycle / (F_CPU / 1000)));
+      fflush(stdout);
+    }
     if (!strcmp(line, "reset")) {
       avr_reset(avr);
       ir_apply();
@@ -359,10 +395,14 @@ int main(int argc, char** argv) {
     }
     if (avr->cycle >= next_check) {
       next_check = avr->cycle + F_CPU / 1000; /* every simulated ms */
+      if (have_claw) claw_check_timeout();
       if (handle_stdin()) break;
       if (!fast) {
-        double ahead = (double)avr->cycle / F_CPU - (wall() - t0);
+        double sim_s = (double)avr->cycle / F_CPU, ahead = sim_s - (wall() - t0);
         if (ahead > 0.002) usleep((useconds_t)(ahead * 1e6));
+        /* Behind (the machine is busy): the time lost is forgiven, never caught up by running
+         * faster than real time, as the AVR's crystal never does. */
+        else if (ahead < -0.005) t0 = wall() - sim_s;
       }
     }
   }

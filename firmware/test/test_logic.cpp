@@ -1,6 +1,7 @@
-// Host tests of the rover firmware's logic (g++): codec and CRC, RoboClaw packets byte for
-// byte, odometry and its glitch filter, the gyro Kalman filter, turns, the watchdog, IR stops and
-// the link behaviour, through a fake hardware layer that plays the RoboClaw, gyro and rangers.
+// Host tests of the rover firmware's logic (g++): codec and CRCs, RoboClaw packets byte for byte,
+// odometry and its glitch filter, the gyro bias, the heading, turns, FORWARD and
+// BACKWARD, the watchdog, IR stops and the link behaviour (duplicates, stale commands), through a
+// fake hardware layer that plays the RoboClaw, gyro and rangers on a rover with a true heading.
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -10,6 +11,7 @@
 
 #include "bytes.h"
 #include "crc16.h"
+#include "crc32c.h"
 #include "gyro_filter.h"
 #include "ir_rangers.h"
 #include "link_codec.h"
@@ -61,10 +63,30 @@ struct FakeHardware : Hardware {
   bool gyro_present = true;
   int16_t gyro_bias = 12;
   double gyro_dps_at_turn_speed = 45.0;
-  uint32_t coast_ms = 0;  // the rover keeps turning this long after the motors are told to stop
+  uint32_t coast_ms = 0;  // the rover turns on, slowing down, this long after the motors are told to stop
   double coast_dps = 0;
   uint32_t coast_from = 0;
   uint16_t adc[4] = {70, 70, 420, 420};  // nothing within 80 cm ahead, floor at about 12 cm
+  // Driving straight the rover also yaws this much (clockwise); both wheels' counts show it.
+  double drive_yaw_dps = 0;
+  double true_deg = 0;  // the rover's true heading, clockwise
+
+  uint32_t spin_from = 0;  // when the motors were told to turn (they speed up over coast_ms)
+  double true_rate_dps() {
+    double dps = 0;
+    if (speed1 < 0 && speed2 > 0) dps = gyro_dps_at_turn_speed;
+    else if (speed1 > 0 && speed2 < 0) dps = -gyro_dps_at_turn_speed;
+    else if (speed1 != 0 && speed1 == speed2) dps = drive_yaw_dps;
+    if (dps != 0 && speed1 != speed2) {
+      if (coast_from + 1 < t) spin_from = t;  // a turn starts
+      if (t - spin_from < coast_ms) dps *= (double)(t - spin_from) / coast_ms;
+      coast_dps = dps;
+      coast_from = t;
+    } else if (dps == 0 && t - coast_from < coast_ms) {
+      dps = coast_dps * (1.0 - (double)(t - coast_from) / coast_ms);  // the motors slow down
+    }
+    return dps;
+  }
 
   uint32_t now_ms() override { return t; }
   int16_t host_read() override {
@@ -109,15 +131,7 @@ struct FakeHardware : Hardware {
   bool gyro_init() override { return gyro_present; }
   bool gyro_read_z(int16_t& z) override {
     if (!gyro_present) return false;
-    double dps = 0;
-    if (speed1 < 0 && speed2 > 0) dps = gyro_dps_at_turn_speed;
-    if (speed1 > 0 && speed2 < 0) dps = -gyro_dps_at_turn_speed;
-    if (dps != 0) {
-      coast_dps = dps;
-      coast_from = t;
-    } else if (t - coast_from < coast_ms) {
-      dps = coast_dps;
-    }
+    double dps = true_rate_dps();
     z = (int16_t)lround(dps / GYRO_DPS_PER_DIGIT / GYRO_SCALE) + gyro_bias;
     return true;
   }
@@ -125,8 +139,15 @@ struct FakeHardware : Hardware {
 
   void step_ms() {
     t++;
+    double dps = true_rate_dps();
+    true_deg += dps * 0.001;
     enc1 += speed1 * 0.001;
     enc2 += speed2 * 0.001;
+    if (speed1 != 0 && speed1 == speed2) {  // a straight run's yaw: the left side a little ahead
+      double diff = dps * M_PI / 180.0 * ENCODER_TRACK_M * COUNTS_PER_METRE * 0.001;
+      enc2 += diff / 2;
+      enc1 -= diff / 2;
+    }
   }
 };
 
@@ -134,6 +155,8 @@ struct FakeHardware : Hardware {
 struct Host {
   FakeHardware& hw;
   uint16_t seq = 0;
+  uint32_t clock_offset = 123456;  // the host's ms clock is not the rover's
+  uint32_t ms() const { return hw.t + clock_offset; }
   FrameReader reader;
   struct Msg {
     uint8_t type;
@@ -147,13 +170,24 @@ struct Host {
     uint8_t n = frame_build(type, seq++, body.data(), (uint8_t)body.size(), wire);
     hw.host_in.insert(hw.host_in.end(), wire, wire + n);
   }
-  void hello() { send(MSG_HELLO, Bytes{1}); }
-  void heartbeat() { send(MSG_HEARTBEAT, Bytes{}); }
-  void command(uint16_t id, uint8_t cmd, float param = 0) {
-    Bytes b(7);
+  void hello(uint8_t version = AROA_PROTOCOL_VERSION) {
+    Bytes b(HELLO_BODY);
+    b[0] = version;
+    put_u32(&b[1], ms());
+    send(MSG_HELLO, b);
+  }
+  void heartbeat() {
+    Bytes b(HEARTBEAT_BODY);
+    put_u32(&b[0], ms());
+    send(MSG_HEARTBEAT, b);
+  }
+  // age_ms: how long ago the host issued it (a resend keeps its first stamp)
+  void command(uint16_t id, uint8_t cmd, float param = 0, uint32_t age_ms = 0) {
+    Bytes b(COMMAND_BODY);
     put_u16(&b[0], id);
     b[2] = cmd;
     put_f32(&b[3], param);
+    put_u32(&b[7], ms() - age_ms);
     send(MSG_COMMAND, b);
   }
   void drain() {
@@ -215,6 +249,8 @@ struct Rig {
 
 static void test_crc_and_roboclaw_packets() {
   CHECK(crc16((const uint8_t*)"123456789", 9) == 0x31C3);
+  CHECK(crc32c((const uint8_t*)"123456789", 9) == 0xE3069283UL);  // the CRC-32C check value
+  CHECK(crc32c(nullptr, 0) == 0);
   uint8_t p[RC_MAX_PACKET];
   // The vendor library's vectors (SOURCES.md): SpeedM1(0x80, 1000) and ResetEncoders(0x80), whose
   // CRC (high byte first) is the one every packet here ends in.
@@ -246,27 +282,40 @@ static void test_crc_and_roboclaw_packets() {
 static void test_frame_vectors() {
   // The same vectors as tests/drivers/test_protocol.py
   uint8_t w[LINK_MAX_WIRE];
-  CHECK(bytes(w, frame_build(MSG_HEARTBEAT, 1, nullptr, 0, w)) == hex("03 03 01 03 61 6a 00"));
-  uint8_t v1 = 1;
-  CHECK(bytes(w, frame_build(MSG_HELLO, 0, &v1, 1, w)) == hex("02 01 01 04 01 95 66 00"));
-  uint8_t body[7];
+  uint8_t hb[HEARTBEAT_BODY];
+  put_u32(hb, 1000);
+  CHECK(bytes(w, frame_build(MSG_HEARTBEAT, 1, hb, HEARTBEAT_BODY, w)) == hex("03 03 01 03 e8 03 01 05 6a 94 05 3a 00"));
+  uint8_t hello[HELLO_BODY] = {2, 0, 0, 0, 0};
+  CHECK(bytes(w, frame_build(MSG_HELLO, 0, hello, HELLO_BODY, w)) == hex("02 01 01 02 02 01 01 01 05 a7 02 10 4d 00"));
+  uint8_t body[COMMAND_BODY];
   put_u16(body, 1);
   body[2] = CMD_FORWARD;
   put_f32(body + 3, 0.0f);
-  CHECK(bytes(w, frame_build(MSG_COMMAND, 7, body, 7, w)) == hex("03 02 07 02 01 02 02 01 01 01 03 c3 93 00"));
+  put_u32(body + 7, 1234);
+  CHECK(bytes(w, frame_build(MSG_COMMAND, 7, body, COMMAND_BODY, w)) ==
+        hex("03 02 07 02 01 02 02 01 01 01 03 d2 04 01 05 52 4e ef 7a 00"));
+  uint8_t ack[ACK_BODY] = {1, 0, ACK_TAKEN};
+  CHECK(bytes(w, frame_build(MSG_ACK, 2, ack, ACK_BODY, w)) == hex("03 82 02 02 01 01 05 ed 12 75 9c 00"));
+  // The schema bytes of PROTOCOL.md
+  uint8_t schema = 0, len = 0;
+  CHECK(link_schema(MSG_TELEMETRY, schema, len) && schema == 0x6a && len == TELEMETRY_BODY);
+  CHECK(!link_schema(0x00, schema, len) && !link_schema(0x04, schema, len));
+  // Leading zero bytes change the CRC (CRC-16/XMODEM's init of 0 did not see them)
+  uint8_t a[] = {0x83, 0x01, 0x00}, b[] = {0x00, 0x00, 0x83, 0x01, 0x00};
+  CHECK(crc32c(b, 5) != crc32c(a, 3) && crc16(b, 5) == crc16(a, 3));
 
   FrameReader rd;
   Frame f;
   int frames = 0;
   Bytes stream = hex("55 66 00");  // a partial frame before the first delimiter is dropped
-  Bytes cmd = hex("03 02 07 02 01 02 02 01 01 01 03 c3 93 00");
+  Bytes cmd = hex("03 02 07 02 01 02 02 01 01 01 03 d2 04 01 05 52 4e ef 7a 00");
   stream.insert(stream.end(), cmd.begin(), cmd.end());
   int rejected = 0;
   for (uint8_t b : stream) {
     FrameReader::Result r = rd.feed(b, f);
     if (r == FrameReader::FRAME) {
       frames++;
-      CHECK(f.type == MSG_COMMAND && f.seq == 7 && f.body_len == 7 && get_u16(f.body) == 1);
+      CHECK(f.type == MSG_COMMAND && f.seq == 7 && f.body_len == COMMAND_BODY && get_u16(f.body) == 1);
     }
     rejected += r == FrameReader::REJECTED;
   }
@@ -323,74 +372,77 @@ static void test_cobs_round_trip() {
   CHECK(cobs_decode(bad, 3) == -1);
 }
 
+// One pair of reads; the moved-counts outputs are checked where they matter (the heading tests).
+static uint8_t upd(Odometry& o, bool ok1, uint32_t e1, bool ok2, uint32_t e2, float h, bool turning) {
+  int32_t d1, d2;
+  return o.update(ok1, e1, ok2, e2, h, turning, d1, d2);
+}
+
 static void test_odometry_and_glitch_filter() {
   Odometry o;
-  o.update(true, 1000, true, 1000, 0, false);  // first reading: reference only
+  upd(o, true, 1000, true, 1000, 0, false);  // first reading: reference only
   CHECK(o.x == 0 && o.y == 0 && o.pose_valid());
-  o.update(true, 1000 + 27700, true, 1000 + 27700 / 2 * 2, 0, false);  // 1 m in two reads? no: one
+  upd(o, true, 1000 + 27700, true, 1000 + 27700 / 2 * 2, 0, false);  // 1 m in two reads? no: one
   CHECK(!o.e1.valid && !o.e2.valid && !o.pose_valid() && o.y == 0);  // 27700 > 15000: both glitches
   Odometry a;
-  a.update(true, 0, true, 0, 0, false);
-  for (int i = 1; i <= 10; i++) a.update(true, 2770u * i, true, 2770u * i, 0, false);
+  upd(a, true, 0, true, 0, 0, false);
+  for (int i = 1; i <= 10; i++) upd(a, true, 2770u * i, true, 2770u * i, 0, false);
   CHECK_NEAR(a.y, 1.0, 1e-4);
   CHECK_NEAR(a.x, 0.0, 1e-6);
   // Encoder 1 glitches by 2^24 (the thesis's corruption): encoder 2 alone carries the distance.
-  a.update(true, 27700u + (1u << 24), true, 27700u + 2770u, 0, false);
+  upd(a, true, 27700u + (1u << 24), true, 27700u + 2770u, 0, false);
   CHECK(!a.e1.valid && a.e2.valid && a.pose_valid());
   CHECK_NEAR(a.y, 1.1, 1e-4);
-  a.update(true, 27700u + 2 * 2770u, true, 27700u + 2 * 2770u, 0, false);  // encoder 1 fine again
+  upd(a, true, 27700u + 2 * 2770u, true, 27700u + 2 * 2770u, 0, false);  // encoder 1 fine again
   CHECK(a.e1.valid && a.e2.valid);
   CHECK_NEAR(a.y, 1.2, 1e-4);
   // A failed read (CRC) on both: the pose stays and is invalid
-  a.update(false, 0, false, 0, 0, false);
+  upd(a, false, 0, false, 0, 0, false);
   CHECK(!a.pose_valid());
   CHECK_NEAR(a.y, 1.2, 1e-4);
   // Heading 90 deg (clockwise from +y): moving forward increases x
-  a.update(true, 27700u + 3 * 2770u, true, 27700u + 3 * 2770u, (float)(M_PI / 2), false);
+  upd(a, true, 27700u + 3 * 2770u, true, 27700u + 3 * 2770u, (float)(M_PI / 2), false);
   CHECK_NEAR(a.x, 0.1, 1e-4);
   CHECK_NEAR(a.y, 1.2, 1e-4);
   // Spinning in place with one encoder invalid says nothing about translation
   float x0 = a.x, y0 = a.y;
-  a.update(false, 0, true, 27700u + 4 * 2770u, (float)(M_PI / 2), true);
+  upd(a, false, 0, true, 27700u + 4 * 2770u, (float)(M_PI / 2), true);
   CHECK(a.x == x0 && a.y == y0);
   // Both sides opposite while spinning: no translation
   Odometry s;
-  s.update(true, 0, true, 0, 0, true);
-  s.update(true, (uint32_t)-2000, true, 2000, 0, true);
+  upd(s, true, 0, true, 0, 0, true);
+  upd(s, true, (uint32_t)-2000, true, 2000, 0, true);
   CHECK_NEAR(s.y, 0.0, 1e-6);
   // Stuck far away (RoboClaw restarted at 0): re-based after ENCODER_REBASE_READS reads
   Odometry r;
-  r.update(true, 500000, true, 500000, 0, false);
-  for (int i = 0; i < ENCODER_REBASE_READS; i++) r.update(true, 100u * i, true, 500000 + 100u * i, 0, false);
-  r.update(true, 100u * ENCODER_REBASE_READS, true, 500000 + 100u * ENCODER_REBASE_READS, 0, false);
+  upd(r, true, 500000, true, 500000, 0, false);
+  for (int i = 0; i < ENCODER_REBASE_READS; i++) upd(r, true, 100u * i, true, 500000 + 100u * i, 0, false);
+  upd(r, true, 100u * ENCODER_REBASE_READS, true, 500000 + 100u * ENCODER_REBASE_READS, 0, false);
   CHECK(r.e1.valid);
   // Counter wrap-around across 2^32 is an ordinary small step
   Odometry w;
-  w.update(true, 0xFFFFFF00u, true, 0xFFFFFF00u, 0, false);
-  w.update(true, 0x00000100u, true, 0x00000100u, 0, false);
+  upd(w, true, 0xFFFFFF00u, true, 0xFFFFFF00u, 0, false);
+  upd(w, true, 0x00000100u, true, 0x00000100u, 0, false);
   CHECK(w.e1.valid && w.e2.valid);
   CHECK_NEAR(w.y, 512.0 / 27700.0, 1e-6);
 }
 
-static void test_gyro_calibration_and_kalman() {
-  GyroCalibration c;
+static void test_gyro_bias() {
+  GyroBias c;
   c.reset();
   const float samples[] = {10, 12, 14, 12, 10, 12, 14, 12};
   for (float s : samples) c.add(s);
   CHECK_NEAR(c.mean, 12.0, 1e-5);
-  CHECK_NEAR(c.variance(), 16.0 / 7.0, 1e-4);
-  // A constant rate of 1000 digits above the bias for 1 s: the filter settles to GYRO_SCALE x
-  // the rate and the integral to rate x dps/digit x time.
-  GyroHeading g;
-  g.start(12.0f, 2.0f);
-  for (int i = 0; i < 25; i++) g.update(1012, 0.04f);
-  CHECK_NEAR(g.angle_deg(), 1010.0 * GYRO_DPS_PER_DIGIT * 1.0 * GYRO_SIGN, 0.3);
-  // Noise is smoothed: alternating +-50 digits around the bias integrates to nearly nothing
-  GyroHeading n;
-  n.start(0.0f, 2500.0f);
-  n.update(0, 0.04f);  // the first reading seeds the state (the thesis's initial step)
-  for (int i = 0; i < 100; i++) n.update((i & 1) ? 50 : -50, 0.04f);
-  CHECK(fabs(n.angle_deg()) < 0.05);
+  CHECK(!c.known());
+  for (int i = 0; i < GYRO_BIAS_MIN_SAMPLES; i++) c.add(12);
+  CHECK(c.known());
+  // Past the window the mean follows a new bias exponentially (weight 1 / GYRO_BIAS_WINDOW)
+  GyroBias d;
+  d.reset();
+  for (int i = 0; i < 1000; i++) d.add(10);
+  CHECK(d.n == GYRO_BIAS_WINDOW);
+  for (int i = 0; i < GYRO_BIAS_WINDOW; i++) d.add(20);
+  CHECK_NEAR(d.mean, 20 - 10 * pow(1 - 1.0 / GYRO_BIAS_WINDOW, GYRO_BIAS_WINDOW), 0.01);
 }
 
 static void test_ir_rangers() {
@@ -445,8 +497,8 @@ static void test_boot_telemetry_and_handshake() {
   CHECK(rig.rover.mode() == Rover::STOPPED && rig.hw.speed1 == 0);
   rig.connect();
   const Host::Msg* h = rig.host.last(MSG_HELLO_ACK);
-  CHECK(h && h->body.size() == HELLO_ACK_BODY && h->body[0] == 1 && get_u16(&h->body[1]) == 42 &&
-        h->body[3] == 1 && h->body[4] == 40 && get_u16(&h->body[5]) == 500);
+  CHECK(h && h->body.size() == HELLO_ACK_BODY && h->body[0] == AROA_PROTOCOL_VERSION && get_u16(&h->body[1]) == 42 &&
+        h->body[3] == 1 && h->body[4] == 40 && get_u16(&h->body[5]) == 500 && get_u16(&h->body[7]) == COMMAND_MAX_AGE_MS);
   CHECK(!(rig.tele_flags() & F_NO_HOST));
   // Telemetry fields
   const Host::Msg* t = rig.host.last(MSG_TELEMETRY);
@@ -500,7 +552,11 @@ static void test_turn_to_heading() {
   CHECK(rig.rover.mode() == Rover::CALIBRATING && rig.hw.speed1 == 0);
   CHECK(rig.tele_flags() & F_CALIBRATING);
   CHECK(rig.host.last(MSG_TELEMETRY)->body[18] == CMD_TURN_RIGHT);
-  rig.run(1000, 100);  // 100 samples at 10 ms
+  // Just after boot no bias is known: 1 s of still readings first (from GYRO_SETTLE_MS after boot)
+  CHECK(!rig.rover.gyro_bias().known());
+  rig.run(1200, 100);
+  CHECK(rig.rover.gyro_bias().known() && rig.rover.gyro_bias().n >= GYRO_BIAS_MIN_SAMPLES);
+  CHECK_NEAR(rig.rover.gyro_bias().mean, 12.0, 1e-4);
   CHECK(rig.rover.mode() == Rover::TURNING && rig.hw.speed1 == -TURN_SPEED && rig.hw.speed2 == TURN_SPEED);
   // 45 deg/s simulated: about 2 s to 90 deg
   uint32_t waited = 0;
@@ -516,10 +572,13 @@ static void test_turn_to_heading() {
   const Host::Msg* t = rig.host.last(MSG_TELEMETRY);
   CHECK(t->body[18] == CMD_STOP && get_u16(&t->body[19]) == 1);
   CHECK_NEAR(get_f32(&t->body[14]), M_PI / 2, 0.03);
-  // Back left to -45: the short way round, anticlockwise
+  // The bias reported: 12 digits x 8.75 mdps
+  CHECK((int16_t)get_u16(&t->body[37]) == 105);
+  // Back left to -45: the short way round, anticlockwise, at once (the bias is known now)
   rig.host.command(2, CMD_TURN_LEFT, -45.0f);
-  rig.run(1100, 100);
+  rig.run(50, 100);
   CHECK(rig.rover.mode() == Rover::TURNING && rig.hw.speed1 == TURN_SPEED && rig.hw.speed2 == -TURN_SPEED);
+  CHECK(!(rig.tele_flags() & F_CALIBRATING));
   waited = 0;
   while (rig.rover.mode() == Rover::TURNING && waited < 6000) {
     rig.run(10, 100);
@@ -537,7 +596,7 @@ static void test_turn_to_heading() {
   wrap.run(6000, 100);
   CHECK_NEAR(wrap.rover.heading_deg(), 170.0, HEADING_TOLERANCE_DEG + 0.01);
   wrap.host.command(2, CMD_TURN_RIGHT, -170.0f);
-  wrap.run(1100, 100);
+  wrap.run(100, 100);
   CHECK(wrap.hw.speed1 == -TURN_SPEED);  // clockwise, not 340 deg the other way
   wrap.run(1000, 100);
   CHECK(wrap.rover.mode() == Rover::STOPPED);
@@ -545,22 +604,25 @@ static void test_turn_to_heading() {
 }
 
 static void test_turn_overshoot_is_counted() {
-  // The rover turns on for 200 ms after the motors stop: 9 deg at 45 deg/s, all of it heading.
+  // The rover turns on for 200 ms after the motors stop, slowing down from 45 deg/s: 4.5 deg, all
+  // of it heading.
   Rig rig;
   rig.hw.coast_ms = 200;
   rig.connect();
   rig.host.command(1, CMD_TURN_RIGHT, 90.0f);
-  rig.run(1100, 100);
+  rig.run(1300, 100);
   uint32_t waited = 0;
   while (rig.rover.mode() == Rover::TURNING && waited < 5000) {
     rig.run(10, 100);
     waited += 10;
   }
   rig.run(500, 100);
-  CHECK_NEAR(rig.rover.heading_deg(), 99.0, 2.0);
+  CHECK_NEAR(rig.rover.heading_deg(), 94.5, 1.5);
+  CHECK_NEAR(rig.rover.heading_deg(), rig.hw.true_deg, 0.5);
   float settled = rig.rover.heading_deg();
-  rig.run(1000, 100);  // after GYRO_SETTLE_MS nothing more is integrated
+  rig.run(1000, 100);  // still: the heading is held, the readings feed the bias
   CHECK(rig.rover.heading_deg() == settled);
+  CHECK_NEAR(rig.rover.gyro_bias().mean, 12.0, 1e-3);
 }
 
 static void test_turn_watchdog_and_stop_during_turn() {
@@ -713,9 +775,12 @@ static void test_bad_frames_gaps_and_new_session() {
   rig.host.command(15, CMD_STOPPED_BY_USER, 1e30f);
   rig.run(20, 100);
   CHECK(rig.ack_result(15) == ACK_TAKEN && rig.rover.mode() == Rover::USER_STOPPED);
-  rig.host.command(16, CMD_FORWARD, INFINITY);
+  rig.host.command(16, CMD_FORWARD, INFINITY);  // a speed: refused, nothing moves
   rig.run(20, 100);
-  CHECK(rig.ack_result(16) == ACK_TAKEN && rig.rover.mode() == Rover::FORWARD);
+  CHECK(rig.ack_result(16) == ACK_BAD_PARAMETER && rig.rover.mode() == Rover::USER_STOPPED);
+  rig.host.command(17, CMD_FORWARD);
+  rig.run(20, 100);
+  CHECK(rig.ack_result(17) == ACK_TAKEN && rig.rover.mode() == Rover::FORWARD);
   // A HELLO mid-run is a new host session: stop, commands counted from 0
   rig.host.hello();
   rig.run(20, 100);
@@ -725,7 +790,7 @@ static void test_bad_frames_gaps_and_new_session() {
   rig.host.command(20, CMD_FORWARD);
   rig.run(20, 100);
   CHECK(rig.rover.mode() == Rover::FORWARD);
-  rig.host.send(MSG_HELLO, Bytes{2});
+  rig.host.hello(9);
   rig.run(50, 100);
   CHECK(rig.rover.mode() == Rover::STOPPED && (rig.tele_flags() & F_NO_HOST) && rig.host.count(MSG_HELLO_ACK) == 3);
   rig.host.command(21, CMD_FORWARD);
@@ -753,12 +818,218 @@ static void test_bad_frames_gaps_and_new_session() {
   CHECK(rig.ack_result(32) == -1 && rig.ack_result(33) == ACK_TAKEN && rig.ack_result(36) == ACK_TAKEN);
 }
 
+static void test_forward_and_backward_speeds() {
+  Rig rig;
+  rig.connect();
+  rig.host.command(1, CMD_FORWARD, 0.2f);
+  rig.run(30, 100);
+  CHECK(rig.ack_result(1) == ACK_TAKEN && rig.hw.speed1 == 5540 && rig.hw.speed2 == 5540);
+  rig.host.command(2, CMD_FORWARD, 0.0f);  // 0: the default 0.1 m/s
+  rig.run(30, 100);
+  CHECK(rig.hw.speed1 == FORWARD_SPEED && rig.hw.speed1 == lroundf(DEFAULT_FORWARD_MPS * COUNTS_PER_METRE));
+  const float bad[] = {0.31f, -0.05f, NAN, INFINITY, -INFINITY};
+  uint16_t id = 3;
+  for (float v : bad) {
+    rig.host.command(id, CMD_FORWARD, v);
+    rig.host.command(id + 1, CMD_BACKWARD, v);
+    rig.run(30, 100);
+    CHECK(rig.ack_result(id) == ACK_BAD_PARAMETER && rig.ack_result(id + 1) == ACK_BAD_PARAMETER);
+    CHECK(rig.rover.mode() == Rover::FORWARD && rig.hw.speed1 == FORWARD_SPEED);  // nothing changed
+    id += 2;
+  }
+  rig.host.command(id, CMD_FORWARD, MAX_LINEAR_MPS);  // the limit itself is allowed
+  rig.run(30, 100);
+  CHECK(rig.ack_result(id++) == ACK_TAKEN && rig.hw.speed1 == lroundf(MAX_LINEAR_MPS * COUNTS_PER_METRE));
+  // BACKWARD: both sides backwards, 0 = 0.05 m/s; the pose goes back along the heading
+  rig.host.command(id, CMD_BACKWARD);
+  rig.run(30, 100);
+  CHECK(rig.ack_result(id++) == ACK_TAKEN && rig.rover.mode() == Rover::BACKWARD);
+  CHECK(rig.hw.speed1 == -1385 && rig.hw.speed2 == -1385);
+  CHECK(rig.host.last(MSG_TELEMETRY)->body[18] == CMD_BACKWARD);
+  float y0 = rig.rover.odometry().y;
+  rig.run(2000, 100);
+  CHECK_NEAR(rig.rover.odometry().y - y0, -0.10, 0.005);
+  // A front obstacle refuses FORWARD but not BACKWARD (the rangers look ahead), nor stops it
+  rig.hw.adc[0] = 400;
+  rig.run(150, 100);
+  CHECK((rig.tele_flags() & F_FRONT_OBSTACLE) && rig.rover.mode() == Rover::BACKWARD);
+  rig.host.command(id, CMD_FORWARD);
+  rig.run(30, 100);
+  CHECK(rig.ack_result(id++) == ACK_REFUSED_FAULT);
+  CHECK(rig.rover.mode() == Rover::BACKWARD);
+  rig.hw.adc[2] = 90;  // and a cliff ahead: backing away is still allowed
+  rig.run(100, 100);
+  rig.host.command(id, CMD_BACKWARD, 0.1f);
+  rig.run(30, 100);
+  CHECK(rig.ack_result(id++) == ACK_TAKEN && rig.hw.speed1 == -2770);
+  // The watchdog stops BACKWARD as any motion
+  rig.run(WATCHDOG_MS + 50);
+  CHECK(rig.rover.mode() == Rover::STOPPED && (rig.tele_flags() & F_WATCHDOG_STOP));
+}
+
+static void test_commands_run_once_and_never_late() {
+  Rig rig;
+  rig.connect();
+  rig.run(1300, 100);  // the bias is known
+  // A resend of a turn whose ACK was lost: acknowledged again, not turned twice
+  rig.host.command(5, CMD_TURN_RIGHT, 20.0f);
+  uint32_t waited = 0;
+  do {
+    rig.run(10, 100);
+    waited += 10;
+  } while (rig.rover.mode() != Rover::STOPPED && waited < 3000);
+  CHECK_NEAR(rig.rover.heading_deg(), 20.0, HEADING_TOLERANCE_DEG + 0.01);
+  size_t acks = rig.host.count(MSG_ACK);
+  rig.host.command(5, CMD_TURN_RIGHT, 20.0f, 150);
+  rig.run(30, 100);
+  CHECK(rig.host.count(MSG_ACK) == acks + 1 && rig.ack_result(5) == ACK_TAKEN);
+  CHECK(rig.rover.mode() == Rover::STOPPED);
+  // A duplicate FORWARD after the rover stopped for an obstacle does not drive again
+  rig.host.command(6, CMD_FORWARD);
+  rig.run(30, 100);
+  CHECK(rig.rover.mode() == Rover::FORWARD);
+  rig.hw.adc[1] = 400;
+  rig.run(150, 100);
+  CHECK(rig.rover.mode() == Rover::STOPPED);
+  rig.hw.adc[1] = 70;
+  rig.run(150, 100);
+  rig.host.command(6, CMD_FORWARD, 0, 100);
+  rig.run(30, 100);
+  CHECK(rig.ack_result(6) == ACK_TAKEN && rig.rover.mode() == Rover::STOPPED);
+  // A refused command's duplicate gets the same answer
+  rig.host.command(7, CMD_FORWARD, 5.0f);
+  rig.host.command(7, CMD_FORWARD, 5.0f);
+  rig.run(30, 100);
+  CHECK(rig.host.count(MSG_ACK) == acks + 5 && rig.ack_result(7) == ACK_BAD_PARAMETER);
+  // An id older than the newest is superseded, not run; STOP is always run
+  rig.host.command(8, CMD_STOP);
+  rig.host.command(6, CMD_FORWARD);
+  rig.run(30, 100);
+  CHECK(rig.ack_result(6) == ACK_SUPERSEDED && rig.rover.mode() == Rover::STOPPED);
+  rig.host.command(9, CMD_FORWARD);
+  rig.host.command(8, CMD_STOP);
+  rig.run(30, 100);
+  CHECK(rig.rover.mode() == Rover::STOPPED && rig.rover.last_command_id() == 8);
+  // Issued longer ago than COMMAND_MAX_AGE_MS (the host's stamp): refused, not run late
+  rig.host.command(10, CMD_FORWARD, 0, COMMAND_MAX_AGE_MS + 20);
+  rig.run(30, 100);
+  CHECK(rig.ack_result(10) == ACK_STALE && rig.rover.mode() == Rover::STOPPED);
+  rig.host.command(11, CMD_FORWARD, 0, COMMAND_MAX_AGE_MS - 20);
+  rig.run(30, 100);
+  CHECK(rig.ack_result(11) == ACK_TAKEN && rig.rover.mode() == Rover::FORWARD);
+  rig.host.command(12, CMD_STOP, 0, 5000);  // stopping late is still stopping
+  rig.run(30, 100);
+  CHECK(rig.ack_result(12) == ACK_TAKEN && rig.rover.mode() == Rover::STOPPED);
+  // A line that held the frames back: the heartbeats and the command arrive late together
+  rig.run(200);
+  rig.host.hw.t -= 400;  // the host wrote these 400 ms ago
+  rig.host.heartbeat();
+  rig.host.command(13, CMD_FORWARD);
+  rig.host.hw.t += 400;
+  rig.run(30, 100);
+  CHECK(rig.ack_result(13) == ACK_STALE && rig.rover.mode() == Rover::STOPPED);
+  // A new session (HELLO) forgets the ids: the host's numbering may start again
+  rig.host.hello();
+  rig.run(30, 100);
+  rig.host.command(1, CMD_FORWARD);
+  rig.run(30, 100);
+  CHECK(rig.ack_result(1) == ACK_TAKEN && rig.rover.mode() == Rover::FORWARD);
+  // The rover's clock running faster than the host's is tolerated: the learnt lag lets go slowly.
+  // 200 ppm for 2000 s puts the host 400 ms behind, more than COMMAND_MAX_AGE_MS.
+  Rig drift;
+  drift.connect();
+  uint16_t taken = 0;
+  for (uint16_t i = 1; i <= 20; i++) {
+    for (int k = 0; k < 1000; k++) {
+      drift.run(100);
+      if (k % 50 == 0) drift.host.clock_offset--;
+      drift.host.heartbeat();
+    }
+    drift.host.command(i, CMD_FORWARD);
+    drift.run(20);
+    taken += drift.ack_result(i) == ACK_TAKEN;
+    drift.host.got.clear();
+  }
+  CHECK(taken == 20);
+}
+
+static void test_heading_fused_while_driving_straight() {
+  // The gyro's bias moves by 8 digits (0.07 deg/s) after it was learnt, while driving straight:
+  // the encoders hold the heading; turning, the gyro alone would have drifted 1.4 deg in 20 s.
+  Rig rig;
+  rig.connect();
+  rig.run(1500, 100);
+  rig.hw.gyro_bias = 20;
+  rig.host.command(1, CMD_FORWARD);
+  for (int i = 0; i < 40; i++) {  // 20 s
+    rig.run(500, 100);
+    rig.host.command((uint16_t)(2 + i), CMD_FORWARD);
+  }
+  CHECK(fabs(rig.rover.heading_deg() - rig.hw.true_deg) < 0.3);
+  // A real yaw while driving (one side slips): seen by the gyro and by the encoders alike
+  Rig yaw;
+  yaw.hw.drive_yaw_dps = 0.5;
+  yaw.connect();
+  yaw.run(1500, 100);
+  for (int i = 0; i < 20; i++) {  // 10 s: 5 deg of real yaw
+    yaw.host.command((uint16_t)(1 + i), CMD_FORWARD);
+    yaw.run(500, 100);
+  }
+  CHECK_NEAR(yaw.hw.true_deg, 5.0, 0.1);
+  CHECK_NEAR(yaw.rover.heading_deg(), yaw.hw.true_deg, 0.3);
+  // The pose follows the fused heading: x grows to the right as the heading turns clockwise
+  CHECK(yaw.rover.odometry().x > 0.005);
+  // Without the gyro, the heading is the encoders' alone while driving straight
+  Rig nogyro(false);
+  nogyro.hw.drive_yaw_dps = 0.5;
+  nogyro.connect();
+  for (int i = 0; i < 20; i++) {
+    nogyro.host.command((uint16_t)(1 + i), CMD_FORWARD);
+    nogyro.run(500, 100);
+  }
+  CHECK(nogyro.rover.heading_deg() > 2.0);
+}
+
+// Drive squares: FORWARD 2 s, turn 90 deg, n times, on a rover that yaws while driving and coasts
+// after each turn, with a gyro bias that drifts. The error after n turns, deg.
+static double heading_error_after_turns(int turns) {
+  Rig rig;
+  rig.hw.drive_yaw_dps = 0.3;
+  rig.hw.coast_ms = 120;
+  rig.connect();
+  rig.run(1500, 100);
+  uint16_t id = 1;
+  float target = 0;
+  for (int k = 0; k < turns; k++) {
+    rig.hw.gyro_bias = (int16_t)(12 + (k % 3));  // a drift the still readings follow
+    rig.host.command(id++, CMD_FORWARD);
+    rig.run(1000, 100);
+    rig.host.command(id++, CMD_FORWARD);
+    rig.run(1000, 100);
+    target = wrap_deg(target + 90.0f);
+    rig.host.command(id++, CMD_TURN_RIGHT, target);
+    uint32_t waited = 0;
+    do {
+      rig.run(10, 100);
+      waited += 10;
+    } while (rig.rover.mode() != Rover::STOPPED && waited < 5000);
+    rig.run(600, 100);  // stand a moment: the coast ends, the bias is learnt on
+  }
+  return fabs(wrap_deg(rig.rover.heading_deg() - (float)rig.hw.true_deg));
+}
+
+static void test_heading_error_does_not_grow_with_turns() {
+  double e4 = heading_error_after_turns(4), e16 = heading_error_after_turns(16);
+  printf("heading error after 4 turns %.2f deg, after 16 turns %.2f deg\n", e4, e16);
+  CHECK(e4 < 2.0 && e16 < 2.0);
+}
+
 int main() {
   test_crc_and_roboclaw_packets();
   test_frame_vectors();
   test_cobs_round_trip();
   test_odometry_and_glitch_filter();
-  test_gyro_calibration_and_kalman();
+  test_gyro_bias();
   test_ir_rangers();
   test_boot_telemetry_and_handshake();
   test_forward_watchdog_and_heartbeats();
@@ -769,6 +1040,10 @@ int main() {
   test_roboclaw_absent_and_corrupt();
   test_ir_stops_forward();
   test_bad_frames_gaps_and_new_session();
+  test_forward_and_backward_speeds();
+  test_commands_run_once_and_never_late();
+  test_heading_fused_while_driving_straight();
+  test_heading_error_does_not_grow_with_turns();
   printf("%d passed, %d failed\n", passed, failed);
   return failed ? 1 : 0;
 }

@@ -26,7 +26,9 @@ class RoverPeer:
         self.flags = p.FLAG["no_host"]
         self.state = 1
         self.last_command_id = 0
-        self.commands: list[p.CommandMsg] = []
+        self.commands: list[p.CommandMsg] = []  # taken: each id once, as the firmware runs them
+        self.received: list[p.CommandMsg] = []  # every COMMAND frame, resends included
+        self.acks_to_drop = 0  # the next this many ACKs are lost on the way
         self.hellos = 0
         self.heartbeats = 0
         self.rejected: list[p.Rejected] = []
@@ -123,7 +125,7 @@ class RoverPeer:
         with self.lock:
             uptime = (int((time.monotonic() - self._t0) * 1000) + self._uptime_offset) & 0xFFFFFFFF  # millis() wraps
             return p.TelemetryMsg(self.boot_id, uptime, self.x, 0.0, 0.5, self.state,
-                                  self.last_command_id, 0, 0, (150, 0, 80, 81), self.flags, 0, 0)
+                                  self.last_command_id, 0, 0, (150, 0, 80, 81), self.flags, 0, 0, 105)
 
     def _on(self, frame: p.Frame, msg: p.Message) -> None:
         self.host_seqs.append(frame.seq)
@@ -134,15 +136,21 @@ class RoverPeer:
                     self.flags &= ~p.FLAG["no_host"]
                     self.last_command_id = 0
                     self.state = 1
-                self.send(p.HelloAck(self.hello_version, self.boot_id, 1, 40, 500))
+                self.send(p.HelloAck(self.hello_version, self.boot_id, 1, 40, 500, 300))
         elif isinstance(msg, p.CommandMsg):
             with self.lock:
-                self.commands.append(msg)
+                self.received.append(msg)
+                duplicate = bool(self.commands) and self.commands[-1].command_id == msg.command_id
+                if not duplicate:
+                    self.commands.append(msg)
                 handshaken = not self.flags & p.FLAG["no_host"]
                 if handshaken:
                     self.last_command_id = msg.command_id
                     self.state = msg.command
-            self.send(p.Ack(msg.command_id, p.TAKEN if handshaken else p.NO_HANDSHAKE))
+                drop = self.acks_to_drop > 0
+                self.acks_to_drop -= drop
+            if not drop:
+                self.send(p.Ack(msg.command_id, p.TAKEN if handshaken else p.NO_HANDSHAKE))
         elif isinstance(msg, p.Heartbeat):
             self.heartbeats += 1
 

@@ -13,6 +13,7 @@ import serial
 
 from aroa_bt.clock import ManualClock, WallClock
 from aroa_bt.drivers import protocol as p
+from aroa_bt.errors import DeviceError
 from aroa_bt.drivers.arduino import ArduinoRover, unwrap_command_id, wire_command_id
 from aroa_bt.drivers.rover import Command
 
@@ -76,7 +77,10 @@ def test_handshake_telemetry_and_ack(peer, rover):
     assert seq == 1
     assert wait_until(lambda: rover.result(seq) == p.TAKEN)
     assert wait_until(lambda: rover.telemetry().command_seq == 1 and rover.telemetry().state == Command.TURN_RIGHT)
-    assert peer.commands[-1] == p.CommandMsg(1, 3, 90.0)
+    cmd = peer.commands[-1]
+    assert (cmd.command_id, cmd.command, cmd.parameter) == (1, 3, 90.0)
+    # Stamped with the host's ms clock when the executive sent it
+    assert (int(time.monotonic() * 1000) - cmd.issued_ms) & 0xFFFFFFFF < 3000
     h = rover.health()
     assert h.counters["acks"] == 1 and 0 < h.counters["rtt_last_s"] < 0.5
     assert h.counters["handshakes"] == 1
@@ -180,7 +184,9 @@ def test_a_command_that_timed_out_goes_out_once_the_line_drains(tmp_path):
             commands += [m for item in reader.feed(data) if not isinstance(item, p.Rejected)
                          for m in [item[1]] if isinstance(m, p.CommandMsg)]
             time.sleep(0.01)
-        assert [c.command for c in commands] == [Command.FORWARD, Command.STOP]
+        ids = [c.command_id for c in commands]
+        once = [c for i, c in enumerate(commands) if i == 0 or ids[i - 1] != c.command_id]  # resends
+        assert [c.command for c in once] == [Command.FORWARD, Command.STOP]
         assert wait_until(lambda: "time out" not in d.health().reason), d.health()
     finally:
         d.close()
@@ -300,10 +306,10 @@ def test_partial_frames_and_garbage_are_rejected_then_recovered(peer, rover):
     good = p.encode(peer.telemetry_msg(), 999)
     msg_type, body = p.body_of(peer.telemetry_msg())
     payload = bytes([msg_type, 0xE8, 0x03]) + body
-    crc = p.crc16_xmodem(payload) ^ 0x0100  # a corrupted CRC on a well-framed frame
+    crc = p.frame_crc(payload) ^ 0x0100  # a corrupted CRC on a well-framed frame
     # One write, so the peer's own telemetry cannot land in the middle of the injected bytes.
     peer.write_raw(good[: len(good) // 2] + b"\x00"  # a frame cut in the middle, then the next one
-                   + p.cobs_encode(payload + crc.to_bytes(2, "little")) + b"\x00"
+                   + p.cobs_encode(payload + crc.to_bytes(4, "little")) + b"\x00"
                    + b"\xde\xad\xbe\xef" * 20 + b"\x00")
     counters = lambda: rover.health().counters  # noqa: E731
     assert wait_until(lambda: counters()["framing_errors"] + counters()["crc_errors"] >= 3)
@@ -367,15 +373,29 @@ def test_port_vanishes_and_returns(peer, rover):
     assert h.counters["firmware_resets"] == 1  # a new boot id after the reconnection
 
 
-def test_port_missing_at_start(tmp_path):
-    d = ArduinoRover(str(tmp_path / "nothing"), 57600, reconnect_period=0.1)
+def test_port_missing_at_start_fails_within_the_connect_timeout(tmp_path):
+    port = str(tmp_path / "ttyUSB9")
+    t0 = time.monotonic()
+    with pytest.raises(DeviceError) as err:
+        ArduinoRover(port, 57600, reconnect_period=0.1, connect_timeout=0.5)
+    assert 0.45 < time.monotonic() - t0 < 1.5
+    assert port in str(err.value) and "within 0.5 s" in str(err.value) and "open failed" in str(err.value)
+    assert err.value.device == f"serial port {port}"
+
+
+def test_port_appearing_within_the_connect_timeout_is_used(tmp_path):
+    def late_peer():
+        time.sleep(0.4)
+        box.append(RoverPeer(tmp_path))
+
+    box: list[RoverPeer] = []
+    threading.Thread(target=late_peer).start()
+    d = ArduinoRover(str(tmp_path / "ttyAROA"), 57600, reconnect_period=0.1, connect_timeout=3.0)
     try:
-        assert wait_until(lambda: "open failed" in d.health().reason), d.health()
-        h = d.health()
-        assert not h.ok and str(tmp_path / "nothing") in h.reason and "open failed" in h.reason
-        assert d.telemetry() is None
+        assert wait_until(lambda: d.health().ok), d.health()
     finally:
         d.close()
+        box[0].close()
 
 
 def test_close_sends_stop(peer):
@@ -423,11 +443,8 @@ def test_command_id_wraps_without_zero():
 def test_serial_exception_in_factory_is_reported(tmp_path):
     def broken():
         raise serial.SerialException("could not open port /dev/ttyUSB9: permission denied")
-    d = ArduinoRover("/dev/ttyUSB9", 57600, serial_factory=broken)
-    try:
-        assert wait_until(lambda: "permission denied" in d.health().reason), d.health()
-    finally:
-        d.close()
+    with pytest.raises(DeviceError, match="permission denied"):
+        ArduinoRover("/dev/ttyUSB9", 57600, serial_factory=broken, connect_timeout=0.2)
 
 
 def test_garbage_only_names_the_baud_rate(peer):
@@ -450,3 +467,81 @@ def test_unrepresentable_parameter_does_not_raise(peer, rover):
     seq = rover.send(Command.TURN_LEFT, 1e300)
     assert wait_until(lambda: len(peer.commands) >= 1)
     assert peer.commands[-1].command_id == seq and math.isinf(peer.commands[-1].parameter)
+
+
+def test_lost_acks_are_resent_and_the_command_runs_once(peer, rover):
+    assert wait_until(lambda: healthy(rover))
+    peer.acks_to_drop = 2
+    seq = rover.send(Command.FORWARD, 0.2)
+    assert wait_until(lambda: rover.result(seq) == p.TAKEN)
+    sent = [c for c in peer.received if c.command_id == seq]
+    assert len(sent) == 3 and len({c.issued_ms for c in sent}) == 1  # the same command, its first stamp
+    assert [c.command_id for c in peer.commands].count(seq) == 1
+    gaps = [(b.issued_ms - a.issued_ms) for a, b in zip(sent, sent[1:])]
+    assert gaps == [0, 0]
+    c = rover.health().counters
+    assert c["resends"] == 2 and c["acks"] == 1 and c["acks_missing"] == 0 and c["ack_ratio"] == 1.0
+    assert rover.health().ok
+
+
+def test_missing_acks_are_counted_and_make_the_link_not_ok(peer, rover):
+    assert wait_until(lambda: healthy(rover))
+    peer.acks_to_drop = 10**6
+    for _ in range(3):
+        seq = rover.send(Command.STOP)
+        keep_calling(rover, 0.45)  # longer than the rover's command age limit (0.3 s)
+        assert rover.result(seq) is None
+    h = rover.health()
+    assert not h.ok and "3 commands in a row were not acknowledged within 0.3 s" in h.reason, h
+    assert h.counters["acks_missing"] == 3 and h.counters["ack_ratio"] == 0.0
+    # Each was written once and resent while younger than 0.3 s: every 0.08 s, 3 or 4 writes
+    per_command = [sum(1 for c in peer.received if c.command_id == i) for i in (1, 2, 3)]
+    assert all(3 <= n <= 5 for n in per_command), per_command
+    peer.acks_to_drop = 0
+    seq = rover.send(Command.STOP)
+    assert wait_until(lambda: rover.result(seq) == p.TAKEN and rover.health().ok), rover.health()
+
+
+def test_a_newer_command_supersedes_the_resends_of_an_older_one(peer, rover):
+    assert wait_until(lambda: healthy(rover))
+    peer.acks_to_drop = 10**6
+    first = rover.send(Command.FORWARD)
+    keep_calling(rover, 0.1)
+    second = rover.send(Command.STOP)
+    n_first = sum(1 for c in peer.received if c.command_id == first)
+    keep_calling(rover, 0.4)
+    assert sum(1 for c in peer.received if c.command_id == first) == n_first  # no more resends
+    assert sum(1 for c in peer.received if c.command_id == second) >= 3
+    c = rover.health().counters
+    assert c["commands_superseded"] == 1 and c["acks_missing"] == 2  # both went unanswered
+
+
+def test_commands_faster_than_the_age_limit_still_count_their_missing_acks(peer, rover):
+    # A new command every 0.1 s supersedes the last before its age runs out: unanswered, each is
+    # still a missing ACK, and the link is not ok.
+    assert wait_until(lambda: healthy(rover))
+    peer.acks_to_drop = 10**6
+    for _ in range(6):
+        rover.send(Command.FORWARD)
+        keep_calling(rover, 0.1)
+    keep_calling(rover, 0.4)
+    h = rover.health()
+    assert h.counters["acks_missing"] == 6 and not h.ok and "not acknowledged" in h.reason, h
+
+
+def test_an_old_firmware_is_named(peer):
+    # A rover of protocol version 1 (CRC-16): its frames are not taken, and the reason says why.
+    peer.answer_hello = False
+    peer.send_telemetry = False
+    d = ArduinoRover(peer.path, 57600)
+    try:
+        body = bytes(37)
+        payload = bytes([p.TELEMETRY, 1, 0]) + body
+        v1 = p.cobs_encode(payload + p.crc16_xmodem(payload).to_bytes(2, "little")) + b"\x00"
+        for _ in range(3):
+            peer.write_raw(b"\x00" + v1)
+            time.sleep(0.05)
+        assert wait_until(lambda: "protocol version 1" in d.health().reason), d.health()
+        assert d.health().counters["version1_frames"] >= 3 and d.health().counters["crc_errors"] == 0
+    finally:
+        d.close()

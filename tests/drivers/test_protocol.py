@@ -1,4 +1,5 @@
-"""The Python frame codec: published vectors, round trips, and a fuzzed decoder."""
+"""The Python frame codec: published vectors, round trips, a fuzzed decoder, and corrupted frames
+that are never taken for something that was not sent."""
 
 from __future__ import annotations
 
@@ -10,16 +11,53 @@ from hypothesis import given, settings, strategies as st
 from aroa_bt.drivers import protocol as p
 
 # Shared with the firmware's host tests (firmware/test/test_logic.cpp): the same bytes on both sides.
+# PROTOCOL.md's vectors
 VECTORS = {
-    "heartbeat seq 1": (p.Heartbeat(), 1, "03 03 01 03 61 6a 00"),
-    "hello seq 0": (p.Hello(), 0, "02 01 01 04 01 95 66 00"),
-    "command 1 FORWARD seq 7": (p.CommandMsg(1, 2, 0.0), 7, "03 02 07 02 01 02 02 01 01 01 03 c3 93 00"),
+    "heartbeat host_ms 1000 seq 1": (p.Heartbeat(1000), 1, "03 03 01 03 e8 03 01 05 6a 94 05 3a 00"),
+    "hello version 2 host_ms 0 seq 0": (p.Hello(2, 0), 0, "02 01 01 02 02 01 01 01 05 a7 02 10 4d 00"),
+    "command 1 FORWARD 0.0 issued 1234 seq 7": (p.CommandMsg(1, 2, 0.0, 1234), 7,
+                                               "03 02 07 02 01 02 02 01 01 01 03 d2 04 01 05 52 4e ef 7a 00"),
+    "ack 1 TAKEN seq 2": (p.Ack(1, p.TAKEN), 2, "03 82 02 02 01 01 05 ed 12 75 9c 00"),
 }
+SCHEMA_BYTES = {p.HELLO: 0x61, p.COMMAND: 0x42, p.HEARTBEAT: 0x9C, p.HELLO_ACK: 0x92, p.ACK: 0xD9,
+                p.TELEMETRY: 0x6A}
 
 
-def test_crc16_xmodem_check_value():
+def test_crc_check_values():
     assert p.crc16_xmodem(b"123456789") == 0x31C3
     assert p.crc16_xmodem(b"") == 0
+    assert p.crc32c(b"123456789") == 0xE3069283  # the CRC-32C check value
+    assert p.crc32c(b"") == 0
+    assert p.crc32c(b"6789", p.crc32c(b"12345")) == 0xE3069283
+
+
+def test_crc32c_against_an_independent_implementation():
+    # RFC 3720 (iSCSI) B.4 vectors, and the bitwise reference below
+    assert p.crc32c(bytes(32)) == 0x8A9136AA
+    assert p.crc32c(b"\xff" * 32) == 0x62A8AB43
+    assert p.crc32c(bytes(range(32))) == 0x46DD794E
+    for data in (b"", b"\x00", b"\x00\x00\x83", bytes(range(256)), b"AROA" * 50):
+        assert p.crc32c(data) == _ref_crc(data)
+
+
+def test_leading_zero_bytes_change_the_crc():
+    # CRC-16/XMODEM starts from 0: zeros in front do not change it. CRC-32C starts from all ones.
+    payload = bytes([p.ACK, 1, 0, 5, 0, 0])
+    assert p.crc16_xmodem(b"\x00\x00" + payload) == p.crc16_xmodem(payload)
+    assert p.crc32c(b"\x00\x00" + payload) != p.crc32c(payload)
+
+
+def test_schema_bytes_follow_the_layouts():
+    assert {t: p.schema_byte(t) for t in p.LAYOUTS} == SCHEMA_BYTES
+    assert p.layout_text(p.ACK) == "ACK command_id:u16 result:u8"
+    # A build with another layout of a message (a field added) has another schema byte, so its
+    # frames of that type are rejected even where their length happens to match.
+    other = p.crc32c(b"ACK command_id:u16 result:u8 extra:u8")
+    assert (other ^ other >> 8 ^ other >> 16 ^ other >> 24) & 0xFF != SCHEMA_BYTES[p.ACK]
+    payload = bytes([p.ACK, 1, 0]) + bytes([5, 0, 0])
+    foreign = payload + p.crc32c(bytes([0x00]) + payload).to_bytes(4, "little")  # another schema byte
+    (item,) = p.FrameReader(synced=True).feed(p.cobs_encode(foreign) + b"\x00")
+    assert isinstance(item, p.Rejected) and item.kind == "crc"
 
 
 def test_crc_matches_roboclaw_vectors():
@@ -89,38 +127,46 @@ def test_single_bit_flips_never_accepted():
 
 def test_wrong_body_length_is_framing_error():
     payload = struct.pack("<BH", p.ACK, 1) + b"\x01"  # ACK needs 3 body bytes
-    payload += struct.pack("<H", p.crc16_xmodem(payload))
+    payload += struct.pack("<I", p.frame_crc(payload))
     (item,) = p.FrameReader(synced=True).feed(p.cobs_encode(payload) + b"\x00")
     assert isinstance(item, p.Rejected) and item.kind == "framing"
 
 
+def test_version1_frames_are_recognised():
+    payload = bytes([p.ACK, 1, 0, 5, 0, 0])
+    block = p.cobs_encode(payload + p.crc16_xmodem(payload).to_bytes(2, "little"))
+    assert p.is_version1_frame(block)
+    assert not p.is_version1_frame(p.encode(p.Ack(5, 0), 1)[:-1])
+    (item,) = p.FrameReader(synced=True).feed(block + b"\x00")
+    assert isinstance(item, p.Rejected)
+
+
+u32 = st.integers(0, 2**32 - 1)
 messages = st.one_of(
-    st.builds(p.Hello, st.integers(0, 255)),
+    st.builds(p.Hello, st.integers(0, 255), u32),
     st.builds(p.CommandMsg, st.integers(0, 65535), st.integers(0, 255),
-              st.floats(width=32, allow_nan=False)),
-    st.just(p.Heartbeat()),
+              st.floats(width=32, allow_nan=False), u32),
+    st.builds(p.Heartbeat, u32),
+    st.builds(p.HelloAck, st.integers(0, 255), st.integers(0, 65535), st.integers(0, 255),
+              st.integers(0, 255), st.integers(0, 65535), st.integers(0, 65535)),
     st.builds(p.Ack, st.integers(0, 65535), st.integers(0, 255)),
     st.builds(p.TelemetryMsg, st.integers(0, 65535), st.integers(0, 2**32 - 1),
               st.floats(width=32, allow_nan=False), st.floats(width=32, allow_nan=False),
               st.floats(width=32, allow_nan=False), st.integers(0, 255), st.integers(0, 65535),
               st.integers(-32768, 32767), st.integers(-32768, 32767),
               st.tuples(*[st.integers(0, 65535)] * 4), st.integers(0, 65535),
-              st.integers(0, 255), st.integers(0, 255)),
+              st.integers(0, 255), st.integers(0, 255), st.integers(-32768, 32767)),
 )
 
 
 def _ref_crc(data: bytes) -> int:
-    """An independent, table-driven CRC-16/XMODEM to check the decoder's verdicts against."""
-    table = []
-    for i in range(256):
-        c = i << 8
-        for _ in range(8):
-            c = ((c << 1) ^ 0x1021) & 0xFFFF if c & 0x8000 else (c << 1) & 0xFFFF
-        table.append(c)
-    crc = 0
+    """An independent, bitwise CRC-32C to check the decoder's verdicts against."""
+    crc = 0xFFFFFFFF
     for b in data:
-        crc = ((crc << 8) & 0xFFFF) ^ table[(crc >> 8) ^ b]
-    return crc
+        crc ^= b
+        for _ in range(8):
+            crc = (crc >> 1) ^ 0x82F63B78 if crc & 1 else crc >> 1
+    return crc ^ 0xFFFFFFFF
 
 
 def _check_accepted_have_good_crc(wire: bytes, synced: bool) -> None:
@@ -133,8 +179,9 @@ def _check_accepted_have_good_crc(wire: bytes, synced: bool) -> None:
             payload = p.cobs_decode(block)
         except p.FrameError:
             continue
-        if len(payload) >= 5 and _ref_crc(payload[:-2]) == int.from_bytes(payload[-2:], "little"):
-            good.add(payload[:-2])
+        if (len(payload) >= 7 and payload[0] in SCHEMA_BYTES and
+                _ref_crc(bytes([SCHEMA_BYTES[payload[0]]]) + payload[:-4]) == int.from_bytes(payload[-4:], "little")):
+            good.add(payload[:-4])
     for frame, _ in accepted:
         assert struct.pack("<BH", frame.type, frame.seq) + frame.body in good
 
@@ -178,3 +225,52 @@ def test_mutated_frames_never_accepted_with_bad_crc(msgs, data):
         if not wire:
             wire.append(0)
     _check_accepted_have_good_crc(bytes(wire), True)
+
+
+def _corrupt(wire: bytearray, data, n: int) -> bytearray:
+    for _ in range(n):
+        i = data.draw(st.integers(0, len(wire) - 1))
+        op = data.draw(st.sampled_from(["set", "flip", "drop", "insert", "burst"]))
+        if op == "set":
+            wire[i] = data.draw(st.integers(0, 255))
+        elif op == "flip":
+            wire[i] ^= 1 << data.draw(st.integers(0, 7))
+        elif op == "drop":
+            del wire[i]
+        elif op == "insert":
+            wire.insert(i, data.draw(st.integers(0, 255)))
+        else:  # a burst of up to 32 bits
+            for k in range(data.draw(st.integers(1, 32))):
+                j = i + k // 8
+                if j < len(wire):
+                    wire[j] ^= 1 << (k % 8) if data.draw(st.booleans()) else 0
+        if not wire:
+            wire.append(0)
+    return wire
+
+
+@settings(max_examples=1500, deadline=None)
+@given(st.lists(st.tuples(messages, st.integers(0, 65535)), min_size=1, max_size=4), st.data())
+def test_corrupted_frames_never_yield_a_frame_that_was_not_sent(msgs, data):
+    # What comes out of a corrupted stream is either rejected or exactly a message that went in.
+    sent = {(p.body_of(m)[0], s, p.body_of(m)[1]) for m, s in msgs}
+    wire = bytearray(b"\x00" + b"".join(p.encode(m, s) for m, s in msgs))
+    wire = _corrupt(wire, data, data.draw(st.integers(1, 8)))
+    for item in p.FrameReader().feed(bytes(wire)):
+        if not isinstance(item, p.Rejected):
+            frame, msg = item
+            assert (frame.type, frame.seq, frame.body) in sent
+            assert msg in {m for m, _ in msgs}
+
+
+def test_protocol_md_tables_match_the_codec():
+    # The layout texts and schema bytes in PROTOCOL.md are the ones both codecs use.
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[2] / "firmware" / "PROTOCOL.md").read_text()
+    rows = re.findall(r"^\| 0x([0-9a-f]{2}) \| `([A-Z_]+ [^`]*)` \| 0x([0-9a-f]{2}) \|$", text, re.M)
+    assert {int(t, 16): (layout, int(b, 16)) for t, layout, b in rows} == {
+        t: (p.layout_text(t), p.schema_byte(t)) for t in p.LAYOUTS}
+    for name, (msg, seq, wire) in VECTORS.items():
+        assert f"`{wire}`" in text, name

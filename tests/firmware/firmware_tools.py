@@ -20,6 +20,7 @@ ROOT = Path(__file__).resolve().parents[2]
 FIRMWARE = ROOT / "firmware"
 BUILD = FIRMWARE / "build"
 ELF = BUILD / "aroa_rover.elf"
+WDT_ELF = BUILD / "wdt" / "aroa_rover.elf"  # make AVR_WDT=1: the AVR's own watchdog on
 SIM = BUILD / "simavr" / "aroa_sim"
 CORE = Path("/usr/share/arduino/hardware/arduino/avr/cores/arduino")
 
@@ -43,6 +44,12 @@ def build_avr() -> None:
     assert r.returncode == 0, f"firmware build failed:\n{r.stdout}\n{r.stderr}"
 
 
+def build_avr_wdt() -> None:
+    build_avr()
+    r = make("AVR_WDT=1", "all")
+    assert r.returncode == 0, f"firmware build with AVR_WDT=1 failed:\n{r.stdout}\n{r.stderr}"
+
+
 def build_sim() -> None:
     build_avr()
     need("cc", "gcc")
@@ -55,13 +62,15 @@ def build_sim() -> None:
 class Simulation:
     """aroa_sim running the firmware; ``port`` is its UART0 pty."""
 
-    def __init__(self, *flags: str) -> None:
-        self.proc = subprocess.Popen([str(SIM), str(ELF), *flags], stdin=subprocess.PIPE,
+    def __init__(self, *flags: str, elf: Path = ELF) -> None:
+        self.proc = subprocess.Popen([str(SIM), str(elf), *flags], stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                      bufsize=1)
         self.lines: queue.Queue[str] = queue.Queue()
         self.speeds: list[tuple[int, int]] = []
         self.serial_timeouts: list[int] = []  # RoboClaw packet timeouts set, 100 ms units
+        self.seen: set[str] = set()  # the first word of every line it printed
+        self.sim_ms: dict[str, int] = {}  # simulated ms of the events that report it (HANG, TIMEOUT_STOP)
         self.port = ""
         found = threading.Event()
 
@@ -76,6 +85,10 @@ class Simulation:
                     self.speeds.append((int(a), int(b)))
                 elif line.startswith("SERIAL_TIMEOUT "):
                     self.serial_timeouts.append(int(line.split()[1]))
+                word, *rest = line.split() or [""]
+                self.seen.add(word)
+                if word in ("HANG", "TIMEOUT_STOP") and rest:
+                    self.sim_ms[word] = int(rest[0])
                 self.lines.put(line)
 
         threading.Thread(target=read, daemon=True).start()

@@ -22,6 +22,17 @@ def test_builds_within_flash_and_ram_budget():
     assert 300 < ram <= 819, r.stdout  # <= 40 % of 2 KB
 
 
+def test_the_avr_watchdog_build_is_within_budget_and_differs():
+    build_avr()
+    r = make("AVR_WDT=1", "all")
+    assert r.returncode == 0, r.stdout + r.stderr
+    flash = int(re.search(r"Flash:\s+(\d+) bytes", r.stdout).group(1))
+    ram = int(re.search(r"RAM:\s+(\d+) bytes", r.stdout).group(1))
+    assert flash <= 16384 and ram <= 819, r.stdout
+    plain = make("size")
+    assert int(re.search(r"Flash:\s+(\d+) bytes", plain.stdout).group(1)) < flash  # wdt code is in
+
+
 def test_host_logic_tests_pass():
     need("g++", "g++")
     r = make("host-test")

@@ -7,13 +7,15 @@ machine changes nothing.
 
 from __future__ import annotations
 
+import time
+
 import pytest
 
 from aroa_bt.drivers import protocol as p
 from aroa_bt.drivers.arduino import ArduinoRover
 from aroa_bt.drivers.rover import Command
 
-from firmware_tools import Simulation, build_sim, inject, wait_until
+from firmware_tools import WDT_ELF, Simulation, build_avr_wdt, build_sim, inject, wait_until
 
 pytestmark = pytest.mark.firmware
 
@@ -62,7 +64,7 @@ def test_handshake_telemetry_rate_and_ack(rig):
     seq = rover.send(Command.FORWARD)
     assert wait_until(lambda: rover.result(seq) == p.TAKEN, 2)
     assert wait_until(lambda: rover.telemetry().command_seq == seq and rover.telemetry().state == Command.FORWARD, 2)
-    assert wait_until(lambda: (3000, 3000) in sim.speeds, 2)
+    assert wait_until(lambda: (2770, 2770) in sim.speeds, 2)  # 0.1 m/s
     assert sim.serial_timeouts == [5]  # the RoboClaw stops by itself 0.5 s after the last packet
     assert wait_until(lambda: rover.telemetry().pose.y > 0.02, 3)
     assert rover.health().ok and 0 < rover.health().counters["rtt_last_s"] < 0.5
@@ -73,14 +75,85 @@ def test_handshake_telemetry_rate_and_ack(rig):
 def test_turn_to_heading_with_the_gyro(rig):
     sim, rover = rig
     assert wait_until(lambda: ready(rover), 5)
+    # The bias is learnt at rest from boot on (the harness's gyro reads 3 digits = 26 mdps still)
+    assert wait_until(lambda: rover.health().counters["gyro_bias_dps"] == pytest.approx(0.026, abs=0.001), 3)
+    # 1 s of still readings from 0.3 s after boot: then no turn needs a calibration pause
+    assert wait_until(lambda: rover.health().counters["rover_uptime_ms"] > 1500, 5)
+    up0 = rover.health().counters["rover_uptime_ms"]
     seq = rover.send(Command.TURN_RIGHT, 30.0)
-    assert wait_until(lambda: "calibrating" in rover.telemetry().faults, 2)
-    assert rover.telemetry().state == Command.TURN_RIGHT
-    # 1 s of calibration, then about 0.7 s at 45 deg/s; done when it reports STOP again
-    assert wait_until(lambda: rover.telemetry().command_seq == seq and rover.telemetry().state == Command.STOP, 6)
+    seen = set()
+
+    def done():
+        t = rover.telemetry()
+        seen.update(t.faults)
+        return t.command_seq == seq and t.state == Command.STOP
+
+    # No calibration pause: about 0.7 s at 45 deg/s; done when it reports STOP again
+    assert wait_until(done, 6)
+    assert "calibrating" not in seen
+    assert rover.health().counters["rover_uptime_ms"] - up0 < 1200
     assert rover.telemetry().pose.heading == pytest.approx(30.0, abs=1.5)
     assert (-2500, 2500) in sim.speeds
     assert wait_until(lambda: sim.speeds[-1] == (0, 0), 1)  # the RoboClaw hears it a moment later
+    # The rotation until the motors stopped counts; then, standing still, the heading holds
+    time.sleep(0.4)
+    h = rover.telemetry().pose.heading
+    assert h == pytest.approx(30.0, abs=2.5)
+    time.sleep(0.5)
+    assert rover.telemetry().pose.heading == pytest.approx(h, abs=0.2)
+
+
+def test_backward_and_forward_speeds(rig):
+    sim, rover = rig
+    assert wait_until(lambda: ready(rover), 5)
+    seq = rover.send(Command.BACKWARD)
+    assert wait_until(lambda: rover.result(seq) == p.TAKEN and rover.telemetry().state == Command.BACKWARD, 2)
+    assert wait_until(lambda: (-1385, -1385) in sim.speeds, 2)  # 0.05 m/s
+    assert wait_until(lambda: rover.telemetry().pose.y < -0.01, 3)
+    seq = rover.send(Command.FORWARD, 0.25)
+    assert wait_until(lambda: (6925, 6925) in sim.speeds, 2)
+    seq = rover.send(Command.FORWARD, 0.5)  # beyond MAX_LINEAR_SPEED
+    assert wait_until(lambda: rover.result(seq) == p.BAD_PARAMETER, 2)
+    rover.send(Command.STOP)
+    assert wait_until(lambda: sim.speeds[-1] == (0, 0), 2)
+
+
+def test_roboclaw_stops_the_motors_when_the_avr_hangs_mid_forward(rig):
+    sim, rover = rig
+    assert wait_until(lambda: ready(rover), 5)
+    rover.send(Command.FORWARD)
+    assert wait_until(lambda: sim.speeds and sim.speeds[-1] == (2770, 2770), 2)
+    sim.command("hang")
+    assert wait_until(lambda: "TIMEOUT_STOP" in sim.seen, 5)
+    # The RoboClaw's 0.5 s serial timeout (its last packet came at most 200 ms before the hang),
+    # in simulated time
+    assert 300 <= sim.sim_ms["TIMEOUT_STOP"] - sim.sim_ms["HANG"] <= 510
+    assert sim.speeds[-1] == (0, 0)
+    assert wait_until(lambda: "no telemetry" in rover.health().reason, 2)
+
+
+def test_avr_watchdog_restarts_a_hung_firmware(built):
+    build_avr_wdt()
+    sim = Simulation(elf=WDT_ELF)
+    rover = ArduinoRover(sim.port, 57600)
+    try:
+        assert wait_until(lambda: ready(rover), 5)
+        assert not rover.hello_ack.reset_cause & 0x08
+        rover.send(Command.FORWARD)
+        assert wait_until(lambda: sim.speeds and sim.speeds[-1] == (2770, 2770), 2)
+        sim.command("hang")
+        assert wait_until(lambda: "HANG" in sim.seen, 2)
+        # 250 ms of watchdog and a boot that stops the motors at once: before the RoboClaw's
+        # 0.5 s timeout would have (it never fires)
+        assert wait_until(lambda: sim.speeds[-1] == (0, 0), 3)
+        assert "TIMEOUT_STOP" not in sim.seen
+        assert wait_until(lambda: rover.health().counters["handshakes"] == 2 and rover.health().ok, 5), rover.health()
+        assert rover.hello_ack.reset_cause & 0x08  # MCUSR's WDRF: a watchdog reset
+        assert rover.health().counters["firmware_resets"] == 1
+        assert rover.telemetry().state == Command.STOP
+    finally:
+        rover.close()
+        sim.close()
 
 
 def test_watchdog_stops_when_host_goes_silent(built):
