@@ -10,6 +10,10 @@ False positives: with probability ``FALSE_POSITIVE_RATE`` a frame carries a smal
 spurious points (``render.SPECKLE_SIZE`` px square) at a random point of the region ahead of the
 rover (``SPECKLE_FORWARD`` m ahead of the reference point, within ``SPECKLE_OFFSET`` m of the
 centre line, ``SPECKLE_UP`` m above the floor): the thesis saw a false positive in 1.2 % of frames.
+
+Health is the shared judgement of every depth camera (``perception.depth_camera.judge_frame``) of the
+newest frame on the simulation's clock: stalled after ``camera_timeout``, frames dropped just
+before it, or no valid depth in it (a frame is rendered to be judged).
 """
 
 from __future__ import annotations
@@ -19,17 +23,19 @@ from typing import Sequence
 
 import numpy as np
 
-from aroa_bt.drivers.camera import CameraHealth, DepthFrame
+from aroa_bt.clock import Clock
 from aroa_bt.drivers.rover import Pose
+from aroa_bt.params import Params
 from aroa_bt.perception.camera_model import KINECT2_IR, CameraModel
+from aroa_bt.perception.depth_camera import CameraHealth, DepthFrame, judge_frame
 from aroa_bt.perception.geometry import Mount
 
 from .faults import Faults
 from .render import DepthRenderer, Speckle
+from .settings import SensorSettings
 from .world import Obstacle
 
 FRAME_PERIOD = 1.0 / 30.0  # s
-FALSE_POSITIVE_RATE = 0.01  # of frames
 SPECKLE_FORWARD = (0.8, 2.0)  # m
 SPECKLE_OFFSET = 0.12  # m
 SPECKLE_UP = (0.10, 0.25)  # m
@@ -47,17 +53,26 @@ class _Capture:
 
 
 class SimCamera:
-    """Implements ``DepthCamera``."""
+    """Implements ``DepthCamera``. ``params`` gives the range and the timeout, ``sensors`` the
+    world's false-positive rate, flying pixels and noise scale; ``clock`` is the simulation's
+    (without one, health is judged at the newest capture's time)."""
 
     def __init__(self, mount: Mount, rng: np.random.Generator, fault_rng: np.random.Generator,
                  faults: Faults | None = None, model: CameraModel = KINECT2_IR,
-                 false_positive_rate: float = FALSE_POSITIVE_RATE, t0: float = 0.0) -> None:
+                 false_positive_rate: float | None = None, t0: float = 0.0, params: Params | None = None,
+                 sensors: SensorSettings | None = None, clock: Clock | None = None) -> None:
         self.model = model
-        self.renderer = DepthRenderer(mount, rng, model)
+        params = params or Params()
+        sensors = sensors or SensorSettings()
+        self.renderer = DepthRenderer(mount, rng, model, min_range=params.min_range, max_range=params.max_range,
+                                      depth_noise=sensors.depth_noise, flying_pixels=sensors.flying_pixels)
         self._rng = rng
         self._fault_rng = fault_rng
         self.faults = faults or Faults()
-        self.false_positive_rate = false_positive_rate
+        self.false_positive_rate = sensors.false_positive_rate if false_positive_rate is None else false_positive_rate
+        self.timeout = params.camera_timeout
+        self._clock = clock
+        self._now = t0
         self._t0 = t0  # fault windows count from the start of the run
         self._seq = 0
         self._dropped = 0
@@ -65,6 +80,7 @@ class SimCamera:
         self._last_kept = 0
         self._pending: _Capture | None = None
         self._frame: DepthFrame | None = None
+        self._any_valid = False
         self._closed = False
         self.rendered = 0
         self.false_positives: list[int] = []  # seq of the frames given a false positive
@@ -73,6 +89,7 @@ class SimCamera:
                 obstacles: Sequence[tuple[Obstacle, tuple[float, float]]], nominal: float | None = None) -> None:
         """A frame is taken now (called by the simulation at each frame time). Fault windows are
         judged at the frame's ``nominal`` time on the 30 fps grid (default ``stamp``)."""
+        self._now = stamp
         if self._closed:
             return
         when = (stamp if nominal is None else nominal) - self._t0
@@ -99,18 +116,21 @@ class SimCamera:
             self._pending = None
             if cap.blind:
                 depth = np.full((self.model.height, self.model.width), np.nan, dtype=np.float32)
+                self._any_valid = False
             else:
                 depth = self.renderer.render(cap.pose, cap.obstacles, cap.noise_index, cap.speckle)
                 self.rendered += 1
+                # A coarse look first: nearly every frame has valid floor there.
+                self._any_valid = bool(np.isfinite(depth[::8, ::8]).any() or np.isfinite(depth).any())
             self._frame = DepthFrame(depth=depth, stamp=cap.stamp, seq=cap.seq, camera=self.model)
         return self._frame
 
     def health(self) -> CameraHealth:
-        if self._closed:
-            return CameraHealth(False, "closed", self._dropped)
-        if self._gap:
-            return CameraHealth(False, f"{self._gap} frame(s) dropped before frame {self._last_kept}", self._dropped)
-        return CameraHealth(True, "", self._dropped)
+        frame = None if self._closed else self.latest()
+        now = self._clock.now() if self._clock is not None else self._now
+        return judge_frame(closed=self._closed, stamp=None if frame is None else frame.stamp,
+                           seq=0 if frame is None else frame.seq, now=now, timeout=self.timeout,
+                           gap=self._gap, any_valid=self._any_valid, dropped=self._dropped)
 
     def close(self) -> None:
         self._closed = True

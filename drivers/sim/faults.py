@@ -39,6 +39,9 @@ from aroa_bt.errors import InputError
 
 from aroa_bt.inputs import join, known_keys, mapping, number
 
+#: s: the longest start or duration a fault window may be given (about 115 days of sim time).
+TIME_LIMIT = 1e7
+
 
 @dataclass(frozen=True)
 class Window:
@@ -92,10 +95,10 @@ class Faults:
 
 
 def _window(d: Mapping[str, Any], file: str | None, key: str) -> Window:
-    start = number(d.get("start", 0.0), file, join(key, "start"), "s", low=0.0)
+    start = number(d.get("start", 0.0), file, join(key, "start"), "s", low=0.0, high=TIME_LIMIT)
     duration = d.get("duration", math.inf)
     if duration != math.inf:
-        duration = number(duration, file, join(key, "duration"), "s", low=0.0, low_open=True)
+        duration = number(duration, file, join(key, "duration"), "s", low=0.0, low_open=True, high=TIME_LIMIT)
     return Window(start, duration)
 
 

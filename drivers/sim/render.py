@@ -2,7 +2,8 @@
 
 Each pixel's ray is cast from the camera, mounted on the rover (``Mount``), against the floor
 (z = 0) and the obstacles; the depth is the camera z of the nearest hit (not the ray length),
-NaN where nothing is hit or outside the Kinect's 0.5 - 4.5 m. Pixel rays use the OpenCV
+NaN where nothing is hit or outside the camera's range (``min_range`` - ``max_range`` of the
+parameters: the Kinect v2's 0.5 - 4.5 m). Pixel rays use the OpenCV
 convention of ``CameraModel`` (x = (u - cx) z / fx): a ray with camera z = 1 reaches its hit at
 parameter t = depth.
 
@@ -19,6 +20,14 @@ Why it is fast:
       ray-casts boxes too (the reference the tests compare the faces with).
     * The noise and dropouts of the obstacles' pixels come from the same bank frame, applied
       only inside the rectangles the obstacles touched.
+
+Kinect flying pixels (``flying_pixels``): a pixel next to a depth edge (its neighbour to the
+left, right, above or below nearer by more than ``FLY_JUMP`` + ``FLY_JUMP_REL`` x depth) mixes
+the two surfaces: with probability ``FLY_PROB`` its depth is ``near + f (far - near)`` with f
+uniform in [0, 1) (the far side capped at ``max_range``, so an edge against nothing flies too).
+The jump is larger than the floor's own step from row to row near the horizon (about
+z^2 / (fy h), 0.2 m at 4.3 m), so only obstacles' edges fly. Only the obstacles' rectangles are
+looked at; the uniform numbers come from a bank like the noise.
 """
 
 from __future__ import annotations
@@ -31,18 +40,19 @@ import cv2
 import numpy as np
 
 from aroa_bt.drivers.rover import Pose
+from aroa_bt.params import Params
 from aroa_bt.perception.camera_model import KINECT2_IR, CameraModel
 from aroa_bt.perception.geometry import Mount
 
 from .world import Box, Cylinder, Obstacle
 
-KINECT_MIN_RANGE = 0.5  # m: nearer, the Kinect v2 returns no depth
-KINECT_MAX_RANGE = 4.5  # m
 NOISE_BASE = 0.0015  # m: depth noise sigma at 0 m ...
 NOISE_QUAD = 0.0015  # m/m^2: ... growing with the square of the depth
 DROPOUT = 0.005  # fraction of pixels without a depth in each frame
 NOISE_BANK = 8  # precomputed noise / dropout frames, one picked per frame
 SPECKLE_SIZE = 4  # px: side of a false-positive cluster
+FLY_PROB = 0.5  # of the pixels along a depth edge
+FLY_JUMP, FLY_JUMP_REL = 0.05, 0.06  # m, 1: a depth edge is a jump larger than this
 _Z_NEAR = 0.002  # m: obstacles are clipped to camera z >= this before projecting (the projected
 # coordinates stay well inside what OpenCV fills with 4 fractional bits)
 
@@ -70,6 +80,7 @@ _FACES = (((0, 1, 2, 3), 2, -1), ((4, 5, 6, 7), 2, 1), ((0, 1, 5, 4), 1, -1), ((
           ((2, 3, 7, 6), 1, 1), ((3, 0, 4, 7), 0, -1))
 _SHIFT = 4  # fractional bits of the polygon vertices handed to OpenCV
 _SUB = 1 << _SHIFT
+_CROSS = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
 _EDGES = ((0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4), (1, 5), (2, 6), (3, 7))
 
 
@@ -90,7 +101,10 @@ class DepthRenderer:
     """Renders depth frames for one camera model and mount."""
 
     def __init__(self, mount: Mount, rng: np.random.Generator, model: CameraModel = KINECT2_IR,
-                 bank_size: int = NOISE_BANK, box_method: str = "faces") -> None:
+                 bank_size: int = NOISE_BANK, box_method: str = "faces", min_range: float | None = None,
+                 max_range: float | None = None, depth_noise: float = 1.0, flying_pixels: bool = False) -> None:
+        """``min_range`` / ``max_range`` default to the parameters' (m); ``depth_noise`` scales the
+        noise; ``flying_pixels`` adds the Kinect's mixed pixels at depth edges."""
         if box_method not in ("faces", "slab"):
             raise ValueError(f"box_method: expected faces or slab, got {box_method!r}")
         # Rays, face fills and projections here are all pinhole: a distorted model would render
@@ -102,6 +116,11 @@ class DepthRenderer:
         self.box_method = box_method
         self.model = model
         self.mount = mount
+        defaults = Params() if min_range is None or max_range is None else None
+        self.min_range = float(defaults.min_range if min_range is None else min_range)
+        self.max_range = float(defaults.max_range if max_range is None else max_range)
+        self.noise_base, self.noise_quad = NOISE_BASE * depth_noise, NOISE_QUAD * depth_noise
+        self.flying_pixels = flying_pixels
         self.rot = mount.rotation()  # camera -> rover
         self.trans = mount.translation()
         w, h = model.width, model.height
@@ -115,6 +134,7 @@ class DepthRenderer:
         self.floor = floor.astype(np.float32)  # true depth, inf where the floor is not seen
         self.noise = rng.standard_normal((bank_size, h, w), dtype=np.float32)
         self.drop = rng.random((bank_size, h, w), dtype=np.float32) < DROPOUT
+        self.mix = rng.random((bank_size, h, w), dtype=np.float32) if flying_pixels else None
         self.noisy_floor = np.stack([self._measure(self.floor, self.noise[k], self.drop[k])
                                      for k in range(bank_size)])
 
@@ -122,21 +142,21 @@ class DepthRenderer:
     def bank_size(self) -> int:
         return self.noise.shape[0]
 
-    @staticmethod
-    def _measure(depth: np.ndarray, noise: np.ndarray, drop: np.ndarray) -> np.ndarray:
+    def _measure(self, depth: np.ndarray, noise: np.ndarray, drop: np.ndarray) -> np.ndarray:
         """True depths as the Kinect reports them: noise, dropouts, range limits."""
+        lo, hi = self.min_range, self.max_range
         with np.errstate(invalid="ignore", over="ignore"):
             out = np.multiply(depth, depth, dtype=np.float32)
-            out *= NOISE_QUAD
-            out += NOISE_BASE
+            out *= self.noise_quad
+            out += self.noise_base
             out *= noise
             out += depth
             # A surface out of range gives no measurement, whatever its noise would be (the floor
             # near the horizon is hundreds of metres away; its noise must not land it in range).
-            bad = depth < KINECT_MIN_RANGE
-            bad |= ~(depth <= KINECT_MAX_RANGE)  # inf as well
-            bad |= out < KINECT_MIN_RANGE
-            bad |= out > KINECT_MAX_RANGE
+            bad = depth < lo
+            bad |= ~(depth <= hi)  # inf as well
+            bad |= out < lo
+            bad |= out > hi
             bad |= drop
         np.copyto(out, np.float32(np.nan), where=bad)
         return out
@@ -167,6 +187,8 @@ class DepthRenderer:
                     touched.append(rect)
         for v0, v1, u0, u1 in _merge(touched):
             zb = zbuf.view(v0, v1, u0, u1)
+            if noisy and self.mix is not None:
+                self._fly(zb, self.mix[k, v0:v1, u0:u1])
             hit = zb < self.floor[v0:v1, u0:u1]
             if noisy:
                 meas = self._measure(zb, self.noise[k, v0:v1, u0:u1], self.drop[k, v0:v1, u0:u1])
@@ -177,11 +199,27 @@ class DepthRenderer:
             self._speckle(out, speckle)
         return out
 
-    @staticmethod
-    def _exact(depth: np.ndarray) -> np.ndarray:
+    def _exact(self, depth: np.ndarray) -> np.ndarray:
         out = np.asarray(depth, dtype=np.float32).copy()
-        out[~((out >= KINECT_MIN_RANGE) & (out <= KINECT_MAX_RANGE))] = np.nan
+        out[~((out >= self.min_range) & (out <= self.max_range))] = np.nan
         return out
+
+    def _fly(self, zb: np.ndarray, mix: np.ndarray) -> None:
+        """Flying pixels into the true depths ``zb`` (in place): each pixel with a neighbour
+        nearer by more than the edge jump takes, with probability ``FLY_PROB``, a depth between
+        the nearest neighbour's and its own."""
+        d = np.minimum(zb, np.float32(self.max_range))
+        near = cv2.erode(d, _CROSS)  # the nearest of the pixel and its 4 neighbours
+        jump = d - near
+        thr = near * np.float32(FLY_JUMP_REL)
+        thr += np.float32(FLY_JUMP)
+        sel = jump > thr
+        sel &= mix < np.float32(FLY_PROB)
+        if not sel.any():
+            return
+        f = mix[sel] * np.float32(1.0 / FLY_PROB)
+        n = near[sel]
+        zb[sel] = n + f * jump[sel]
 
     # ------------------------------------------------------------------ obstacles
     @staticmethod
@@ -233,7 +271,7 @@ class DepthRenderer:
         if not planes:
             return []  # the camera is inside the box
         pts3 = np.concatenate(points)
-        if pts3[:, 2].min() > KINECT_MAX_RANGE + 0.2:
+        if pts3[:, 2].min() > self.max_range + 0.2:
             return []
         u = self.model.fx * pts3[:, 0] / pts3[:, 2] + self.model.cx
         v = self.model.fy * pts3[:, 1] / pts3[:, 2] + self.model.cy
@@ -303,7 +341,7 @@ class DepthRenderer:
         """False when all the corners (camera frame) lie beyond one side of the viewing frustum,
         or all too near or too far: then nothing of the obstacle can be seen."""
         x, y, z = cam[:, 0], cam[:, 1], cam[:, 2]
-        if z.max() < _Z_NEAR or z.min() > KINECT_MAX_RANGE + 0.2:
+        if z.max() < _Z_NEAR or z.min() > self.max_range + 0.2:
             return False
         m = self.model
         # Each side of the image is a plane through the camera: u < -1 <=> fx x + (cx + 1) z < 0.
@@ -324,7 +362,7 @@ class DepthRenderer:
                 f = (_Z_NEAR - z[i]) / (z[j] - z[i])
                 pts.append((cam[i] + f * (cam[j] - cam[i]))[None, :])
         p = np.concatenate(pts)
-        if p[:, 2].min() > KINECT_MAX_RANGE + 0.2:
+        if p[:, 2].min() > self.max_range + 0.2:
             return None  # all of it beyond the range: nothing to see
         u = self.model.fx * p[:, 0] / p[:, 2] + self.model.cx
         v = self.model.fy * p[:, 1] / p[:, 2] + self.model.cy
@@ -342,7 +380,7 @@ class DepthRenderer:
     # ------------------------------------------------------------------ false positives
     def _speckle(self, out: np.ndarray, s: Speckle) -> None:
         p = self.rot.T @ (np.array([s.offset, s.forward, s.up]) - self.trans)
-        if p[2] <= KINECT_MIN_RANGE:
+        if p[2] <= self.min_range:
             return
         u = int(round(self.model.fx * p[0] / p[2] + self.model.cx))
         v = int(round(self.model.fy * p[1] / p[2] + self.model.cy))

@@ -1,58 +1,101 @@
-"""The simulated rover: the Arduino firmware of SPEC 5 on a skid-steer platform with real flaws.
+"""The simulated rover: the Arduino firmware on a skid-steer platform with real flaws.
 
 What the firmware does (and this model does)
     * STOP / STOPPED_BY_USER: both sides to zero. Always taken, also during a turn (a turn is
-      then abandoned where it is: the heading estimate keeps what the gyro measured so far).
-    * FORWARD: both sides at ``FORWARD_COUNTS`` = 2770 counts/s = 0.1 m/s. Taken again while
-      already going forward (nothing changes).
+      then abandoned where it is).
+    * FORWARD with a speed in m/s (0 = ``DEFAULT_FORWARD_SPEED``, 0.1 m/s = 2770 counts/s per
+      side); BACKWARD likewise backwards (0 = ``DEFAULT_BACKWARD_SPEED``, 0.05 m/s). A speed
+      that is negative, not finite or above ``MAX_LINEAR_SPEED`` is refused: not taken
+      (``command_seq`` does not move; ``counters["refused"]``), the rover keeps doing what it
+      did. FORWARD is refused too while ``front_obstacle`` is set. Taken again while already
+      driving the same way, only the speed changes.
     * TURN_RIGHT / TURN_LEFT with an absolute target heading (deg): the relative angle
-      ``wrap(target - heading estimate)`` is turned in place. First the wheels stop and the
-      gyro takes ``GYRO_CAL_SAMPLES`` = 100 still samples 10 ms apart (1 s; the state is already
-      the turn) for its bias and variance (the firmware defines GYRO_READING_INTERVAL_CAL_MS =
-      10 ms; the thesis's listing of ``calibrate_gyro`` waits the 40 ms loop interval instead,
-      which would make it 4 s); then every 40 ms it reads the gyro, runs the one-state
-      Kalman filter (process noise 0.05, measurement noise = that variance, scale 1.01) and
-      integrates the rate. As in the firmware, the sign of the error picks the direction (the
-      shortest way, whichever turn command was sent), the sides run at +-2500 counts/s (about
-      ``TURN_RATE`` = 35.7 deg/s with the effective track width ``TRACK_WIDTH`` = 0.29 m) and
-      the turn ends with STOP once |error| <= 1.1 deg. The wheels coast after that (motor time
-      constant ``MOTOR_TAU``), which the gyro no longer sees: the true heading ends a little
-      past the estimate.
-    * During a turn every command except STOP and STOPPED_BY_USER is ignored (not taken:
-      ``command_seq`` does not move), as the firmware's command callback does. Unlike the
-      thesis's firmware a turn command is carried out once (it does not re-trigger after its
-      STOP until another command arrives).
-    * Localization: the heading estimate changes only during turns (gyro); the encoders (27700
-      counts/m, each side with a small scale error and the wheels slipping a little) are read
-      with each telemetry (20 Hz) outside turns and the estimate integrates
-      ``x += d sin(h), y += d cos(h)`` with the estimated heading. The true pose uses the true
-      heading and the true ground distance; driving straight, a skid-steer rover also yaws a
-      little (``DRIFT_SIGMA``), which the estimate never sees.
-    * Glitch filter: an encoder whose count jumped by more than 15000 in one read is invalid;
-      the other is used alone; with both invalid no pose is computed (``pose_valid`` False).
-    * Telemetry at 20 Hz: pose (heading in degrees), state, the clock time, a sequence number,
-      the seq of the last command taken and whether the pose is valid. ``faults`` stays empty: the
-      firmware has nothing else to report (a rejected encoder is its own business; the counts
-      are in ``health().counters``).
+      ``wrap(target - heading estimate)`` is turned in place. The sign of the error picks the
+      direction (the shortest way, whichever turn command was sent); the sides run at
+      +-2500 counts/s (about ``TURN_RATE`` = 35.7 deg/s with the effective track width
+      ``TRACK_WIDTH`` = 0.29 m). When the turn starts and after every gyro sample the error is
+      ``turned - relative angle``, ``turned`` being the sum of the heading increments (below)
+      since the turn began: error > 1.1 deg turns left (left side -2500, right +2500), error
+      < -1.1 deg turns right (left +2500, right -2500), and once |error| <=
+      ``HEADING_THRESHOLD`` (1.1 deg) both sides go to 0 and the state to STOP. The wheels coast after that (motor
+      time constant ``MOTOR_TAU``); the heading keeps integrating the gyro, so the coast is in
+      the estimate. A turn starts at once when a gyro bias is known (``BIAS_MIN_SAMPLES`` still
+      samples); only before that does it first stop and wait, in the turn's state, until that
+      many still samples are in (the firmware's ``calibrating`` flag; the model does not report
+      it).
+    * During a turn every command except STOP and STOPPED_BY_USER is ignored (not taken,
+      ``counters["ignored"]``). A turn command is carried out once.
 
-Faults (``faults.py``) act here on the encoders, the reported pose, the telemetry and the link.
-All randomness comes from the generators handed in (seeded by the simulation).
+Heading (every ``GYRO_PERIOD`` = 10 ms, whatever the rover does)
+    1. Read the gyro's z rate ``g`` (deg/s clockwise) and both encoders; ``cl``, ``cr`` are
+       each side's counts since the previous sample, ``dl = cl / COUNTS_PER_M``, ``dr = cr /
+       COUNTS_PER_M`` (m).
+    2. At rest, i.e. both sides commanded 0 and ``cl == cr == 0`` (no count on either side) in
+       this sample and the ``REST_SAMPLES`` (5) before it (the wheels may still creep by less
+       than a count per sample while they settle): the rover is not turning, so the sample
+       teaches the bias and the heading holds:
+       ``n = min(n + 1, BIAS_WINDOW)``; ``bias += (g - bias) / n`` (a running mean of the still
+       samples, over about the last ``BIAS_WINDOW`` of them once that many are in, so it
+       follows the bias's slow walk).
+    3. Otherwise ``gyro = GYRO_SCALE (g - bias) GYRO_PERIOD`` (deg) and
+         * driving straight (state FORWARD or BACKWARD): a complementary blend with the
+           encoders' differential yaw ``enc = degrees((dl - dr) / TRACK_WIDTH)``:
+           ``heading += (1 - ENCODER_WEIGHT) gyro + ENCODER_WEIGHT enc``;
+         * otherwise (turning, coasting, calibrating): ``heading += gyro``.
+       The heading is wrapped to (-180, 180].
+    Before any still sample the bias is taken as 0; the firmware has been standing for
+    ``PRE_RUN_REST`` s before the run starts (it boots before a mission), so it has one.
+
+Position (with each telemetry report, 20 Hz)
+    Both encoders are read through the glitch filter: an encoder whose count moved by more
+    than ``GLITCH_THRESHOLD`` (15000) since its last good read is invalid. The distance so far
+    is the mean of the valid encoders' counts / ``COUNTS_PER_M`` (one encoder alone when the
+    other is invalid; none valid: no pose, ``pose_valid`` False, and the counts are taken up at
+    the next good read); ``d`` is its change since the last good read. The pose integrates
+    ``x += d sin(h), y += d cos(h)`` with ``h`` the mean of the heading estimate at the last
+    read and now, in every state (a turn in place gives d of about 0). BACKWARD gives d < 0.
+
+IR rangers and ``front_obstacle`` (when the world has them, ``ir.py``)
+    With each report the four GP2D12 are read: ``Telemetry.ir_ranges`` = (front-right,
+    front-left, down-right, down-left) in m, NaN = no valid reading. ``front_obstacle`` is set
+    when a front ranger saw something at or nearer than ``ir.FRONT_STOP`` (0.20 m, including
+    nearer than its 0.10 m range) in two readings in a row, and cleared by a reading where
+    neither does; while set it is in ``Telemetry.faults``, FORWARD is refused and a rover
+    driving forward is stopped (state STOP). BACKWARD and turns are still taken.
+
+The platform's flaws (the truth the estimate does not see)
+    Each side's encoder has a small scale error; the wheels lose a little of their travel to
+    slip; driving straight the platform yaws a little (``DRIFT_SIGMA``, drawn per leg, with a
+    random walk: the gyro sees it, the encoders do not); in a turn in place the true yaw is
+    the wheels' yaw times a factor drawn per turn (``platform.turn_slip``; the encoders'
+    differential yaw is then wrong, the gyro is not); the gyro has a per-run bias that walks,
+    white noise and a gain error that ``GYRO_SCALE`` does not correct. With contact ``stop``
+    the simulation's ``contact`` check refuses a true motion into an obstacle: the wheels
+    spin (the encoders count), the true pose stays.
+
+Telemetry at 20 Hz: pose (heading in degrees), state, the clock time, a sequence number, the
+seq of the last command taken, whether the pose is valid, ``faults`` (``front_obstacle``) and
+the IR ranges. Faults (``faults.py``) act on the encoders, the reported pose, the telemetry and
+the link. All randomness comes from the generators handed in (seeded by the simulation).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
-from aroa_bt.drivers.rover import Command, LinkHealth, Pose, Telemetry
+from aroa_bt.drivers.rover import (DEFAULT_BACKWARD_SPEED, DEFAULT_FORWARD_SPEED, MAX_LINEAR_SPEED, Command,
+                                   LinkHealth, Pose, Telemetry)
 from aroa_bt.frames import wrap_deg
 
 from .faults import Faults
+from .settings import TURN_SLIP
 
 COUNTS_PER_M = 27700.0
-FORWARD_COUNTS = 2770.0  # counts/s per side: 0.1 m/s
+FORWARD_COUNTS = DEFAULT_FORWARD_SPEED * COUNTS_PER_M  # counts/s per side: 0.1 m/s
 TURN_COUNTS = 2500.0  # counts/s per side, opposite directions
 #: Effective track width of the skid-steer platform for turning in place, m.
 TRACK_WIDTH = 0.29
@@ -62,20 +105,21 @@ MOTOR_TAU = 0.05  # s, first-order response of each side's speed (RoboClaw PID +
 GLITCH_THRESHOLD = 15000  # counts in one read: the firmware's glitch filter
 GLITCH_JUMP = 2 ** 16 // 2  # counts: the corruption the thesis's filter was written for
 HEADING_THRESHOLD = 1.1  # deg: a turn ends within this error
-GYRO_CAL_SAMPLES = 100
-GYRO_CAL_INTERVAL = 0.010  # s
-GYRO_FIRST_DELAY = 0.020  # s: the firmware's delay after the first reading
-GYRO_INTERVAL = 0.040  # s
-KALMAN_PROCESS_NOISE = 0.05
+GYRO_PERIOD = 0.010  # s: the gyro and the encoders are sampled for the heading this often
 GYRO_SCALE = 1.01  # the firmware's correction of the gyro's scale
+REST_SAMPLES = 5  # samples (50 ms) without a count before the rover is at rest
+BIAS_MIN_SAMPLES = 25  # still samples (0.25 s) before a turn may start
+BIAS_WINDOW = 100  # still samples (5 s) the bias's running mean spans at most
+ENCODER_WEIGHT = 0.05  # weight of the encoders' yaw in the heading while driving straight
+PRE_RUN_REST = 2.0  # s the firmware has stood still before the run starts
 TELEMETRY_PERIOD = 0.05  # s (20 Hz)
-PHYSICS_PERIOD = 0.010  # s
+PHYSICS_PERIOD = GYRO_PERIOD  # s: physics and the firmware's heading step run together
 
 # The platform's flaws, drawn once per run (or per leg / turn where said).
 ENCODER_SCALE_SIGMA = 0.004  # relative scale error of each side's encoder
 SLIP_MEAN, SLIP_SIGMA = 0.012, 0.003  # fraction of the wheel travel lost to slip going forward
-TURN_SKID_SIGMA = 0.03  # relative variation of the yaw rate of each turn
-DRIFT_SIGMA = 0.15  # deg/s: true yaw rate while driving straight, drawn per forward leg
+TURN_SKID_SIGMA = 0.03  # relative variation of the wheel speed of each turn (the encoders see it)
+DRIFT_SIGMA = 0.15  # deg/s at 0.1 m/s: true yaw rate while driving straight, drawn per leg
 DRIFT_WALK = 0.05  # deg/s per sqrt(s): its random walk
 GYRO_BIAS_SIGMA = 0.5  # deg/s, per run
 GYRO_BIAS_WALK = 0.01  # deg/s per sqrt(s)
@@ -84,35 +128,43 @@ GYRO_GAIN_SIGMA = 0.003  # relative, per run: what GYRO_SCALE does not correct
 
 _EPS = 1e-9
 _REST = 1e-4  # m/s: a side slower than this with a zero target has stopped
+_DRIVING = (Command.FORWARD, Command.BACKWARD)
+
+#: ``contact(x0, y0, h0, x1, y1, h1)``: True when the true move from the first pose to the
+#: second would push the footprint into an obstacle (the simulation's check).
+ContactCheck = Callable[[float, float, float, float, float, float], bool]
+#: ``ir(pose)``: the four IR readings (m, NaN = none) and whether each front ranger sees
+#: something at or nearer than the stop distance.
+IrReader = Callable[[Pose], tuple[tuple[float, float, float, float], tuple[bool, bool]]]
 
 
 @dataclass
 class _Turn:
-    """The firmware's ``turn_robot`` in progress."""
+    """The firmware's turn in progress."""
 
     target: float  # relative angle to turn, deg, clockwise
-    heading_turn: float  # heading estimate when the turn began
-    next_event: float  # sim time of the next step
-    calibrating: bool = True
-    first: bool = True
-    bias: float = 0.0
-    var: float = 0.0
-    reading: float = 0.0  # the initial reading, used by the first step
-    p: float = 1.0
-    rate: float = 0.0  # filtered rate, deg/s
-    acc: float = 0.0  # integrated heading change, deg
+    calibrating: bool
+    turned: float = 0.0  # heading increments since the turn began, deg
     direction: int = 0  # +1 right (clockwise), -1 left, 0 stopped
     skid: float = 1.0
 
 
 class SimRover:
-    """Implements ``RoverDriver`` on simulated time; the simulation calls :meth:`advance`."""
+    """Implements ``RoverDriver`` on simulated time; the simulation calls :meth:`advance`.
+
+    ``turn_slip`` is the world's ``platform.turn_slip``; ``contact`` and ``ir`` are the
+    simulation's checks (None: no obstacles stop the rover / no IR rangers fitted)."""
 
     def __init__(self, start: Pose, t0: float, rng: np.random.Generator, fault_rng: np.random.Generator,
-                 faults: Faults | None = None) -> None:
+                 faults: Faults | None = None, turn_slip: float = TURN_SLIP,
+                 contact: ContactCheck | None = None, ir: IrReader | None = None,
+                 rest_before: float | None = None) -> None:
         self._rng = rng
         self._fault_rng = fault_rng
         self.faults = faults or Faults()
+        self.contact = contact
+        self.ir = ir
+        self.turn_slip = float(turn_slip)
         self._t = float(t0)
         self._t0 = float(t0)
         # Truth.
@@ -120,24 +172,38 @@ class SimRover:
         self.true_distance = 0.0
         self._vl = self._vr = 0.0  # wheel surface speeds, m/s
         self._tl = self._tr = 0.0  # their targets
-        self._true_rate = 0.0  # deg/s, clockwise
+        self._true_yaw = 0.0  # true yaw since the last gyro sample, deg clockwise
         self._drift = 0.0
+        self._turn_yaw = 1.0  # true yaw / wheel yaw of the current turn in place
         # Per-run flaws.
         self._scale_l = 1.0 + rng.normal(0.0, ENCODER_SCALE_SIGMA)
         self._scale_r = 1.0 + rng.normal(0.0, ENCODER_SCALE_SIGMA)
         self._slip = float(np.clip(rng.normal(SLIP_MEAN, SLIP_SIGMA), 0.0, 0.1))
         self._gyro_bias = rng.normal(0.0, GYRO_BIAS_SIGMA)
         self._gyro_gain = (1.0 + rng.normal(0.0, GYRO_GAIN_SIGMA)) / GYRO_SCALE
-        # Encoders (counts) and the firmware's view of them.
+        # Encoders (counts, as the hardware keeps them).
         self._enc = [0.0, 0.0]
         # The firmware's state and estimate.
         self.state = Command.STOP
         self._turn: _Turn | None = None
         self.est_x, self.est_y, self.est_heading = self.true_x, self.true_y, self.true_heading
+        self.bias = 0.0  # the firmware's gyro bias, deg/s
+        self.bias_samples = 0
+        self._still = 0  # gyro samples in a row with both sides commanded 0 and no count
+        self._gyro_counts = [0, 0]  # encoder counts at the last gyro sample
+        self._read_counts = [0, 0]  # at the last good pose read, per encoder
+        self._distance = 0.0  # the distance the encoders gave at the last good read, m
+        self._read_heading = self.est_heading
         self._pose_valid = True
         self._frozen: Pose | None = None
+        self.front_obstacle = False
+        self._front_near = (False, False)
+        self._ir_ranges: tuple[float, ...] = ()
         self.turns_done = 0
-        self._reset_encoders()
+        rest = PRE_RUN_REST if rest_before is None else rest_before
+        for _ in range(int(round(rest / GYRO_PERIOD))):
+            self._learn_bias(self._gyro(0.0))
+        self._still = REST_SAMPLES + 1 if rest > 0 else 0
         # Link.
         self._seq = 0
         self._taken_seq = 0
@@ -145,8 +211,8 @@ class SimRover:
         self._telemetry: Telemetry | None = None
         self._closed = False
         self.commands: list[tuple[float, Command, float]] = []
-        self.counters = {"commands": 0, "ignored": 0, "lost": 0, "telemetry": 0, "telemetry_lost": 0,
-                         "glitches": 0, "one_encoder_reads": 0, "pose_invalid": 0}
+        self.counters = {"commands": 0, "ignored": 0, "refused": 0, "lost": 0, "telemetry": 0,
+                         "telemetry_lost": 0, "glitches": 0, "one_encoder_reads": 0, "pose_invalid": 0}
         # Periodic events: counters from t0 so the times do not drift.
         self._k_phys = 1
         self._k_tel = 1
@@ -161,11 +227,12 @@ class SimRover:
         if link is not None and link.lose_commands and link.window.active(self._run_time):
             self.counters["lost"] += 1
             return self._seq
-        if self._closed and command not in (Command.STOP, Command.STOPPED_BY_USER):
+        stop = command in (Command.STOP, Command.STOPPED_BY_USER)
+        if (self._closed or self._turn is not None) and not stop:
             self.counters["ignored"] += 1
             return self._seq
-        if self._turn is not None and command not in (Command.STOP, Command.STOPPED_BY_USER):
-            self.counters["ignored"] += 1
+        if command in _DRIVING and not self._speed_ok(command, parameter):
+            self.counters["refused"] += 1
             return self._seq
         self._taken_seq = self._seq
         self._take(command, float(parameter))
@@ -230,79 +297,101 @@ class SimRover:
         while True:
             t_phys = self._t0 + self._k_phys * PHYSICS_PERIOD
             t_tel = self._t0 + self._k_tel * TELEMETRY_PERIOD
-            t_turn = self._turn.next_event if self._turn is not None else math.inf
-            te = min(t_phys, t_tel, t_turn)
+            te = min(t_phys, t_tel)
             if te > t + _EPS:
                 break
             self._move_to(te)
             if t_phys <= te + _EPS:
                 self._k_phys += 1
                 self._physics_tick()
-            if self._turn is not None and self._turn.next_event <= te + _EPS:
-                self._turn_step(te)
+                self._heading_step()
             if t_tel <= te + _EPS:
                 self._k_tel += 1
                 self._telemetry_tick(min(te, t), te)
         self._move_to(t)
 
-    # ------------------------------------------------------------------ firmware
+    # ------------------------------------------------------------------ firmware: commands
+    @staticmethod
+    def _speed(command: Command, parameter: float) -> float:
+        if parameter == 0.0:
+            return DEFAULT_FORWARD_SPEED if command == Command.FORWARD else DEFAULT_BACKWARD_SPEED
+        return parameter
+
+    def _speed_ok(self, command: Command, parameter: float) -> bool:
+        p = float(parameter)
+        if not (math.isfinite(p) and 0.0 <= p <= MAX_LINEAR_SPEED):
+            return False
+        return not (command == Command.FORWARD and self.front_obstacle)
+
     def _take(self, command: Command, parameter: float) -> None:
         if command in (Command.STOP, Command.STOPPED_BY_USER):
             if self._turn is not None:
                 self._end_turn()
             self._set_sides(0.0, 0.0)
             self.state = command
-        elif command == Command.FORWARD:
-            if self.state != Command.FORWARD:
-                v = FORWARD_COUNTS / COUNTS_PER_M
-                self._set_sides(v, v)
+        elif command in _DRIVING:
+            v = self._speed(command, parameter) * (1.0 if command == Command.FORWARD else -1.0)
+            self._set_sides(v, v)
+            if self.state != command:
                 self._drift = self._rng.normal(0.0, DRIFT_SIGMA)
-                self.state = Command.FORWARD
+            self.state = command
         else:  # a turn
-            self._read_encoders()  # what was driven so far counts before the encoders are reset
-            self._reset_encoders()
             self._set_sides(0.0, 0.0)
             self.state = command
-            self._turn = _Turn(target=wrap_deg(parameter - self.est_heading), heading_turn=self.est_heading,
-                               next_event=self._t + GYRO_CAL_SAMPLES * GYRO_CAL_INTERVAL,
+            self._turn = _Turn(target=wrap_deg(parameter - self.est_heading),
+                               calibrating=self.bias_samples < BIAS_MIN_SAMPLES,
                                skid=1.0 + self._rng.normal(0.0, TURN_SKID_SIGMA))
+            self._turn_yaw = float(np.clip(1.0 + self._rng.normal(0.0, self.turn_slip), 0.5, 1.5))
+            if not self._turn.calibrating:
+                self._steer(self._turn)
 
     def _set_sides(self, left: float, right: float) -> None:
         self._tl, self._tr = left, right
 
-    def _gyro(self) -> float:
+    # ------------------------------------------------------------------ firmware: heading
+    def _gyro(self, true_rate: float) -> float:
         """One reading of the gyro's z rate, deg/s clockwise, bias included."""
-        return self._gyro_gain * self._true_rate + self._gyro_bias + self._rng.normal(0.0, GYRO_NOISE)
+        return self._gyro_gain * true_rate + self._gyro_bias + self._rng.normal(0.0, GYRO_NOISE)
 
-    def _turn_step(self, t: float) -> None:
-        tr = self._turn
-        assert tr is not None
-        if tr.calibrating:
-            # 100 still samples (the wheels were stopped when the turn began): mean and variance.
-            samples = (self._gyro_gain * self._true_rate + self._gyro_bias
-                       + self._rng.normal(0.0, GYRO_NOISE, GYRO_CAL_SAMPLES))
-            tr.bias = float(samples.mean())
-            tr.var = float(samples.var(ddof=1))
-            tr.reading = self._gyro()
-            tr.calibrating = False
-            tr.next_event = t + GYRO_FIRST_DELAY
-            return
-        if tr.first:
-            dt, reading = GYRO_FIRST_DELAY, tr.reading
-            tr.p = 1.0
-            p_pri = tr.p + KALMAN_PROCESS_NOISE
-            pri = reading - tr.bias
-            tr.first = False
+    def _learn_bias(self, reading: float) -> None:
+        self.bias_samples = min(self.bias_samples + 1, BIAS_WINDOW)
+        self.bias += (reading - self.bias) / self.bias_samples
+
+    def _counts(self) -> list[int]:
+        return [math.floor(self._enc[0]), math.floor(self._enc[1])]
+
+    def _heading_step(self) -> None:
+        reading = self._gyro(self._true_yaw / GYRO_PERIOD)
+        self._true_yaw = 0.0
+        counts = self._counts()
+        dl, dr = (counts[i] - self._gyro_counts[i] for i in (0, 1))
+        self._gyro_counts = counts
+        if self._tl == 0.0 and self._tr == 0.0 and dl == 0 and dr == 0:
+            self._still += 1
         else:
-            dt, reading = GYRO_INTERVAL, self._gyro()
-            pri = tr.rate
-            p_pri = tr.p + KALMAN_PROCESS_NOISE
-        k = p_pri / (p_pri + tr.var)
-        tr.rate = pri + k * (GYRO_SCALE * (reading - tr.bias) - pri)
-        tr.p = (1.0 - k) * p_pri
-        tr.acc += tr.rate * dt
-        self.est_heading = wrap_deg(tr.heading_turn + tr.acc)
-        error = tr.acc - tr.target
+            self._still = 0
+        if self._still > REST_SAMPLES:
+            self._learn_bias(reading)
+            dh = 0.0
+        else:
+            dh = GYRO_SCALE * (reading - self.bias) * GYRO_PERIOD
+            if self.state in _DRIVING and self._turn is None:
+                enc = math.degrees((dl - dr) / COUNTS_PER_M / TRACK_WIDTH)
+                dh = (1.0 - ENCODER_WEIGHT) * dh + ENCODER_WEIGHT * enc
+            self.est_heading = wrap_deg(self.est_heading + dh)
+        tr = self._turn
+        if tr is None:
+            return
+        if tr.calibrating:
+            if self.bias_samples >= BIAS_MIN_SAMPLES:
+                tr.calibrating = False
+                self._steer(tr)
+            return
+        tr.turned += dh
+        self._steer(tr)
+
+    def _steer(self, tr: _Turn) -> None:
+        error = tr.turned - tr.target
         if error > HEADING_THRESHOLD:
             self._turn_sides(-1, tr)
         elif error < -HEADING_THRESHOLD:
@@ -311,8 +400,6 @@ class SimRover:
             self._set_sides(0.0, 0.0)
             self.state = Command.STOP
             self._end_turn()
-            return
-        tr.next_event = t + GYRO_INTERVAL
 
     def _turn_sides(self, direction: int, tr: _Turn) -> None:
         if tr.direction != direction:
@@ -321,29 +408,16 @@ class SimRover:
             tr.direction = direction
 
     def _end_turn(self) -> None:
-        tr = self._turn
-        assert tr is not None
-        if not tr.calibrating and not tr.first:
-            self.est_heading = wrap_deg(tr.heading_turn + tr.acc)
         self._turn = None
-        self._reset_encoders()
         self.turns_done += 1
         if self.faults.pose_freeze_after_turn == self.turns_done and self._frozen is None:
             self._frozen = self.estimated_pose
 
-    def _reset_encoders(self) -> None:
-        """The firmware resets the encoders after an action; the pose so far becomes the base."""
-        self._enc_prev = [0.0, 0.0]
-        self._enc_base = list(self._enc)
-        self._base_x, self._base_y = self.est_x, self.est_y
-
+    # ------------------------------------------------------------------ firmware: position, IR
     def _read_encoders(self) -> None:
-        """One read of both encoders through the glitch filter.
-
-        As the firmware: the distance is the counts since the last reset (both averaged, or the
-        one valid encoder alone) along the heading estimate, added to the pose at that reset.
-        """
-        reads = [self._enc[i] - self._enc_base[i] for i in (0, 1)]
+        """One read of both encoders through the glitch filter; integrates the position."""
+        counts = self._counts()
+        reads = [float(c) for c in counts]
         glitch = self.faults.encoder_glitch
         if glitch is not None and glitch.active(self._run_time):
             hits = self._fault_rng.random(2) < glitch.rate
@@ -351,29 +425,46 @@ class SimRover:
                 if hits[i]:
                     reads[i] += GLITCH_JUMP
                     self.counters["glitches"] += 1
-        valid = [abs(reads[i] - self._enc_prev[i]) <= GLITCH_THRESHOLD for i in (0, 1)]
+        valid = [abs(reads[i] - self._read_counts[i]) <= GLITCH_THRESHOLD for i in (0, 1)]
         if any(valid) and not all(valid):
             self.counters["one_encoder_reads"] += 1
         if not any(valid):
             self._pose_valid = False
             self.counters["pose_invalid"] += 1
             return
-        used = [reads[i] for i in (0, 1) if valid[i]]
+        used = [counts[i] for i in (0, 1) if valid[i]]
         for i in (0, 1):
             if valid[i]:
-                self._enc_prev[i] = reads[i]
-        d = sum(used) / len(used) / COUNTS_PER_M
-        h = math.radians(self.est_heading)
-        self.est_x = self._base_x + d * math.sin(h)
-        self.est_y = self._base_y + d * math.cos(h)
+                self._read_counts[i] = counts[i]
+        distance = sum(used) / len(used) / COUNTS_PER_M
+        d, self._distance = distance - self._distance, distance
+        h = math.radians(self._read_heading + 0.5 * wrap_deg(self.est_heading - self._read_heading))
+        self._read_heading = self.est_heading
+        self.est_x += d * math.sin(h)
+        self.est_y += d * math.cos(h)
         self._pose_valid = True
+
+    def _read_ir(self) -> None:
+        if self.ir is None:
+            self._ir_ranges = (math.nan,) * 4
+            return
+        self._ir_ranges, near = self.ir(self.true_pose)
+        twice = any(a and b for a, b in zip(near, self._front_near))
+        if twice:
+            self.front_obstacle = True
+        elif not any(near):
+            self.front_obstacle = False
+        self._front_near = near
+        if self.front_obstacle and self.state == Command.FORWARD:
+            self._set_sides(0.0, 0.0)
+            self.state = Command.STOP
 
     def _telemetry_tick(self, stamp: float, nominal: float | None = None) -> None:
         """A report at ``stamp``; fault windows are judged at the report's ``nominal`` time (its
         slot on the 20 Hz grid), which rounding of the clock does not move."""
         when = (stamp if nominal is None else nominal) - self._t0
-        if self._turn is None:
-            self._read_encoders()
+        self._read_encoders()
+        self._read_ir()
         self._tel_seq += 1
         blocked = self.faults.telemetry_dropout is not None and self.faults.telemetry_dropout.active(when)
         link = self.faults.link_fault
@@ -384,13 +475,14 @@ class SimRover:
         self.counters["telemetry"] += 1
         last = self._telemetry
         pose = self.reported_pose if self._pose_valid or last is None else last.pose
+        faults = frozenset(("front_obstacle",)) if self.front_obstacle else frozenset()
         self._telemetry = Telemetry(pose=pose, state=self.state, stamp=stamp, seq=self._tel_seq,
                                     command_seq=self._taken_seq, pose_valid=self._pose_valid,
-                                    faults=frozenset())
+                                    faults=faults, ir_ranges=self._ir_ranges)
 
     # ------------------------------------------------------------------ physics
     def _physics_tick(self) -> None:
-        if self.state == Command.FORWARD:
+        if self.state in _DRIVING:
             self._drift += self._rng.normal(0.0, DRIFT_WALK * math.sqrt(PHYSICS_PERIOD))
         self._gyro_bias += self._rng.normal(0.0, GYRO_BIAS_WALK * math.sqrt(PHYSICS_PERIOD))
 
@@ -400,7 +492,6 @@ class SimRover:
             return
         self._t = t
         if not (self.moving or self._tl or self._tr):
-            self._true_rate = 0.0
             return
         e = math.exp(-dt / MOTOR_TAU)
         dl = self._tl * dt + (self._vl - self._tl) * MOTOR_TAU * (1.0 - e)
@@ -412,12 +503,17 @@ class SimRover:
         self._enc[0] += dl * COUNTS_PER_M * self._scale_l
         self._enc[1] += dr * COUNTS_PER_M * self._scale_r
         forward = 0.5 * (dl + dr) * (1.0 - self._slip)
+        dyaw = math.degrees((dl - dr) / TRACK_WIDTH)
+        if dl * dr < 0.0:  # turning in place: the wheels slip sideways
+            dyaw *= self._turn_yaw
         # Driving straight the platform yaws a little, in proportion to the distance.
-        drift = self._drift * forward / (FORWARD_COUNTS / COUNTS_PER_M) if forward > 0 else 0.0
-        dyaw = math.degrees((dl - dr) / TRACK_WIDTH) + drift
+        dyaw += self._drift * abs(forward) / DEFAULT_FORWARD_SPEED
         h_mid = math.radians(self.true_heading + 0.5 * dyaw)
-        self.true_x += forward * math.sin(h_mid)
-        self.true_y += forward * math.cos(h_mid)
-        self.true_heading = wrap_deg(self.true_heading + dyaw)
+        x = self.true_x + forward * math.sin(h_mid)
+        y = self.true_y + forward * math.cos(h_mid)
+        heading = wrap_deg(self.true_heading + dyaw)
+        if self.contact is not None and self.contact(self.true_x, self.true_y, self.true_heading, x, y, heading):
+            return  # against an obstacle: the wheels spin, the rover stays
+        self.true_x, self.true_y, self.true_heading = x, y, heading
         self.true_distance += abs(forward)
-        self._true_rate = dyaw / dt
+        self._true_yaw += dyaw

@@ -12,6 +12,13 @@ current position, for the obstacles whose heights [base, base + height] overlap 
 events (each obstacle entering contact); ``min_clearance`` is the smallest footprint-to-obstacle
 distance of the run (0 in contact, inf with nothing to hit).
 
+Contact (the world's ``platform.contact``): with ``stop`` the rover's true motion is checked
+against the same outlines at each of its steps; a step that would bring the footprint into
+contact with an obstacle is not made (the wheels spin: the encoders count, the true pose stays)
+unless it moves the rover's centre away from an obstacle it already touches (one that walked
+into it). Such a contact counts as a collision like any other, once until the rover leaves it.
+With ``pass`` the rover drives through.
+
 One seed makes a run repeatable: every random draw comes from generators spawned from it.
 """
 
@@ -23,13 +30,15 @@ import numpy as np
 
 from aroa_bt.clock import ManualClock
 from aroa_bt.drivers.rover import Pose
+from aroa_bt.frames import wrap_deg
 from aroa_bt.params import Params
 from aroa_bt.perception.geometry import Mount
 
 from .camera import FRAME_PERIOD, SimCamera
 from .contact import rect_circle_distance, rect_distance
+from .ir import IrRangers
 from .rover import SimRover
-from .world import Box, Cylinder, World
+from .world import Cylinder, World
 
 CONTACT_PERIOD = 0.01  # s
 PATH_PERIOD = 0.1  # s
@@ -54,11 +63,20 @@ class Simulation:
         self.clock = clock
         self.params = params or Params()
         self.seed = seed
-        seeds = np.random.SeedSequence(seed).spawn(4)
-        rover_rng, rover_faults, cam_rng, cam_faults = (np.random.default_rng(s) for s in seeds)
+        seeds = np.random.SeedSequence(seed).spawn(5)
+        rover_rng, rover_faults, cam_rng, cam_faults, ir_rng = (np.random.default_rng(s) for s in seeds)
         self._t0 = self._t = clock.now()
-        self.rover = SimRover(start, self._t0, rover_rng, rover_faults, world.faults)
-        self.camera = SimCamera(Mount.from_params(self.params), cam_rng, cam_faults, world.faults, t0=self._t0)
+        p = self.params
+        self._half = (p.robot_width / 2.0, p.robot_length / 2.0)
+        self._reach = math.hypot(*self._half)
+        ir = None
+        if world.sensors.ir:
+            ir = IrRangers(p.robot_length, p.robot_width, lambda: self._placed(self.rover.time), ir_rng).read
+        contact = self._blocks if world.platform.contact == "stop" else None
+        self.rover = SimRover(start, self._t0, rover_rng, rover_faults, world.faults,
+                              turn_slip=world.platform.turn_slip, contact=contact, ir=ir)
+        self.camera = SimCamera(Mount.from_params(p), cam_rng, cam_faults, world.faults, t0=self._t0,
+                                params=p, sensors=world.sensors, clock=clock)
         self.true_path: list[tuple[float, float, float]] = []
         self.estimated_path: list[tuple[float, float, float]] = []
         self.collisions = 0
@@ -68,6 +86,8 @@ class Simulation:
         self._solid = [i for i, ob in enumerate(world.obstacles)
                        if ob.overlaps_heights(0.0, self.params.robot_height)]
         self._touching = [False] * len(world.obstacles)
+        self._pressed_at = [-math.inf] * len(world.obstacles)  # last time the rover pushed against it
+        self._free: tuple[float, float, float, float] | None = None  # pose and clearance to static obstacles
         self._checked_pose: Pose | None = None
         self._moving_obstacles = any(world.obstacles[i].moves for i in self._solid)
         self._k_frame = self._k_contact = self._k_path = 1
@@ -144,30 +164,71 @@ class Simulation:
         if p == self._checked_pose and not self._moving_obstacles:
             return  # nothing moved since the last check
         self._checked_pose = p
-        hx, hy = self.params.robot_width / 2.0, self.params.robot_length / 2.0
-        reach = math.hypot(hx, hy)
-        footprint = (p.x, p.y, hx, hy, p.heading)
         for i in self._solid:
             ob = self.world.obstacles[i]
             ox, oy = ob.position(t - self._t0)
-            if isinstance(ob, Box):
-                ob_reach = math.hypot(*ob.size) / 2.0
-            elif isinstance(ob, Cylinder):
-                ob_reach = ob.radius
-            else:
-                continue
-            bound = math.hypot(ox - p.x, oy - p.y) - reach - ob_reach
+            bound = math.hypot(ox - p.x, oy - p.y) - self._reach - ob.reach
             if bound > 0 and bound >= self.min_clearance:
                 self._touching[i] = False
                 continue  # cannot touch nor come nearer than already seen
-            if isinstance(ob, Cylinder):
-                d = rect_circle_distance(p.x, p.y, hx, hy, p.heading, ox, oy, ob.radius)
-            else:
-                d = rect_distance(footprint, (ox, oy, ob.size[0] / 2.0, ob.size[1] / 2.0, ob.yaw))
+            d = self._footprint_distance(i, p.x, p.y, p.heading, ox, oy)
             self.min_clearance = min(self.min_clearance, d)
-            touching = d <= 0.0
+            # Pushing against it the rover stays just outside: still in contact.
+            touching = d <= 0.0 or self._pressed_at[i] >= t - 2.0 * CONTACT_PERIOD
             if touching and not self._touching[i]:
                 self.collisions += 1
                 self.collision_events.append((t, i))
                 self.collision_points.append((p.x, p.y))
             self._touching[i] = touching
+
+    def _footprint_distance(self, i: int, x: float, y: float, heading: float, ox: float, oy: float) -> float:
+        ob = self.world.obstacles[i]
+        hx, hy = self._half
+        if isinstance(ob, Cylinder):
+            return rect_circle_distance(x, y, hx, hy, heading, ox, oy, ob.radius)
+        return rect_distance((x, y, hx, hy, heading), (ox, oy, ob.size[0] / 2.0, ob.size[1] / 2.0, ob.yaw))
+
+    def _blocks(self, x0: float, y0: float, h0: float, x1: float, y1: float, h1: float) -> bool:
+        """The rover's contact check (contact ``stop``): True when its true move from (x0, y0, h0)
+        to (x1, y1, h1) would push the footprint into an obstacle; counts that contact.
+
+        Static obstacles are looked at only once the footprint may have moved (translation plus
+        the reach times the turn) as far as their clearance at the last full look."""
+        t = self.rover.time
+        free = self._free
+        static_clear = False
+        if free is not None:
+            fx, fy, fh, clearance = free
+            moved = math.hypot(x1 - fx, y1 - fy) + self._reach * math.radians(abs(wrap_deg(h1 - fh)))
+            static_clear = moved < clearance
+        nearest = math.inf
+        for i in self._solid:
+            ob = self.world.obstacles[i]
+            if static_clear and not ob.moves:
+                continue
+            ox, oy = ob.position(t - self._t0)
+            gap = math.hypot(ox - x1, oy - y1) - self._reach - ob.reach
+            if gap > 0.0:
+                if not ob.moves:
+                    nearest = min(nearest, gap)
+                continue
+            d = self._footprint_distance(i, x1, y1, h1, ox, oy)
+            if d > 0.0:
+                if not ob.moves:
+                    nearest = min(nearest, d)
+                continue
+            if (self._footprint_distance(i, x0, y0, h0, ox, oy) <= 0.0
+                    and math.hypot(ox - x1, oy - y1) > math.hypot(ox - x0, oy - y0)):
+                continue  # it came into the rover, which moves away from it
+            self._free = None
+            self.min_clearance = 0.0
+            if not self._touching[i]:
+                self.collisions += 1
+                self.collision_events.append((t, i))
+                self.collision_points.append((x0, y0))
+            self._touching[i] = True
+            self._pressed_at[i] = t
+            return True
+        if not static_clear:
+            self._free = (x1, y1, h1, nearest)
+        return False

@@ -1,4 +1,5 @@
-"""Simulated worlds: obstacles on a flat floor, and the faults to switch on, read from YAML.
+"""Simulated worlds read from YAML: obstacles on a flat floor, the faults to switch on, and how
+flawed the sensors and the platform are.
 
 Coordinates are in the mission frame (``aroa_bt.frames``: x right, y forward, metres; yaw in
 degrees, clockwise like headings). A world file::
@@ -10,11 +11,37 @@ degrees, clockwise like headings). A world file::
          motion: {waypoints: [[-1, 2]], speed: 0.5, start: 3}}      # a person crossing
       - {type: box, center: [0, 3], size: [1.2, 0.6], height: 0.05, base: 0.7}   # a table top
     faults: {camera_drop: {rate: 0.1}}   # see aroa_bt.drivers.sim.faults
+    sensors: {false_positive_rate: 0.012, flying_pixels: true, depth_noise: 1.0, ir: true}
+    platform: {turn_slip: 0.04, contact: stop}
 
 A box's ``size`` is [along its own x, along its own y] before the yaw turns it. Each obstacle
 occupies heights [base, base + height] (``base`` defaults to 0). ``motion``: the obstacle starts
 at ``center`` and from sim time ``start`` (s, default 0) moves at ``speed`` m/s through the
 waypoints in order and stops at the last.
+
+``sensors:`` and ``platform:`` (all keys optional; the defaults, shown above, are no easier than
+the real rover; ``aroa_bt.drivers.sim.settings``):
+
+``sensors.false_positive_rate``
+    Fraction of camera frames (0..1) carrying a small false-positive cluster ahead.
+``sensors.flying_pixels``
+    Kinect flying pixels: background pixels along an obstacle's silhouette take depths mixed
+    between the obstacle's and the background's.
+``sensors.depth_noise``
+    Scale of the depth noise (sigma ``NOISE_BASE + NOISE_QUAD z^2`` at 1; 0 = exact depths).
+``sensors.ir``
+    The four GP2D12 IR rangers (two at the front corners looking ahead, two looking down) in the
+    telemetry, and the firmware's ``front_obstacle`` stop; false: NaN readings, no stop.
+``platform.turn_slip``
+    Relative spread (0..0.5), drawn per turn in place, of the true yaw against the yaw the
+    wheels' travel gives: skid-steer wheels slip sideways differently in every turn.
+``platform.contact``
+    ``stop``: the true footprint cannot move into an obstacle (the wheels slip, the encoders may
+    still count); ``pass``: it drives through. Either way a contact counts as a collision.
+
+Numbers must be ones a simulation can use: coordinates and sizes within
+``aroa_bt.inputs.COORDINATE_LIMIT_M`` (1e4 m, as for waypoints), heights within ``HEIGHT_LIMIT`` m, speeds up to ``SPEED_LIMIT`` m/s, times up to ``TIME_LIMIT``
+s; anything else is an error naming the file and the key.
 """
 
 from __future__ import annotations
@@ -26,9 +53,14 @@ from typing import Any, Mapping
 
 from aroa_bt.errors import InputError
 
-from aroa_bt.inputs import join, known_keys, mapping, number, pair, read_yaml, required
+from aroa_bt.inputs import COORDINATE_LIMIT_M, join, known_keys, mapping, number, pair, read_yaml, required
 
-from .faults import Faults
+from .faults import TIME_LIMIT, Faults
+from .settings import PlatformSettings, SensorSettings
+
+HEIGHT_LIMIT = 100.0  # m
+SPEED_LIMIT = 100.0  # m/s
+YAW_LIMIT = 1e6  # deg, as for turn targets
 
 
 @dataclass(frozen=True)
@@ -80,16 +112,29 @@ class Obstacle:
     def overlaps_heights(self, low: float, high: float) -> bool:
         return self.base <= high and self.top >= low
 
+    @property
+    def reach(self) -> float:
+        """Radius of the circle about the centre that holds the outline, m."""
+        raise NotImplementedError
+
 
 @dataclass(frozen=True)
 class Box(Obstacle):
     size: tuple[float, float] = (0.1, 0.1)
     yaw: float = 0.0
 
+    @property
+    def reach(self) -> float:
+        return math.hypot(*self.size) / 2.0
+
 
 @dataclass(frozen=True)
 class Cylinder(Obstacle):
     radius: float = 0.1
+
+    @property
+    def reach(self) -> float:
+        return self.radius
 
 
 @dataclass(frozen=True)
@@ -98,6 +143,8 @@ class World:
     faults: Faults = field(default_factory=Faults)
     description: str = ""
     file: str | None = None
+    sensors: SensorSettings = field(default_factory=SensorSettings)
+    platform: PlatformSettings = field(default_factory=PlatformSettings)
 
     @classmethod
     def from_mapping(cls, data: Any, file: str | Path | None = None, key_prefix: str = "") -> "World":
@@ -107,8 +154,9 @@ class World:
             data = {}
         if not isinstance(data, Mapping):
             raise InputError(f, key_prefix or None,
-                             f"expected a mapping with obstacles, faults and an optional description, got {data!r}")
-        known_keys(data, ("obstacles", "faults", "description"), f, key_prefix)
+                             f"expected a mapping with obstacles, faults, sensors, platform and an optional "
+                             f"description, got {data!r}")
+        known_keys(data, ("obstacles", "faults", "sensors", "platform", "description"), f, key_prefix)
         obstacles_key = join(key_prefix, "obstacles")
         raw = data.get("obstacles") or []
         if not isinstance(raw, list):
@@ -118,7 +166,9 @@ class World:
         description = data.get("description", "")
         if not isinstance(description, str):
             raise InputError(f, join(key_prefix, "description"), f"expected text, got {description!r}")
-        return cls(obstacles, faults, description, f)
+        sensors = SensorSettings.from_mapping(data.get("sensors"), f, join(key_prefix, "sensors"))
+        platform = PlatformSettings.from_mapping(data.get("platform"), f, join(key_prefix, "platform"))
+        return cls(obstacles, faults, description, f, sensors, platform)
 
 
 def load_world(path: str | Path) -> World:
@@ -138,16 +188,16 @@ def _obstacle(data: Any, file: str | None, key: str) -> Obstacle:
     known_keys(d, _KEYS[kind], file, key)
     center = pair(required(d, "center", file, key, "[x, y] in m"), file, join(key, "center"), "m")
     height = number(required(d, "height", file, key, "a positive number in m"), file,
-                    join(key, "height"), "m", low=0.0, low_open=True)
-    base = number(d.get("base", 0.0), file, join(key, "base"), "m", low=0.0)
+                    join(key, "height"), "m", low=0.0, low_open=True, high=HEIGHT_LIMIT)
+    base = number(d.get("base", 0.0), file, join(key, "base"), "m", low=0.0, high=HEIGHT_LIMIT)
     motion = _motion(d["motion"], file, join(key, "motion")) if d.get("motion") is not None else None
     if kind == "box":
         size = pair(required(d, "size", file, key, "two positive numbers [sx, sy] in m"), file,
                     join(key, "size"), "m", positive=True)
-        yaw = number(d.get("yaw", 0.0), file, join(key, "yaw"), "deg")
+        yaw = number(d.get("yaw", 0.0), file, join(key, "yaw"), "deg", low=-YAW_LIMIT, high=YAW_LIMIT)
         return Box(center, height, base, motion, size, yaw)
     radius = number(required(d, "radius", file, key, "a positive number in m"), file,
-                    join(key, "radius"), "m", low=0.0, low_open=True)
+                    join(key, "radius"), "m", low=0.0, low_open=True, high=COORDINATE_LIMIT_M)
     return Cylinder(center, height, base, motion, radius)
 
 
@@ -159,6 +209,7 @@ def _motion(data: Any, file: str | None, key: str) -> Motion:
         raise InputError(file, join(key, "waypoints"), f"expected a non-empty list of [x, y] in m, got {raw!r}")
     waypoints = tuple(pair(w, file, f"{join(key, 'waypoints')}[{i}]", "m") for i, w in enumerate(raw))
     speed = number(required(d, "speed", file, key, "a positive number in m/s"), file,
-                   join(key, "speed"), "m/s", low=0.0, low_open=True)
-    start = number(d.get("start", 0.0), file, join(key, "start"), "s", low=0.0)
+                   join(key, "speed"), "m/s", low=0.0, low_open=True, high=SPEED_LIMIT)
+    start = number(d.get("start", 0.0), file, join(key, "start"), "s", low=0.0, high=TIME_LIMIT)
     return Motion(waypoints, speed, start)
+

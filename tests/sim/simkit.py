@@ -14,8 +14,9 @@ from aroa_bt.params import Params
 
 
 def make_sim(obstacles=(), faults=None, seed: int = 0, start: Pose = Pose(0.0, 0.0, 0.0),
-             params: Params | None = None) -> tuple[Simulation, ManualClock]:
-    data = {"obstacles": list(obstacles)}
+             params: Params | None = None, **sections) -> tuple[Simulation, ManualClock]:
+    """``sections``: more of the world file, e.g. ``platform={"contact": "pass"}``."""
+    data = {"obstacles": list(obstacles), **sections}
     if faults is not None:
         data["faults"] = faults
     clock = ManualClock()

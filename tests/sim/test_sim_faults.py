@@ -140,7 +140,7 @@ def test_a_link_fault_can_lose_commands():
     assert sim.rover.telemetry().command_seq == seq + 1
 
 
-def test_false_positives_come_in_about_one_frame_in_a_hundred():
+def test_false_positives_are_drawn_at_capture_and_cost_nothing_unread():
     sim, clock = make_sim(seed=5)
     run_for(clock, 100.0, dt=0.5)  # 3000 frames; none of them read, so none rendered
     n = len(sim.camera.false_positives)

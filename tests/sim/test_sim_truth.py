@@ -60,9 +60,10 @@ def test_the_footprint_turns_with_the_true_heading():
 
 
 def test_driving_into_a_box_is_one_collision_and_zero_clearance():
-    sim, clock = make_sim([{"type": "box", "center": [0, 0.6], "size": [0.6, 0.2], "height": 0.3}], seed=1)
+    sim, clock = make_sim([{"type": "box", "center": [0, 0.6], "size": [0.6, 0.2], "height": 0.3}], seed=1,
+                          platform={"contact": "pass"}, sensors={"ir": False})
     sim.rover.send(Command.FORWARD)
-    run_for(clock, 8.0, dt=0.05)  # it drives on into the box (the simulator does not stop it)
+    run_for(clock, 8.0, dt=0.05)  # it drives on into the box (contact: pass)
     assert sim.collisions == 1
     assert sim.min_clearance == 0.0
     t, i = sim.collision_events[0]
@@ -133,7 +134,8 @@ def test_a_start_pose_away_from_the_origin():
     tp = sim.true_pose
     assert tp.x == pytest.approx(0.5, abs=0.03) and tp.y == pytest.approx(-1.0, abs=0.03)
     est = sim.rover.telemetry().pose
-    assert est.x == pytest.approx(0.5, abs=0.02) and est.y == pytest.approx(-1.0, abs=1e-9)
+    assert est.x == pytest.approx(0.5, abs=0.02) and est.y == pytest.approx(-1.0, abs=0.02)
+    assert est.heading == pytest.approx(-90.0, abs=1.0)
 
 
 def _scenario(seed):

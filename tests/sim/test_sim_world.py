@@ -8,6 +8,7 @@ import pytest
 
 from aroa_bt.errors import InputError
 from aroa_bt.drivers.sim.faults import Faults
+from aroa_bt.drivers.sim.settings import PlatformSettings, SensorSettings
 from aroa_bt.drivers.sim.world import Box, Cylinder, World, load_world
 
 GOOD = """
@@ -135,6 +136,32 @@ BAD = [
     ({"faults": {"link_fault": {"start": 1, "lose_commands": "yes"}}}, "faults.link_fault.lose_commands"),
     ({"faults": {"link_fault": 3}}, "faults.link_fault"),
     ({"description": 7}, "description"),
+    # Sensors and platform.
+    ({"sensors": {"ir": "yes"}}, "sensors.ir"),
+    ({"sensors": {"flying_pixels": 1}}, "sensors.flying_pixels"),
+    ({"sensors": {"false_positive_rate": 1.2}}, "sensors.false_positive_rate"),
+    ({"sensors": {"false_positive_rate": -0.1}}, "sensors.false_positive_rate"),
+    ({"sensors": {"depth_noise": -1}}, "sensors.depth_noise"),
+    ({"sensors": {"lidar": True}}, "sensors.lidar"),
+    ({"sensors": [1]}, "sensors"),
+    ({"platform": {"contact": "bounce"}}, "platform.contact"),
+    ({"platform": {"turn_slip": 0.9}}, "platform.turn_slip"),
+    ({"platform": {"turn_slip": "some"}}, "platform.turn_slip"),
+    ({"platform": {"wheels": 6}}, "platform.wheels"),
+    # Numbers a simulation cannot use.
+    ({"obstacles": [_with(BOX, center=[1e308, 1])]}, "obstacles[0].center"),
+    ({"obstacles": [_with(BOX, center=[0, -2e4])]}, "obstacles[0].center"),
+    ({"obstacles": [_with(BOX, size=[1e300, 1])]}, "obstacles[0].size"),
+    ({"obstacles": [_with(BOX, height=1e308)]}, "obstacles[0].height"),
+    ({"obstacles": [_with(BOX, base=1e9)]}, "obstacles[0].base"),
+    ({"obstacles": [_with(BOX, yaw=1e308)]}, "obstacles[0].yaw"),
+    ({"obstacles": [_with(CYL, radius=1e308)]}, "obstacles[0].radius"),
+    ({"obstacles": [_with(CYL, motion={"waypoints": [[1e308, 0]], "speed": 1})]}, "obstacles[0].motion.waypoints[0]"),
+    ({"obstacles": [_with(CYL, motion={"waypoints": [[0, 1]], "speed": 1e308})]}, "obstacles[0].motion.speed"),
+    ({"obstacles": [_with(CYL, motion={"waypoints": [[0, 1]], "speed": 1, "start": 1e308})]},
+     "obstacles[0].motion.start"),
+    ({"faults": {"camera_blind": {"start": 1e308}}}, "faults.camera_blind.start"),
+    ({"faults": {"telemetry_dropout": {"start": 1, "duration": 1e308}}}, "faults.telemetry_dropout.duration"),
 ]
 
 
@@ -173,3 +200,28 @@ def test_unreadable_and_invalid_files_name_the_file(tmp_path):
     with pytest.raises(InputError) as e:
         load_world(top)
     assert e.value.file == str(top) and e.value.key is None and "mapping" in str(e.value)
+
+
+def test_sensors_and_platform_default_to_the_real_rover_and_a_world_sets_each(tmp_path):
+    w = World.from_mapping({})
+    assert w.sensors == SensorSettings() and w.platform == PlatformSettings()
+    assert w.sensors.false_positive_rate >= 0.012 and w.sensors.flying_pixels and w.sensors.ir
+    assert w.sensors.depth_noise == 1.0 and w.platform.contact == "stop" and w.platform.turn_slip > 0
+    p = tmp_path / "w.yaml"
+    p.write_text("sensors: {false_positive_rate: 0.05, flying_pixels: false, depth_noise: 0.5, ir: false}\n"
+                 "platform: {turn_slip: 0, contact: pass}\n")
+    w = load_world(p)
+    assert w.sensors == SensorSettings(0.05, False, 0.5, False)
+    assert w.platform == PlatformSettings(0.0, "pass")
+
+
+def test_a_number_that_cannot_be_simulated_is_an_error_at_load(tmp_path):
+    p = tmp_path / "far.yaml"
+    p.write_text("obstacles:\n  - {type: box, center: [1.0e+308, 1], size: [0.3, 0.2], height: 0.4}\n")
+    with pytest.raises(InputError) as e:
+        load_world(p)
+    assert e.value.file == str(p) and e.value.key == "obstacles[0].center"
+    assert "10000" in str(e.value) and "1e+308" in str(e.value)
+    # The limits themselves are fine.
+    w = World.from_mapping({"obstacles": [_with(BOX, center=[-1e4, 1e4], size=[1e4, 1e4])]})
+    assert w.obstacles[0].center == (-1e4, 1e4)
