@@ -3,7 +3,8 @@
     .venv/bin/python bench/bench_detection.py [--reps N] [--port-frames K]
 
 Prints the median time per frame of: reading the frame's bytes once (the floor of any detection),
-``Detector.scan`` with and without depth correction, ``Detector.scan_points`` on the organized
+``Detector.scan`` with and without depth correction and without the wide scan (the envelope
+alone), ``Detector.scan_points`` on the organized
 cloud, PointCloud2 decoding, and a literal Python port of the thesis's per-point loop
 (``bench/thesis_port.py``), with ratios. The frames are ray-cast box + floor scenes with noise
 and dropouts, several different ones, cycled.
@@ -87,6 +88,8 @@ def main() -> int:
 
     det = Detector.from_params(KINECT2_IR, params)
     det_corr = Detector.from_params(KINECT2_IR, params, DepthCorrection(-0.02375, 0.0, -0.024, 0.03))
+    det_env = Detector(KINECT2_IR, mount, Envelope.from_params(params), params.min_valid_fraction,
+                       wide_bin=None)
     hits = [int(det.hit_mask(d).sum()) for d in depth]
     print(f"frames: {len(depth)} x {KINECT2_IR.width}x{KINECT2_IR.height}, envelope pixels {det.n_envelope}, "
           f"hits per frame {min(hits)}..{max(hits)}; {args.reps} reps each")
@@ -94,7 +97,8 @@ def main() -> int:
     fast = interleaved({"floor: frame.tobytes()": lambda d: d.tobytes(),
                         "floor: np.copy(frame)": np.copy,
                         "Detector.scan": det.scan,
-                        "Detector.scan + depth correction": det_corr.scan}, depth, args.reps)
+                        "Detector.scan + depth correction": det_corr.scan,
+                        "Detector.scan, envelope only (no wide scan)": det_env.scan}, depth, args.reps)
     rows: list[tuple[str, float]] = list(fast.items())
     floor = min(fast["floor: frame.tobytes()"], fast["floor: np.copy(frame)"])
     scan = fast["Detector.scan"]
@@ -117,6 +121,9 @@ def main() -> int:
     print(f"\nDetector.scan: {scan:.3f} ms (goal <= 1 ms), {port / scan:.0f}x faster than the thesis port "
           f"(goal >= 100x), {scan / floor:.1f}x the floor")
     print(f"depth correction costs {scan_c - scan:+.3f} ms ({100 * (scan_c / scan - 1):+.0f} %)")
+    env_only = fast["Detector.scan, envelope only (no wide scan)"]
+    print(f"the wide scan ({det.wide.bearings.size} bins, {det.wide.n_pixels} pixels) costs "
+          f"{scan - env_only:+.3f} ms ({100 * (scan / env_only - 1):+.0f} %)")
     per = [median_ms(det.scan, [d], max(20, args.reps // 4)) for d in depth]
     print("Detector.scan per frame (ms): " + ", ".join(f"{ms:.3f} ({h} hits)" for ms, h in zip(per, hits)))
 

@@ -23,9 +23,9 @@ from typing import Any
 import numpy as np
 
 from aroa_bt.clock import Clock
-from aroa_bt.drivers.camera import CameraHealth, DepthFrame, judge_frame
 from aroa_bt.errors import InputError
 from aroa_bt.perception.camera_model import KINECT2_IR_SIZE, CameraModel
+from aroa_bt.perception.depth_camera import CameraHealth, DepthFrame, judge_frame
 
 INSTALL_HINT = (
     "the live Kinect v2 needs libfreenect2 and its Python binding pylibfreenect2. libfreenect2 is not "

@@ -1,4 +1,5 @@
-"""A depth camera that plays recorded frames: a folder of frames or a single file.
+"""A depth camera that plays recorded frames: a folder of frames, a single file, or the depth topic
+of a recording (the project's MCAP files, ROS 1 and ROS 2 bags: ``aroa_bt.drivers.recordings``).
 
 Frames are 16-bit PNG/TIFF images with a depth scale (metres per unit: TUM RGB-D 1/5000, PCL and
 libfreenect2 millimetres 0.001), float TIFF in metres, or ``.npy`` / ``.npz`` float metres. They
@@ -21,71 +22,14 @@ from pathlib import Path
 import numpy as np
 
 from aroa_bt.clock import Clock
-from aroa_bt.drivers.camera import CameraHealth, DepthFrame, judge_frame
+from aroa_bt.drivers.frame_readers import FRAME_SUFFIXES, read_depth_file
 from aroa_bt.errors import InputError
-from aroa_bt.perception.camera_model import CameraModel
+from aroa_bt.drivers.recordings import is_recording, open_depth_recording
+from aroa_bt.perception.camera_model import KINECT2_IR, CameraModel
+from aroa_bt.perception.depth_camera import CameraHealth, DepthFrame, judge_frame
 
-FRAME_SUFFIXES = (".png", ".tif", ".tiff", ".npy", ".npz")
-#: libfreenect2 and PCL write depth in millimetres.
-DEFAULT_DEPTH_SCALE = 0.001
 #: The frame number at the end of a file name (``depth_000123``): it orders and counts the frames.
 _TRAILING_NUMBER = re.compile(r"(\d+)$")
-
-
-def read_depth_file(path: str | Path, depth_scale: float | None = None) -> np.ndarray:
-    """One depth frame as HxW float32 metres, NaN where invalid (0, negative or not finite).
-
-    Integer images are multiplied by ``depth_scale`` (default 0.001: millimetres); float images
-    and arrays are metres unless a ``depth_scale`` is given. An ``.npz`` holds the frame under
-    ``depth`` or as its only array.
-    """
-    import cv2
-
-    file = str(path)
-    p = Path(path)
-    if not p.is_file():
-        raise InputError(file, None, "depth frame not found")
-    suffix = p.suffix.lower()
-    if suffix == ".npy":
-        try:
-            arr = np.load(p, allow_pickle=False)
-        except (ValueError, EOFError) as e:  # EOFError: an empty file
-            raise InputError(file, None, f"not a numpy array file: {e}") from None
-    elif suffix == ".npz":
-        try:
-            with np.load(p, allow_pickle=False) as z:
-                keys = list(z.keys())
-                if "depth" in keys:
-                    arr = z["depth"]
-                elif len(keys) == 1:
-                    arr = z[keys[0]]
-                else:
-                    raise InputError(file, "depth", f"expected an array named depth (arrays: {', '.join(keys)})")
-        except (ValueError, OSError) as e:
-            raise InputError(file, None, f"not a numpy .npz file: {e}") from None
-    elif suffix in (".png", ".tif", ".tiff"):
-        arr = cv2.imread(file, cv2.IMREAD_UNCHANGED)
-        if arr is None:
-            raise InputError(file, None, "cannot decode the image")
-    else:
-        raise InputError(file, None, f"unknown depth frame type {suffix!r}; expected one of {', '.join(FRAME_SUFFIXES)}")
-    if arr.ndim == 3 and arr.shape[2] == 1:
-        arr = arr[..., 0]
-    if arr.ndim != 2:
-        raise InputError(file, None, f"expected a single-channel depth image, got shape {arr.shape}")
-    if np.issubdtype(arr.dtype, np.integer):
-        if arr.dtype.itemsize == 1:
-            raise InputError(file, None, "an 8-bit image holds no depth; expected 16-bit depth units")
-        scale = DEFAULT_DEPTH_SCALE if depth_scale is None else depth_scale
-    elif np.issubdtype(arr.dtype, np.floating):
-        scale = 1.0 if depth_scale is None else depth_scale
-    else:
-        raise InputError(file, None, f"unsupported depth type {arr.dtype}")
-    if not (scale > 0 and math.isfinite(scale)):
-        raise InputError(file, "depth_scale", f"expected a positive number of metres per unit, got {scale}")
-    depth = arr.astype(np.float32) * np.float32(scale)
-    depth[~(depth > 0) | ~np.isfinite(depth)] = np.nan
-    return depth
 
 
 def _frame_order(f: Path) -> tuple[str, int, str]:
@@ -138,18 +82,28 @@ class _Position:
 class ReplayCamera:
     """Recorded frames as a live camera (implements ``DepthCamera``)."""
 
-    def __init__(self, source: str | Path, clock: Clock, camera_model: CameraModel,
+    def __init__(self, source: str | Path, clock: Clock, camera_model: CameraModel | None,
                  depth_scale: float | None = None, rate_hz: float = 30.0, loop: bool = False,
-                 step: bool = False, camera_timeout: float = 0.5, seq_from_names: bool = False) -> None:
+                 step: bool = False, camera_timeout: float = 0.5, seq_from_names: bool = False,
+                 topic: str | None = None) -> None:
         if not rate_hz > 0:
             raise ValueError(f"rate_hz must be positive, got {rate_hz}")
-        self.files = list_frames(source)
-        self.clock, self.camera, self.depth_scale = clock, camera_model, depth_scale
+        # A recording's own camera info stands in for a missing model; frames default to the Kinect v2's.
+        self.recording = open_depth_recording(source, topic) if is_recording(source) else None
+        self.files = [] if self.recording else list_frames(source)
+        recorded_model = self.recording.camera if self.recording else None
+        self.clock, self.depth_scale = clock, depth_scale
+        self.camera = camera_model or recorded_model or KINECT2_IR
         self.period, self.loop, self.step = 1.0 / rate_hz, loop, step
         self.camera_timeout = camera_timeout
         self._start = clock.now()
         self._cache: tuple[int, np.ndarray, bool] | None = None
-        self._rel = recorded_sequence(self.files) if seq_from_names else list(range(len(self.files)))
+        self._count = len(self.recording) if self.recording else len(self.files)
+        if self.recording:  # the camera's own sequence numbers, when the recording has them
+            seqs = [f.seq for f in self.recording.frames]
+            self._rel = [q - seqs[0] for q in seqs] if seqs[0] is not None else list(range(self._count))
+        else:
+            self._rel = recorded_sequence(self.files) if seq_from_names else list(range(self._count))
         #: Frame periods in one pass of the recording (a loop starts the next pass after it).
         self._span = self._rel[-1] + 1
         self._gaps = [0] + [b - a - 1 for a, b in zip(self._rel, self._rel[1:])]
@@ -172,8 +126,12 @@ class ReplayCamera:
     def _load(self, index: int) -> tuple[np.ndarray, bool]:
         if self._cache is not None and self._cache[0] == index:
             return self._cache[1], self._cache[2]
-        path = self.files[index]
-        depth = read_depth_file(path, self.depth_scale)
+        if self.recording:
+            path = f"{self.recording.path} ({self.recording.topic} frame {index})"
+            depth = self.recording.depth(index)
+        else:
+            path = self.files[index]
+            depth = read_depth_file(path, self.depth_scale)
         if depth.shape != (self.camera.height, self.camera.width):
             raise InputError(str(path), None, f"frame is {depth.shape[1]}x{depth.shape[0]}, the camera model "
                                               f"is {self.camera.width}x{self.camera.height}")
@@ -210,7 +168,7 @@ class ReplayCamera:
         if frames < 1:
             raise ValueError(f"frames must be at least 1, got {frames}")
         pos = self._step_pos
-        n = len(self.files)
+        n = self._count
         flat = (-1 if pos is None else (pos.seq // self._span) * n + pos.index) + frames
         cycle, index = divmod(flat, n)
         if not self.loop and cycle > 0:
@@ -243,3 +201,101 @@ class ReplayCamera:
     def close(self) -> None:
         self._closed = True
         self._cache = None
+        if self.recording is not None:
+            self.recording.close()
+
+
+class StampedReplayCamera:
+    """A recording's frames at the times they were taken (implements ``DepthCamera``): frame i
+    arrives when the clock reaches its stamp less ``offset``, so a replay of a whole recording
+    sees each frame when the recorded run did (``aroa replay``)."""
+
+    def __init__(self, recording, clock: Clock, camera_model: CameraModel, offset: float = 0.0,
+                 camera_timeout: float = 0.5, renumber: bool = False) -> None:
+        self.recording, self.clock, self.camera, self.offset = recording, clock, camera_model, offset
+        self.camera_timeout = camera_timeout
+        self._stamps = [f.stamp - offset for f in recording.frames]
+        seqs = [f.seq for f in recording.frames]
+        # ``renumber``: frames recorded at a set rate skip frames on purpose; they are not drops.
+        self._seqs = seqs if seqs and seqs[0] is not None and not renumber else list(range(len(seqs)))
+        self._cache: tuple[int, np.ndarray, bool] | None = None
+        self._closed = False
+
+    @property
+    def model(self) -> CameraModel:
+        return self.camera
+
+    def _index(self) -> int | None:
+        i = bisect.bisect_right(self._stamps, self.clock.now() + 1e-9) - 1
+        return None if i < 0 else i
+
+    def _load(self, index: int) -> tuple[np.ndarray, bool]:
+        if self._cache is None or self._cache[0] != index:
+            depth = self.recording.depth(index)
+            depth.setflags(write=False)
+            self._cache = (index, depth, bool(np.isfinite(depth).any()))
+        return self._cache[1], self._cache[2]
+
+    def latest(self) -> DepthFrame | None:
+        i = self._index()
+        if self._closed or i is None:
+            return None
+        return DepthFrame(depth=self._load(i)[0], stamp=self._stamps[i], seq=self._seqs[i], camera=self.camera)
+
+    def health(self) -> CameraHealth:
+        i = self._index()
+        if i is None or self._closed:
+            return judge_frame(closed=self._closed, stamp=None, seq=0, now=self.clock.now(),
+                               timeout=self.camera_timeout, gap=0, any_valid=False, dropped=0)
+        gap = self._seqs[i] - self._seqs[i - 1] - 1 if i > 0 else 0
+        return judge_frame(closed=False, stamp=self._stamps[i], seq=self._seqs[i], now=self.clock.now(),
+                           timeout=self.camera_timeout, gap=gap, any_valid=self._load(i)[1],
+                           dropped=self._seqs[i] - self._seqs[0] - i)
+
+    def close(self) -> None:
+        self._closed = True
+        self._cache = None
+        if self.recording is not None:
+            self.recording.close()
+
+
+class RecordedRover:
+    """A rover that plays a recording's telemetry at the times it came (implements ``RoverDriver``),
+    for re-running the tree open loop: commands are counted and acknowledged by nothing, the
+    recorded rover moves as it did. ``telemetry`` holds ``aroa.Telemetry`` messages in order;
+    stamps less ``offset`` are on the replay's clock."""
+
+    def __init__(self, telemetry: list[dict], clock: Clock, offset: float = 0.0) -> None:
+        from aroa_bt.drivers.rover import Command, LinkHealth, Pose, Telemetry
+
+        def nan(v) -> float:
+            return math.nan if v is None else float(v)
+
+        self.clock = clock
+        self._health = LinkHealth(True)
+        self._tel = [Telemetry(pose=Pose(nan(m["x"]), nan(m["y"]), nan(m["heading"])), state=Command[m["state"]],
+                               stamp=float(m["stamp"]) - offset, seq=int(m["seq"]),
+                               command_seq=int(m["command_seq"]), pose_valid=bool(m["pose_valid"]),
+                               faults=frozenset(m["faults"]), ir_ranges=tuple(nan(v) for v in m["ir_ranges"]))
+                     for m in telemetry]
+        self._stamps = [t.stamp for t in self._tel]
+        self.sent: list[tuple[float, object, float]] = []
+
+    @property
+    def end(self) -> float:
+        """The replay clock's time of the last telemetry."""
+        return self._stamps[-1] if self._stamps else 0.0
+
+    def send(self, command, parameter: float = 0.0) -> int:
+        self.sent.append((self.clock.now(), command, parameter))
+        return len(self.sent)
+
+    def telemetry(self):
+        i = bisect.bisect_right(self._stamps, self.clock.now() + 1e-9) - 1
+        return None if i < 0 else self._tel[i]
+
+    def health(self):
+        return self._health
+
+    def close(self) -> None:
+        pass

@@ -13,7 +13,7 @@ from aroa_bt.perception.camera_model import CameraModel
 
 def read_frames(paths: Sequence[str | Path], depth_scale: float | None, camera: CameraModel) -> list[np.ndarray]:
     """Every frame as HxW float32 metres (NaN invalid); each must have the camera's size."""
-    from aroa_bt.drivers.replay import read_depth_file
+    from aroa_bt.drivers.frame_readers import read_depth_file
 
     if depth_scale is not None and not (depth_scale > 0 and np.isfinite(depth_scale)):
         raise InputError(None, "--depth-scale", f"expected metres per depth unit > 0, got {depth_scale!r}")

@@ -25,13 +25,16 @@ import numpy as np
 from aroa_bt.params import Params
 from aroa_bt.perception.camera_model import CameraModel
 from aroa_bt.perception.geometry import Envelope, Mount
-from aroa_bt.perception.scan import ObstacleScan
+from aroa_bt.perception.scan import ObstacleScan, WideScan
+from aroa_bt.perception.wide_scan import WideScanner
 
 if TYPE_CHECKING:
     from aroa_bt.perception.depth_correction import DepthCorrection
 
 #: Depths at or below this are "no measurement" (Kinect and PCL write 0 for invalid).
 MIN_VALID_DEPTH = 1e-3
+#: The defaults of the constructor are the parameter schema's.
+_DEFAULT = Params()
 
 
 def pixel_rays(camera: CameraModel) -> tuple[np.ndarray, np.ndarray]:
@@ -75,8 +78,10 @@ class Detector:
     """Depth image (HxW float32 metres, NaN or 0 invalid) -> ObstacleScan."""
 
     def __init__(self, camera: CameraModel, mount: Mount, envelope: Envelope,
-                 min_valid_fraction: float = 0.3,
-                 correction: "DepthCorrection | None" = None) -> None:
+                 min_valid_fraction: float = _DEFAULT.min_valid_fraction,
+                 correction: "DepthCorrection | None" = None,
+                 wide_bin: float | None = _DEFAULT.wide_scan_bin) -> None:
+        """``wide_bin``: bearing bin of the wide scan, deg; None computes none."""
         self.camera, self.mount, self.envelope = camera, mount, envelope
         self.min_valid_fraction = float(min_valid_fraction)
         self.correction = correction
@@ -104,6 +109,9 @@ class Detector:
         raw_lo = np.maximum(z_lo - corr, MIN_VALID_DEPTH)
         raw_hi = z_hi - corr
         mask &= raw_lo <= raw_hi
+        self.wide = None if wide_bin is None else WideScanner(
+            xn, yn, rot, t, corr, envelope.floor_clearance, envelope.top, envelope.min_range,
+            envelope.max_range, wide_bin)
         self.envelope_mask = mask
         self.n_envelope = int(mask.sum())
 
@@ -148,7 +156,7 @@ class Detector:
     def from_params(cls, camera: CameraModel, params: Params,
                     correction: "DepthCorrection | None" = None) -> "Detector":
         return cls(camera, Mount.from_params(params), Envelope.from_params(params),
-                   params.min_valid_fraction, correction)
+                   params.min_valid_fraction, correction, params.wide_scan_bin)
 
     # ------------------------------------------------------------------ per frame
     def _check_shape(self, shape: tuple[int, ...]) -> None:
@@ -193,7 +201,8 @@ class Detector:
             # index in 0..n (truncation takes a rounding error of -1e-7 to 0).
             np.minimum.at(nearest, col.astype(np.intp), fwd)
             nearest[-2] = min(nearest[-2], nearest[-1])
-        return self._result(n_valid, nearest[:-1].astype(np.float64), stamp, seq)
+        wide = None if self.wide is None else self.wide.scan(d, stamp, seq)
+        return self._result(n_valid, nearest[:-1].astype(np.float64), stamp, seq, wide)
 
     def _cloud_hits(self, xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
         """Lateral, forward, envelope hits (over the envelope's rectangle) and valid count."""
@@ -234,7 +243,8 @@ class Detector:
             col = ((lat[hit] + self.envelope.half_width) * inv_cw).astype(np.intp)
             np.clip(col, 0, self.n_columns - 1, out=col)
             np.minimum.at(nearest, col, fwd[hit].astype(np.float64))
-        return self._result(n_valid, nearest, stamp, seq)
+        wide = None if self.wide is None else self.wide.scan_points(xyz, stamp, seq)
+        return self._result(n_valid, nearest, stamp, seq, wide)
 
     def hit_mask_points(self, xyz: np.ndarray) -> np.ndarray:
         """HxW bool: the cloud's points inside the envelope (for plots)."""
@@ -243,8 +253,9 @@ class Detector:
         out[self._rows, self._cols] = hit
         return out
 
-    def _result(self, n_valid: int, nearest: np.ndarray, stamp: float, seq: int) -> ObstacleScan:
+    def _result(self, n_valid: int, nearest: np.ndarray, stamp: float, seq: int,
+                wide: "WideScan | None" = None) -> ObstacleScan:
         frac = n_valid / self.n_envelope if self.n_envelope else 0.0
         return ObstacleScan(stamp=float(stamp), seq=int(seq), column_offsets=self.column_offsets,
                             column_nearest=nearest, valid_fraction=float(frac),
-                            blind=bool(frac < self.min_valid_fraction or math.isnan(frac)))
+                            blind=bool(frac < self.min_valid_fraction or math.isnan(frac)), wide=wide)

@@ -9,16 +9,19 @@ import numpy as np
 
 from aroa_bt.params import Params
 
+#: The defaults of the mount and the envelope are the parameter schema's.
+_DEFAULT = Params()
+
 
 @dataclass(frozen=True)
 class Mount:
     """Where the camera sits on the rover: offsets in m, angles in degrees."""
 
-    offset_x: float = -0.03
-    offset_y: float = -0.10
-    height: float = 0.25
-    pitch: float = 0.0
-    roll: float = 0.0
+    offset_x: float = _DEFAULT.camera_offset_x
+    offset_y: float = _DEFAULT.camera_offset_y
+    height: float = _DEFAULT.camera_height
+    pitch: float = _DEFAULT.camera_pitch
+    roll: float = _DEFAULT.camera_roll
 
     @classmethod
     def from_params(cls, p: Params) -> "Mount":
@@ -53,12 +56,12 @@ class Envelope:
     min_range..max_range.
     """
 
-    half_width: float = 0.3215
-    floor_clearance: float = 0.05
-    top: float = 0.35
-    min_range: float = 0.5
-    max_range: float = 4.5
-    column_width: float = 0.01
+    half_width: float = _DEFAULT.envelope_half_width
+    floor_clearance: float = _DEFAULT.floor_clearance
+    top: float = _DEFAULT.envelope_top
+    min_range: float = _DEFAULT.min_range
+    max_range: float = _DEFAULT.max_range
+    column_width: float = _DEFAULT.column_width
 
     @classmethod
     def from_params(cls, p: Params) -> "Envelope":

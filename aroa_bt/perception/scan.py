@@ -34,6 +34,36 @@ class Assessment:
 
 
 @dataclass(frozen=True)
+class WideScan:
+    """The whole field of view as a 2D laser scan in the rover frame (as pointcloud_to_laserscan
+    makes one), rays starting at the camera's floor point ``origin``.
+
+    Per bearing bin: ``hit_range``, the horizontal distance of the nearest point inside the
+    obstacle height band (inf: none seen); ``free_range``, how far the view is known free (the
+    farthest valid measurement below the band's top, capped at the hit; 0: nothing seen, which
+    is unknown, not free); ``near_range``, the nearest distance the camera can measure in that
+    bin at all (nearer is never seen: neither free nor hit).
+    """
+
+    stamp: float
+    seq: int
+    #: (offset m + right, forward m) of the camera in the rover frame: where every ray starts.
+    origin: tuple[float, float]
+    #: Bin centres, deg relative to the rover's heading, + right (clockwise), ascending.
+    bearings: np.ndarray
+    hit_range: np.ndarray
+    free_range: np.ndarray
+    near_range: np.ndarray
+
+    def hit_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """(offset, forward) in the rover frame of every bin's hit, m (bins without one left out)."""
+        hit = np.isfinite(self.hit_range)
+        b = np.radians(self.bearings[hit])
+        r = self.hit_range[hit]
+        return self.origin[0] + r * np.sin(b), self.origin[1] + r * np.cos(b)
+
+
+@dataclass(frozen=True)
 class ObstacleScan:
     stamp: float
     seq: int
@@ -44,6 +74,8 @@ class ObstacleScan:
     #: Fraction of the envelope's pixels that hold a valid depth.
     valid_fraction: float
     blind: bool
+    #: The whole view as a 2D scan, from the same frame (None when the source gives none).
+    wide: WideScan | None = None
 
     def assess(self, max_depth: float, near_threshold: float = 0.75,
                side_split: float = 0.0) -> Assessment:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from aroa_bt.drivers.camera import CameraHealth, DepthCamera
+from aroa_bt.perception.depth_camera import CameraHealth, DepthCamera
 from aroa_bt.perception.scan import ObstacleScan
 
 
@@ -27,6 +27,7 @@ class DepthObstacleSensor:
         self.camera = camera
         self.detector = detector
         self._scan: ObstacleScan | None = None
+        self._frame = None
         self._seq: int | None = None
 
     def latest_scan(self) -> ObstacleScan | None:
@@ -35,8 +36,12 @@ class DepthObstacleSensor:
             return self._scan
         if frame.seq != self._seq:
             self._scan = self.detector.scan(frame.depth, stamp=frame.stamp, seq=frame.seq)
-            self._seq = frame.seq
+            self._frame, self._seq = frame, frame.seq
         return self._scan
+
+    def latest_frame(self):
+        """The depth frame of the latest scan (for the views and recorders), or None."""
+        return self._frame
 
     def health(self) -> CameraHealth:
         return self.camera.health()

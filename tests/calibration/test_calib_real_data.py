@@ -41,7 +41,7 @@ def test_dominant_plane_matches_pcls_own_cloud():
     """The plane found from PCL's depth TIFF (back-projected here) is the plane of the organized
     cloud PCL built from the same frame."""
     _need(PCL_DEPTH, PCL_CLOUD)
-    from aroa_bt.drivers.replay import read_depth_file
+    from aroa_bt.drivers.frame_readers import read_depth_file
     from aroa_bt.perception.pointcloud import read_pcd
 
     cam = CameraModel(640, 480, 525.0, 525.0, 320.0, 240.0)

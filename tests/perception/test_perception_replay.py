@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from aroa_bt.clock import ManualClock
-from aroa_bt.drivers.replay import ReplayCamera, read_depth_file
+from aroa_bt.drivers.frame_readers import read_depth_file
+from aroa_bt.drivers.replay import ReplayCamera
 from aroa_bt.errors import InputError
 from aroa_bt.perception.camera_model import CameraModel
 

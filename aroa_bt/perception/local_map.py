@@ -1,0 +1,288 @@
+"""A rolling log-odds evidence grid of the obstacles around the rover, in the mission frame.
+
+The grid (``map_size`` square, ``map_resolution`` cells) is centred on the rover and moves with
+it by whole cells, so a cell always stands for the same patch of floor. It is built from:
+
+* every new wide scan: the cells along each bearing bin's ray, from the nearest distance the
+  camera measures to how far the view is known free, lose ``map_miss``; the cell of the bin's
+  hit gains ``map_hit``. The camera's blind zone (nearer than its minimum range) is never
+  cleared by the camera: an obstacle seen while approaching stays there when it comes too near
+  to be measured;
+* the two front IR rangers, which do see that blind zone: the same along their beams, with a
+  weaker ``map_ir_miss`` for the free beam (it sees only at its own height, not what is lower);
+  no reading counts as free from ``ir_min_range`` to ``ir_max_range``;
+* time: evidence fades towards unknown at ``map_decay`` per second, so a person who walks away
+  out of view leaves the map within ``(map_logodds_max - map_occupied) / map_decay`` seconds (in
+  view, the free rays clear it within a few frames).
+
+One frame never makes a cell occupied (``map_hit < map_occupied``). A cell is hit or cleared at
+most once per frame, however many rays cross it. The rays are precomputed sample points (half a
+cell apart) in the rover frame; per frame they are only rotated, binned and masked.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import cv2
+import numpy as np
+
+from aroa_bt.params import Params
+from aroa_bt.perception.scan import ObstacleScan, WideScan
+
+#: A cell's snapshot value where nothing is known.
+UNKNOWN = 128
+
+
+class PoseLike(Protocol):
+    """Mission frame: x right, y forward (m), heading clockwise from +y (deg)."""
+
+    x: float
+    y: float
+    heading: float
+
+
+@dataclass(frozen=True)
+class MapSnapshot:
+    """The map as an image for views and recordings: 0 free ... 128 unknown ... 255 occupied."""
+
+    grid: np.ndarray  # uint8 [iy, ix]
+    origin: tuple[float, float]  # mission x, y of the corner of cell [0, 0], m
+    resolution: float  # m
+    stamp: float
+
+
+class LocalMap:
+    """Rolling evidence grid; ``grid[iy, ix]`` has its centre at
+    ``(origin_x + (ix + .5) * res, origin_y + (iy + .5) * res)``."""
+
+    def __init__(self, params: Params = Params()) -> None:
+        self.params = params
+        self.resolution = float(params.map_resolution)
+        n = max(4, int(round(params.map_size / self.resolution)))
+        self.shape = (n, n)
+        self._l = np.zeros(self.shape, dtype=np.float32)
+        self._cell0: tuple[int, int] | None = None  # integer cell of the corner (x, y)
+        self._stamp: float | None = None
+        self._seq: int | None = None
+        self._upd = np.zeros(n * n, dtype=np.float32)  # per-frame evidence, reused
+        self._kernels: dict[float, np.ndarray] = {}
+        res = self.resolution
+        p = params
+        # Samples of a ray, half a cell apart, out to the map's corners from a rover off centre.
+        reach = n * res * math.sqrt(0.5) + p.map_recentre + res
+        self._steps = ((np.arange(int(math.ceil(reach / (res / 2)))) + 0.5) * (res / 2)).astype(np.float32)
+        side = p.robot_width / 2.0 - p.ir_inset
+        self._ir_pos = ((side, p.robot_length / 2.0), (-side, p.robot_length / 2.0))  # right, left
+        self._ir_steps = self._steps[self._steps < p.ir_max_range]
+
+    # ------------------------------------------------------------------ geometry
+    @property
+    def origin(self) -> tuple[float, float]:
+        """Mission x, y of the corner of cell [0, 0], m (0, 0 before the first update)."""
+        if self._cell0 is None:
+            return (0.0, 0.0)
+        return (self._cell0[0] * self.resolution, self._cell0[1] * self.resolution)
+
+    @property
+    def stamp(self) -> float | None:
+        return self._stamp
+
+    def cell_of(self, x: float, y: float) -> tuple[int, int] | None:
+        ox, oy = self.origin
+        ix, iy = math.floor((x - ox) / self.resolution), math.floor((y - oy) / self.resolution)
+        if 0 <= ix < self.shape[1] and 0 <= iy < self.shape[0]:
+            return iy, ix
+        return None
+
+    def center_of(self, iy: int, ix: int) -> tuple[float, float]:
+        ox, oy = self.origin
+        return ox + (ix + 0.5) * self.resolution, oy + (iy + 0.5) * self.resolution
+
+    # ------------------------------------------------------------------ reading
+    @property
+    def logodds(self) -> np.ndarray:
+        """The evidence, float32 [iy, ix]: a read-only view (changes with the next update)."""
+        v = self._l.view()
+        v.flags.writeable = False
+        return v
+
+    def occupied(self) -> np.ndarray:
+        return self._l >= self.params.map_occupied
+
+    def free(self) -> np.ndarray:
+        return self._l <= self.params.map_free
+
+    def unknown(self) -> np.ndarray:
+        return ~(self.occupied() | self.free())
+
+    def inflated(self, radius_m: float) -> np.ndarray:
+        """Occupied dilated by a disc: the cells whose centre is within ``radius_m`` of an
+        occupied cell's centre."""
+        occ = self.occupied().view(np.uint8)
+        if radius_m <= 0:
+            return occ.astype(bool)
+        kernel = self._kernels.get(radius_m)
+        if kernel is None:
+            k = int(math.floor(radius_m / self.resolution + 1e-9))
+            yy, xx = np.mgrid[-k:k + 1, -k:k + 1]
+            kernel = ((xx * xx + yy * yy) * self.resolution ** 2 <= radius_m ** 2 + 1e-12).astype(np.uint8)
+            self._kernels[radius_m] = kernel
+        return cv2.dilate(occ, kernel, borderType=cv2.BORDER_CONSTANT, borderValue=0).astype(bool)
+
+    def _occupied_centres(self) -> tuple[np.ndarray, np.ndarray]:
+        iy, ix = np.nonzero(self.occupied())
+        ox, oy = self.origin
+        return ox + (ix + 0.5) * self.resolution, oy + (iy + 0.5) * self.resolution
+
+    def blocked_ahead(self, pose: PoseLike, half_width: float, length: float) -> float:
+        """Nearest forward distance (m, from the reference point) of an occupied cell in the
+        rectangle ``0 <= forward <= length``, ``|offset| <= half_width`` ahead of the rover; inf
+        when none. A cell counts when any part of it may lie inside (its centre within half a
+        cell of the rectangle) and its distance is that of its near side."""
+        x, y = self._occupied_centres()
+        if x.size == 0:
+            return math.inf
+        h = math.radians(pose.heading)
+        s, c = math.sin(h), math.cos(h)
+        dx, dy = x - pose.x, y - pose.y
+        fwd = dx * s + dy * c
+        lat = dx * c - dy * s
+        half = self.resolution / 2.0
+        inside = (fwd >= -half) & (fwd <= length + half) & (np.abs(lat) <= half_width + half)
+        if not inside.any():
+            return math.inf
+        return max(0.0, float(fwd[inside].min()) - half)
+
+    def occupied_within(self, x: float, y: float, radius: float) -> bool:
+        """Any occupied cell within ``radius`` of the mission point (x, y) (e.g. the disc a turn in
+        place sweeps); a cell counts when its centre is within half a cell diagonal of the disc."""
+        cx, cy = self._occupied_centres()
+        if cx.size == 0:
+            return False
+        reach = radius + self.resolution * math.sqrt(0.5)
+        return bool(np.any((cx - x) ** 2 + (cy - y) ** 2 <= reach * reach))
+
+    def snapshot(self) -> MapSnapshot:
+        p = self.params
+        l = self._l
+        grid = np.where(l >= 0, UNKNOWN + l * (127.0 / p.map_logodds_max),
+                        UNKNOWN - l * (UNKNOWN / p.map_logodds_min))
+        return MapSnapshot(np.clip(grid, 0, 255).astype(np.uint8), self.origin, self.resolution,
+                           float(self._stamp or 0.0))
+
+    # ------------------------------------------------------------------ writing
+    def update(self, pose: PoseLike, scan: ObstacleScan | None, ir_ranges: tuple[float, ...] = (),
+               stamp: float = 0.0) -> None:
+        """Integrates a new scan (its wide scan; a scan already seen is skipped), the front IR
+        rangers (front-right, front-left; NaN: nothing within ``ir_max_range``; integrated at
+        every call, so call once per tick) and the decay up to ``stamp``; moves the map when the
+        rover is off its centre."""
+        p = self.params
+        if self._stamp is not None and p.map_decay > 0:
+            d = np.float32(p.map_decay * max(0.0, stamp - self._stamp))
+            if d > 0:
+                self._l -= np.clip(self._l, -d, d)
+        self._stamp = float(stamp)
+        self._recentre(pose)
+        upd = self._upd
+        upd.fill(0.0)
+        touched = False
+        if scan is not None and scan.seq != self._seq and scan.wide is not None:
+            self._seq = scan.seq
+            touched |= self._rays_from_scan(pose, scan.wide, upd)
+        if ir_ranges:
+            touched |= self._rays_from_ir(pose, ir_ranges, upd)
+        if touched:
+            flat = self._l.reshape(-1)
+            flat += upd
+            np.clip(flat, p.map_logodds_min, p.map_logodds_max, out=flat)
+
+    def _recentre(self, pose: PoseLike) -> None:
+        n = self.shape[0]
+        res = self.resolution
+        want = (int(math.floor(pose.x / res)) - n // 2, int(math.floor(pose.y / res)) - n // 2)
+        if self._cell0 is None:
+            self._cell0 = want
+            return
+        cx, cy = self.center_of(n // 2, n // 2)
+        if max(abs(pose.x - cx), abs(pose.y - cy)) <= self.params.map_recentre:
+            return
+        sx, sy = want[0] - self._cell0[0], want[1] - self._cell0[1]
+        self._cell0 = want
+        if abs(sx) >= n or abs(sy) >= n:
+            self._l.fill(0.0)
+            return
+        # New cell [iy, ix] is old cell [iy + sy, ix + sx]; what comes in is unknown.
+        self._l[:] = np.roll(self._l, (-sy, -sx), axis=(0, 1))
+        if sx > 0:
+            self._l[:, n - sx:] = 0.0
+        elif sx < 0:
+            self._l[:, :-sx] = 0.0
+        if sy > 0:
+            self._l[n - sy:, :] = 0.0
+        elif sy < 0:
+            self._l[:-sy, :] = 0.0
+
+    def _cells(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Flat cell index of mission points and which of them lie in the map."""
+        ox, oy = self.origin
+        inv = 1.0 / self.resolution
+        fx = (x - np.float32(ox)) * np.float32(inv)
+        fy = (y - np.float32(oy)) * np.float32(inv)
+        n = self.shape[0]
+        inside = (fx >= 0) & (fx < n) & (fy >= 0) & (fy < n)
+        return fy.astype(np.intp) * n + fx.astype(np.intp), inside
+
+    def _rays_from_scan(self, pose: PoseLike, wide: WideScan, upd: np.ndarray) -> bool:
+        p = self.params
+        h = math.radians(pose.heading)
+        s, c = math.sin(h), math.cos(h)
+        ox, oy = wide.origin  # the camera's floor point in the rover frame
+        x0, y0 = pose.x + oy * s + ox * c, pose.y + oy * c - ox * s
+        theta = np.radians(wide.bearings) + h
+        st, ct = np.sin(theta).astype(np.float32), np.cos(theta).astype(np.float32)
+        steps = self._steps
+        x = np.float32(x0) + np.multiply.outer(st, steps)
+        y = np.float32(y0) + np.multiply.outer(ct, steps)
+        idx, inside = self._cells(x, y)
+        # Known free from the nearest measurable distance up to the free range.
+        clear = inside
+        clear &= steps[None, :] >= wide.near_range.astype(np.float32)[:, None]
+        clear &= steps[None, :] < wide.free_range.astype(np.float32)[:, None]
+        upd[idx[clear]] = -p.map_miss
+        hit = np.isfinite(wide.hit_range)
+        if hit.any():
+            r = wide.hit_range[hit]
+            hidx, hin = self._cells(np.float32(x0) + (st[hit] * r).astype(np.float32),
+                                    np.float32(y0) + (ct[hit] * r).astype(np.float32))
+            upd[hidx[hin]] = p.map_hit
+        return True
+
+    def _rays_from_ir(self, pose: PoseLike, ranges: tuple[float, ...], upd: np.ndarray) -> bool:
+        p = self.params
+        h = math.radians(pose.heading)
+        s, c = math.sin(h), math.cos(h)
+        done = False
+        for (off, fwd), r in zip(self._ir_pos, ranges[:2]):
+            x0, y0 = pose.x + fwd * s + off * c, pose.y + fwd * c - off * s
+            r = float(r)
+            seen = not (math.isnan(r) or r > p.ir_max_range)
+            reach = max(r, p.ir_min_range) if seen else p.ir_max_range
+            steps = self._ir_steps
+            steps = steps[(steps >= p.ir_min_range) & (steps < reach)]
+            if steps.size:
+                idx, inside = self._cells(np.float32(x0) + np.float32(s) * steps,
+                                          np.float32(y0) + np.float32(c) * steps)
+                free_idx = idx[inside]
+                # A cell the camera or the other ranger hit this frame stays hit.
+                keep = upd[free_idx] <= 0
+                upd[free_idx[keep]] = np.minimum(upd[free_idx[keep]], -p.map_ir_miss)
+            if seen:
+                idx, inside = self._cells(np.array([x0 + reach * s], np.float32),
+                                          np.array([y0 + reach * c], np.float32))
+                upd[idx[inside]] = p.map_hit
+            done = True
+        return done
