@@ -1,0 +1,257 @@
+"""The console page in Debian's chromium against a real mission on the simulator."""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from playwright.sync_api import expect
+
+from aroa_bt.drivers.rover import Command
+from conftest import MISSIONS, mission_file
+
+pytestmark = pytest.mark.slow
+
+
+def stat(page, name: str) -> int:
+    return page.evaluate(f"window.aroaConsole.stats.{name}")
+
+
+def wait_until(page, expression: str, timeout: float = 20.0) -> None:
+    """Polls a JavaScript expression from here (the page's CSP forbids Playwright's in-page eval)."""
+    deadline = time.monotonic() + timeout
+    while not page.evaluate(f"Boolean({expression})"):
+        assert time.monotonic() < deadline, f"not within {timeout} s: {expression}"
+        page.wait_for_timeout(50)
+
+
+def test_page_shows_the_map_and_the_tree_updating(console_runs, page, tmp_path):
+    cr = console_runs(mission_file(tmp_path, [[0, 1.5]]))
+    page.goto(cr.url)
+    expect(page.get_by_role("button", name="Stop")).to_be_visible()
+    expect(page.get_by_role("img", name="Map", exact=False)).to_be_visible()
+    tree = page.get_by_role("list", name="Behaviour tree")
+    expect(tree.locator("li").first).to_be_visible()
+    assert tree.locator("li").count() == len(cr.run.snapshot.nodes)
+    # A node running now: the tree shows statuses as they are.
+    expect(tree.locator('li[data-status="R"]').first).to_be_visible()
+    draws, t0 = int(page.get_by_role("img", name="Map", exact=False).get_attribute("data-draws")), time.monotonic()
+    page.wait_for_timeout(1500)
+    draws_after = int(page.get_by_role("img", name="Map", exact=False).get_attribute("data-draws"))
+    assert (draws_after - draws) / (time.monotonic() - t0) >= 8  # the map redraws with each state
+    y0, tree_text = page.evaluate("window.aroaConsole.state.pose[1]"), tree.inner_text()
+    page.wait_for_timeout(1500)
+    assert page.evaluate("window.aroaConsole.state.pose[1]") > y0 + 0.05  # the rover drives on the page
+    assert tree.inner_text() != tree_text  # the nodes' feedback follows the ticks
+    assert page.evaluate("window.aroaConsole.path.length") >= 5  # the path driven, drawn as it grows
+    expect(page.get_by_text("pose", exact=True)).to_be_visible()
+    expect(page.locator("#depth")).to_have_attribute("src", re.compile(r"^data:image/jpeg;base64,"))
+    assert stat(page, "depths") >= 3
+
+
+def test_adding_a_waypoint_in_the_form_drives_the_rover_there(console_runs, page, tmp_path):
+    cr = console_runs(mission_file(tmp_path, [[0, 0.8]]), pace=0.5)
+    page.goto(cr.url)
+    expect(page.get_by_role("list", name="Waypoints ahead").locator("li")).to_have_count(1)
+    page.get_by_label("Waypoint x").fill("0.4")
+    page.get_by_label("Waypoint y").fill("0.8")
+    page.get_by_role("button", name="Add waypoint").click()
+    expect(page.locator("#reply")).to_have_text("waypoint (0.4, 0.8) added")
+    expect(page.get_by_role("list", name="Waypoints ahead").locator("li")).to_have_count(2)
+    result = cr.wait(90)
+    assert result.arrived, result.reason
+    assert result.route == [[0.0, 0.8], [0.4, 0.8]]
+    true = cr.run.sim.true_pose
+    assert math.hypot(true.x - 0.4, true.y - 0.8) <= 0.15
+    expect(page.locator("#ended")).to_contain_text("arrived")
+
+
+def test_an_edit_during_an_avoidance_applies_after_it(console_runs, page, tmp_path):
+    cr = console_runs(MISSIONS / "box_avoidance.yaml", pace=0.5)
+    page.goto(cr.url)
+    wait_until(page, "window.aroaConsole.state.flags && window.aroaConsole.state.flags.avoiding", timeout=30)
+    page.get_by_label("Waypoint x").fill("0")
+    page.get_by_label("Waypoint y").fill("2.3")
+    page.get_by_role("button", name="Add waypoint").click()
+    expect(page.locator("#reply")).to_have_text("waypoint (0, 2.3) added (applies after the avoidance under way)")
+    result = cr.wait(90)
+    assert result.arrived, result.reason
+    assert result.route == [[0.0, 2.0], [0.0, 2.3]] and result.inserted_waypoints
+    edits = [e for e in cr.run.record.events if e.kind == "route_edit"]
+    inserted = next(e for e in cr.run.record.events if e.kind == "waypoint_inserted")
+    assert len(edits) == 1 and edits[0].t >= inserted.t  # applied once the avoidance had made its detour
+
+
+def test_a_waypoint_clicked_on_the_map_is_added(console_runs, page, tmp_path):
+    cr = console_runs(mission_file(tmp_path, [[0, 1.0]]), paused=True)
+    page.goto(cr.url)
+    expect(page.get_by_role("button", name="Resume")).to_be_visible()  # paused from the start
+    box = page.locator("#map").bounding_box()
+    # Where on the screen the point (0.5, 0.5) is drawn.
+    px, py = page.evaluate("""() => { const c = document.getElementById('map'); const k = c.getBoundingClientRect().width / c.width;
+                                      const [a, b] = window.aroaConsole.toPx(0.5, 0.5); return [a * k, b * k]; }""")
+    page.mouse.click(box["x"] + px, box["y"] + py)
+    assert float(page.get_by_label("Waypoint x").input_value()) == pytest.approx(0.5, abs=0.03)
+    assert float(page.get_by_label("Waypoint y").input_value()) == pytest.approx(0.5, abs=0.03)
+    page.get_by_role("button", name="Add waypoint").click()
+    expect(page.get_by_role("list", name="Waypoints ahead").locator("li")).to_have_count(2)
+    # Move the first one, delete the second: the route follows.
+    page.get_by_label("Waypoint to change").select_option("0")
+    page.get_by_label("Waypoint x").fill("0.2")
+    page.get_by_label("Waypoint y").fill("0.9")
+    page.get_by_role("button", name="Move waypoint").click()
+    expect(page.get_by_role("list", name="Waypoints ahead").locator("li").first).to_have_text("(0.20, 0.90)")
+    page.get_by_label("Waypoint to change").select_option("1")
+    page.get_by_role("button", name="Delete waypoint").click()
+    expect(page.get_by_role("list", name="Waypoints ahead").locator("li")).to_have_count(1)
+    assert [(w.x, w.y) for w in cr.run.route.points] == [(0.2, 0.9)]
+
+
+def test_a_bad_waypoint_is_refused_with_a_message_and_nothing_moves(console_runs, page, tmp_path):
+    cr = console_runs(mission_file(tmp_path, [[0, 1.0]]), paused=True)
+    page.goto(cr.url)
+    expect(page.get_by_role("button", name="Resume")).to_be_visible()
+    page.get_by_label("Waypoint x").fill("20000")
+    page.get_by_label("Waypoint y").fill("1")
+    page.get_by_role("button", name="Add waypoint").click()
+    expect(page.get_by_role("alert")).to_contain_text("expected two numbers [x, y] within")
+    page.wait_for_timeout(300)
+    assert [(w.x, w.y) for w in cr.run.route.points] == [(0.0, 1.0)]
+    assert not [c for c in cr.run.sim.rover.commands if c[1] != Command.STOP]  # paused: nothing moved
+
+
+def test_stop_sends_stop_and_ends_the_mission(console_runs, page, tmp_path):
+    cr = console_runs(mission_file(tmp_path, [[0, 2.0]]))
+    page.goto(cr.url)
+    wait_until(page, "window.aroaConsole.state.command && window.aroaConsole.state.command.sent.startsWith('FORWARD')")
+    moving = len(cr.run.sim.rover.commands)
+    assert cr.run.link.sent.command == Command.FORWARD
+    page.get_by_role("button", name="Stop").click()
+    result = cr.wait(10)
+    assert "operator" in result.reason and not result.arrived
+    assert result.last_command == "STOP"
+    assert cr.run.link.sent.command == Command.STOP
+    assert cr.run.sim.rover.commands[-1][1] == Command.STOP and len(cr.run.sim.rover.commands) > moving
+    expect(page.locator("#ended")).to_contain_text("stopped by the operator")
+
+
+def test_pause_and_resume(console_runs, page, tmp_path):
+    cr = console_runs(mission_file(tmp_path, [[0, 2.0]]))
+    page.goto(cr.url)
+    page.get_by_role("button", name="Pause").click()
+    expect(page.get_by_role("button", name="Resume")).to_be_visible()
+    assert cr.run.operator.paused
+    page.get_by_role("button", name="Resume").click()
+    expect(page.get_by_role("button", name="Pause")).to_be_visible()
+    assert not cr.run.operator.paused
+
+
+def test_read_only_page_has_no_controls(console_runs, page, tmp_path):
+    cr = console_runs(mission_file(tmp_path, [[0, 1.0]]), read_only=True)
+    page.goto(cr.url)
+    expect(page.get_by_text("watch only")).to_be_visible()
+    expect(page.get_by_role("button", name="Stop")).to_be_hidden()
+    expect(page.get_by_role("button", name="Add waypoint")).to_be_hidden()
+    assert page.get_by_role("list", name="Behaviour tree").locator("li").count() > 3
+
+
+def test_a_browser_that_goes_away_changes_nothing(console_runs, browser, tmp_path):
+    cr = console_runs(mission_file(tmp_path, [[0, 0.6]]), pace=0.5)
+    ctx = browser.new_context()
+    p = ctx.new_page()
+    p.goto(cr.url)
+    wait_until(p, "window.aroaConsole.stats.states > 3")
+    ctx.close()
+    result = cr.wait(60)
+    assert result.arrived, result.reason
+
+
+def test_the_page_without_token_asks_for_it(console_runs, page, tmp_path):
+    cr = console_runs(mission_file(tmp_path, [[0, 1.0]]), paused=True)
+    base = cr.url.split("?")[0]
+    response = page.goto(base)
+    assert response.status == 401
+    expect(page.get_by_role("button", name="Stop")).to_have_count(0)
+    page.get_by_label("Token").fill(cr.view.server.token)
+    page.get_by_role("button", name="Open the console").click()
+    expect(page.get_by_role("button", name="Stop")).to_be_visible()
+
+
+def test_map_layer_draws_the_local_map(page):
+    """The local map, when the tree keeps one, lies under the route where the mission frame says."""
+    from dataclasses import replace
+
+    from aroa_bt.console.server import ConsoleServer
+    from aroa_bt.console.auth import new_token
+    from aroa_bt.perception.local_map import MapSnapshot
+    from aroa_bt.mission import load_mission
+    from aroa_bt.rig import build_rig
+    from aroa_bt.runner import Run
+
+    mission = load_mission(MISSIONS / "u_circuit.yaml")
+    run = Run(mission, build_rig(mission, fast=True))
+    run.tick()
+    grid = np.full((50, 50), 128, np.uint8)  # 2 x 2 m at 0.04 m from (-1, -0.5)
+    grid[:, :] = 0
+    iy, ix = int((1.0 + 0.5) / 0.04), int((0.5 + 1.0) / 0.04)  # the cell holding (0.5, 1.0)
+    grid[iy - 2:iy + 3, ix - 2:ix + 3] = 255
+    snap = replace(run.snapshot, local_map=MapSnapshot(grid, (-1.0, -0.5), 0.04, 1.0))
+    server = ConsoleServer("127.0.0.1", 0, new_token())
+    server.start()
+    try:
+        server.run = run
+        server.publish(snap)
+        page.goto(server.url)
+        wait_until(page, "window.aroaConsole.stats.maps >= 1 && window.aroaConsole.stats.draws >= 2")
+        page.evaluate("window.dispatchEvent(new Event('resize'))")
+
+        def shade(x: float, y: float) -> int:
+            return page.evaluate(f"""() => {{ const c = document.getElementById('map');
+                const [a, b] = window.aroaConsole.toPx({x}, {y});
+                return c.getContext('2d').getImageData(Math.round(a), Math.round(b), 1, 1).data[0]; }}""")
+
+        assert shade(0.5, 1.0) < 40  # occupied: black
+        assert shade(0.8, 0.3) > 200  # free: white
+    finally:
+        server.finish(None, linger_s=0.1)
+        run.rig.close()
+
+
+@pytest.mark.skipif(not os.environ.get("AROA_CONSOLE_SCREENSHOT"), reason="set AROA_CONSOLE_SCREENSHOT=PNG to save one")
+def test_screenshot_mid_avoidance(console_runs, page):
+    """Two pictures: the avoidance deciding (the box in the depth image), then the detour driven."""
+    out = Path(os.environ["AROA_CONSOLE_SCREENSHOT"])
+    cr = console_runs(MISSIONS / "box_avoidance.yaml")
+    page.goto(cr.url)
+    wait_until(page, "window.aroaConsole.state.flags && window.aroaConsole.state.flags.avoiding "
+                     "&& window.aroaConsole.state.clock.t > 1.3", timeout=60)
+    page.wait_for_timeout(150)
+    page.screenshot(path=str(out), full_page=True)
+    # On the detour: an inserted waypoint ahead and the rover beside the box.
+    wait_until(page, "window.aroaConsole.state.route && window.aroaConsole.state.route.points.some(p => p[2]) "
+                     "&& Math.abs(window.aroaConsole.state.pose[0]) > 0.3", timeout=60)
+    expect(page.get_by_role("list", name="Waypoints ahead")).to_contain_text("inserted by the avoidance")
+    page.screenshot(path=str(out.with_name(out.stem + "_detour" + out.suffix)), full_page=True)
+
+
+def test_the_page_fits_a_phone(console_runs, browser, tmp_path):
+    cr = console_runs(mission_file(tmp_path, [[0, 1.0]]), paused=True)
+    ctx = browser.new_context(viewport={"width": 390, "height": 844}, device_scale_factor=3, is_mobile=True,
+                              has_touch=True)
+    p = ctx.new_page()
+    try:
+        p.goto(cr.url)
+        wait_until(p, "window.aroaConsole.stats.states > 2")
+        assert p.evaluate("document.documentElement.scrollWidth") <= 390  # nothing wider than the screen
+        p.mouse.wheel(0, 1500)
+        p.wait_for_timeout(200)
+        stop = p.get_by_role("button", name="Stop").bounding_box()
+        assert stop is not None and 0 <= stop["y"] and stop["y"] + stop["height"] <= 844  # still on screen
+        assert p.locator("#map").bounding_box()["width"] >= 300
+    finally:
+        ctx.close()
