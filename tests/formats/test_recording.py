@@ -1,0 +1,270 @@
+"""`aroa run --record`: one MCAP file, read back with the mcap library, every channel at its rate;
+a blocked writer drops with a counter instead of slowing the tick; Ctrl-C leaves a readable file;
+a recorded mission replays to the same scans."""
+
+from __future__ import annotations
+
+import base64
+import json
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from aroa_bt.cli import main as aroa
+from aroa_bt.mission import load_mission
+from aroa_bt.perception.local_map import MapSnapshot
+from aroa_bt.recording.cdr_image import read_image_cdr
+from aroa_bt.recording.mcap_writer import McapRecorder
+from aroa_bt.recording.schemas import CHANNELS
+from aroa_bt.rig import build_rig
+from aroa_bt.runner import Run
+
+ROOT = Path(__file__).resolve().parents[2]
+MISSION = ROOT / "missions" / "box_avoidance.yaml"
+
+
+class Seen:
+    """What the run put in its snapshots, counted as the recorder should have written it."""
+
+    def __init__(self) -> None:
+        self.depth, self.telemetry, self.sent, self.scan, self.maps = set(), set(), set(), set(), set()
+        self.ticks = 0
+
+    def start(self, run) -> None:
+        pass
+
+    def update(self, run) -> None:
+        s = run.snapshot
+        self.ticks += 1
+        if s.depth is not None:
+            self.depth.add(s.depth.seq)
+        if s.telemetry is not None:
+            self.telemetry.add(s.telemetry.seq)
+        if s.sent is not None and s.sent.command is not None:
+            self.sent.add(s.sent.seq)
+        if s.scan is not None:
+            self.scan.add(s.scan.seq)
+        if s.local_map is not None:
+            self.maps.add(s.local_map.stamp)
+
+    def stop(self, run, result) -> None:
+        pass
+
+
+def read(path: Path):
+    with path.open("rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        messages: dict[str, list] = {}
+        for schema, channel, message in reader.iter_messages():
+            body = read_image_cdr(message.data) if channel.message_encoding == "cdr" else json.loads(message.data)
+            if channel.message_encoding == "cdr":
+                body["sequence"] = message.sequence
+            messages.setdefault(channel.topic, []).append((schema.name, message.log_time * 1e-9, body))
+        metadata = {m.name: m.metadata for m in reader.iter_metadata()}
+    return summary, messages, metadata
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    path = tmp_path_factory.mktemp("rec") / "run.mcap"
+    mission = load_mission(MISSION)
+    run = Run(mission, build_rig(mission, fast=True))
+    seen = Seen()
+    recorder = McapRecorder(path, queue_size=1_000_000)  # this test counts every message: nothing dropped
+    result = run.execute([recorder, seen])
+    return path, run, result, seen, recorder
+
+
+def test_every_channel_is_there_with_its_schema_and_rate(recorded):
+    path, run, result, seen, recorder = recorded
+    summary, messages, metadata = read(path)
+    assert {ch.topic: summary.schemas[ch.schema_id].name for ch in summary.channels.values()} == CHANNELS
+    assert {ch.topic for ch in summary.channels.values() if ch.message_encoding != "json"} == {"/camera/depth"}
+    assert summary.schemas[next(ch.schema_id for ch in summary.channels.values()
+                                if ch.topic == "/camera/depth")].encoding == "ros2msg"
+    assert metadata["aroa.recorder"]["dropped_snapshots"] == "0" and recorder.error is None
+    count = {topic: len(messages.get(topic, [])) for topic in CHANNELS}
+    assert count["/mission"] == count["/camera/calibration"] == count["/camera/depth_correction"] == 1
+    assert count["/tree/status"] == result.ticks == seen.ticks
+    assert count["/camera/depth"] == len(seen.depth) > 100
+    assert count["/rover/telemetry"] == count["/rover/pose"] == count["/tf"] == len(seen.telemetry) > 100
+    assert count["/rover/commands"] == len(seen.sent) > 0
+    assert count["/perception/scan"] == len(seen.scan) > 100
+    assert count["/map/local"] == len(seen.maps)
+    assert count["/events"] == len(run.record.events)
+    # Rates: the tree every tick, the frames at the camera's 30 fps.
+    period = lambda topic: float(np.median(np.diff([t for _, t, _ in messages[topic]])))  # noqa: E731
+    assert period("/tree/status") == pytest.approx(run.params.tick_period, rel=0.02)
+    assert period("/camera/depth") == pytest.approx(1 / 30, rel=0.05)
+    assert period("/perception/scan") == pytest.approx(1 / 30, rel=0.05)
+    assert period("/rover/telemetry") <= 1 / 20 + 1e-6
+
+
+def test_messages_say_what_the_run_saw(recorded):
+    path, run, result, seen, _ = recorded
+    _, messages, _ = read(path)
+    mission = messages["/mission"][0][2]
+    assert mission["waypoints"] == [[w.x, w.y] for w in run.mission.waypoints]
+    assert mission["params"]["tick_rate"] == run.params.tick_rate and "BehaviorTree" in mission["tree_xml"]
+    image = messages["/camera/depth"][-1][2]
+    assert (image["encoding"], image["height"], image["width"], image["step"]) == ("32FC1", 424, 512, 2048)
+    pixels = np.frombuffer(image["data"], "<f4").reshape(424, 512)
+    assert np.isnan(pixels).any() and np.nanmax(pixels) < 10  # metres, NaN where no depth
+    # Read as ROS 2 tools read it: rosbags' own CDR deserializer agrees field by field.
+    from rosbags.typesys import Stores, get_typestore
+
+    with path.open("rb") as f:
+        raw = list(make_reader(f).iter_messages(topics=["/camera/depth"]))[-1][2]
+    msg = get_typestore(Stores.ROS2_HUMBLE).deserialize_cdr(raw.data, "sensor_msgs/msg/Image")
+    assert (msg.encoding, msg.width, msg.height, msg.step) == ("32FC1", 512, 424, 2048)
+    np.testing.assert_array_equal(msg.data.view("<f4").reshape(424, 512), pixels)
+    assert raw.sequence == image["sequence"] == max(seen.depth)
+    last_tree = messages["/tree/status"][-1][2]
+    assert last_tree["tick"] == result.ticks and last_tree["nodes"][0]["uid"] == 1
+    assert messages["/rover/commands"][-1][2]["command"] == "STOP"  # every mission ends in STOP
+    assert messages["/events"][-1][2]["message"] == result.reason
+    k = messages["/camera/calibration"][0][2]["K"]
+    assert (k[0], k[2]) == (run.rig.obstacles.detector.camera.fx, run.rig.obstacles.detector.camera.cx)
+    # Foxglove's JSON parser takes no NaN or Infinity: numbers that are not finite are null.
+    with path.open("rb") as f:
+        for _, _, message in make_reader(f).iter_messages(topics=["/perception/scan", "/rover/telemetry"]):
+            assert b"NaN" not in message.data and b"Infinity" not in message.data
+    scan = messages["/perception/scan"][-1][2]
+    assert None in scan["column_nearest"] or all(v is not None for v in scan["column_nearest"])
+
+
+def test_a_recorded_mission_replays_to_the_same_scans(recorded, tmp_path, capsys):
+    path, run, result, seen, _ = recorded
+    out = tmp_path / "replay.json"
+    assert aroa(["replay", str(path), "--fast", "--view", "quiet", "--result", str(out)]) == 0
+    scans = json.loads(out.read_text())["scans"]
+    assert scans["compared"] == scans["same"] == scans["recorded"] == len(seen.scan) and not scans["differ"]
+    assert f"{scans['same']} the same" in capsys.readouterr().out
+
+
+def test_the_replay_finds_a_scan_that_differs(recorded, tmp_path):
+    """The comparison can fail: a replay with a different detection does not match."""
+    from aroa_bt.commands.replay import build_replay, compare_scans
+
+    path = recorded[0]
+    run, collector, rec = build_replay(path)
+    det = run.rig.obstacles.detector
+    real_scan = det.scan
+    det.scan = lambda depth, **kw: real_scan(np.where(np.isfinite(depth), depth * 0.9, depth), **kw)
+    run.execute([collector])
+    scans = compare_scans(rec.scans, collector.scans)
+    assert scans["compared"] > 10 and scans["same"] < scans["compared"]
+
+
+def test_the_grid_message_holds_the_map_row_by_row():
+    grid = np.arange(12, dtype=np.uint8).reshape(3, 4)  # 3 rows (y), 4 columns (x)
+    m = McapRecorder._grid(MapSnapshot(grid, (-1.0, 2.0), 0.04, 5.0))
+    assert (m["column_count"], m["row_stride"], m["cell_stride"]) == (4, 4, 1)
+    assert m["pose"]["position"] == {"x": -1.0, "y": 2.0, "z": 0.0} and m["fields"][0]["type"] == 1  # UINT8
+    np.testing.assert_array_equal(np.frombuffer(base64.b64decode(m["data"]), np.uint8).reshape(3, 4), grid)
+
+
+def test_a_blocked_writer_drops_with_a_counter_and_never_blocks_the_tick(tmp_path):
+    mission = load_mission(MISSION)
+    run = Run(mission, build_rig(mission, fast=True))
+    recorder = McapRecorder(tmp_path / "r.mcap", queue_size=4)
+    gate = threading.Event()
+    real = recorder._snapshot
+    recorder._snapshot = lambda s: (gate.wait(), real(s))  # the disk hangs
+    slowest = []
+
+    class Timer:
+        def start(self, run):
+            pass
+
+        def update(self, run):
+            t = time.perf_counter()
+            recorder.update(run)
+            slowest.append(time.perf_counter() - t)
+            if run.ticks == 60:
+                run.operator.stop("enough")
+
+        def stop(self, run, result):
+            gate.set()
+            recorder.stop(run, result)
+
+    recorder_start = recorder.start
+
+    class Starter:
+        def start(self, run):
+            recorder_start(run)
+
+        def update(self, run):
+            pass
+
+        def stop(self, run, result):
+            pass
+
+    run.execute([Starter(), Timer()])
+    # A blocking put would hang here until the gate opens at the end; a shared machine may delay a
+    # thread switch now and then, so the bound is on the median and a generous maximum.
+    assert recorder.dropped >= 60 - 4 - 1 and float(np.median(slowest)) < 1e-3 and max(slowest) < 0.1
+    _, messages, metadata = read(tmp_path / "r.mcap")
+    assert metadata["aroa.recorder"]["dropped_snapshots"] == str(recorder.dropped)
+    assert 0 < len(messages["/tree/status"]) <= 5
+
+
+def test_ctrl_c_leaves_a_readable_file(tmp_path):
+    path = tmp_path / "run.mcap"
+    proc = subprocess.Popen([sys.executable, "-m", "aroa_bt.cli", "run", str(MISSION), "--view", "log",
+                             "--record", str(path)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and not (path.exists() and path.stat().st_size > 2_000_000):
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130, err
+    summary, messages, metadata = read(path)
+    assert summary is not None and len(messages["/camera/depth"]) > 5
+    assert messages["/rover/commands"][-1][2]["command"] == "STOP"
+    assert "interrupted" in messages["/events"][-1][2]["message"]
+
+
+def test_record_bad_paths_and_rates_are_exit_2_before_anything_moves(tmp_path, capsys):
+    assert aroa(["run", str(MISSION), "--fast", "--view", "quiet", "--record", str(tmp_path / "no" / "r.mcap")]) == 2
+    assert "--record" in capsys.readouterr().err
+    assert aroa(["run", str(MISSION), "--fast", "--view", "quiet", "--record", str(tmp_path)]) == 2
+    assert "it is a folder" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as e:
+        aroa(["run", str(MISSION), "--record", str(tmp_path / "r.mcap"), "--record-depth-rate", "0"])
+    assert e.value.code == 2
+    assert aroa(["run", str(MISSION), "--view", "quiet", "--record-depth-rate", "5"]) == 2
+    assert "needs --record" in capsys.readouterr().err
+
+
+def test_without_mcap_record_says_what_to_install(tmp_path):
+    code = ("import sys; sys.modules['mcap'] = None; from aroa_bt.cli import main; "
+            f"sys.exit(main(['run', {str(MISSION)!r}, '--fast', '--view', 'quiet', '--record', {str(tmp_path / 'r.mcap')!r}]))")
+    p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and "pip install 'aroa-bt[formats]'" in p.stderr and "mcap" in p.stderr
+    assert not (tmp_path / "r.mcap").exists()
+    code = ("import sys; sys.modules['rosbags'] = None; from aroa_bt.cli import main; "
+            f"sys.exit(main(['detect', {str(tmp_path / 'k.bag')!r}]))")
+    (tmp_path / "k.bag").write_bytes(b"#ROSBAG V2.0\n")
+    p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and "rosbags" in p.stderr and "aroa-bt[formats]" in p.stderr
+
+
+def test_a_set_depth_rate_records_fewer_frames_and_still_replays(tmp_path, capsys):
+    path = tmp_path / "slow.mcap"
+    mission = load_mission(MISSION)
+    run = Run(mission, build_rig(mission, fast=True))
+    run.execute([McapRecorder(path, depth_rate_hz=10.0, queue_size=1_000_000)])
+    _, messages, _ = read(path)
+    times = [t for _, t, _ in messages["/camera/depth"]]
+    assert float(np.median(np.diff(times))) == pytest.approx(0.1, rel=0.05)
+    assert aroa(["replay", str(path), "--fast", "--view", "quiet"]) == 0
+    assert "the same" in capsys.readouterr().out
