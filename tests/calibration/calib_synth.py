@@ -42,6 +42,13 @@ def _ramp(d_px: np.ndarray) -> np.ndarray:
     return np.clip(d_px + 0.5, 0.0, 1.0)
 
 
+def undistort_points(pix: np.ndarray, K: np.ndarray, dist: np.ndarray, crit: tuple) -> np.ndarray:
+    """cv2.undistortPoints with termination criteria: undistortPointsIter in OpenCV 4, folded into undistortPoints in 5."""
+    if hasattr(cv2, "undistortPointsIter"):
+        return cv2.undistortPointsIter(pix, K, dist, None, None, crit)
+    return cv2.undistortPoints(pix, K, dist, None, None, None, crit)
+
+
 @functools.lru_cache(maxsize=4)
 def _ray_map(w: int, h: int, k: tuple, dist: tuple) -> np.ndarray:
     """Undistorted normalised coordinates of every pixel (the same for every pose)."""
@@ -49,7 +56,7 @@ def _ray_map(w: int, h: int, k: tuple, dist: tuple) -> np.ndarray:
     pix = np.stack([u.ravel(), v.ravel()], axis=1).reshape(-1, 1, 2)
     crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-14)
     K = np.array(k, float).reshape(3, 3)
-    return cv2.undistortPoints(pix, K, np.array(dist, float), criteria=crit).reshape(h, w, 2)
+    return undistort_points(pix, K, np.array(dist, float), crit).reshape(h, w, 2)
 
 
 def render_board(cam: TrueCamera, board: Board, rvec, tvec, noise: float = 1.5, seed: int = 0,
@@ -151,7 +158,7 @@ def _grid_rays(true: TrueCamera, margin: float = 0.0) -> tuple[np.ndarray, np.nd
                        np.linspace(margin, true.height - 1 - margin, 25))
     pix = np.stack([u.ravel(), v.ravel()], axis=1)
     crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-14)
-    xy = cv2.undistortPoints(pix.reshape(-1, 1, 2), true.K, true.dist, criteria=crit).reshape(-1, 2)
+    xy = undistort_points(pix.reshape(-1, 1, 2), true.K, true.dist, crit).reshape(-1, 2)
     return pix, np.column_stack([xy, np.ones(len(xy))])
 
 

@@ -48,7 +48,9 @@ def test_rendered_corners_are_found_where_the_camera_projects_them(true_camera, 
 def test_synthetic_camera_is_recovered(true_camera, synthetic_views):
     paths, _ = synthetic_views
     r = calibrate_images(paths, BOARD)
-    assert len(r.used) == len(paths)
+    # OpenCV 4.6 (Debian bookworm's) misses two of the most oblique boards, near 50 deg; 5 finds all.
+    missed = 2 if cv2.__version__.startswith("4.6.") else 0
+    assert len(r.used) == len(paths) - missed and len(r.rejected) == missed
     m = r.model
     t = true_camera.model
     for key in ("fx", "fy", "cx", "cy"):
@@ -67,7 +69,7 @@ def _detections(paths):
 
 
 def test_options_fix_the_terms_they_name(synthetic_views):
-    dets, size = _detections(synthetic_views[0][:12])
+    dets, size = _detections(synthetic_views[0][:11])  # views every supported OpenCV finds
     four = calibrate_detections(dets, BOARD, size, terms=4).model
     assert len(four.dist) == 5 and four.dist[4] == 0.0 and four.dist[2] != 0.0
     two = calibrate_detections(dets, BOARD, size, terms=2).model
