@@ -17,7 +17,29 @@ class InputError(Exception):
         self.file = str(file) if file is not None else None
         self.key = key
         self.detail = message
-        where = self.file or "<input>"
-        if key:
-            where += f": {key}"
-        super().__init__(f"{where}: {message}")
+        # An argument given on the command line has no file: the key (e.g. --depth) says where.
+        where = ": ".join(x for x in (self.file, key) if x)
+        super().__init__(f"{where}: {message}" if where else message)
+
+
+class Interrupted(KeyboardInterrupt):
+    """An end of the mission asked for from outside, like Ctrl-C but saying what it was (SIGTERM,
+    SIGHUP, the output closed). A KeyboardInterrupt, so every path that stops the rover on Ctrl-C
+    stops it on these too."""
+
+    def __init__(self, reason: str) -> None:
+        super().__init__(reason)
+        self.reason = reason
+
+
+class DeviceError(Exception):
+    """A device the mission needs cannot be used: a serial port that does not open, for example.
+
+    The message names the device and the cause. Raised before anything has moved, while the
+    drivers are opened; the runner reports it and ends with exit 1.
+    """
+
+    def __init__(self, device: str, message: str) -> None:
+        self.device = device
+        self.detail = message
+        super().__init__(f"{device}: {message}")

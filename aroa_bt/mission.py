@@ -23,14 +23,14 @@ from aroa_bt.drivers.rover import Pose
 from aroa_bt.inputs import known_keys, mapping, number, pair, read_yaml
 from aroa_bt.errors import InputError
 from aroa_bt.params import Params
-from aroa_bt.tree import resolve_tree, validate
+from aroa_bt.tree import packaged_trees, resolve_tree, validate
 from aroa_bt.waypoints import Waypoint, read_waypoints_file
 
 MISSION_KEYS = ("name", "description", "tree", "waypoints", "waypoints_file", "start", "rover", "camera",
                 "world", "params")
 ROVER_DRIVERS = {"sim": (), "arduino": ("port", "baud")}
 CAMERA_DRIVERS = {"sim": (), "kinect2": ("serial", "calibration", "depth_correction"),
-                  "replay": ("source", "depth_scale", "rate", "loop", "calibration", "depth_correction")}
+                  "replay": ("source", "topic", "depth_scale", "rate", "loop", "calibration", "depth_correction")}
 
 
 @dataclass(frozen=True)
@@ -56,12 +56,15 @@ def load_mission(path: str | Path) -> Mission:
     known_keys(data, MISSION_KEYS, f, "")
     base = file.resolve().parent
 
-    tree = resolve_tree(_text(data.get("tree", "aroa"), f, "tree"), relative_to=base)
+    tree = _tree(data, f, base)
     validate(tree)
     waypoints = _waypoints(data, f, base)
     start = _start(data.get("start"), f)
     rover = _driver(data.get("rover"), f, "rover", ROVER_DRIVERS)
     camera = _driver(data.get("camera"), f, "camera", CAMERA_DRIVERS)
+    if camera["driver"] == "replay" and "source" not in camera:
+        raise InputError(f, "camera.source", "missing; expected the folder or file of recorded depth frames "
+                         "to replay, relative to the mission")
     if rover["driver"] == "arduino" and "port" not in rover:
         raise InputError(f, "rover.port", "missing; expected the serial port of the rover, e.g. /dev/ttyUSB0")
     uses_sim = rover["driver"] == "sim" or camera["driver"] == "sim"
@@ -89,6 +92,15 @@ def _text(value: Any, f: str, key: str) -> str:
     return value
 
 
+def _tree(data: Mapping[str, Any], f: str, base: Path) -> Path:
+    name = _text(data.get("tree", "aroa"), f, "tree")
+    try:
+        return resolve_tree(name, relative_to=base)
+    except InputError as e:
+        raise InputError(f, "tree", f"no tree {name!r} ({e.file} not found); expected a packaged tree "
+                         f"({', '.join(packaged_trees())}) or the path of an XML file") from None
+
+
 def _waypoints(data: Mapping[str, Any], f: str, base: Path) -> list[Waypoint]:
     if ("waypoints" in data) == ("waypoints_file" in data):
         raise InputError(f, "waypoints", "expected exactly one of `waypoints` (a list of [x, y]) or `waypoints_file`")
@@ -110,7 +122,7 @@ def _start(raw: Any, f: str) -> Pose:
 
 
 #: What each driver setting is: text (a port or a file, relative to the mission), a number, a flag.
-_TEXT = ("port", "serial", "source", "calibration", "depth_correction")
+_TEXT = ("port", "serial", "source", "topic", "calibration", "depth_correction")
 _NUMBERS = {"baud": ("baud", 1200.0, False), "rate": ("Hz", 0.0, True), "depth_scale": ("m per unit", 0.0, True)}
 
 

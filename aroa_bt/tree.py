@@ -10,6 +10,7 @@ registry.
 
 from __future__ import annotations
 
+import difflib
 import functools
 import importlib.resources
 import inspect
@@ -22,7 +23,7 @@ from py_trees.parsers import behaviour_tree_xml as bt_xml
 from py_trees.ports import PortsMixin
 from py_trees.ports_utils import convert_str_to_type
 
-from aroa_bt.behaviours import avoidance, path, safety, sensing, timing
+from aroa_bt.behaviours import acting, avoidance, navigation, path, safety, sensing, timing
 from aroa_bt.behaviours.base import AroaBehaviour
 from aroa_bt.context import Context
 from aroa_bt.errors import InputError
@@ -34,7 +35,7 @@ _STRUCTURAL = {"behaviortree", "subtree", "subtreeplus", "root", "include", "imp
 def aroa_nodes() -> dict[str, type]:
     """Every node class the AROA trees can use, by XML tag."""
     nodes: dict[str, type] = {}
-    for module in (sensing, safety, path, avoidance, timing):
+    for module in (sensing, safety, acting, path, avoidance, navigation, timing):
         for name, cls in inspect.getmembers(module, inspect.isclass):
             if (cls.__module__ == module.__name__ and issubclass(cls, PortsMixin)
                     and not name.startswith("_") and cls is not AroaBehaviour):
@@ -64,8 +65,20 @@ def resolve_tree(name_or_path: str | Path, relative_to: Path | None = None) -> P
     for c in candidates:
         if c.is_file():
             return c.resolve()
-    known = ", ".join(sorted(f.stem for f in trees_dir().glob("*.xml")))
-    raise InputError(candidates[0], None, f"no such tree (packaged trees: {known})")
+    raise InputError(candidates[0], None, f"no such tree (packaged trees: {', '.join(packaged_trees())})")
+
+
+def packaged_trees() -> list[str]:
+    """The names of the packaged trees that can run: those with a ``main_tree_to_execute`` (a file
+    of subtrees only, such as path_following, is included by them and cannot run alone)."""
+    names = []
+    for f in sorted(trees_dir().glob("*.xml")):
+        try:
+            if "main_tree_to_execute" in ET.parse(f).getroot().attrib:
+                names.append(f.stem)
+        except ET.ParseError:
+            continue
+    return names
 
 
 def _read_xml(file: Path) -> ET.Element:
@@ -78,23 +91,30 @@ def _read_xml(file: Path) -> ET.Element:
         raise InputError(file, None, f"cannot read the tree ({e.strerror})") from None
 
 
-def _subtree_index(file: Path, seen: set[Path] | None = None) -> dict[str, Path]:
-    """BehaviorTree IDs defined in ``file`` and the files it includes."""
-    seen = seen if seen is not None else set()
-    root = _read_xml(file)
-    ids = {bt.attrib.get("ID", ""): file for bt in root.findall("BehaviorTree")}
-    for inc in root:
-        if inc.tag.lower() in ("include", "import"):
-            src = inc.attrib.get("file") or inc.attrib.get("src") or inc.attrib.get("path")
-            if not src:
-                raise InputError(file, f"<{inc.tag}>", "expected a `file` attribute naming the XML to include")
-            target = (file.parent / src).resolve()
-            if not target.is_file():
-                raise InputError(file, f"<{inc.tag} file=\"{src}\">", f"included file not found ({target})")
-            if target not in seen:
-                seen.add(target)
-                ids.update(_subtree_index(target, seen))
-    return ids
+def _read_tree_files(file: Path) -> dict[Path, ET.Element]:
+    """The root element of ``file`` and of every file it includes, each read once."""
+    roots: dict[Path, ET.Element] = {}
+    pending = [file]
+    while pending:
+        f = pending.pop()
+        if f in roots:
+            continue
+        roots[f] = root = _read_xml(f)
+        for inc in root:
+            if inc.tag.lower() in ("include", "import"):
+                src = inc.attrib.get("file") or inc.attrib.get("src") or inc.attrib.get("path")
+                if not src:
+                    raise InputError(f, f"<{inc.tag}>", "expected a `file` attribute naming the XML to include")
+                target = (f.parent / src).resolve()
+                if not target.is_file():
+                    raise InputError(f, f"<{inc.tag} file=\"{src}\">", f"included file not found ({target})")
+                pending.append(target)
+    return roots
+
+
+def _tree_index(roots: dict[Path, ET.Element]) -> dict[str, tuple[Path, ET.Element]]:
+    """Every BehaviorTree by ID, with the file that defines it."""
+    return {bt.attrib.get("ID", ""): (f, bt) for f, root in roots.items() for bt in root.findall("BehaviorTree")}
 
 
 def _node_label(elem: ET.Element) -> str:
@@ -102,13 +122,49 @@ def _node_label(elem: ET.Element) -> str:
     return f"<{elem.tag} name=\"{name}\">" if name else f"<{elem.tag}>"
 
 
+def runner_keys() -> frozenset[str]:
+    """The blackboard keys the runner writes before the first tick (at the root of the
+    blackboard): a tree may read them without a node writing them. The runner's own list, read
+    late because the runner imports this module."""
+    from aroa_bt.runner import RUNNER_KEYS
+
+    return frozenset(RUNNER_KEYS)
+
+
+#: Tree files that passed ``validate``, with what they were when they did (paths, sizes, times).
+_validated: dict[Path, tuple] = {}
+
+
+def _stamp(files: Iterable[Path]) -> tuple:
+    out = []
+    for f in sorted(files):
+        st = f.stat()
+        out.append((f, st.st_mtime_ns, st.st_size))
+    return tuple(out) + (runner_keys(),)
+
+
+def _still_valid(file: Path) -> bool:
+    stamp = _validated.get(file)
+    if stamp is None:
+        return False
+    try:
+        return _stamp(f for f, _, _ in stamp[:-1]) == stamp
+    except OSError:
+        return False
+
+
 def validate(file: Path, nodes: dict[str, type] | None = None) -> None:
-    """Check a tree file before parsing; raises InputError naming the file and the node."""
+    """Check a tree file before parsing; raises InputError naming the file and the node.
+
+    Each file is read once; a tree checked before and unchanged since is not checked again (a
+    mission is checked when it loads, and its run builds the same tree)."""
+    memo = nodes is None
+    if memo and _still_valid(file):
+        return
     nodes = nodes if nodes is not None else aroa_nodes()
-    index = _subtree_index(file)
-    files = set(index.values()) | {file}
-    for f in files:
-        root = _read_xml(f)
+    roots = _read_tree_files(file)
+    index = _tree_index(roots)
+    for f, root in roots.items():
         for bt in root.findall("BehaviorTree"):
             for elem in bt.iter():
                 if elem is bt:
@@ -117,16 +173,89 @@ def validate(file: Path, nodes: dict[str, type] | None = None) -> None:
                                          f"expected exactly one root node, found {len(list(bt))}")
                     continue
                 _check_node(f, elem, nodes, index)
-    root = _read_xml(file)
-    main = root.attrib.get("main_tree_to_execute")
+    main = roots[file].attrib.get("main_tree_to_execute")
     if main is None:
         raise InputError(file, "<root>", "expected a `main_tree_to_execute` attribute")
     if main not in index:
         raise InputError(file, f"main_tree_to_execute=\"{main}\"", f"no BehaviorTree with that ID (defined: {', '.join(sorted(index))})")
     _check_subtree_cycles(index, main)
+    _check_wiring(index, main, nodes)
+    if memo:
+        _validated[file] = _stamp(roots)
 
 
-def _check_node(file: Path, elem: ET.Element, nodes: dict[str, type], index: dict[str, Path]) -> None:
+def _check_wiring(index: dict[str, tuple[Path, ET.Element]], main: str, nodes: dict[str, type]) -> None:
+    """Every required input port reads a blackboard key that some node's output port writes, or
+    that the runner provides (``runner_keys``). A misspelt key (``scan="{scann}"``) would otherwise
+    be read as "nothing yet" for ever.
+
+    Keys resolve as py_trees' parser resolves them: ``{key}`` is the key of the tree it appears in;
+    a ``<SubTree>`` attribute ``inner="{outer}"`` maps the subtree's ``{inner}`` to the outer key,
+    and a subtree key that is not mapped is the subtree's own.
+    """
+    written = {f"/{k}" for k in runner_keys()}
+    reads: list[tuple[str, str, Path, ET.Element, str]] = []  # key, how it was mapped, file, node, port
+
+    def resolve(value: str, table: dict[str, tuple[str, str]], ns: str) -> tuple[str, str] | None:
+        """(absolute key, how it got there) of a ``{key}`` value; None for a constant."""
+        if not (value.startswith("{") and value.endswith("}")):
+            return None
+        name = value[1:-1]
+        if name not in table:
+            table[name] = (ns.rstrip("/") + "/" + name, "")
+        return table[name]
+
+    def walk(elem: ET.Element, file: Path, table: dict[str, tuple[str, str]], ns: str) -> None:
+        tag = elem.tag
+        if tag in nodes:
+            ins, outs = nodes[tag].input_ports(), nodes[tag].output_ports()
+            for port, value in elem.attrib.items():
+                key = resolve(value, table, ns) if port in ins or port in outs else None
+                if key is not None and port in outs:
+                    written.add(key[0])
+                elif key is not None and ins[port].required and not ins[port].has_default:
+                    reads.append((key[0], key[1], file, elem, port))
+            for port, info in ins.items():
+                if port not in elem.attrib and info.required and not info.has_default:
+                    raise InputError(file, _node_label(elem), f"input port `{port}` is not connected: expected "
+                                     f"{port}=\"{{key}}\" naming a blackboard key that a node writes")
+        elif tag.lower() in ("subtree", "subtreeplus"):
+            sid = elem.attrib["ID"]
+            sub_file, bt = index[sid]
+            inner: dict[str, tuple[str, str]] = {}
+            attrs = {k: v for k, v in bt.attrib.items() if k not in ("ID", "name")}
+            attrs.update((k, v) for k, v in elem.attrib.items() if k not in ("ID", "name"))
+            for k, v in attrs.items():
+                via = f" (mapped by {file.name}: <{tag} ID=\"{sid}\"{_name_attr(elem)}> {k}=\"{v}\")"
+                key = resolve(v, table, ns)
+                if key is None:  # a constant given to the subtree: always there
+                    key = (f"={v}", "")
+                    written.add(key[0])
+                inner[k] = (key[0], via + key[1])
+            walk(bt, sub_file, inner, ns.rstrip("/") + "/" + (elem.attrib.get("name") or f"{sid}@{id(elem)}"))
+            return
+        for child in elem:
+            walk(child, file, table, ns)
+
+    main_file, main_bt = index[main]
+    walk(main_bt, main_file, {}, "/")
+    for key, via, file, elem, port in reads:
+        if key in written:
+            continue
+        known = sorted(k for k in written if not k.startswith("="))
+        close = difflib.get_close_matches(key, known, n=1)
+        hint = f"; did you mean {close[0]}?" if close else ""
+        raise InputError(file, f"{_node_label(elem)} {port}=\"{elem.attrib[port]}\"",
+                         f"reads the blackboard key {key}{via}, which no node writes and the runner does not "
+                         f"provide{hint} (written: {', '.join(known)})")
+
+
+def _name_attr(elem: ET.Element) -> str:
+    name = elem.attrib.get("name")
+    return f" name=\"{name}\"" if name else ""
+
+
+def _check_node(file: Path, elem: ET.Element, nodes: dict[str, type], index: dict[str, object]) -> None:
     tag = elem.tag
     if tag in nodes:
         cls = nodes[tag]
@@ -176,22 +305,18 @@ def _check_attributes(file: Path, elem: ET.Element, allowed: set[str]) -> None:
             raise InputError(file, f"{_node_label(elem)} {attr}=", f"no such attribute (expected: {', '.join(sorted(allowed))})")
 
 
-def _check_subtree_cycles(index: dict[str, Path], main: str) -> None:
+def _check_subtree_cycles(index: dict[str, tuple[Path, ET.Element]], main: str) -> None:
     """A tree that instantiates itself, directly or not, would never finish building."""
-    trees = {}
-    for f in set(index.values()):
-        for bt in _read_xml(f).findall("BehaviorTree"):
-            trees[bt.attrib.get("ID", "")] = (f, bt)
 
     def visit(tree_id: str, path: tuple[str, ...]) -> None:
-        f, bt = trees[tree_id]
+        f, bt = index[tree_id]
         for elem in bt.iter():
             if elem.tag.lower() in ("subtree", "subtreeplus"):
                 sid = elem.attrib.get("ID", "")
                 if sid in path + (tree_id,):
                     raise InputError(f, f"<SubTree ID=\"{sid}\">", "a subtree that contains itself: "
                                      + " -> ".join(path + (tree_id, sid)))
-                if sid in trees:
+                if sid in index:
                     visit(sid, path + (tree_id,))
 
     visit(main, ())

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from aroa_bt.errors import InputError
+from aroa_bt.inputs import pair
 
 
 @dataclass(frozen=True)
@@ -65,9 +66,8 @@ def read_waypoints_file(path: str | Path) -> list[Waypoint]:
             x, y = float(fields[0]), float(fields[1])
         except ValueError:
             raise InputError(path, f"line {n}", f"expected two numbers `x y` in metres, got {line!r}") from None
-        if not (abs(x) < 1e4 and abs(y) < 1e4):
-            raise InputError(path, f"line {n}", f"expected finite coordinates in metres, got {line!r}")
-        points.append(Waypoint(x, y))
+        # The same checks and words as a mission's inline waypoints (finite, within the limit).
+        points.append(Waypoint(*pair([x, y], str(path), f"line {n}", "m")))
     if not points:
         raise InputError(path, None, "expected at least one `x y` line, found none")
     return points

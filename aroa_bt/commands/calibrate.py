@@ -1,4 +1,4 @@
-"""``aroa calibrate``: camera intrinsics, stereo extrinsics, depth bias and the camera mount.
+"""aroa calibrate: camera intrinsics, stereo extrinsics, depth bias and the camera mount.
 
 Each subcommand checks all its input first and writes its files only when the calibration
 succeeded: a bad picture set, a wall that is not flat or mismatched counts write nothing.
@@ -9,8 +9,8 @@ succeeded: a bad picture set, a wall that is not flat or mismatched counts write
   aroa calibrate depth wall_1m.png wall_2m.png --distances 1.0 2.0 --camera calib_ir.yaml --out depth.yaml
   aroa calibrate mount floor*.png --camera calib_ir.yaml --out mount.yaml
 
-The depth correction is ``aroa_bt.perception.depth_correction``'s model; the mount is written as a
-``params:`` block (camera_height, camera_pitch, camera_roll) for a mission.
+The depth correction is the model of aroa_bt.perception.depth_correction; the mount is written as a
+params: block (camera_height, camera_pitch, camera_roll) for a mission.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ import json
 from pathlib import Path
 
 from aroa_bt.errors import InputError
+from aroa_bt.outputs import check_output_path
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -35,15 +36,15 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="distortion terms: 5 = k1 k2 p1 p2 k3, 4 = no k3, 2 = k1 k2 only")
     q.add_argument("--json", action="store_true", help="print the result as one JSON object")
     q.add_argument("--plot", metavar="PNG", help="draw the coverage of the corners over the image")
-    q.add_argument("--out", metavar="FILE", help="write the camera file")
+    q.add_argument("--out", metavar="FILE", help="write the camera file (YAML)")
     q.add_argument("--format", choices=("aroa", "iai"), default="aroa",
                    help="camera file format: the project's YAML or iai_kinect2's calib_ir.yaml")
     q.set_defaults(func=main_intrinsics)
 
     s = cal.add_parser("stereo", help="rotation and translation between two calibrated cameras")
-    s.add_argument("--left-camera", required=True, metavar="A.yaml", help="camera file of the left (IR) camera")
-    s.add_argument("--right-camera", required=True, metavar="B.yaml", help="camera file of the right (colour) camera")
-    s.add_argument("--pairs", nargs="+", required=True, metavar="IMG",
+    s.add_argument("--left-camera", required=True, metavar="FILE", help="camera file of the left (IR) camera")
+    s.add_argument("--right-camera", required=True, metavar="FILE", help="camera file of the right (colour) camera")
+    s.add_argument("--pairs", nargs="+", required=True, metavar="IMAGE",
                    help="pictures taken together: L1 R1 L2 R2 ...")
     _board_args(s)
     s.add_argument("--json", action="store_true", help="print the result as one JSON object")
@@ -73,7 +74,7 @@ def _board_args(p: argparse.ArgumentParser) -> None:
 
 
 def _depth_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--camera", metavar="CALIB", help="camera file (default: the Kinect v2 IR calibration)")
+    p.add_argument("--camera", metavar="FILE", help="camera file (default: the Kinect v2 IR calibration)")
     p.add_argument("--depth-scale", type=float, default=None, metavar="S",
                    help="metres per unit of the stored depth (default: by file type)")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
@@ -81,13 +82,7 @@ def _depth_args(p: argparse.ArgumentParser) -> None:
 
 def _check_out(path: str | None, key: str = "--out") -> None:
     """Fail before any work when the output cannot be written where asked."""
-    if path is None:
-        return
-    parent = Path(path).resolve().parent
-    if not parent.is_dir():
-        raise InputError(path, key, f"the folder {parent} does not exist")
-    if Path(path).is_dir():
-        raise InputError(path, key, "expected a file name, got a folder")
+    check_output_path(path, f"output ({key})")
 
 
 def _print(obj: dict, as_json: bool, text: str) -> None:

@@ -1,7 +1,7 @@
-"""``aroa detect FILE``: run the obstacle detection on one recorded frame and say what it sees.
+"""aroa detect FILE: run the obstacle detection on one recorded frame and say what it sees.
 
-The frame is a depth image (16-bit PNG/TIFF with ``--depth-scale``, float TIFF, .npy, .npz) or an
-organized PCL ``.pcd`` cloud. The mount and the envelope come from a mission's ``params:``, the
+The frame is a depth image (16-bit PNG/TIFF with --depth-scale, float TIFF, .npy, .npz) or an
+organized PCL .pcd cloud. The mount and the envelope come from a mission's params:, the
 camera model from a calibration file (default: the Kinect v2 IR model).
 """
 
@@ -11,25 +11,29 @@ import argparse
 import json
 import math
 from pathlib import Path
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from aroa_bt.errors import InputError
+from aroa_bt.outputs import check_output_path
 from aroa_bt.params import Params
-from aroa_bt.perception.camera_model import KINECT2_IR, CameraModel, load_camera_model
-from aroa_bt.perception.depth_correction import load_depth_correction
-from aroa_bt.perception.detector import Detector
-from aroa_bt.perception.scan import Assessment, ObstacleScan
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from aroa_bt.perception.scan import Assessment, ObstacleScan
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("detect", help="obstacle detection on one recorded depth frame or cloud")
-    p.add_argument("file", metavar="FILE", help="depth frame (.png .tif .tiff .npy .npz) or organized .pcd cloud")
-    p.add_argument("--mission", metavar="M.yaml", help="take the mount and envelope from this mission's params:")
-    p.add_argument("--camera", metavar="CALIB", help="camera calibration (iai_kinect2 calib_ir.yaml or the project's YAML); "
+    p.add_argument("file", metavar="FILE", help="depth frame (.png .tif .tiff .npy .npz), organized .pcd cloud, or a "
+                                                "recording: MCAP, ROS 1 .bag, ROS 2 bag (folder, .db3, .mcap)")
+    p.add_argument("--topic", metavar="TOPIC", help="the depth image topic of a recording, e.g. "
+                                                   "/kinect2/sd/image_depth_rect (default: its one depth image topic)")
+    p.add_argument("--frame", type=int, metavar="N", help="only frame N (from 0) of a recording (default: every frame)")
+    p.add_argument("--mission", metavar="FILE", help="take the mount and envelope from this mission's params:")
+    p.add_argument("--camera", metavar="FILE", help="camera calibration (iai_kinect2 calib_ir.yaml or the project's YAML); "
                                                    "default: the mission's camera.calibration, else the Kinect v2 IR model")
-    p.add_argument("--correction", metavar="DEPTH.yaml", help="depth correction (calib_depth.yaml or the project's YAML)")
+    p.add_argument("--correction", metavar="FILE", help="depth correction (calib_depth.yaml or the project's YAML)")
     p.add_argument("--depth-scale", type=float, metavar="S", help="metres per unit of a 16-bit image (default 0.001; TUM: 0.0002)")
     p.add_argument("--depth", type=float, metavar="D", help="detection depth, m (default: max_range)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
@@ -55,7 +59,7 @@ def load_frame(path: str, depth_scale: float | None) -> tuple[str, np.ndarray]:
         from aroa_bt.perception.pointcloud import read_pcd
 
         return "cloud", read_pcd(path)
-    from aroa_bt.drivers.replay import read_depth_file
+    from aroa_bt.drivers.frame_readers import read_depth_file
 
     return "depth", read_depth_file(path, depth_scale)
 
@@ -66,6 +70,8 @@ def _r(x: float | None) -> float | None:
 
 
 def result_dict(scan: ObstacleScan, a: Assessment, depth: float) -> dict[str, Any]:
+    import numpy as np
+
     return {
         "valid_fraction": _r(scan.valid_fraction),
         "blind": scan.blind,
@@ -86,6 +92,7 @@ def write_detection_plot(path: str, depth: np.ndarray, hits: np.ndarray, envelop
     """Left: the depth image colour-mapped (invalid black), the envelope's pixels outlined and its
     hits in magenta. Right: the obstacle vector seen from above (rover at the bottom, + right)."""
     import cv2
+    import numpy as np
 
     h, w = depth.shape
     finite = np.isfinite(depth) & (depth > 0)
@@ -132,9 +139,21 @@ def write_detection_plot(path: str, depth: np.ndarray, hits: np.ndarray, envelop
 
 
 def main(args: argparse.Namespace) -> int:
+    # numpy, OpenCV and the detection are imported here, not for `aroa --help` (seconds on the board).
+    from aroa_bt.drivers.recordings import is_recording
+    from aroa_bt.perception.camera_model import KINECT2_IR, CameraModel, load_camera_model
+    from aroa_bt.perception.depth_correction import load_depth_correction
+    from aroa_bt.perception.detector import Detector
+
+    check_output_path(args.plot, "plot (--plot)")  # before any work: a bad path fails at once
     params, mission_calib = read_mission(args.mission)
     if args.depth_scale is not None and not (args.depth_scale > 0 and math.isfinite(args.depth_scale)):
         raise InputError(None, "--depth-scale", f"expected a positive number of metres per unit, got {args.depth_scale}")
+    if is_recording(args.file):
+        return _detect_recording(args, params, mission_calib)
+    for option, value in (("--topic", args.topic), ("--frame", args.frame)):
+        if value is not None:
+            raise InputError(None, option, f"is for recordings (.mcap, .bag, a ROS 2 bag); {args.file} is a frame")
     kind, data = load_frame(args.file, args.depth_scale)
     h, w = data.shape[:2]
     calib = args.camera or (str(mission_calib) if mission_calib else None)
@@ -174,5 +193,56 @@ def main(args: argparse.Namespace) -> int:
     else:
         print(f"no obstacle within {depth:g} m")
     if args.plot:
-        print(f"plot written to {args.plot}")
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def _detect_recording(args: argparse.Namespace, params: Params, mission_calib: Path | None) -> int:
+    """Every frame of a recording's depth topic (or ``--frame N``): one line, or JSON object, each.
+    The camera model: --camera, the mission's calibration, the recording's camera info, Kinect v2."""
+    from aroa_bt.drivers.recordings import open_depth_recording
+    from aroa_bt.perception.camera_model import KINECT2_IR, load_camera_model
+    from aroa_bt.perception.depth_correction import load_depth_correction
+    from aroa_bt.perception.detector import Detector
+
+    rec = open_depth_recording(args.file, args.topic)
+    if args.frame is not None and not 0 <= args.frame < len(rec):
+        raise InputError(None, "--frame", f"expected a frame from 0 to {len(rec) - 1} of {args.file} ({rec.topic}), "
+                                          f"got {args.frame}")
+    if args.plot and args.frame is None and len(rec) > 1:
+        raise InputError(None, "--plot", f"draws one frame: {args.file} has {len(rec)}; pick one with --frame N")
+    first = rec.depth(args.frame or 0)
+    h, w = first.shape
+    calib = args.camera or (str(mission_calib) if mission_calib else None)
+    camera = load_camera_model(calib) if calib else (rec.camera or KINECT2_IR)
+    if (camera.width, camera.height) != (w, h):
+        raise InputError(calib or args.file, rec.topic if not calib else None,
+                         f"the camera model is {camera.width}x{camera.height} but the frames are {w}x{h}"
+                         + ("" if calib else ": give their calibration with --camera"))
+    correction = load_depth_correction(args.correction) if args.correction else rec.correction
+    depth = params.max_range if args.depth is None else args.depth
+    if not (depth > 0 and math.isfinite(depth)):
+        raise InputError(None, "--depth", f"expected a positive detection depth in m, got {depth}")
+    det = Detector.from_params(camera, params, correction)
+    indices = [args.frame] if args.frame is not None else range(len(rec))
+    if not args.json:
+        print(f"{args.file} {rec.topic}: {len(rec)} frames {w}x{h}")
+    for i in indices:
+        data = first if i == (args.frame or 0) else rec.depth(i)
+        info = rec.frames[i]
+        scan = det.scan(data)
+        a = scan.assess(depth, params.near_threshold, params.side_split_offset)
+        result = {"frame": i, "seq": info.seq, "stamp": _r(info.stamp), **result_dict(scan, a, depth)}
+        if args.plot:
+            write_detection_plot(args.plot, data, det.hit_mask(data), det.envelope_mask, scan, depth, params)
+            result["plot"] = args.plot
+        if args.json:
+            print(json.dumps(result))
+            continue
+        seen = (f"obstacle {a.nearest_m:.3f} m ahead at {a.nearest_offset_m:+.3f} m, turn {a.turn.value}"
+                if a.obstacle else f"no obstacle within {depth:g} m")
+        print(f"frame {i} ({info.stamp:.3f} s): valid {100 * scan.valid_fraction:.1f} %"
+              + (" BLIND" if scan.blind else "") + f", {seen}")
+    if args.plot and not args.json:
+        print(f"wrote {args.plot}")
     return 0

@@ -1,18 +1,15 @@
-"""``aroa params``: every parameter with its default, unit and meaning."""
+"""aroa params: every parameter with its default, unit and meaning."""
 
 from __future__ import annotations
 
 import argparse
-
-from rich.console import Console
-from rich.table import Table
 
 from aroa_bt.params import describe
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("params", help="print every parameter with its default and unit")
-    p.add_argument("--yaml", action="store_true", help="print as a YAML `params:` block")
+    p.add_argument("--yaml", action="store_true", help="print as a YAML params: block for a mission")
     p.set_defaults(func=main)
 
 
@@ -23,6 +20,9 @@ def main(args: argparse.Namespace) -> int:
         for name, default, unit, doc in rows:
             print(f"  {name}: {default}  # {unit}: {doc}")
         return 0
+    from rich.console import Console  # not for `aroa --help`
+    from rich.table import Table
+
     table = Table(title="AROA-BT parameters (override under `params:` in a mission)")
     for col in ("name", "default", "unit", "meaning"):
         table.add_column(col)

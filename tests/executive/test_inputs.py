@@ -28,7 +28,7 @@ def check(path: Path, match: str) -> None:
 
 
 @pytest.mark.parametrize("text, match", [
-    ("tree: aroa\nwaypoints: [[0, 1]\n", r"m.yaml: not valid YAML"),
+    ("tree: aroa\nwaypoints: [[0, 1]\n", r"m.yaml: line 3, column 1: not valid YAML"),
     ("tree: aroa\nwaypoint: [[0, 1]]\n", r"m.yaml: waypoint: unknown key; expected one of: name, description, tree"),
     ("waypoints: [[0, 'a']]\n", r"m.yaml: waypoints\[0\]: expected two numbers \[x, y\] in m"),
     ("waypoints: []\n", r"m.yaml: waypoints: expected a non-empty list"),
@@ -42,7 +42,9 @@ def check(path: Path, match: str) -> None:
     ("waypoints: [[0, 1]]\nrover: {driver: arduino, port: /dev/ttyUSB0}\ncamera: {driver: replay, source: f, depth_scale: abc}\n",
      r"m.yaml: camera.depth_scale: expected a number in m per unit, got 'abc'"),
     ("waypoints: [[0, 1]]\nparams: {near_threshold: -1}\n", r"m.yaml: params.near_threshold: expected >= 0 m, got -1"),
-    ("waypoints: [[0, 1]]\ntree: nosuch\n", r"nosuch.xml: no such tree \(packaged trees: aroa, gauss, path_following\)"),
+    ("waypoints: [[0, 1]]\ntree: nosuch\n", r"m.yaml: tree: no tree 'nosuch' .*expected a packaged tree \(aroa, gauss"),
+    ("waypoints: [[0, 1]]\nrover: {driver: arduino, port: /dev/ttyUSB0}\ncamera: {driver: replay}\n",
+     r"m.yaml: camera.source: missing; expected the folder or file of recorded depth frames"),
     ("waypoints: [[0, 1]]\nworld: missing.yaml\n", r"m.yaml: world: world file not found"),
 ])
 def test_bad_mission(tmp_path, text, match):
@@ -58,26 +60,26 @@ def test_waypoints_file_with_a_bad_line(tmp_path):
 def test_bad_world(tmp_path):
     write(tmp_path, "w.yaml", "obstacles:\n  - {type: box, center: [0, 1], size: [0.3, -0.2], height: 0.3}\n")
     check(write(tmp_path, "m.yaml", "waypoints: [[0, 1]]\nworld: w.yaml\n"),
-          r"w.yaml: obstacles\[0\].size: expected two positive numbers")
+          r"w.yaml: obstacles\[0\].size: expected (two )?(a )?positive number")
 
 
 def test_unknown_behaviour_in_a_tree(tmp_path):
-    tree = write(tmp_path, "t.xml", """<root BTCPP_format="4" main_tree_to_execute="T">
+    write(tmp_path, "t.xml", """<root BTCPP_format="4" main_tree_to_execute="T">
   <BehaviorTree ID="T"><Sequence><SenseRover pose="{pose}"/><FlyAway name="Up"/></Sequence></BehaviorTree>
 </root>""")
     check(write(tmp_path, "m.yaml", "waypoints: [[0, 1]]\ntree: t.xml\n"),
-          r't.xml: <FlyAway name="Up">: unknown node \(AROA nodes: ChooseSide')
+          r't.xml: <FlyAway name="Up">: unknown node \(AROA nodes: .*ChooseSide')
 
 
 @pytest.mark.parametrize("xml, match", [
     ('<root main_tree_to_execute="T"><BehaviorTree ID="T"><Sequence></BehaviorTree></root>', r"t.xml: line 1, column \d+: malformed XML"),
     ('<root main_tree_to_execute="T"><BehaviorTree ID="T"><HeadingAligned pose="{pose}" goal="{goal}" tolerance="3"/></BehaviorTree></root>',
-     r't.xml: <HeadingAligned> tolerance=: no such port \(ports of HeadingAligned: goal, pose\)'),
+     r't.xml: <HeadingAligned> tolerance=: no such port \(ports of HeadingAligned: goal, .*pose'),
     ('<root main_tree_to_execute="T"><BehaviorTree ID="T"><HeadingAligned pose="{pose" goal="{goal}"/></BehaviorTree></root>',
      r't.xml: <HeadingAligned> pose="{pose": expected a blackboard reference such as {pose}'),
     ('<root main_tree_to_execute="T"><BehaviorTree ID="T"><HeadingAligned pose="north" goal="{goal}"/></BehaviorTree></root>',
      r't.xml: <HeadingAligned> pose="north": expected a Pose value or a blackboard reference such as {pose}'),
-    ('<root main_tree_to_execute="T"><BehaviorTree ID="T"><NextWaypoint name="N" waypoints="{w}" goal="3"/></BehaviorTree></root>',
+    ('<root main_tree_to_execute="T"><BehaviorTree ID="T"><NextWaypoint name="N" goal="3"/></BehaviorTree></root>',
      r't.xml: <NextWaypoint name="N"> goal="3": an output port takes a blackboard reference'),
     ('<root main_tree_to_execute="T"><BehaviorTree ID="T"><Sequence memory="maybe"><StopRover/></Sequence></BehaviorTree></root>',
      r't.xml: <Sequence> memory="maybe": expected true or false'),

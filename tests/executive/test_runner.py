@@ -4,7 +4,6 @@ on Ctrl-C."""
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -88,3 +87,50 @@ def test_ctrl_c_on_the_command_line_sends_stop_and_exits_130(tmp_path):
     result = json.loads(out.read_text())
     assert result["interrupted"] and result["last_command"] == "STOP"
     assert result["commands"].get("FORWARD", 0) >= 1
+
+
+@pytest.mark.parametrize("sig, name", [(signal.SIGTERM, "SIGTERM"), (signal.SIGHUP, "SIGHUP"),
+                                       (signal.SIGINT, "Ctrl-C")])
+def test_a_signal_is_reported_as_what_it_is(tmp_path, sig, name):
+    """SIGTERM (a service manager) and SIGHUP (a lost terminal) stop the rover like Ctrl-C, and
+    the result and the message say which it was."""
+    out = tmp_path / "r.json"
+    proc = subprocess.Popen([sys.executable, "-m", "aroa_bt.cli", "run", str(ROOT / "missions/nothing_in_front.yaml"),
+                             "--view", "log", "--result", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert proc.stdout.readline().decode().startswith("mission ")
+    time.sleep(1.0)
+    proc.send_signal(sig)
+    _, stderr = proc.communicate(timeout=30)
+    assert proc.returncode == 130, stderr.decode()
+    result = json.loads(out.read_text())
+    assert result["reason"] == f"interrupted ({name})" and result["last_command"] == "STOP"
+    assert f"aroa: interrupted ({name})" in stderr.decode()
+    if sig != signal.SIGINT:
+        assert "Ctrl-C" not in stderr.decode()
+
+
+@pytest.mark.parametrize("fast", [False, True])
+def test_a_closed_pipe_ends_the_output_quietly_and_keeps_the_result(tmp_path, fast):
+    """`aroa run M --view log | head -1`, through a real pipe into a real head: no traceback; the
+    rover is stopped and the result written. In real time the mission ends when the output closes;
+    a fast mission may be over first, and only its last lines are lost."""
+    head = subprocess.run(["sh", "-c", "command -v head"], capture_output=True, text=True).stdout.strip()
+    if not head:
+        pytest.skip("no `head` program on this machine")
+    out = tmp_path / "r.json"
+    cmd = [sys.executable, "-m", "aroa_bt.cli", "run", str(ROOT / "missions/nothing_in_front.yaml"),
+           "--view", "log", "--result", str(out)] + (["--fast"] if fast else [])
+    aroa = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    taken = subprocess.run([head, "-1"], stdin=aroa.stdout, capture_output=True, text=True, timeout=60)
+    aroa.stdout.close()  # only head holds the reading end, as in a shell pipeline
+    stderr = aroa.communicate(timeout=60)[1].decode()
+    assert taken.stdout.startswith("mission Nothing in front")
+    assert "Traceback" not in stderr and "BrokenPipe" not in stderr, stderr
+    result = json.loads(out.read_text())
+    assert result["last_command"] == "STOP"
+    if not fast:
+        assert aroa.returncode == 130, stderr
+        assert result["reason"] == "interrupted (output closed)" and result["interrupted"]
+        assert "aroa: interrupted (output closed)" in stderr
+    else:
+        assert aroa.returncode in (0, 130), stderr

@@ -6,7 +6,6 @@ import py_trees
 
 from aroa_bt.behaviours.base import AroaBehaviour
 from aroa_bt.behaviours.path import NextWaypoint
-from aroa_bt.behaviours.safety import IsSafe
 from aroa_bt.tree import load_tree
 
 from exec_kit import make_kit
@@ -23,14 +22,12 @@ def test_pinned_version():
 def test_subtree_ports_are_remapped_to_the_parents_keys():
     kit = make_kit()
     root = kit.load()
-    guard = nodes(root, IsSafe)[0]
-    # Remapped through <SubTree ... abort_reason="{abort_reason}">: the root's key.
-    assert guard._get_blackboard_key("abort_reason") == "/abort_reason"
-    assert guard._get_blackboard_key("telemetry") == "/telemetry"
-    # Not remapped: the subtree's own namespace (the instance name "Follow").
     nxt = nodes(root, NextWaypoint)[0]
+    route_port = next(iter(NextWaypoint.input_ports()))
+    # Remapped through <SubTree ID="FollowPath" name="Follow" route="{route}">: the root's key.
+    assert nxt._get_blackboard_key(route_port) == f"/{route_port}"
+    # Not remapped: the subtree's own namespace (the instance name "Follow").
     assert nxt._get_blackboard_key("goal") == "/Follow/goal"
-    assert nxt._get_blackboard_key("waypoints") == "/waypoints"
 
 
 def test_include_memory_and_decorators_are_honoured():

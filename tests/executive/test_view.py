@@ -1,35 +1,156 @@
-"""The views: the live tree with statuses and the rover panel; the event log."""
+"""The views: the live tree at 80x24 with the rover panel and the map; the event log; the summary."""
 
 from __future__ import annotations
 
+import dataclasses
 import io
 from pathlib import Path
 
+import py_trees
+import pytest
 from rich.console import Console
 
+from aroa_bt.drivers.rover import Command
 from aroa_bt.mission import load_mission
 from aroa_bt.rig import build_rig
-from aroa_bt.runner import Run
-from aroa_bt.view import LiveView, LogView, make_view
+from aroa_bt.runner import Result, Run
+from aroa_bt.snapshot import NodeState
+from aroa_bt.tree import resolve_tree
+from aroa_bt.view import LiveView, LogView, make_view, summary_lines, tree_lines
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
+S = py_trees.common.Status
 
 
-def test_live_view_draws_the_running_branch_and_the_rover():
+def small_console() -> Console:
+    return Console(file=io.StringIO(), width=80, height=24, force_terminal=True, record=True)
+
+
+def box_run(tree: str = "aroa") -> Run:
     mission = load_mission(MISSIONS / "box_avoidance.yaml")
-    run = Run(mission, build_rig(mission, fast=True, seed=1))
-    console = Console(file=io.StringIO(), width=200, force_terminal=True, record=True)
-    view = LiveView(console, max_fps=1e9)
-    view.start(run)
-    for _ in range(90):  # 3 s: stopped at the box, confirming
+    mission = dataclasses.replace(mission, tree=resolve_tree(tree))
+    return Run(mission, build_rig(mission, fast=True, seed=1))
+
+
+def frame(view: LiveView, run: Run) -> list[str]:
+    """One frame as the terminal shows it."""
+    console = view.console
+    console.print(view.render(run))
+    lines = console.export_text(clear=True).splitlines()
+    return lines
+
+
+def tick_until(run: Run, cond, limit: int = 3000) -> None:
+    for _ in range(limit):
         run.tick()
-        view.update(run)
+        if cond(run.snapshot):
+            return
         run.clock.sleep(1 / 30)
-    text = console.export_text()
-    assert "* ConfirmStatic" in text and "✓ ObstacleAhead" in text and "- InsertWaypoint" in text
-    assert "pose true" in text and "route" in text and "obstacle at 0.89 m" in text
-    assert "command   STOP" in text
+    raise AssertionError("the condition never held")
+
+
+def running(snap, name: str) -> bool:
+    return any(n.name == name and n.status == S.RUNNING for n in snap.nodes)
+
+
+def fits(lines: list[str]) -> None:
+    assert len(lines) <= 24 and all(len(line) <= 80 for line in lines), "\n".join(lines)
+
+
+def test_at_80x24_the_running_branch_is_on_screen_while_driving():
+    run = box_run()
+    view = LiveView(small_console())
+    tick_until(run, lambda s: running(s, "DriveForward") and s.sent.command == Command.FORWARD)
+    lines = frame(view, run)
+    text = "\n".join(lines)
+    fits(lines)
+    for name in ("* AROA", "* FollowPath", "* Steer", "* DriveForward"):
+        assert name in text, text
+    assert "idle:" in text  # idle branches folded
+    assert "command FORWARD 0.10 m/s" in text
+    assert "route   2 waypoints: (0.50, 1.22)" in text
+    assert "↗" in text and "#" in text and "*" in text  # the rover heading right of +y, the box, the detour
     run.link.stop()
+
+
+def test_at_80x24_the_avoidance_shows_with_units():
+    run = box_run()
+    view = LiveView(small_console())
+    tick_until(run, lambda s: running(s, "ConfirmStatic") and s.t > 0.5)
+    text = "\n".join(lines := frame(view, run))
+    fits(lines)
+    assert "* ConfirmStatic" in text and "* Avoidance" in text and "command STOP" in text
+    tick_until(run, lambda s: s.sent is not None and s.sent.command in (Command.TURN_LEFT, Command.TURN_RIGHT))
+    sent = run.snapshot.sent
+    text = "\n".join(frame(view, run))
+    assert f"command {sent.command.name} {sent.parameter:.1f} deg" in text
+    run.link.stop()
+
+
+def test_at_80x24_a_tree_without_a_map_draws_the_scan():
+    run = box_run("thesis")
+    assert run.snapshot is None
+    view = LiveView(small_console())
+    tick_until(run, lambda s: s.t > 0.5)
+    assert run.snapshot.local_map is None
+    text = "\n".join(lines := frame(view, run))
+    fits(lines)
+    assert "scan 0.15 m/char" in text and "#" in text
+    assert "* Thesis" in text
+    run.link.stop()
+
+
+@pytest.mark.parametrize("tree", ["aroa", "thesis"])
+def test_at_80x24_every_running_node_is_on_screen_all_mission_long(tree):
+    run = box_run(tree)
+    view = LiveView(small_console())
+    frames = 0
+    for i in range(30 * 40):
+        status = run.tick()
+        if i % 10 == 0:
+            lines = frame(view, run)
+            fits(lines)
+            text = "\n".join(lines)
+            for n in run.snapshot.nodes:
+                if n.status == S.RUNNING:
+                    assert f"* {n.name}" in text, (n.name, text)
+            frames += 1
+        if status != S.RUNNING:
+            break
+        run.clock.sleep(1 / 30)
+    assert status == S.SUCCESS and frames > 20
+    run.link.stop()
+
+
+def test_the_final_frame_keeps_the_node_states():
+    run = box_run()
+    console = small_console()
+    result = run.execute(LiveView(console, max_fps=1.0))
+    assert result.arrived
+    text = console.export_text()
+    last = text[text.rindex("╭─ tree"):]
+    assert "ARRIVED" in last.splitlines()[0]
+    assert "✓ MissionComplete" in last and "✓ AROA" in last
+    assert "- MissionComplete" not in last
+    assert "ARRIVED: arrived: every waypoint reached" in last
+    fits(last[:last.index("ARRIVED: arrived")].splitlines())
+
+
+def test_folding_keeps_every_running_node_within_the_lines():
+    # A chain 1 (running) with 40 idle leaves and a deep running branch at the end.
+    nodes = [NodeState(1, "Root", "Sequence", S.RUNNING, "", 0)]
+    nodes += [NodeState(len(nodes) + 1, f"Leaf{i}", "Action", S.SUCCESS, "", 1) for i in range(40)]
+    for d in range(1, 9):
+        nodes.append(NodeState(len(nodes) + 1, f"Deep{d}", "Sequence", S.RUNNING, "", d))
+    for n in (22, 10):
+        lines = [t.plain for t in tree_lines(nodes, n)]
+        assert len(lines) <= n and lines[0] == "* Root"
+        assert all(f"* Deep{d}" in "\n".join(lines) for d in range(1, 9)), lines
+    assert [t.plain for t in tree_lines(nodes, 10)][1].strip().startswith("✓✓✓")  # the leaves share a line
+    # Fewer lines than running nodes: the root and the deepest ones
+    lines = [t.plain.strip() for t in tree_lines(nodes, 5)]
+    assert lines == ["* Root", "⋮ 6 lines more", "* Deep6", "* Deep7", "* Deep8"]
+    assert len(tree_lines(nodes)) == len(nodes)  # no limit: the whole tree
 
 
 def test_log_view_prints_events_and_the_summary():
@@ -38,10 +159,21 @@ def test_log_view_prints_events_and_the_summary():
     out = io.StringIO()
     result = run.execute(LogView(out))
     lines = out.getvalue().splitlines()
-    assert lines[0] == "mission Box avoidance: tree aroa.xml, 1 waypoints"
+    assert lines[0] == "mission Box avoidance: tree aroa.xml, 1 waypoint"
     assert any("static: avoiding right" in line for line in lines)
-    assert any(line.startswith("[") and "new waypoint (" in line for line in lines)
+    assert any(line.startswith("[") and "new waypoint" in line for line in lines)
     assert lines[-4].startswith("ARRIVED") and result.arrived
+    assert "None" not in "\n".join(lines[-4:])
+
+
+def test_the_summary_says_what_is_not_known():
+    r = Result(arrived=False, reason="failed safely: no pose", sim_time_s=1.0, wall_time_s=1.0, ticks=3,
+               path_length_m=0.0, final_error_est_m=None, final_error_true_m=None, collisions=None,
+               min_clearance_m=None, inserted_waypoints=[[0.5, 1.2]], stops=0, static_confirmations=0,
+               commands={"STOP": 2})
+    text = "\n".join(summary_lines(r))
+    assert "None" not in text and "estimated not known" in text
+    assert "inserted 1 (0.50, 1.20), commands 2 (STOP 2)" in text
 
 
 def test_log_is_the_default_off_a_terminal():

@@ -1,0 +1,8 @@
+"""The checks' tests start the firmware in simavr with the firmware tests' helpers."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "firmware"))
