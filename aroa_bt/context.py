@@ -1,5 +1,6 @@
 """What the behaviours are given: the clock, the parameters, the rover link, the obstacle sensor
-and the mission record. The tree loader injects one ``Context`` into every AROA behaviour."""
+and the mission record. The tree loader injects one ``Context`` into every AROA behaviour; only
+the sense nodes and ``Actuate`` use the link and the sensor."""
 
 from __future__ import annotations
 
@@ -16,6 +17,6 @@ from aroa_bt.record import MissionRecord
 class Context:
     clock: Clock
     params: Params
-    rover: RoverLink
+    link: RoverLink
     obstacles: ObstacleSensor
     record: MissionRecord

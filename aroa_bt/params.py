@@ -15,9 +15,9 @@ from .errors import InputError
 
 
 def _p(default: Any, unit: str, doc: str, low: float | None = None, high: float | None = None,
-       low_open: bool = False) -> Any:
+       low_open: bool = False, choices: tuple[str, ...] = ()) -> Any:
     return field(default=default, metadata={"unit": unit, "doc": doc, "low": low, "high": high,
-                                            "low_open": low_open})
+                                            "low_open": low_open, "choices": choices})
 
 
 @dataclass(frozen=True)
@@ -27,6 +27,7 @@ class Params:
     heading_tolerance: float = _p(2.0, "deg", "drive forward when |bearing - heading| is within this", 0.0, 45.0, True)
     resend_period: float = _p(0.5, "s", "a moving command is sent again this often", 0.01, 10.0)
     turn_timeout: float = _p(30.0, "s", "a turn the rover has not reported done by then fails", 0.5, 600.0)
+    forward_speed: float = _p(0.10, "m/s", "speed of FORWARD (the thesis's 0.1 m/s)", 0.01, 0.30)
     # --- the rover (SPEC 1) ---
     robot_length: float = _p(0.305, "m", "footprint length, front to back", 0.05, 2.0)
     robot_width: float = _p(0.343, "m", "footprint width with the wheels", 0.05, 2.0)
@@ -45,6 +46,27 @@ class Params:
     column_width: float = _p(0.01, "m", "lateral width of one column of the obstacle vector", 0.001, 0.2)
     min_valid_fraction: float = _p(0.30, "1", "below this fraction of valid pixels in the envelope the camera is blind", 0.0, 1.0)
     camera_timeout: float = _p(0.5, "s", "no new frame for this long: the camera is silent", 0.01, 10.0)
+    wide_scan_bin: float = _p(1.0, "deg", "bearing width of one bin of the wide scan (the whole view as a 2D scan)", 0.1, 10.0)
+    # --- local map ---
+    map_size: float = _p(5.0, "m", "side of the rolling obstacle map centred on the rover", 1.0, 50.0)
+    map_resolution: float = _p(0.04, "m", "side of one cell of the obstacle map", 0.01, 0.5)
+    map_hit: float = _p(0.6, "1", "log-odds added to a cell where the camera or an IR ranger sees an obstacle", 0.0, 10.0, True)
+    map_miss: float = _p(0.4, "1", "log-odds taken from a cell a ray sees free", 0.0, 10.0, True)
+    map_ir_miss: float = _p(0.2, "1", "log-odds an IR ranger's free beam takes from a cell (it sees only at its own height)", 0.0, 10.0)
+    map_occupied: float = _p(1.0, "1", "a cell with at least this log-odds is occupied (above one hit: one frame never suffices)", 0.0, 20.0, True)
+    map_free: float = _p(-0.8, "1", "a cell with at most this log-odds is free; between the two it is unknown", -20.0, 0.0)
+    map_logodds_max: float = _p(3.0, "1", "evidence of a cell is clamped to this at most", 0.0, 50.0, True)
+    map_logodds_min: float = _p(-2.0, "1", "evidence of a cell is clamped to this at least", -50.0, -0.01)
+    map_decay: float = _p(0.05, "1/s", "evidence fades towards unknown at this rate (log-odds per second)", 0.0, 100.0)
+    map_recentre: float = _p(0.2, "m", "the map moves (by whole cells) when the rover is this far off its centre", 0.0, 10.0)
+    ir_inset: float = _p(0.03, "m", "the front IR rangers sit at the front corners, this far inside the footprint's sides", 0.0, 0.5)
+    ir_min_range: float = _p(0.10, "m", "nearest distance the front IR rangers measure", 0.0, 5.0)
+    ir_max_range: float = _p(0.80, "m", "farthest distance the front IR rangers measure; no reading = free up to it", 0.01, 5.0)
+    evidence_k: float = _p(2, "frames", "an envelope column is an obstacle when seen in at least k ...", 1, 10)
+    evidence_n: float = _p(3, "frames", "... of the last n frames at a consistent distance", 1, 10)
+    evidence_tolerance: float = _p(0.10, "m", "consistent distance: within this of each other after the rover's own motion", 0.0, 2.0, True)
+    evidence_columns: float = _p(2, "columns", "consistent place: within this many columns of each other", 0, 20)
+    evidence_heading_tolerance: float = _p(3.0, "deg", "frames taken at a heading more than this away are not compared", 0.0, 180.0)
     # --- avoidance (SPEC 7) ---
     near_threshold: float = _p(0.75, "m", "an obstacle nearer than this is avoided away from its side", 0.0, 5.0)
     side_split_offset: float = _p(0.0, "m", "lateral line between left and right (rover frame; the thesis's -0.025 m camera x)", -0.5, 0.5)
@@ -52,14 +74,59 @@ class Params:
     scan_step: float = _p(10.0, "deg", "one step of the scan turn", 1.0, 90.0)
     scan_max_total: float = _p(120.0, "deg", "the scan gives up (mission fails safely) past this total angle", 1.0, 360.0)
     insert_distance_factor: float = _p(2.0, "1", "new waypoint at this many times the confirmed distance ahead", 0.5, 10.0)
+    # --- navigation on the local map ---
+    plan_margin: float = _p(0.02, "m", "the planned path keeps the footprint this far from obstacle cells sideways", 0.0, 1.0)
+    plan_keep_off: float = _p(0.45, "m", "cells nearer an obstacle than this cost more to cross (the plan keeps off when it can)", 0.0, 5.0)
+    plan_near_cost: float = _p(3.0, "1", "extra cost of a cell at the inflation edge, falling to 0 at plan_keep_off", 0.0, 100.0)
+    plan_unknown_cost: float = _p(0.3, "1", "extra cost of crossing a cell the map knows nothing of", 0.0, 100.0)
+    detect_range: float = _p(1.0, "m", "an obstacle on the way within this distance stops the rover (farther ones are planned around)", 0.3, 10.0)
+    stop_distance: float = _p(0.45, "m", "never drive forward with an obstacle nearer than this ahead (the camera sees from 0.40 m)", 0.1, 5.0)
+    static_tolerance: float = _p(0.10, "m", "a tracked obstacle that moves more than this while watched is dynamic", 0.01, 2.0)
+    confirm_frames: float = _p(5, "frames", "an obstacle is static when tracked in at least this many frames of the wait", 1, 100)
+    replan_period: float = _p(1.0, "s", "a blocked leg is planned again at most this often", 0.0, 60.0)
+    obstacle_thickness: float = _p(0.12, "m", "unknown cells this near an occupied one count as solid for the footprint's turns", 0.0, 1.0)
+    obstacle_depth: float = _p(0.35, "m", "a route waypoint this near behind a surface the camera sees is inside that obstacle", 0.0, 5.0)
+    unreachable: str = _p("skip", "choice", "a route waypoint inside an obstacle: skip it (reported) or fail the mission", choices=("skip", "fail"))
+    cruise_speed: float = _p(0.15, "m/s", "FORWARD speed while the map ahead is clear for cruise_clear_distance", 0.01, 0.30)
+    cruise_clear_distance: float = _p(1.5, "m", "clear corridor ahead needed to drive at cruise_speed", 0.1, 10.0)
+    cruise_known_fraction: float = _p(0.8, "1", "at least this much of that corridor must have been seen free", 0.0, 1.0)
+    cruise_slow_down: float = _p(0.4, "m", "back to forward_speed this near the waypoint", 0.0, 5.0)
+    see_margin: float = _p(0.10, "m", "an obstacle confirmed nearer than the camera's reach plus this is backed away from before planning", 0.0, 2.0)
+    pull_ahead_max: float = _p(0.5, "m", "with no room to turn, drive on straight at most this far to find some", 0.0, 5.0)
+    recovery_wait: float = _p(1.0, "s", "a rover that cannot go on waits this long before backing up", 0.0, 60.0)
+    backup_distance: float = _p(0.30, "m", "distance backed up in a recovery (Nav2's BackUp)", 0.05, 2.0)
+    backup_speed: float = _p(0.05, "m/s", "speed of the back-up (Nav2's BackUp)", 0.01, 0.30)
+    max_recoveries: float = _p(3, "1", "recoveries in a row without progress before the mission ends safely", 0, 100)
     # --- safety ---
     pose_timeout: float = _p(0.5, "s", "no new telemetry for this long: the pose is stale", 0.01, 10.0)
     pose_freeze_timeout: float = _p(1.5, "s", "driving forward and the pose has not moved for this long: stale", 0.1, 30.0)
     pose_jump_limit: float = _p(0.5, "m", "a pose that jumps farther than this between reports is implausible", 0.01, 10.0)
     heading_jump_limit: float = _p(5.0, "deg", "driving forward, a heading that changes more than this between reports is implausible", 0.1, 180.0)
+    hold_timeout: float = _p(10.0, "s", "held stopped this long (stale pose, link, camera) without it clearing: the mission ends safely; 0 never", 0.0, 86400.0)
+    blind_clear_time: float = _p(0.5, "s", "a blind camera must see again for this long before the rover moves", 0.0, 10.0)
+    # --- the serial link ---
+    connect_timeout: float = _p(3.0, "s", "the rover's serial port must open within this at start, or the run fails naming it", 0.1, 600.0)
+    command_resend_period: float = _p(0.08, "s", "an unacknowledged command is written again this often, while younger than the rover's command age limit (0.3 s)", 0.01, 1.0)
+    missing_ack_limit: float = _p(3, "commands", "this many commands in a row unacknowledged (after their resends): the link is not ok", 1, 100)
+    # --- pre-mission checks (aroa check) ---
+    check_duration: float = _p(2.0, "s", "the pre-mission checks watch the standing rover this long", 0.5, 60.0)
+    check_link_timeout: float = _p(5.0, "s", "the handshake and the first telemetry must come within this before the checks", 0.5, 60.0)
+    check_telemetry_rate: float = _p(20.0, "Hz", "telemetry slower than this fails the checks", 1.0, 1000.0)
+    check_heading_drift: float = _p(0.5, "deg", "the heading of the standing rover may move at most this during the checks", 0.0, 45.0, True)
+    check_gyro_bias_change: float = _p(0.05, "deg/s", "the learnt gyro bias may change at most this during the checks", 0.0, 10.0, True)
+    check_gyro_bias_max: float = _p(5.0, "deg/s", "a learnt gyro bias beyond this is a faulty gyro", 0.0, 100.0, True)
+    check_ir_floor: float = _p(0.12, "m", "what a down IR ranger reads of the floor under the standing rover", 0.0, 0.8)
+    check_ir_floor_tolerance: float = _p(0.05, "m", "a down IR ranger must read the floor within this of check_ir_floor", 0.0, 0.5, True)
+    check_camera_rate_fraction: float = _p(0.9, "1", "the camera must deliver at least this fraction of its frame rate", 0.0, 1.0, True)
+    check_free_disk: float = _p(500.0, "MB", "free space needed beside a --record file", 0.0, 1.0e7)
     # --- the runner ---
     tick_rate: float = _p(30.0, "Hz", "behaviour tree ticks per second", 1.0, 1000.0)
     time_limit: float = _p(600.0, "s", "a mission that has not arrived by then ends as a safe failure", 1.0, 86400.0)
+    # --- the browser console ---
+    console_update_rate: float = _p(15.0, "Hz", "the console sends each browser the state this often at most", 1.0, 60.0)
+    console_depth_rate: float = _p(6.0, "Hz", "the console sends the depth image this often at most", 0.5, 30.0)
+    console_map_rate: float = _p(3.0, "Hz", "the console sends the local map this often at most", 0.2, 30.0)
+    console_max_rate: float = _p(200.0, "kB/s", "the console sends a browser no more than this on average (images wait)", 10.0, 10000.0)
 
     @classmethod
     def schema(cls) -> list[dataclasses.Field]:
@@ -109,6 +176,10 @@ class Params:
 def check_value(f: dataclasses.Field, value: Any, file: str | None, key: str) -> Any:
     meta = f.metadata
     unit = meta["unit"]
+    if meta["choices"]:
+        if value not in meta["choices"]:
+            raise InputError(file, key, f"expected one of {', '.join(meta['choices'])}, got {value!r}")
+        return value
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise InputError(file, key, f"expected a number in {unit}, got {value!r}")
     value = float(value)
@@ -125,7 +196,9 @@ def check_value(f: dataclasses.Field, value: Any, file: str | None, key: str) ->
 
 def describe() -> list[tuple[str, str, str, str]]:
     """(name, default, unit, meaning) for every parameter."""
-    return [(f.name, f"{f.default:g}", f.metadata["unit"], f.metadata["doc"]) for f in Params.schema()]
+    return [(f.name, f.default if isinstance(f.default, str) else f"{f.default:g}", f.metadata["unit"],
+             f.metadata["doc"] + (f" ({' or '.join(f.metadata['choices'])})" if f.metadata["choices"] else ""))
+            for f in Params.schema()]
 
 
 def _consistent(p: Params, file: str | None) -> None:
@@ -134,3 +207,16 @@ def _consistent(p: Params, file: str | None) -> None:
     if p.floor_clearance >= p.envelope_top:
         raise InputError(file, "params.floor_clearance",
                          f"expected below the envelope top (robot_height + envelope_margin = {p.envelope_top:g} m)")
+    for name in ("evidence_k", "evidence_n", "evidence_columns"):
+        if getattr(p, name) != int(getattr(p, name)):
+            raise InputError(file, f"params.{name}", f"expected a whole number, got {getattr(p, name):g}")
+    if p.evidence_k > p.evidence_n:
+        raise InputError(file, "params.evidence_k", f"expected <= evidence_n ({p.evidence_n:g}), got {p.evidence_k:g}")
+    if p.ir_min_range >= p.ir_max_range:
+        raise InputError(file, "params.ir_min_range", f"expected < ir_max_range ({p.ir_max_range:g} m), got {p.ir_min_range:g}")
+    if p.map_occupied > p.map_logodds_max:
+        raise InputError(file, "params.map_occupied", f"expected <= map_logodds_max ({p.map_logodds_max:g}), got {p.map_occupied:g}")
+    if p.map_free < p.map_logodds_min:
+        raise InputError(file, "params.map_free", f"expected >= map_logodds_min ({p.map_logodds_min:g}), got {p.map_free:g}")
+    if p.map_resolution * 4 > p.map_size:
+        raise InputError(file, "params.map_resolution", f"expected at most a quarter of map_size ({p.map_size:g} m), got {p.map_resolution:g}")

@@ -48,7 +48,11 @@ def build_rig(mission: Mission, fast: bool = False, seed: int = 0) -> Rig:
     model, correction = _camera_files(mission)
     camera, model = _hardware_camera(mission, clock, model)
     sensor = DepthObstacleSensor(camera, Detector.from_params(model, params, correction))
-    rover = _hardware_rover(mission, clock)  # opened last: every file is checked before the link
+    try:
+        rover = _hardware_rover(mission, clock)  # opened last: every file is checked before the link
+    except BaseException:
+        camera.close()  # a rover that cannot be reached must not leave the camera streaming
+        raise
     return Rig(clock, rover, sensor, None, [rover.close, camera.close])
 
 
@@ -56,9 +60,12 @@ def _hardware_rover(mission: Mission, clock: Clock) -> RoverDriver:
     cfg = mission.rover
     from aroa_bt.drivers.arduino import ArduinoRover
 
+    p = mission.params
+    link = {"connect_timeout": p.connect_timeout, "resend_period": p.command_resend_period,
+            "missing_ack_limit": int(p.missing_ack_limit)}
     if "baud" in cfg:
-        return ArduinoRover(cfg["port"], cfg["baud"], clock)
-    return ArduinoRover(cfg["port"], clock=clock)
+        return ArduinoRover(cfg["port"], cfg["baud"], clock, **link)
+    return ArduinoRover(cfg["port"], clock=clock, **link)
 
 
 def _camera_files(mission: Mission):
@@ -85,11 +92,11 @@ def _hardware_camera(mission: Mission, clock: Clock, model):
 
         if "source" not in cfg:
             raise InputError(f, "camera.source", "missing; expected a folder or file of depth frames")
-        model = model or KINECT2_IR
         scale = cfg.get("depth_scale")
+        # Without a calibration file, a recording's own camera_info gives the model (else the Kinect v2's).
         cam = ReplayCamera(mission.file.parent / cfg["source"], clock, model,
                            depth_scale=float(scale) if scale is not None else None,
                            rate_hz=float(cfg.get("rate", 30.0)), loop=bool(cfg.get("loop", True)),
-                           camera_timeout=mission.params.camera_timeout)
-        return cam, model
+                           camera_timeout=mission.params.camera_timeout, topic=cfg.get("topic"))
+        return cam, cam.camera
     raise InputError(f, "camera.driver", f"no hardware camera driver {cfg['driver']!r}")

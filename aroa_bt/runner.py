@@ -1,28 +1,34 @@
 """The runner: ticks the tree at the tick rate until the mission ends, and always ends in STOP.
 
-STOP is sent when the tree succeeds or fails, when the time limit passes, on Ctrl-C and on any
-exception raised by a behaviour or a driver.
+STOP is sent when the tree succeeds or fails, when the time limit passes, on Ctrl-C (and the
+signals and closed outputs that stand for it), on an operator's Stop and on any exception raised
+by a behaviour or a driver. After every tick it takes the snapshot the views read.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass
-from typing import Any, Protocol
+from dataclasses import asdict, dataclass, field
+from typing import Any, Iterable, Protocol
 
 import py_trees
 
+from aroa_bt import snapshot
 from aroa_bt.clock import Clock
 from aroa_bt.context import Context
 from aroa_bt.drivers.rover import Command
 from aroa_bt.link import RoverLink
 from aroa_bt.mission import Mission
+from aroa_bt.operator import OperatorInbox, apply_edit
 from aroa_bt.record import MISSION_END, OBSTACLE_STOP, STATIC, MissionRecord
+from aroa_bt.route import Route
 from aroa_bt.tree import load_tree
-from aroa_bt.waypoints import WaypointQueue
 
 Status = py_trees.common.Status
+
+#: Blackboard keys the runner writes (the tree reads them): the route and the operator's pause.
+RUNNER_KEYS = ("route", "paused")
 
 
 @dataclass
@@ -45,6 +51,10 @@ class Result:
     last_command: str | None = None
     interrupted: bool = False
     error: bool = False
+    #: The route as finally run: the mission's waypoints reached, then those left (operator edits included).
+    route: list[list[float]] = field(default_factory=list)
+    #: Route waypoints given up as unreachable.
+    skipped_waypoints: list[list[float]] = field(default_factory=list)
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
@@ -81,45 +91,84 @@ class Run:
         self.clock: Clock = rig.clock
         self.params = mission.params
         self.record = MissionRecord(self.clock)
-        self.link = RoverLink(rig.rover, self.clock)
+        self.link = RoverLink(rig.rover, self.clock, self.params.resend_period)
         self.ctx = Context(self.clock, self.params, self.link, rig.obstacles, self.record)
         self.root = root or load_tree(mission.tree, self.ctx)
-        self.route = WaypointQueue(list(mission.waypoints))
+        self.operator = OperatorInbox()
         self._bb = py_trees.blackboard.Client(name="runner")
-        self._bb.register_key(key="/waypoints", access=py_trees.common.Access.WRITE)
-        self._bb.set("/waypoints", self.route)
+        for key in RUNNER_KEYS:
+            self._bb.register_key(key=f"/{key}", access=py_trees.common.Access.WRITE)
+        self._bb.set("/route", Route.of(mission.waypoints))
+        self._bb.set("/paused", False)
         self.ticks = 0
         self.estimated_path: list[tuple[float, float, float]] = []
+        self.snapshot: snapshot.TickSnapshot | None = None
 
     @property
     def sim(self):
         return self.rig.sim
 
+    @property
+    def route(self) -> Route:
+        return self._bb.get("/route")
+
+    @property
+    def avoiding(self) -> bool:
+        """An avoidance is under way: route edits wait until it is over."""
+        return any(n.status == Status.RUNNING and n.name.rsplit(".", 1)[-1] == "Avoidance"
+                   for n in self.root.iterate())
+
     def tick(self) -> Status:
+        self._take_operator()
         self.root.tick_once()
         self.ticks += 1
-        tel = self.link.telemetry()
-        if tel is not None and (not self.estimated_path or self.estimated_path[-1][1:] != (tel.pose.x, tel.pose.y)):
-            self.estimated_path.append((self.clock.now(), tel.pose.x, tel.pose.y))
+        self.snapshot = snapshot.take(self.clock.now(), self.ticks, self.root)
+        pose = self.snapshot.pose
+        if pose is not None and (not self.estimated_path or self.estimated_path[-1][1:] != (pose.x, pose.y)):
+            self.estimated_path.append((self.clock.now(), pose.x, pose.y))
         return self.root.status
 
-    def execute(self, view: View | None = None) -> Result:
-        view = view or QuietView()
+    def _take_operator(self) -> None:
+        self._bb.set("/paused", self.operator.paused)
+        if self.avoiding:
+            return
+        for edit in self.operator.take_edits():
+            try:
+                self._bb.set("/route", apply_edit(self.route, edit))
+                self.record.event("route_edit", f"operator: {edit.op} waypoint"
+                                  + (f" ({edit.x:.2f}, {edit.y:.2f})" if edit.op != "delete" else f" {edit.index}"))
+            except IndexError as e:
+                self.record.event("route_edit", f"operator edit refused: {e}")
+
+    def execute(self, views: "View | Iterable[View] | None" = None) -> Result:
+        views = _views(views)
         p = self.params
         t0, wall0 = self.clock.now(), time.monotonic()
         arrived, interrupted, error = False, False, False
         reason = ""
         try:
-            view.start(self)
+            for view in views:
+                view.start(self)
             next_tick = t0
             while True:
                 status = self.tick()
-                view.update(self)
+                for view in views:
+                    view.update(self)
                 if status == Status.SUCCESS:
-                    arrived, reason = True, "arrived: every waypoint reached"
+                    skipped = self.route.skipped
+                    if len(self.route):  # only an empty route is an arrival, whatever the tree says
+                        reason = f"failed safely: the tree ended with {len(self.route)} waypoint(s) left"
+                    elif skipped:
+                        reason = ("failed safely: the route is done but unreachable waypoints were skipped: "
+                                  + ", ".join(f"({w.x:.2f}, {w.y:.2f})" for w in skipped))
+                    else:
+                        arrived, reason = True, "arrived: every waypoint reached"
                     break
                 if status == Status.FAILURE:
                     reason = self._failure_reason()
+                    break
+                if self.operator.stop_reason:
+                    reason = f"failed safely: {self.operator.stop_reason}"
                     break
                 if self.clock.now() - t0 >= p.time_limit:
                     reason = f"time limit: not arrived after {p.time_limit:g} s"
@@ -127,15 +176,16 @@ class Run:
                 # A late tick starts the next period from now rather than ticking in a burst.
                 next_tick = max(next_tick + p.tick_period, self.clock.now())
                 self.clock.sleep(next_tick - self.clock.now())
-        except KeyboardInterrupt:
-            interrupted, reason = True, "interrupted (Ctrl-C)"
+        except KeyboardInterrupt as e:
+            interrupted, reason = True, f"interrupted ({getattr(e, 'reason', 'Ctrl-C')})"
         except Exception as e:  # a behaviour or a driver failed: stop, report, never move on
             error, reason = True, f"error: {type(e).__name__}: {e}"
         finally:
             self._stop_everything()
         self.record.event(MISSION_END, reason)
         result = self._result(arrived, reason, t0, wall0, interrupted, error)
-        view.stop(self, result)
+        for view in views:
+            view.stop(self, result)
         return result
 
     def _stop_everything(self) -> None:
@@ -179,16 +229,26 @@ class Run:
         else:
             pts = self.estimated_path
             length = sum(math.hypot(b[1] - a[1], b[2] - a[2]) for a, b in zip(pts, pts[1:]))
+        route = self.route
         return Result(
             arrived=arrived, reason=reason, sim_time_s=round(self.clock.now() - t0, 3),
             wall_time_s=round(time.monotonic() - wall0, 3), ticks=self.ticks, path_length_m=round(length, 3),
             final_error_est_m=_r(est_err), final_error_true_m=_r(true_err), collisions=collisions,
             min_clearance_m=_r(clearance) if clearance is not None and math.isfinite(clearance) else None,
-            inserted_waypoints=[[round(w.x, 3), round(w.y, 3)] for w in self.route.inserted],
+            inserted_waypoints=[[round(w.x, 3), round(w.y, 3)] for w in route.inserted],
             stops=self.record.counts[OBSTACLE_STOP], static_confirmations=self.record.counts[STATIC],
             commands=dict(self.link.counts),
             last_command=self.link.last_command.name if self.link.last_command is not None else None,
-            interrupted=interrupted, error=error)
+            interrupted=interrupted, error=error, route=route.as_run(),
+            skipped_waypoints=[[round(w.x, 3), round(w.y, 3)] for w in route.skipped])
+
+
+def _views(views: "View | Iterable[View] | None") -> list:
+    if views is None:
+        return [QuietView()]
+    if hasattr(views, "update"):
+        return [views]
+    return list(views)
 
 
 def _r(v: float | None) -> float | None:

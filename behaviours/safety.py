@@ -1,34 +1,56 @@
 """Safety: unknown is not free. A stale or implausible pose, a link fault, a blind or silent
-camera: the rover is stopped and held until it is known again."""
+camera: the rover is stopped and held until it is known again.
+
+``JudgeSafety`` is a sense node: at the top of the tick it judges the snapshot and writes why
+the rover must stop (``unsafe_reason``) or why the mission must end (``abort_reason``). The
+condition ``IsSafe`` only reads that verdict.
+"""
 
 from __future__ import annotations
 
 import math
 
-from aroa_bt.behaviours.base import AroaBehaviour, Status, port
-from aroa_bt.drivers.rover import Command, Telemetry
+from aroa_bt.behaviours.base import COMMAND_PORT, AroaBehaviour, Status, port, tunable
+from aroa_bt.drivers.rover import Command, LinkHealth, Telemetry
 from aroa_bt.frames import wrap_deg
+from aroa_bt.link import SentCommand
+from aroa_bt.perception.depth_camera import CameraHealth
 from aroa_bt.perception.scan import ObstacleScan
 from aroa_bt.record import SAFETY_CLEAR, SAFETY_STOP
 
 
-class IsSafe(AroaBehaviour):
-    """SUCCESS while the pose, the rover link and the camera can be trusted; FAILURE otherwise.
+#: Flags that are not a reason to hold the rover: the firmware has already stopped FORWARD for
+#: them (an obstacle or a drop ahead of the IR rangers), so backing up or turning away is how the
+#: tree gets out; or it is measuring the gyro before a turn.
+NOT_HELD = frozenset({"front_obstacle", "cliff", "calibrating"})
+
+
+class JudgeSafety(AroaBehaviour):
+    """Writes ``unsafe_reason`` (empty while the pose, the link and the camera can be trusted).
 
     A pose that jumps or stops changing while the rover drives forward (the thesis's worst
-    failure) means localization cannot be trusted again in this mission: the guard writes
-    ``abort_reason`` and the mission ends as a safe failure. The other reasons are transient:
-    the rover is held stopped until they clear.
+    failure) means localization cannot be trusted again in this mission: ``abort_reason`` is
+    written and the mission ends as a safe failure. The other reasons are transient: the rover
+    is held stopped until they clear. A blind camera clears only after ``blind_clear_time`` of
+    sight (hysteresis), so a flickering view does not start and stop the rover. Always SUCCESS.
     """
 
-    KIND = "Condition"
     INPUT_PORTS = {
         "telemetry": port(Telemetry, "latest telemetry", required=False),
         "scan": port(ObstacleScan, "latest obstacle scan", required=False),
+        "link": port(LinkHealth, "the rover link's health", required=False),
+        "camera": port(CameraHealth, "the depth camera's health", required=False),
+        "sent": port(SentCommand, "the last command sent", required=False),
+        "blind_clear_time": tunable("seeing again for this long ends a blind hold, s"),
+        "hold_timeout": tunable("held stopped this long without the reason clearing ends the mission, s (0: never)"),
+        "blind_stops": port(bool, "a blind camera holds the rover (else the tree keeps it from driving on)",
+                            required=False),
     }
     OUTPUT_PORTS = {
         "abort_reason": port(str, "why the mission must end (localization lost)", required=False),
-        "unsafe_reason": port(str, "why the rover is held stopped, empty when safe", required=False),
+        "unsafe_reason": port(str, "why the rover is held stopped, empty when safe"),
+        "blind": port(str, "why the camera cannot be trusted to see what is ahead now (blind, or a moment "
+                           "ago: blind_clear_time), empty when it can", required=False),
     }
 
     def __init__(self, name: str, context, **kwargs) -> None:
@@ -38,9 +60,21 @@ class IsSafe(AroaBehaviour):
         self._pose_changed_at = -math.inf
         self._forward_since: float | None = None
         self._was_safe = True
+        self._seeing_since: float | None = None
+        self._blind_hold = False
+        self._held_since: float | None = None
 
     def update(self) -> Status:
+        self._set_output("blind", "camera not judged")  # until _check gets as far as the view
         reason, fatal = self._check()
+        now = self.ctx.clock.now()
+        if not reason:
+            self._held_since = None
+        elif self._held_since is None:
+            self._held_since = now
+        limit = self.tunable("hold_timeout")
+        if reason and not fatal and limit > 0 and now - self._held_since >= limit:
+            reason, fatal = f"held stopped for {now - self._held_since:.0f} s: {reason}", True
         self._set_output("unsafe_reason", reason)
         if fatal:
             self._set_output("abort_reason", reason)
@@ -50,13 +84,13 @@ class IsSafe(AroaBehaviour):
             self.ctx.record.event(SAFETY_CLEAR, "safe again: resuming")
         self._was_safe = not reason
         self.feedback_message = reason or "pose, link and camera healthy"
-        return Status.FAILURE if reason else Status.SUCCESS
+        return Status.SUCCESS
 
     def _check(self) -> tuple[str, bool]:
         p, now = self.ctx.params, self.ctx.clock.now()
-        health = self.ctx.rover.health()
-        if not health.ok:
-            return f"rover link: {health.reason}", False
+        health: LinkHealth | None = self.read("link")
+        if health is None or not health.ok:
+            return f"rover link: {health.reason if health else 'unknown'}", False
         tel: Telemetry | None = self.read("telemetry")
         if tel is None:
             return "no telemetry yet", False
@@ -65,37 +99,54 @@ class IsSafe(AroaBehaviour):
             return f"pose stale: no telemetry for {age:.2f} s", False
         if not tel.pose_valid:
             return "rover reports no valid pose (encoders)", False
-        if tel.faults:
-            return "rover faults: " + ", ".join(sorted(tel.faults)), False
+        held = tel.faults - NOT_HELD
+        if held:
+            return "rover faults: " + ", ".join(sorted(held)), False
         fatal = self._check_pose(tel, now)
         if fatal:
             return fatal, True
-        cam = self.ctx.obstacles.health()
-        if not cam.ok:
-            return f"camera: {cam.reason}", False
+        cam: CameraHealth | None = self.read("camera")
+        if cam is None or not cam.ok:
+            return f"camera: {cam.reason if cam else 'unknown'}", False
         scan: ObstacleScan | None = self.read("scan")
         if scan is None:
             return "no camera frame yet", False
         cam_age = now - scan.stamp
         if cam_age > p.camera_timeout:
             return f"camera silent for {cam_age:.2f} s", False
+        blind = self._blind(scan, now)
+        self._set_output("blind", blind)
+        if not self.get_input("blind_stops", default=True):
+            return "", False
+        return blind, False
+
+    def _blind(self, scan: ObstacleScan, now: float) -> str:
         if scan.blind:
-            return f"camera blind: {scan.valid_fraction:.0%} of the envelope valid", False
-        return "", False
+            self._blind_hold, self._seeing_since = True, None
+            return f"camera blind: {scan.valid_fraction:.0%} of the envelope valid"
+        if not self._blind_hold:
+            return ""
+        if self._seeing_since is None:
+            self._seeing_since = now
+        seen, hold = now - self._seeing_since, self.tunable("blind_clear_time")
+        if seen < hold:
+            return f"camera blind: seeing again for {seen:.2f} of {hold:g} s"
+        self._blind_hold = False
+        return ""
 
     def _check_pose(self, tel: Telemetry, now: float) -> str:
         p = self.ctx.params
         pose = tel.pose
         if not all(math.isfinite(v) for v in (pose.x, pose.y, pose.heading)):
             return f"implausible pose: ({pose.x}, {pose.y}) {pose.heading} deg is not a number"
-        forward = self.ctx.rover.last_command == Command.FORWARD
+        sent: SentCommand = self.read("sent") or SentCommand()
+        forward = sent.command == Command.FORWARD
         if tel.seq != self._last_pose_seq:
             if self._last_pose is not None:
                 jump = math.hypot(pose.x - self._last_pose.x, pose.y - self._last_pose.y)
                 if jump > p.pose_jump_limit:
                     return f"implausible pose: jumped {jump:.2f} m between two reports"
                 turned = abs(wrap_deg(pose.heading - self._last_pose.heading))
-                # The heading comes from the gyro during turns only (SPEC 5): driving straight it holds.
                 if forward and turned > p.heading_jump_limit:
                     return f"implausible pose: heading changed {turned:.1f} deg while driving forward"
                 if jump > 1e-4 or turned > 1e-3:
@@ -103,7 +154,7 @@ class IsSafe(AroaBehaviour):
             self._last_pose, self._last_pose_seq = pose, tel.seq
         if forward:
             if self._forward_since is None:
-                self._forward_since = self.ctx.rover.last_sent_at
+                self._forward_since = sent.at
             still = now - max(self._pose_changed_at, self._forward_since)
             if still > p.pose_freeze_timeout:
                 return f"pose not updating: driving forward for {still:.1f} s without a change"
@@ -112,15 +163,27 @@ class IsSafe(AroaBehaviour):
         return ""
 
 
-class HoldStop(AroaBehaviour):
-    """Sends STOP on entry and again every resend period; RUNNING for as long as it is ticked."""
+class IsSafe(AroaBehaviour):
+    """SUCCESS while the safety verdict of this tick is empty."""
 
-    def initialise(self) -> None:
-        self.ctx.rover.stop()
+    KIND = "Condition"
+    INPUT_PORTS = {"unsafe_reason": port(str, "why the rover is held stopped, empty when safe", required=False)}
 
     def update(self) -> Status:
-        if self.ctx.clock.now() - self.ctx.rover.last_sent_at >= self.ctx.params.resend_period:
-            self.ctx.rover.stop()
+        reason = self.read("unsafe_reason")
+        if reason is None:
+            reason = "no safety verdict yet"
+        self.feedback_message = reason or "safe"
+        return Status.FAILURE if reason else Status.SUCCESS
+
+
+class HoldStop(AroaBehaviour):
+    """Asks for STOP; RUNNING for as long as it is ticked."""
+
+    OUTPUT_PORTS = dict(COMMAND_PORT)
+
+    def update(self) -> Status:
+        self.request(Command.STOP, why="holding the rover stopped")
         self.feedback_message = "holding the rover stopped"
         return Status.RUNNING
 

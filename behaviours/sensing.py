@@ -1,22 +1,33 @@
-"""Sensing: the latest telemetry and obstacle scan onto the blackboard, once per tick."""
+"""Sensing: one snapshot of the rover and its camera onto the blackboard at the top of each tick.
+
+Only these nodes read the drivers (through the context); every other leaf reads their ports.
+"""
 
 from __future__ import annotations
 
 from aroa_bt.behaviours.base import AroaBehaviour, Status, port
-from aroa_bt.drivers.rover import Pose, Telemetry
+from aroa_bt.drivers.rover import LinkHealth, Pose, Telemetry
+from aroa_bt.link import SentCommand
+from aroa_bt.perception.depth_camera import CameraHealth, DepthFrame
 from aroa_bt.perception.scan import ObstacleScan
 
 
 class SenseRover(AroaBehaviour):
-    """Publishes the rover's latest telemetry and pose. Always SUCCESS: judging them is the guard's job."""
+    """Publishes the rover's latest telemetry and pose, the link's health and the last command
+    sent. Always SUCCESS: judging them is the guard's job."""
 
     OUTPUT_PORTS = {
         "pose": port(Pose, "estimated pose, mission frame"),
         "telemetry": port(Telemetry, "the latest telemetry as received"),
+        "link": port(LinkHealth, "the rover link's health", required=False),
+        "sent": port(SentCommand, "the last command sent to the rover", required=False),
     }
 
     def update(self) -> Status:
-        tel = self.ctx.rover.telemetry()
+        link = self.ctx.link
+        self._set_output("link", link.health())
+        self._set_output("sent", link.sent)
+        tel = link.telemetry()
         if tel is not None:
             self._set_output("telemetry", tel)
             self._set_output("pose", tel.pose)
@@ -27,12 +38,22 @@ class SenseRover(AroaBehaviour):
 
 
 class SenseObstacles(AroaBehaviour):
-    """Publishes the obstacle scan of the newest depth frame (detection runs once per frame)."""
+    """Publishes the obstacle scan of the newest depth frame (detection runs once per frame) and
+    the camera's health."""
 
-    OUTPUT_PORTS = {"scan": port(ObstacleScan, "obstacle scan of the newest frame")}
+    OUTPUT_PORTS = {
+        "scan": port(ObstacleScan, "obstacle scan of the newest frame"),
+        "camera": port(CameraHealth, "the depth camera's health", required=False),
+        "depth": port(DepthFrame, "the depth frame of the scan (for the views and recorders)", required=False),
+    }
 
     def update(self) -> Status:
-        scan = self.ctx.obstacles.latest_scan()
+        sensor = self.ctx.obstacles
+        self._set_output("camera", sensor.health())
+        scan = sensor.latest_scan()
+        frame = sensor.latest_frame() if hasattr(sensor, "latest_frame") else None
+        if frame is not None:
+            self._set_output("depth", frame)
         if scan is not None:
             self._set_output("scan", scan)
             self.feedback_message = (f"frame {scan.seq}: valid {scan.valid_fraction:.0%}"

@@ -12,17 +12,20 @@ from typing import Protocol
 
 
 class Command(IntEnum):
+    """A command and, in telemetry, the state the rover is in (the same codes)."""
+
     STOP = 1
-    FORWARD = 2
+    FORWARD = 2  # parameter: speed, m/s; 0 is the thesis's 0.1 m/s
     TURN_RIGHT = 3  # parameter: absolute target heading, degrees
     TURN_LEFT = 4  # parameter: absolute target heading, degrees
     STOPPED_BY_USER = 5
+    BACKWARD = 6  # parameter: speed, m/s; 0 is 0.05 m/s (Nav2's BackUp)
 
 
-#: The rover's reported state uses the same codes as the commands.
-State = Command
-
-MOVING = (Command.FORWARD, Command.TURN_RIGHT, Command.TURN_LEFT)
+#: Speeds the parameter of FORWARD / BACKWARD may ask for, m/s (the firmware refuses more).
+DEFAULT_FORWARD_SPEED = 0.10
+DEFAULT_BACKWARD_SPEED = 0.05
+MAX_LINEAR_SPEED = 0.30
 
 
 @dataclass(frozen=True)
@@ -51,6 +54,7 @@ class Telemetry:
     command_seq: int = 0
     pose_valid: bool = True
     faults: frozenset[str] = frozenset()
+    #: GP2D12 ranges, m: front-right, front-left, down-right, down-left; NaN = no valid reading.
     ir_ranges: tuple[float, ...] = ()
 
 

@@ -1,50 +1,131 @@
 <?xml version="1.0"?>
-<!-- AROA: waypoint following with 3D obstacle avoidance (the thesis's logic, SPEC 4, 6, 7). -->
+<!-- AROA: waypoint following with obstacle avoidance on a local obstacle map. The thesis's card
+     (detect -> confirm static -> choose side -> scan-turn -> insert waypoint) with each step
+     seeing the whole view and remembering it: trees/thesis.xml keeps the thesis's own logic. -->
 <root BTCPP_format="4" main_tree_to_execute="AROA">
   <Include file="path_following.xml"/>
 
   <BehaviorTree ID="AROA">
     <Sequence name="AROA" memory="false">
-      <SenseRover name="SenseRover" pose="{pose}" telemetry="{telemetry}"/>
-      <SenseObstacles name="SenseObstacles" scan="{scan}"/>
-      <MissionNotAborted name="NotAborted" abort_reason="{abort_reason}"/>
-      <Selector name="Mission" memory="false">
-        <SubTree ID="SafetyStop" name="Safety" telemetry="{telemetry}" scan="{scan}"
-                 abort_reason="{abort_reason}" unsafe_reason="{unsafe_reason}"/>
-        <MissionComplete name="MissionComplete" waypoints="{waypoints}"/>
-        <!-- A finished avoidance or waypoint is not the end of the mission: only MissionComplete is. -->
-        <SuccessIsRunning name="AvoidThenGoOn">
-          <SubTree ID="Avoidance" name="Avoid" scan="{scan}" pose="{pose}" waypoints="{waypoints}"
-                   abort_reason="{abort_reason}"/>
-        </SuccessIsRunning>
-        <!-- An avoidance that gave up this tick must not let the path following move the rover. -->
-        <Sequence name="Aborting" memory="false">
-          <Inverter name="AbortRequested">
-            <MissionNotAborted name="StillNotAborted" abort_reason="{abort_reason}"/>
-          </Inverter>
-          <HoldStop name="StopForAbort"/>
+      <!-- Sense: one snapshot of the rover, the camera and the map, judged, at the top of the tick. -->
+      <SenseRover name="SenseRover" pose="{pose}" telemetry="{telemetry}" link="{link}" sent="{sent}"/>
+      <SenseObstacles name="SenseObstacles" scan="{scan}" camera="{camera}" depth="{depth}"/>
+      <UpdateMap name="UpdateMap" pose="{pose}" scan="{scan}" telemetry="{telemetry}" local_map="{local_map}"/>
+      <!-- A blind camera does not hold the rover here: it only keeps it from driving forward,
+           so an avoidance under way goes on (ForwardClear, BackUp). -->
+      <JudgeSafety name="JudgeSafety" telemetry="{telemetry}" scan="{scan}" link="{link}" camera="{camera}"
+                   sent="{sent}" blind_stops="false" abort_reason="{abort_reason}" unsafe_reason="{unsafe_reason}"
+                   blind="{blind}"/>
+      <!-- Decide, then act: Actuate sends what the decision asked for (STOP when nothing did). -->
+      <Actuate name="Act" command="{command}">
+        <Sequence name="Decide" memory="false">
+          <MissionNotAborted name="NotAborted" abort_reason="{abort_reason}"/>
+          <Selector name="Mission" memory="false">
+            <SubTree ID="SafetyStop" name="Safety" unsafe_reason="{unsafe_reason}" command="{command}"/>
+            <Sequence name="Pause" memory="false">
+              <Paused name="Paused" paused="{paused}"/>
+              <HoldStop name="HoldWhilePaused" command="{command}"/>
+            </Sequence>
+            <MissionComplete name="MissionComplete" route="{route}"/>
+            <SuccessIsRunning name="AvoidThenGoOn">
+              <SubTree ID="Avoidance" name="Avoid" local_map="{local_map}" scan="{scan}" pose="{pose}"
+                       route="{route}" sent="{sent}" telemetry="{telemetry}" command="{command}"
+                       no_way="{no_way}" abort_reason="{abort_reason}"/>
+            </SuccessIsRunning>
+            <SuccessIsRunning name="SkipThenGoOn">
+              <SkipUnreachable name="SkipUnreachable" local_map="{local_map}" pose="{pose}" route="{route}" route_out="{route}"
+                               no_way="{no_way}" abort_reason="{abort_reason}"/>
+            </SuccessIsRunning>
+            <!-- Something that gave up this tick must not let the path following move the rover. -->
+            <Sequence name="Aborting" memory="false">
+              <Inverter name="AbortRequested">
+                <MissionNotAborted name="StillNotAborted" abort_reason="{abort_reason}"/>
+              </Inverter>
+              <HoldStop name="StopForAbort" command="{command}"/>
+            </Sequence>
+            <!-- Cannot go on where it stands (too close to see, no room to turn): back up, to the end. -->
+            <SuccessIsRunning name="RecoverThenGoOn">
+              <Sequence name="Recovery" memory="false">
+                <Stuck name="Stuck" local_map="{local_map}" pose="{pose}" route="{route}" blind="{blind}"
+                       telemetry="{telemetry}" recovering="{recovering}"/>
+                <Selector name="AheadOrBack" memory="true">
+                  <PullAhead name="PullAhead" local_map="{local_map}" pose="{pose}" route="{route}" route_out="{route}"/>
+                  <BackUp name="Recover" pose="{pose}" telemetry="{telemetry}" scan="{scan}" command="{command}"
+                          recovering="{recovering}" abort_reason="{abort_reason}"/>
+                </Selector>
+              </Sequence>
+            </SuccessIsRunning>
+            <SuccessIsRunning name="FollowThenGoOn">
+              <SubTree ID="Follow" name="Follow" local_map="{local_map}" blind="{blind}" pose="{pose}"
+                       route="{route}" telemetry="{telemetry}" sent="{sent}" command="{command}"
+                       no_way="{no_way}" abort_reason="{abort_reason}"/>
+            </SuccessIsRunning>
+            <!-- Nothing above can act this tick (it should not last): hold STOP, and give up safely
+                 if it does last. -->
+            <Timeout name="NothingToDo" duration="10">
+              <HoldStop name="HoldWhileNothingToDo" command="{command}"/>
+            </Timeout>
+          </Selector>
         </Sequence>
-        <SuccessIsRunning name="FollowThenGoOn">
-          <SubTree ID="FollowPath" name="Follow" pose="{pose}" waypoints="{waypoints}"
-                   abort_reason="{abort_reason}"/>
-        </SuccessIsRunning>
-      </Selector>
+      </Actuate>
     </Sequence>
   </BehaviorTree>
 
-  <!-- SPEC 7: detect -> confirm static -> choose side -> scan-turn -> insert waypoint. -->
+  <!-- detect -> confirm static -> choose side -> scan-turn -> insert waypoint, on the map. -->
   <BehaviorTree ID="Avoidance">
     <Sequence name="Avoidance" memory="true">
-      <ObstacleAhead name="ObstacleAhead" scan="{scan}" pose="{pose}" waypoints="{waypoints}"
-                     obstacle_distance="{obstacle_distance}"/>
-      <StopRover name="StopAtObstacle"/>
-      <ConfirmStatic name="ConfirmStatic" scan="{scan}" pose="{pose}" waypoints="{waypoints}"
-                     confirmed_distance="{confirmed_distance}"/>
-      <ChooseSide name="ChooseSide" scan="{scan}" pose="{pose}" waypoints="{waypoints}" turn_side="{turn_side}"/>
-      <ScanTurn name="ScanTurn" scan="{scan}" pose="{pose}" turn_side="{turn_side}"
-                confirmed_distance="{confirmed_distance}" abort_reason="{abort_reason}"/>
-      <InsertWaypoint name="InsertWaypoint" pose="{pose}" confirmed_distance="{confirmed_distance}"
-                      waypoints="{waypoints}"/>
+      <PathBlocked name="PathBlocked" local_map="{local_map}" pose="{pose}" route="{route}" sent="{sent}"
+                   telemetry="{telemetry}" obstacle_distance="{obstacle_distance}" obstacle_offset="{obstacle_offset}"/>
+      <StopForObstacle name="StopAtObstacle" obstacle_distance="{obstacle_distance}"
+                       obstacle_offset="{obstacle_offset}" command="{command}"/>
+      <TrackStatic name="ConfirmStatic" local_map="{local_map}" pose="{pose}" route="{route}" scan="{scan}"
+                   confirm_wait="1.0" command="{command}" confirmed_distance="{confirmed_distance}"/>
+      <Selector name="SeeItFirst" memory="true">
+        <FarEnoughToSee name="FarEnoughToSee" confirmed_distance="{confirmed_distance}"/>
+        <BackUp name="BackUpToSee" pose="{pose}" telemetry="{telemetry}" scan="{scan}" command="{command}"
+                recovering="{recovering}" abort_reason="{abort_reason}"/>
+      </Selector>
+      <PlanDetour name="ChooseSide" local_map="{local_map}" pose="{pose}" route="{route}" detour="{detour}"
+                  free_heading="{free_heading}" turn_side="{turn_side}" no_way="{no_way}"/>
+      <Selector name="TurnOrMakeRoom" memory="true">
+        <TurnToFree name="ScanTurn" pose="{pose}" telemetry="{telemetry}" sent="{sent}" local_map="{local_map}"
+                    scan="{scan}" free_heading="{free_heading}" turn_side="{turn_side}" detour="{detour}"
+                    scan_max_total="30" command="{command}" abort_reason="{abort_reason}"/>
+        <BackUp name="MakeRoom" pose="{pose}" telemetry="{telemetry}" scan="{scan}" command="{command}"
+                recovering="{recovering}" abort_reason="{abort_reason}"/>
+      </Selector>
+      <InsertDetour name="InsertWaypoint" route="{route}" detour="{detour}" route_out="{route}"/>
+    </Sequence>
+  </BehaviorTree>
+
+  <!-- SPEC 4 on the map: plan again when the leg ahead is blocked, turn only where the footprint
+       has room, drive only where the camera sees and nothing is too close, faster while clear. -->
+  <BehaviorTree ID="Follow">
+    <Sequence name="FollowPath" memory="false">
+      <NextWaypoint name="NextWaypoint" route="{route}" goal="{goal}"/>
+      <Selector name="ArriveOrSteer" memory="false">
+        <Sequence name="Arrive" memory="true">
+          <WaypointReached name="WaypointReached" pose="{pose}" goal="{goal}"/>
+          <StopRover name="StopAtWaypoint" command="{command}"/>
+          <PopWaypoint name="PopWaypoint" route="{route}" route_out="{route}"/>
+        </Sequence>
+        <Sequence name="Steer" memory="false">
+          <ReplanIfBlocked name="ReplanIfBlocked" local_map="{local_map}" pose="{pose}" route="{route}"
+                           route_out="{route}" no_way="{no_way}"/>
+          <Selector name="Aligned" memory="true">
+            <HeadingAligned name="HeadingAligned" pose="{pose}" goal="{goal}"/>
+            <Sequence name="Turn" memory="true">
+              <RoomToTurn name="RoomToTurn" local_map="{local_map}" pose="{pose}" goal="{goal}"/>
+              <TurnToBearing name="TurnToBearing" pose="{pose}" telemetry="{telemetry}" sent="{sent}"
+                             goal="{goal}" command="{command}" abort_reason="{abort_reason}"/>
+            </Sequence>
+          </Selector>
+          <ForwardClear name="ForwardClear" local_map="{local_map}" pose="{pose}" route="{route}" blind="{blind}"
+                        telemetry="{telemetry}"/>
+          <SpeedLimit name="SpeedLimit" local_map="{local_map}" pose="{pose}" route="{route}" speed="{speed}"/>
+          <DriveForward name="DriveForward" speed="{speed}" command="{command}"/>
+        </Sequence>
+      </Selector>
     </Sequence>
   </BehaviorTree>
 </root>

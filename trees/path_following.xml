@@ -1,34 +1,34 @@
 <?xml version="1.0"?>
-<!-- Subtrees shared by the AROA tree and the stop-only baseline (BehaviorTree.CPP format). -->
+<!-- Subtrees shared by the AROA trees and the stop-only baseline (BehaviorTree.CPP format). -->
 <root BTCPP_format="4">
   <!-- Unknown is not free: while the pose, the link or the camera cannot be trusted, hold STOP. -->
   <BehaviorTree ID="SafetyStop">
     <Sequence name="SafetyStop" memory="false">
       <Inverter name="Unsafe">
-        <IsSafe name="IsSafe" telemetry="{telemetry}" scan="{scan}" abort_reason="{abort_reason}"
-                unsafe_reason="{unsafe_reason}"/>
+        <IsSafe name="IsSafe" unsafe_reason="{unsafe_reason}"/>
       </Inverter>
-      <HoldStop name="HoldStop"/>
+      <HoldStop name="HoldStop" command="{command}"/>
     </Sequence>
   </BehaviorTree>
 
   <!-- SPEC 4: turn towards the next waypoint, then drive to it; STOP and pop it on arrival. -->
   <BehaviorTree ID="FollowPath">
     <Sequence name="FollowPath" memory="false">
-      <NextWaypoint name="NextWaypoint" waypoints="{waypoints}" goal="{goal}"/>
+      <NextWaypoint name="NextWaypoint" route="{route}" goal="{goal}"/>
       <Selector name="ArriveOrSteer" memory="false">
         <Sequence name="Arrive" memory="true">
           <WaypointReached name="WaypointReached" pose="{pose}" goal="{goal}"/>
-          <StopRover name="StopAtWaypoint"/>
-          <PopWaypoint name="PopWaypoint" waypoints="{waypoints}"/>
+          <StopRover name="StopAtWaypoint" command="{command}"/>
+          <PopWaypoint name="PopWaypoint" route="{route}" route_out="{route}"/>
         </Sequence>
         <Sequence name="Steer" memory="false">
           <!-- memory: a turn once started runs until the rover reports it done -->
           <Selector name="Aligned" memory="true">
             <HeadingAligned name="HeadingAligned" pose="{pose}" goal="{goal}"/>
-            <TurnToBearing name="TurnToBearing" pose="{pose}" goal="{goal}" abort_reason="{abort_reason}"/>
+            <TurnToBearing name="TurnToBearing" pose="{pose}" telemetry="{telemetry}" sent="{sent}"
+                           goal="{goal}" command="{command}" abort_reason="{abort_reason}"/>
           </Selector>
-          <DriveForward name="DriveForward"/>
+          <DriveForward name="DriveForward" speed="{speed}" command="{command}"/>
         </Sequence>
       </Selector>
     </Sequence>

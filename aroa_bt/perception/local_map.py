@@ -15,7 +15,9 @@ it by whole cells, so a cell always stands for the same patch of floor. It is bu
   out of view leaves the map within ``(map_logodds_max - map_occupied) / map_decay`` seconds (in
   view, the free rays clear it within a few frames).
 
-One frame never makes a cell occupied (``map_hit < map_occupied``). A cell is hit or cleared at
+One frame never makes a cell occupied (``map_hit < map_occupied``), and two always do: a hit
+first forgets that the cell was seen free, so an obstacle that appears where the floor was seen
+is in the map as quickly as one seen where nothing was known. A cell is hit or cleared at
 most once per frame, however many rays cross it. The rays are precomputed sample points (half a
 cell apart) in the rover frame; per frame they are only rotated, binned and masked.
 """
@@ -69,6 +71,8 @@ class LocalMap:
         self._seq: int | None = None
         self._upd = np.zeros(n * n, dtype=np.float32)  # per-frame evidence, reused
         self._kernels: dict[float, np.ndarray] = {}
+        self._centres: tuple[np.ndarray, np.ndarray] | None = None
+        self._solid = None
         res = self.resolution
         p = params
         # Samples of a ray, half a cell apart, out to the map's corners from a rover off centre.
@@ -132,6 +136,32 @@ class LocalMap:
             self._kernels[radius_m] = kernel
         return cv2.dilate(occ, kernel, borderType=cv2.BORDER_CONSTANT, borderValue=0).astype(bool)
 
+    def changed(self) -> None:
+        """Forget what was worked out from the evidence since the last update (for code that
+        writes the evidence itself, as tests do)."""
+        self._centres = self._solid = None
+
+    def occupied_centres(self) -> tuple[np.ndarray, np.ndarray]:
+        """Mission x, y of the centres of the occupied cells, m (worked out once per update: every
+        query of a tick shares them)."""
+        if self._centres is None:
+            self._centres = self._occupied_centres()
+        return self._centres
+
+    def solid_centres(self, thickness: float) -> tuple[np.ndarray, np.ndarray]:
+        """Centres of the occupied cells and of the unknown cells within ``thickness`` of one:
+        the camera sees an obstacle's faces, not its depth, and a wall seen from the front goes
+        on behind its face (for checks of the footprint beside the rover, which nothing sees)."""
+        key = ("solid", thickness)
+        if self._solid is None or self._solid[0] != key:
+            occ = self.occupied()
+            grown = self.inflated(thickness) & ~self.free()
+            iy, ix = np.nonzero(grown | occ)
+            ox, oy = self.origin
+            res = self.resolution
+            self._solid = (key, (ox + (ix + 0.5) * res, oy + (iy + 0.5) * res))
+        return self._solid[1]
+
     def _occupied_centres(self) -> tuple[np.ndarray, np.ndarray]:
         iy, ix = np.nonzero(self.occupied())
         ox, oy = self.origin
@@ -142,7 +172,7 @@ class LocalMap:
         rectangle ``0 <= forward <= length``, ``|offset| <= half_width`` ahead of the rover; inf
         when none. A cell counts when any part of it may lie inside (its centre within half a
         cell of the rectangle) and its distance is that of its near side."""
-        x, y = self._occupied_centres()
+        x, y = self.occupied_centres()
         if x.size == 0:
             return math.inf
         h = math.radians(pose.heading)
@@ -159,7 +189,7 @@ class LocalMap:
     def occupied_within(self, x: float, y: float, radius: float) -> bool:
         """Any occupied cell within ``radius`` of the mission point (x, y) (e.g. the disc a turn in
         place sweeps); a cell counts when its centre is within half a cell diagonal of the disc."""
-        cx, cy = self._occupied_centres()
+        cx, cy = self.occupied_centres()
         if cx.size == 0:
             return False
         reach = radius + self.resolution * math.sqrt(0.5)
@@ -181,6 +211,7 @@ class LocalMap:
         every call, so call once per tick) and the decay up to ``stamp``; moves the map when the
         rover is off its centre."""
         p = self.params
+        self.changed()
         if self._stamp is not None and p.map_decay > 0:
             d = np.float32(p.map_decay * max(0.0, stamp - self._stamp))
             if d > 0:
@@ -197,6 +228,10 @@ class LocalMap:
             touched |= self._rays_from_ir(pose, ir_ranges, upd)
         if touched:
             flat = self._l.reshape(-1)
+            # A hit first forgets that the cell was seen free: something that appears where the
+            # floor was is as quickly occupied (two frames) as where nothing was known.
+            hit = upd > 0
+            np.maximum(flat, 0.0, out=flat, where=hit)
             flat += upd
             np.clip(flat, p.map_logodds_min, p.map_logodds_max, out=flat)
 

@@ -4,7 +4,7 @@
     rover, obstacles = MockRover(clock), ScriptedObstacles(clock)
     ctx = make_context(clock, rover, obstacles)
     root = load_tree("aroa", ctx)
-    seed_route(root, [(0, 2)])
+    seed_route([(0, 2)])
 """
 
 from __future__ import annotations
@@ -18,19 +18,25 @@ from aroa_bt.params import Params
 from aroa_bt.record import MissionRecord
 from aroa_bt.testing.mocks import MockRover, ScriptedObstacles
 from aroa_bt.testing.ticking import tick, tick_until
-from aroa_bt.waypoints import Waypoint, WaypointQueue
+from aroa_bt.route import Route
 
 
 def make_context(clock: ManualClock, rover, obstacles, params: Params | None = None) -> Context:
-    return Context(clock=clock, params=params or Params(), rover=RoverLink(rover, clock),
+    params = params or Params()
+    return Context(clock=clock, params=params, link=RoverLink(rover, clock, params.resend_period),
                    obstacles=obstacles, record=MissionRecord(clock))
 
 
-def seed_route(points: list[tuple[float, float]]) -> WaypointQueue:
-    """Put a route on the blackboard at ``/waypoints`` (where the packaged trees read it)."""
-    queue = WaypointQueue([Waypoint(float(x), float(y)) for x, y in points])
-    blackboard_set("/waypoints", queue)
-    return queue
+def seed_route(points: list[tuple[float, float]]) -> Route:
+    """Put a route on the blackboard at ``/route`` (where the runner puts it for the packaged trees)."""
+    route = Route.of(points)
+    blackboard_set("/route", route)
+    return route
+
+
+def route() -> Route:
+    """The route on the blackboard now."""
+    return blackboard_get("/route")
 
 
 def blackboard_set(key: str, value) -> None:
@@ -43,5 +49,5 @@ def blackboard_get(key: str):
     return py_trees.blackboard.Blackboard.get(key)
 
 
-__all__ = ["ManualClock", "MockRover", "ScriptedObstacles", "make_context", "seed_route", "tick", "tick_until",
+__all__ = ["ManualClock", "MockRover", "ScriptedObstacles", "make_context", "seed_route", "route", "tick", "tick_until",
            "blackboard_set", "blackboard_get"]

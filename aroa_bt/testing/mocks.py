@@ -3,17 +3,18 @@ telemetry, and an obstacle sensor that plays scripted scans."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
 
 from aroa_bt.clock import Clock
-from aroa_bt.drivers.camera import CameraHealth
 from aroa_bt.drivers.rover import Command, LinkHealth, Pose, Telemetry
 from aroa_bt.frames import advance
 from aroa_bt.params import Params
+from aroa_bt.perception.depth_camera import CameraHealth
 from aroa_bt.perception.geometry import Envelope
-from aroa_bt.perception.scan import ObstacleScan
+from aroa_bt.perception.scan import ObstacleScan, WideScan
 
 
 class MockRover:
@@ -71,10 +72,10 @@ class MockRover:
         return self._tel
 
     def finish_turn(self) -> Telemetry:
-        """The rover completed the last turn command: heading at its target, state STOP."""
-        _, cmd, target = self.sent[-1]
-        assert cmd in (Command.TURN_LEFT, Command.TURN_RIGHT), f"last command was {cmd.name}"
-        return self.report(replace(self.pose, heading=target), Command.STOP)
+        """The rover completed the last turn command sent: heading at its target, state STOP."""
+        turns = [(cmd, target) for _, cmd, target in self.sent if cmd in (Command.TURN_LEFT, Command.TURN_RIGHT)]
+        assert turns, "no turn was sent"
+        return self.report(replace(self.pose, heading=turns[-1][1]), Command.STOP)
 
     def drive(self, distance: float) -> Telemetry:
         """The rover moved ``distance`` m along its heading (still driving)."""
@@ -100,16 +101,36 @@ class ScriptedObstacles:
         return self.camera
 
     def set(self, points: list[tuple[float, float]] = (), valid_fraction: float = 1.0) -> ObstacleScan:
-        """A new scan stamped now with obstacles at (lateral offset m + right, forward distance m)."""
+        """A new scan stamped now with obstacles at (lateral offset m + right, forward distance m),
+        the whole view's scan with them too (seen from the camera's place on the mount; free up
+        to them, or to the far range, in every bearing the camera covers; a blind scan sees
+        nothing, neither free nor hit)."""
         offsets = self.envelope.column_offsets()
         nearest = np.full(offsets.shape, np.inf)
         for offset, forward in points:
             i = int(np.argmin(np.abs(offsets - offset)))
             nearest[i] = min(nearest[i], forward)
         self._seq += 1
-        self.scan = ObstacleScan(self.clock.now(), self._seq, offsets, nearest, valid_fraction,
-                                 valid_fraction < self.params.min_valid_fraction)
+        blind = valid_fraction < self.params.min_valid_fraction
+        self.scan = ObstacleScan(self.clock.now(), self._seq, offsets, nearest, valid_fraction, blind,
+                                 self._wide(points, blind))
         return self.scan
+
+    def _wide(self, points, blind: bool) -> WideScan:
+        p = self.params
+        origin = (p.camera_offset_x, p.camera_offset_y)
+        half_fov = 35.0
+        bearings = np.arange(-half_fov + p.wide_scan_bin / 2, half_fov, p.wide_scan_bin)
+        hit = np.full(bearings.shape, np.inf)
+        for offset, forward in () if blind else points:
+            dx, dy = offset - origin[0], forward - origin[1]
+            b = math.degrees(math.atan2(dx, dy))
+            i = int(np.argmin(np.abs(bearings - b)))
+            if abs(bearings[i] - b) <= p.wide_scan_bin:
+                hit[i] = min(hit[i], math.hypot(dx, dy))
+        free = np.zeros(bearings.shape) if blind else np.minimum(hit, p.max_range)
+        near = np.full(bearings.shape, p.min_range)
+        return WideScan(self.clock.now(), self._seq, origin, bearings, hit, free, near)
 
     def clear(self) -> ObstacleScan:
         return self.set([])

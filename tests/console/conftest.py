@@ -1,80 +1,12 @@
-"""A real mission on the simulator with the console attached, and Debian's chromium to look at it."""
+"""Fixtures of the console tests: runs with the console attached, and Debian's chromium to look at them."""
 
 from __future__ import annotations
 
-import io
 import os
-import threading
-from dataclasses import dataclass, field
-from pathlib import Path
 
 import pytest
 
-from aroa_bt.console.auth import new_token
-from aroa_bt.console.view import ConsoleView
-from aroa_bt.mission import load_mission
-from aroa_bt.rig import build_rig
-from aroa_bt.runner import Result, Run
-
-MISSIONS = Path(__file__).resolve().parents[2] / "missions"
-CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync", "--no-first-run"]
-
-
-@dataclass
-class ConsoleRun:
-    """A mission running on its own thread with the console serving it."""
-
-    run: Run
-    view: ConsoleView
-    thread: threading.Thread
-    result: Result | None = None
-    error: BaseException | None = None
-    out: io.StringIO = field(default_factory=io.StringIO)
-
-    @property
-    def url(self) -> str:
-        return self.view.url
-
-    def wait(self, timeout: float = 60.0) -> Result:
-        self.thread.join(timeout)
-        assert not self.thread.is_alive(), "the mission did not end"
-        if self.error is not None:
-            raise self.error
-        return self.result
-
-
-def mission_file(tmp_path: Path, waypoints, world: str = "empty", time_limit: float = 120.0) -> Path:
-    path = tmp_path / "mission.yaml"
-    path.write_text(f"name: Console test\ntree: aroa\nwaypoints: {waypoints}\n"
-                    f"world: {MISSIONS / 'worlds' / (world + '.yaml')}\nparams: {{time_limit: {time_limit}}}\n")
-    return path
-
-
-def start_console_run(mission_path: Path, pace: float = 1.0, read_only: bool = False, paused: bool = False,
-                      token: str | None = None) -> ConsoleRun:
-    """The mission at ``pace`` wall seconds per simulated second (1.0: real time), console on a free port."""
-    mission = load_mission(mission_path)
-    rig = build_rig(mission, fast=False)
-    rig.clock.pace = pace
-    run = Run(mission, rig)
-    if paused:
-        run.operator.pause(True)
-    out = io.StringIO()
-    view = ConsoleView("127.0.0.1", 0, token or new_token(), read_only=read_only, params=mission.params, stream=out)
-    handle = ConsoleRun(run, view, threading.Thread(), out=out)
-
-    def fly() -> None:
-        try:
-            handle.result = run.execute([view])
-        except BaseException as e:  # reported by wait()
-            handle.error = e
-
-    handle.thread = threading.Thread(target=fly, name="mission", daemon=True)
-    handle.thread.start()
-    return handle
-
+from console_kit import CHROMIUM, CHROMIUM_ARGS, ConsoleRun, start_console_run
 
 @pytest.fixture
 def console_runs():

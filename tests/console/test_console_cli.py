@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from aroa_bt.cli import main
-from conftest import mission_file
+from console_kit import mission_file
 
 pytestmark = pytest.mark.slow
 LINE = re.compile(r"^console: http://127\.0\.0\.1:(\d+)/\?token=([A-Za-z0-9_\-]{22,})$", re.M)

@@ -10,10 +10,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from playwright.sync_api import expect
+expect = pytest.importorskip("playwright.sync_api", reason="Playwright is in the test extra").expect
 
 from aroa_bt.drivers.rover import Command
-from conftest import MISSIONS, mission_file
+from console_kit import MISSIONS, mission_file
 
 pytestmark = pytest.mark.slow
 

@@ -14,7 +14,7 @@ from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed, InvalidStatus
 
 from aroa_bt.console.server import COMMAND_BURST, MAX_MESSAGE_BYTES
-from conftest import mission_file
+from console_kit import mission_file
 
 pytestmark = pytest.mark.slow
 
@@ -89,7 +89,7 @@ def test_websocket_refused_without_token_with_a_wrong_one_and_from_a_foreign_ori
     assert refused_status(ws_url(url, token), origin=own.replace("127.0.0.1", "localhost")) == 403
     assert refused_status(ws_url(url, token)) == 403  # no Origin at all: not a page this console served
     assert refused_status(ws_url(url, token), origin=own) == 101
-    assert paused_run.view.server.stats[0].bytes < 2000  # only the one accepted got anything
+    assert paused_run.view.server.stats[0].bytes < 8192  # only the one accepted got anything (one state)
 
 
 async def _session(url: str, own: str, messages: list[str | bytes]) -> tuple[list[dict], bool]:

@@ -10,7 +10,8 @@ from aroa_bt.context import Context
 from aroa_bt.params import Params
 from aroa_bt.testing import ManualClock, MockRover, ScriptedObstacles, make_context, seed_route
 from aroa_bt.tree import load_tree
-from aroa_bt.waypoints import WaypointQueue
+from aroa_bt.route import Route
+from aroa_bt.testing import blackboard_get
 
 
 @dataclass
@@ -20,12 +21,15 @@ class Kit:
     obstacles: ScriptedObstacles
     ctx: Context
     root: py_trees.behaviour.Behaviour | None = None
-    route: WaypointQueue | None = None
 
-    def load(self, tree: str = "aroa", route=((0.0, 2.0),)) -> py_trees.behaviour.Behaviour:
+    def load(self, tree: str = "thesis", route=((0.0, 2.0),)) -> py_trees.behaviour.Behaviour:
         self.root = load_tree(tree, self.ctx)
-        self.route = seed_route(list(route))
+        seed_route(list(route))
         return self.root
+
+    @property
+    def route(self) -> Route:
+        return blackboard_get("/route")
 
     def tick(self, dt: float = 1 / 30, clear: bool = True, report: bool = True) -> py_trees.common.Status:
         """Advance, refresh telemetry (and an empty scan unless told not to), tick once."""

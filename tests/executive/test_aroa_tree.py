@@ -1,4 +1,4 @@
-"""The whole AROA tree, tick by tick, through each branch, against the testing kit's mocks."""
+"""The thesis tree, tick by tick, through each branch, against the testing kit's mocks."""
 
 from __future__ import annotations
 
@@ -26,13 +26,34 @@ def test_turns_towards_the_waypoint_then_drives_and_resends(kit):
     kit.clock.advance(0.5)
     kit.rover.finish_turn()
     kit.tick(report=False)
-    assert kit.rover.last == (FWD, 0.0)
+    assert kit.rover.last == (FWD, 0.1)
     # FORWARD again every resend period (0.5 s), not every tick.
     t0 = kit.rover.sent[-1][0]
     for _ in range(31):
         kit.tick()
     forward_times = [t for t, c, _ in kit.rover.sent if c == FWD]
     assert len(forward_times) == 3 and forward_times[1] - t0 == pytest.approx(0.5, abs=0.04)
+
+
+def test_a_turn_waits_for_the_rover_to_stop(kit):
+    # Driving forward when the next waypoint needs a turn: STOP first, the turn only once the rover
+    # reports it has stopped (the gyro's bias is learnt at rest, and every action ends in STOP).
+    kit.load(route=[(0.0, 0.5), (1.0, 0.5)])
+    kit.tick()
+    assert kit.rover.last[0] == FWD
+    kit.rover.drive(0.45)  # at the first waypoint, still driving
+    kit.tick(report=False)
+    assert kit.rover.last[0] == STOP
+    kit.clock.advance(1 / 30)
+    kit.rover.report(state=FWD)  # the STOP not yet taken: still moving
+    kit.obstacles.clear()
+    kit.root.tick_once()
+    assert RIGHT not in kit.rover.commands
+    kit.clock.advance(1 / 30)
+    kit.rover.report(state=STOP)  # now it has stopped
+    kit.obstacles.clear()
+    kit.root.tick_once()
+    assert kit.rover.last == (RIGHT, pytest.approx(87.1, abs=0.1))
 
 
 def test_goal_on_the_left_turns_left_and_behind_turns_right(kit):
@@ -80,14 +101,14 @@ def test_static_obstacle_is_avoided_to_the_side_away_from_it(kit):
     kit.root.tick_once()
     assert kit.rover.last[0] == STOP
     assert kit.events()[-1].startswith("obstacle at 1.00 m")
-    # Watching for the confirm wait: nothing is sent, the tree runs.
+    # Watching for the confirm wait: only STOP is sent (again every resend period), the tree runs.
     n = len(kit.rover.sent)
     for _ in range(59):
         kit.clock.advance(1 / 30)
         kit.rover.report()
         kit.obstacles.box(-0.10, 0.20, 1.0)
         assert kit.root.tick_once() is None and kit.root.status == S.RUNNING
-    assert len(kit.rover.sent) == n
+    assert set(kit.rover.commands[n:]) == {STOP} and len(kit.rover.sent) - n == 3
     kit.clock.advance(0.05)
     kit.rover.report()
     kit.obstacles.box(-0.10, 0.20, 1.0)
@@ -100,15 +121,15 @@ def test_static_obstacle_is_avoided_to_the_side_away_from_it(kit):
     kit.rover.finish_turn()
     kit.obstacles.box(-0.10, 0.20, 1.0)  # a frame taken as the turn ends does not count
     kit.root.tick_once()
-    assert kit.rover.last == (RIGHT, pytest.approx(10.0))
+    assert kit.rover.last[0] == STOP  # every action ends in STOP
     kit.clock.advance(0.04)
     kit.obstacles.box(-0.10, 0.20, 1.0)  # a frame after the turn: still in the way
     kit.root.tick_once()
     assert kit.rover.last == (RIGHT, pytest.approx(20.0))
     kit.clock.advance(0.4)
     kit.rover.finish_turn()
-    kit.root.tick_once()  # no frame after the turn yet: waits
-    assert kit.rover.last == (RIGHT, pytest.approx(20.0))
+    kit.root.tick_once()  # no frame after the turn yet: waits, stopped
+    assert kit.rover.last[0] == STOP and kit.rover.commands[-2] == RIGHT
     kit.clock.advance(0.04)
     kit.obstacles.clear()
     kit.root.tick_once()

@@ -8,11 +8,13 @@ import pytest
 import py_trees
 
 from aroa_bt.behaviours import avoidance, path, safety, sensing
+from aroa_bt.behaviours.acting import Actuate
 from aroa_bt.behaviours.timing import Timeout
 from aroa_bt.drivers.rover import Command, Pose
 from aroa_bt.testing import blackboard_get, blackboard_set
 from aroa_bt.tree import aroa_nodes, groot_models
-from aroa_bt.waypoints import Waypoint, WaypointQueue
+from aroa_bt.route import Route
+from aroa_bt.waypoints import Waypoint
 
 S = py_trees.common.Status
 
@@ -28,6 +30,19 @@ def node(kit, cls, **extra):
 def run(b):
     b.tick_once()
     return b.status
+
+
+def acting(kit, cls, **extra):
+    """The behaviour under ``Actuate``, so what it requests is sent as in a tree."""
+    act = Actuate(name="Act", child=node(kit, cls, **extra), context=kit.ctx)
+    act.setup_ports({"command": "/command"})
+    return act
+
+
+def sense(kit):
+    """The snapshot the sense nodes put on the blackboard at the top of a tick."""
+    run(node(kit, sensing.SenseRover))
+    run(node(kit, sensing.SenseObstacles))
 
 
 def test_sense_rover_publishes_telemetry(kit):
@@ -57,12 +72,14 @@ def test_waypoint_conditions(kit):
 
 
 def test_next_pop_and_complete(kit):
-    q = WaypointQueue([Waypoint(0, 1), Waypoint(1, 1)])
-    blackboard_set("/waypoints", q)
+    blackboard_set("/route", Route.of([(0, 1), (1, 1)]))
     assert run(node(kit, path.NextWaypoint)) == S.SUCCESS and blackboard_get("/goal") == Waypoint(0, 1)
     assert run(node(kit, path.MissionComplete)) == S.FAILURE
-    assert run(node(kit, path.PopWaypoint)) == S.SUCCESS and run(node(kit, path.PopWaypoint)) == S.SUCCESS
-    assert run(node(kit, path.PopWaypoint)) == S.FAILURE
+    pop = path.PopWaypoint(name="Pop", context=kit.ctx)
+    pop.setup_ports({"route": "/route", "route_out": "/route"})  # the in/out pair on one key, as the trees wire it
+    assert run(pop) == S.SUCCESS and run(pop) == S.SUCCESS
+    assert blackboard_get("/route").reached == (Waypoint(0, 1), Waypoint(1, 1))
+    assert run(pop) == S.FAILURE
     assert run(node(kit, path.NextWaypoint)) == S.FAILURE
     assert run(node(kit, path.MissionComplete)) == S.SUCCESS
 
@@ -70,33 +87,41 @@ def test_next_pop_and_complete(kit):
 def test_turn_to_bearing_runs_until_done(kit):
     blackboard_set("/pose", Pose(0.0, 0.0, 0.0))
     blackboard_set("/goal", Waypoint(-1.0, 0.0))
-    b = node(kit, path.TurnToBearing)
+    b = acting(kit, path.TurnToBearing)
+    kit.rover.report()
+    sense(kit)
     assert run(b) == S.RUNNING and kit.rover.last == (Command.TURN_LEFT, -90.0)
     kit.rover.report()  # taken: state TURN_LEFT
-    assert run(b) == S.RUNNING
+    sense(kit)
+    assert run(b) == S.RUNNING and kit.rover.commands == [Command.TURN_LEFT]
     kit.rover.finish_turn()
-    assert run(b) == S.SUCCESS
+    sense(kit)
+    assert run(b) == S.SUCCESS and kit.rover.last[0] == Command.STOP  # every action ends in STOP
 
 
-def test_drive_forward_resends_and_stops_when_interrupted(kit):
-    b = node(kit, path.DriveForward)
-    assert run(b) == S.RUNNING and kit.rover.commands == [Command.FORWARD]
+def test_drive_forward_resends_and_stops_when_no_longer_asked(kit):
+    b = acting(kit, path.DriveForward)
+    assert run(b) == S.RUNNING and kit.rover.last == (Command.FORWARD, 0.1)
     kit.clock.advance(0.49)
     run(b)
     kit.clock.advance(0.02)
     run(b)
     assert kit.rover.commands == [Command.FORWARD] * 2
-    b.stop(S.INVALID)
+    # A tick in which nothing asks for FORWARD sends STOP at once.
+    act = Actuate(name="Act", child=node(kit, safety.MissionNotAborted), context=kit.ctx)
+    act.setup_ports({"command": "/command"})
+    run(act)
     assert kit.rover.last[0] == Command.STOP
 
 
 def test_stop_and_hold(kit):
-    assert run(node(kit, path.StopRover)) == S.SUCCESS and kit.rover.commands == [Command.STOP]
-    h = node(kit, safety.HoldStop)
+    assert run(acting(kit, path.StopRover)) == S.SUCCESS and kit.rover.commands == [Command.STOP]
+    kit.clock.advance(0.5)
+    h = acting(kit, safety.HoldStop)
     for _ in range(35):
         assert run(h) == S.RUNNING
         kit.clock.advance(1 / 30)
-    assert kit.rover.commands == [Command.STOP] * 4
+    assert kit.rover.commands == [Command.STOP] * 4  # again every resend period
 
 
 def test_mission_not_aborted(kit):
@@ -108,12 +133,12 @@ def test_mission_not_aborted(kit):
 
 def _route(kit, forward_obstacle=None):
     blackboard_set("/pose", Pose(0.0, 0.0, 0.0))
-    blackboard_set("/waypoints", WaypointQueue([Waypoint(0.0, 2.0)]))
+    blackboard_set("/route", Route.of([(0.0, 2.0)]))
     if forward_obstacle is not None:
         kit.obstacles.box(0.0, 0.3, forward_obstacle)
     else:
         kit.obstacles.clear()
-    run(node(kit, sensing.SenseObstacles))
+    sense(kit)
 
 
 def test_obstacle_ahead_while_driving_or_about_to(kit):
@@ -121,17 +146,21 @@ def test_obstacle_ahead_while_driving_or_about_to(kit):
     b = node(kit, avoidance.ObstacleAhead)
     # Stopped, facing the waypoint: the rover is about to drive, so it looks first.
     assert run(b) == S.SUCCESS and blackboard_get("/obstacle_distance") == pytest.approx(1.0)
-    kit.ctx.rover.send(Command.FORWARD)
+    kit.ctx.link.send(Command.FORWARD)
+    sense(kit)
+    blackboard_set("/pose", Pose(0.0, 0.0, 0.0))
     assert run(b) == S.SUCCESS
     _route(kit, 2.5)  # beyond the waypoint
     assert run(b) == S.FAILURE
     # Turning: off until the rover reports the turn done.
     _route(kit, 1.0)
-    kit.ctx.rover.send(Command.TURN_RIGHT, 30.0)
+    kit.ctx.link.send(Command.TURN_RIGHT, 30.0)
     kit.rover.report()  # taken, turning
+    sense(kit)
+    blackboard_set("/pose", Pose(0.0, 0.0, 0.0))
     assert run(b) == S.FAILURE
     kit.rover.finish_turn()
-    blackboard_set("/pose", kit.rover.pose)  # now facing 30 deg away from the waypoint: no drive next
+    sense(kit)  # now facing 30 deg away from the waypoint: no drive next
     assert run(b) == S.FAILURE
 
 
@@ -148,6 +177,20 @@ def test_confirm_static_and_dynamic(kit):
     assert run(b) == S.FAILURE
 
 
+def test_confirm_static_decides_on_a_frame_taken_after_the_wait(kit):
+    # A frame from before the wait's end says nothing about whether the obstacle is still there.
+    _route(kit, 1.0)
+    b = node(kit, avoidance.ConfirmStatic)
+    assert run(b) == S.RUNNING
+    kit.clock.advance(1.9)
+    kit.obstacles.clear()  # the last frame before the wait ends shows it gone ...
+    run(node(kit, sensing.SenseObstacles))
+    kit.clock.advance(0.2)  # ... the wait is over, but no frame since
+    assert run(b) == S.RUNNING and b.feedback_message == "watching"
+    _route(kit, 1.0)  # a frame after the wait: still there
+    assert run(b) == S.SUCCESS
+
+
 def test_choose_side(kit):
     _route(kit)
     kit.obstacles.set([(-0.1, 1.2), (-0.12, 1.2), (0.1, 1.2)])
@@ -162,23 +205,25 @@ def test_scan_turn_steps_until_clear(kit):
     _route(kit, 0.9)
     blackboard_set("/turn_side", "LEFT")
     blackboard_set("/confirmed_distance", 0.9)
-    b = node(kit, avoidance.ScanTurn)
+    b = acting(kit, avoidance.ScanTurn)
+    kit.rover.report()
+    sense(kit)
+    blackboard_set("/pose", Pose(0.0, 0.0, 0.0))
     assert run(b) == S.RUNNING and kit.rover.last == (Command.TURN_LEFT, -10.0)
     kit.rover.finish_turn()
     blackboard_set("/pose", kit.rover.pose)
     kit.clock.advance(0.04)
     _route(kit, 0.95)  # the box a little farther than the confirmed distance: clear
-    blackboard_set("/pose", Pose(0.0, 0.0, -10.0))
     assert run(b) == S.SUCCESS
 
 
 def test_insert_waypoint(kit):
     blackboard_set("/pose", Pose(1.0, 1.0, 90.0))
     blackboard_set("/confirmed_distance", 0.5)
-    q = WaypointQueue([Waypoint(0.0, 2.0)])
-    blackboard_set("/waypoints", q)
+    blackboard_set("/route", Route.of([(0.0, 2.0)]))
     assert run(node(kit, avoidance.InsertWaypoint)) == S.SUCCESS
-    assert q.front.inserted and (q.front.x, q.front.y) == pytest.approx((2.0, 1.0))
+    front = blackboard_get("/route_out").front
+    assert front.inserted and (front.x, front.y) == pytest.approx((2.0, 1.0))
 
 
 def test_wait_until_clear(kit):
@@ -208,16 +253,18 @@ def test_groot_models_list_every_node_and_port():
     assert set(models) == set(aroa_nodes())
     scan = models["ScanTurn"]
     assert scan.tag == "Action"
-    assert {p.attrib["name"] for p in scan.findall("input_port")} == {"scan", "pose", "turn_side", "confirmed_distance"}
+    assert {p.attrib["name"] for p in scan.findall("input_port")} == {
+        "scan", "pose", "telemetry", "sent", "turn_side", "confirmed_distance", "scan_step", "scan_max_total"}
+    assert {p.attrib["name"] for p in scan.findall("output_port")} == {"command", "abort_reason"}
     assert models["IsSafe"].tag == "Condition" and models["Timeout"].tag == "Decorator"
 
 
 def test_tree_show_and_dot(tmp_path, capsys):
     from aroa_bt.cli import main
 
-    assert main(["tree", "show", "aroa", "--dot", str(tmp_path / "aroa.dot")]) == 0
+    assert main(["tree", "show", "thesis", "--dot", str(tmp_path / "aroa.dot")]) == 0
     out = capsys.readouterr().out
-    assert "AROA.Mission.AvoidThenGoOn.Avoid.Avoidance.ScanTurn" in out
+    assert "ScanTurn" in out
     dot = (tmp_path / "aroa.dot").read_text()
     assert dot.startswith("digraph") and "ScanTurn" in dot
     assert main(["tree", "models", "--out", str(tmp_path / "m.xml")]) == 0

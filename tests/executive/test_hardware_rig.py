@@ -25,7 +25,8 @@ def test_silent_rover_is_never_moved(tmp_path):
         "camera: {driver: replay, source: frames, loop: true}\n"
         "params: {time_limit: 1.5}\n")
     out = tmp_path / "r.json"
-    assert main(["run", str(mission), "--view", "log", "--result", str(out)]) == 1
+    # The pre-mission checks refuse this rover (no handshake); skipped, the tree itself holds STOP.
+    assert main(["run", str(mission), "--view", "log", "--skip-checks", "--result", str(out)]) == 1
     result = json.loads(out.read_text())
     assert result["reason"] == "time limit: not arrived after 1.5 s"
     assert set(result["commands"]) == {"STOP"} and result["last_command"] == "STOP"

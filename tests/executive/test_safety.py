@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 import py_trees
 
-from aroa_bt.drivers.camera import CameraHealth
 from aroa_bt.drivers.rover import Command, LinkHealth, Pose
 from aroa_bt.params import Params
+from aroa_bt.perception.depth_camera import CameraHealth
 from aroa_bt.testing import blackboard_get
 
 from exec_kit import make_kit
@@ -168,15 +168,11 @@ def test_drift_while_driving_stops_before_turning(kit):
 
 
 def test_interrupted_turn_stops_the_rover(kit):
-    from aroa_bt.behaviours.path import TurnToBearing
-    from aroa_bt.testing import blackboard_set
-    from aroa_bt.waypoints import Waypoint
-
-    blackboard_set("/pose", Pose(0.0, 0.0, 0.0))
-    blackboard_set("/goal", Waypoint(1.0, 0.0))
-    b = TurnToBearing(name="t", context=kit.ctx)
-    b.setup_ports({"pose": "/pose", "goal": "/goal", "abort_reason": "/abort_reason"})
-    b.tick_once()
-    assert kit.rover.last[0] == Command.TURN_RIGHT and b.status == S.RUNNING
-    b.stop(S.INVALID)
+    # A turn whose branch loses (here: the guard finds the camera silent) is no longer asked for,
+    # and a tick in which nothing asks to move sends STOP.
+    kit.load(route=[(1.0, 0.0)])
+    assert kit.tick() == S.RUNNING and kit.rover.last[0] == Command.TURN_RIGHT
+    kit.clock.advance(1.0)
+    kit.rover.report()
+    kit.root.tick_once()  # no new frame for 1 s
     assert kit.rover.last[0] == STOP

@@ -166,7 +166,9 @@ def test_tree_nodes_model_declares_every_node_groot2_cannot_know_with_its_kind(t
     doc = ET.fromstring(model.from_file(root, file).xml)
     used = {e.tag for bt in doc.findall("BehaviorTree") for e in bt.iter() if "_uid" in e.attrib} - {"SubTree"}
     declared = {e.attrib["ID"]: e.tag for e in doc.find("TreeNodesModel")}
-    assert set(declared) == used - model.BTCPP_BUILTINS
+    # BehaviorTree.CPP's own nodes need no model, but for Timeout: the project's reads its clock
+    # and takes `duration` in seconds where BehaviorTree.CPP's takes `msec`.
+    assert set(declared) == (used - model.BTCPP_BUILTINS) | ({"Timeout"} & used)
     assert declared["Selector"] == "Control" and declared["SuccessIsRunning"] == "Decorator"
     nodes = aroa_nodes()
     for tag, kind in declared.items():

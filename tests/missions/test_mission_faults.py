@@ -48,7 +48,8 @@ def test_telemetry_dropout_holds_stop_then_resumes(tmp_path):
 def test_blind_camera_holds_stop_then_resumes(tmp_path):
     result, run, sim = fly(tmp_path, "{camera_blind: {start: 4, duration: 3}}")
     assert result.arrived
-    stop = next(e for e in run.record.events if e.text.startswith("stop: camera blind"))
+    # Every pixel invalid: the camera's own judgement ("no valid depth") holds the rover.
+    stop = next(e for e in run.record.events if e.text.startswith("stop: camera"))
     assert 3.99 <= stop.t <= 4.1 and stopped_after(sim, stop.t)
 
 
@@ -64,7 +65,9 @@ def test_camera_drops_and_encoder_glitches_still_arrive(tmp_path):
     assert result.arrived and result.collisions == 0 and result.final_error_est_m <= 0.1
 
 
-def test_blind_for_good_fails_at_the_time_limit_without_moving(tmp_path):
-    result, run, sim = fly(tmp_path, "{camera_blind: {start: 0}}", params="{time_limit: 10}")
-    assert not result.arrived and result.reason.startswith("time limit")
+def test_blind_for_good_fails_safely_without_moving(tmp_path):
+    # Held stopped past hold_timeout (10 s), well before the time limit: a safe failure saying why.
+    result, run, sim = fly(tmp_path, "{camera_blind: {start: 0}}", params="{time_limit: 60}")
+    assert not result.arrived and result.reason.startswith("failed safely: held stopped for 10 s: camera")
+    assert result.sim_time_s < 12
     assert {c for _, c, _ in sim.rover.commands} == {Command.STOP}

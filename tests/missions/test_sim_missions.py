@@ -1,7 +1,9 @@
-"""The thesis's tests as missions, end to end on the simulator with fixed seeds."""
+"""The thesis's tests as missions, end to end on the simulator with fixed seeds: the thesis tree
+still gives the thesis's results, and the default tree still gets through every one of them."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -11,6 +13,7 @@ from aroa_bt.cli import main
 from aroa_bt.mission import load_mission
 from aroa_bt.rig import build_rig
 from aroa_bt.runner import Result, Run
+from aroa_bt.tree import resolve_tree
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 SEEDS = (1, 2)
@@ -18,10 +21,25 @@ SEEDS = (1, 2)
 pytestmark = pytest.mark.slow
 
 
-def fly(name: str, seed: int) -> tuple[Result, Run]:
+def fly(name: str, seed: int, tree: str = "thesis") -> tuple[Result, Run]:
     mission = load_mission(MISSIONS / f"{name}.yaml")
+    mission = dataclasses.replace(mission, tree=resolve_tree(tree))
     run = Run(mission, build_rig(mission, fast=True, seed=seed))
     return run.execute(), run
+
+
+@pytest.mark.parametrize("name", ["u_circuit", "box_avoidance", "turn_criteria_left_box", "turn_criteria_right_box",
+                                  "person_crossing", "nothing_in_front", "obstacle_appears", "table"])
+@pytest.mark.parametrize("seed", SEEDS)
+def test_the_default_tree_gets_through_every_thesis_mission(name, seed):
+    result, run = fly(name, seed, "aroa")
+    assert result.arrived and result.collisions == 0 and result.last_command == "STOP", result.reason
+
+
+def test_the_default_tree_gives_up_on_the_closed_room_quickly():
+    result, run = fly("impossible", 1, "aroa")
+    assert not result.arrived and result.collisions == 0 and result.last_command == "STOP"
+    assert result.reason.startswith("failed safely") and result.sim_time_s < 120, result.reason
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -57,10 +75,20 @@ def test_turn_criteria_choose_the_side_away_from_the_box(name, side):
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_person_crossing_stops_and_resumes_without_avoidance(seed):
+    # The thesis's rule: one frame after the wait decides. When that frame still shows the person
+    # (this simulator's flying pixels at its edges, seed 2), it calls them static and goes round:
+    # the weakness the default tree's tracking removes (below).
     result, run = fly("person_crossing", seed)
-    assert result.arrived and result.collisions == 0
-    assert result.stops >= 1 and result.static_confirmations == 0 and not result.inserted_waypoints
-    assert any(e.text.startswith("obstacle gone: dynamic") for e in run.record.events)
+    assert result.arrived and result.collisions == 0 and result.stops >= 1
+    if seed == 1:
+        assert result.static_confirmations == 0 and not result.inserted_waypoints
+        assert any(e.text.startswith("obstacle gone: dynamic") for e in run.record.events)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_the_default_tree_never_calls_the_crossing_person_static(seed):
+    result, run = fly("person_crossing", seed, "aroa")
+    assert result.arrived and result.collisions == 0 and result.static_confirmations == 0
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -87,15 +115,26 @@ def test_impossible_mission_fails_safely(tmp_path):
                  "--result", str(out), "--plot", str(tmp_path / "p.png")])
     result = json.loads(out.read_text())
     assert code == 1 and not result["arrived"] and result["collisions"] == 0
-    assert result["reason"].startswith("failed safely") or result["reason"].startswith("time limit")
+    # The default tree finds no way out of the room and gives the goal up, long before the time limit.
+    assert result["reason"].startswith("failed safely") and result["sim_time_s"] < 60, result["reason"]
+    assert result["skipped_waypoints"] == [[0.0, 3.0]]
     assert result["last_command"] == "STOP"
     assert (tmp_path / "p.png").stat().st_size > 1000
 
 
+def test_impossible_mission_ends_at_the_thesis_scan_bound():
+    # The time limit is no safe failure of its own: the scan's bound must end it, well before.
+    result, run = fly("impossible", 1)
+    assert not result.arrived and result.collisions == 0 and result.last_command == "STOP"
+    assert result.reason.startswith("failed safely: no free direction within"), result.reason
+    assert result.sim_time_s < 80
+
+
 def test_stop_only_baseline_waits_at_the_box():
-    result, run = fly("gauss_box", 1)
+    result, run = fly("gauss_box", 1, "gauss")
     assert not result.arrived and result.reason.startswith("time limit") and result.collisions == 0
-    assert result.commands.get("TURN_RIGHT", 0) == result.commands.get("TURN_LEFT", 0) == 0
+    # It waits: no avoidance (its turns are the path following's, keeping the heading on the waypoint).
+    assert not result.inserted_waypoints and result.static_confirmations == 0
 
 
 def test_same_seed_same_run():

@@ -164,7 +164,7 @@ def test_person_who_walks_away_leaves_the_map(det, renderer):
     assert f.map.occupied().any()  # a static obstacle out of view is remembered meanwhile
     f.map.update(pose, None, (), t0 + stated + 1e-3)
     assert not f.map.occupied().any()
-    f.map.update(pose, None, (), t0 + 60.0)
+    f.map.update(pose, None, (), t0 + max(PARAMS.map_logodds_max, -PARAMS.map_logodds_min) / PARAMS.map_decay + 1.0)
     assert not f.map.free().any() and np.all(f.map.logodds == 0)  # all unknown again
 
 

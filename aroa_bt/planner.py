@@ -1,0 +1,236 @@
+"""Detours planned on the local obstacle map.
+
+The map's occupied cells are inflated by the rover's half width plus a margin: the rover's
+reference point may go where the distance to every occupied cell exceeds that (the footprint
+then clears the obstacles sideways). A* runs on the map's cells (8-connected) from the rover to
+the goal; cells near obstacles cost more (the rover keeps off them when it can), unknown cells a
+little more than free ones (they are only unknown, and beyond the camera's reach everything is),
+and cells outside the map are free: a goal outside is reached through the border cell nearest
+the straight line, plus the straight-line distance from there. (Breadth first by dilation: OpenCV does the work, which matters on the rover's 32-bit ARM.) The path is then cut into
+straight legs by line of sight on the same inflated grid, and the corners where the rover turns
+in place are kept where its whole turning circle is clear.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from aroa_bt.params import Params
+from aroa_bt.perception.local_map import LocalMap
+
+_SQRT2 = math.sqrt(2.0)
+_NEIGHBOURS = ((-1, 0, 1.0), (1, 0, 1.0), (0, -1, 1.0), (0, 1, 1.0),
+               (-1, -1, _SQRT2), (-1, 1, _SQRT2), (1, -1, _SQRT2), (1, 1, _SQRT2))
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Corner points (mission frame, m) from the rover to the goal, the goal last."""
+
+    points: tuple[tuple[float, float], ...]
+    length: float
+    #: True when the goal lies outside the map: the last point is where the plan leaves it.
+    leaves_map: bool
+
+
+def inflation_radius(p: Params) -> float:
+    """How far the rover's centre line keeps from an obstacle's cell centre, m: half its width
+    plus the margin. The corridor checked ahead of a driving rover has this half width too."""
+    return p.robot_width / 2.0 + p.plan_margin
+
+
+def turn_radius(p: Params) -> float:
+    """Radius of the disc the footprint sweeps turning in place, m."""
+    return math.hypot(p.robot_width / 2.0, p.robot_length / 2.0)
+
+
+class Planner:
+    """Plans on one ``LocalMap`` (read at each call)."""
+
+    def __init__(self, local_map: LocalMap, params: Params) -> None:
+        self.map = local_map
+        self.p = params
+
+    def clearance(self) -> np.ndarray:
+        """Distance (m) from each cell's centre to the nearest occupied cell's centre."""
+        occ = self.map.occupied()
+        if not occ.any():
+            return np.full(occ.shape, np.inf, dtype=np.float32)
+        free = (~occ).astype(np.uint8)
+        return cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * self.map.resolution
+
+    def occupied_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """Mission-frame centres of the occupied cells, m."""
+        return self.map.occupied_centres()
+
+    def point_clear(self, x: float, y: float, radius: float, occ=None) -> bool:
+        """No occupied cell centre within ``radius`` of (x, y)."""
+        ox_, oy_ = self.occupied_points() if occ is None else occ
+        return not bool(np.any((ox_ - x) ** 2 + (oy_ - y) ** 2 <= radius * radius))
+
+    def segment_clear(self, a: tuple[float, float], b: tuple[float, float], radius: float, occ=None,
+                      beside_start: bool = True) -> bool:
+        """Every point of the segment a-b is farther than ``radius`` from every occupied cell centre
+        (the same measure the corridor check ahead of the rover uses). With ``beside_start`` False
+        the cells within ``radius`` of ``a`` itself are left out: where the rover stands now is
+        for the checks of its footprint, not of the way ahead."""
+        px, py = self.occupied_points() if occ is None else occ
+        if not beside_start and px.size:
+            keep = (px - a[0]) ** 2 + (py - a[1]) ** 2 > radius * radius
+            px, py = px[keep], py[keep]
+        if px.size == 0:
+            return True
+        dx, dy = b[0] - a[0], b[1] - a[1]
+        n = dx * dx + dy * dy
+        t = np.zeros_like(px) if n == 0 else np.clip(((px - a[0]) * dx + (py - a[1]) * dy) / n, 0.0, 1.0)
+        d2 = (px - a[0] - t * dx) ** 2 + (py - a[1] - t * dy) ** 2
+        return not bool(np.any(d2 <= radius * radius))
+
+    def plan(self, start: tuple[float, float], goal: tuple[float, float]) -> Plan | None:
+        """The plan from ``start`` to ``goal``, or None when the map shows no way. A way with
+        room to spare (``plan_keep_off`` from obstacles) is taken unless it is much longer than
+        the tightest one."""
+        c = self.clearance()
+        r_in = inflation_radius(self.p)
+        tight = self._plan(start, goal, c, r_in, r_in)
+        if tight is None or self.p.plan_keep_off <= r_in:
+            return tight
+        roomy = self._plan(start, goal, c, self.p.plan_keep_off, r_in)
+        if roomy is not None and roomy.length <= tight.length * 1.25 + 0.3:
+            return roomy
+        return tight
+
+    def _plan(self, start, goal, c: np.ndarray, radius: float, r_in: float) -> Plan | None:
+        m = self.map
+        res = m.resolution
+        h, w = c.shape
+        s = m.cell_of(*start)
+        if s is None:
+            return None
+        passable = c > radius
+        passable[s] = True  # the rover stands where it stands
+        g = m.cell_of(*goal)
+        if g is not None and not passable[g]:
+            return None
+        # Breadth first from the rover over the passable cells (8-connected), by dilation.
+        dist = np.full((h, w), -1, dtype=np.int32)
+        dist[s] = 0
+        reached = np.zeros((h, w), dtype=np.uint8)
+        reached[s] = 1
+        kernel = np.ones((3, 3), dtype=np.uint8)
+        pass8 = passable.astype(np.uint8)
+        for k in range(1, h * w):
+            grown = cv2.dilate(reached, kernel) & pass8 & (1 - reached)
+            if not grown.any():
+                break
+            dist[grown.astype(bool)] = k
+            reached |= grown
+            if g is not None and reached[g]:
+                break
+        ox, oy = m.origin
+        if g is not None:
+            if dist[g] < 0:
+                return None
+            end = g
+        else:
+            # The goal is beyond the map: leave it by the reached border cell that is nearest the
+            # goal counting the way there.
+            border = np.zeros((h, w), dtype=bool)
+            border[0, :] = border[-1, :] = border[:, 0] = border[:, -1] = True
+            iy, ix = np.nonzero(border & (dist >= 0))
+            if iy.size == 0:
+                return None
+            cx, cy = ox + (ix + 0.5) * res, oy + (iy + 0.5) * res
+            total = dist[iy, ix] * res + np.hypot(goal[0] - cx, goal[1] - cy)
+            best = int(np.argmin(total))
+            end = (int(iy[best]), int(ix[best]))
+        cells = self._descend(dist, c, end)
+        pts = [(ox + (ix + 0.5) * res, oy + (iy + 0.5) * res) for iy, ix in cells]
+        pts[0] = start
+        if g is not None:
+            pts[-1] = goal
+        corners = self._simplify(pts, c, r_in)
+        # A first corner where the rover already stands (within the waypoint radius) is no corner.
+        while len(corners) > 2 and math.hypot(corners[1][0] - start[0], corners[1][1] - start[1]) <= self.p.waypoint_radius:
+            del corners[1]
+        if g is None:
+            corners.append(goal)
+        length = sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(corners, corners[1:]))
+        return Plan(tuple(corners[1:]), length, g is None)
+
+    @staticmethod
+    def _descend(dist: np.ndarray, c: np.ndarray, end: tuple[int, int]) -> list[tuple[int, int]]:
+        """Cells from the rover to ``end``, stepping back one wave at a time to the neighbour with
+        the most clearance (the path keeps to the middle of a passage)."""
+        h, w = dist.shape
+        cells = [end]
+        iy, ix = end
+        while dist[iy, ix] > 0:
+            want = dist[iy, ix] - 1
+            best, best_c = None, -1.0
+            for dy, dx, _ in _NEIGHBOURS:
+                ny, nx = iy + dy, ix + dx
+                if 0 <= ny < h and 0 <= nx < w and dist[ny, nx] == want and c[ny, nx] > best_c:
+                    best, best_c = (ny, nx), float(c[ny, nx])
+            iy, ix = best
+            cells.append(best)
+        cells.reverse()
+        return cells
+
+    def _simplify(self, pts: list[tuple[float, float]], c: np.ndarray, radius: float) -> list[tuple[float, float]]:
+        """Straight legs by line of sight: from each corner, on along the path while the leg stays
+        clear; the corner kept is the farthest of those whose turning circle is clear (the rover
+        turns in place there), or the farthest in sight when none is. The goal needs no circle."""
+        occ = self.occupied_points()
+        r_turn = turn_radius(self.p) + self.p.plan_margin
+        out = [pts[0]]
+        i, last = 0, len(pts) - 1
+        while i < last:
+            j = i + 1
+            while j < last and self.segment_clear(pts[i], pts[j + 1], radius, occ):
+                j += 1
+            k = j
+            while k > i and k != last and not self.point_clear(*pts[k], r_turn, occ):
+                k -= 1
+            if k == i:  # no room to turn anywhere in sight: the farthest point in sight
+                k = j
+            out.append(pts[k])
+            i = k
+        return out
+
+
+def footprint_hits(px: np.ndarray, py: np.ndarray, x: float, y: float, heading: float,
+                   half_width: float, half_length: float) -> np.ndarray:
+    """Which of the points (px, py) lie inside the footprint at (x, y, heading)."""
+    h = math.radians(heading)
+    s, c = math.sin(h), math.cos(h)
+    dx, dy = px - x, py - y
+    fwd = dx * s + dy * c
+    lat = dx * c - dy * s
+    return (np.abs(fwd) <= half_length) & (np.abs(lat) <= half_width)
+
+
+def swept_clear(planner: Planner, x: float, y: float, heading: float, target: float, margin: float) -> bool:
+    """The footprint (grown by ``margin``) turning in place at (x, y) from ``heading`` to ``target``
+    the short way meets no occupied cell centre, nor an unknown one just behind one (obstacles
+    have depth the camera does not see)."""
+    from aroa_bt.frames import wrap_deg
+
+    p = planner.p
+    px, py = planner.map.solid_centres(p.obstacle_thickness)
+    hw, hl = p.robot_width / 2.0 + margin, p.robot_length / 2.0 + margin
+    reach = math.hypot(hw, hl)
+    near = (px - x) ** 2 + (py - y) ** 2 <= reach * reach
+    if not near.any():
+        return True
+    px, py = px[near], py[near]
+    turn = wrap_deg(target - heading)
+    n = max(2, int(abs(turn) / 5.0) + 2)
+    for a in np.linspace(0.0, turn, n):
+        if footprint_hits(px, py, x, y, heading + float(a), hw, hl).any():
+            return False
+    return True

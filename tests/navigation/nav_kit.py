@@ -1,0 +1,100 @@
+"""Tick-by-tick helpers for the navigation leaves and the aroa tree on the testing kit's mocks."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import py_trees
+
+from aroa_bt.behaviours import safety, sensing
+from aroa_bt.behaviours.acting import Actuate
+from aroa_bt.context import Context
+from aroa_bt.drivers.rover import Pose
+from aroa_bt.params import Params
+from aroa_bt.perception.local_map import LocalMap
+from aroa_bt.testing import ManualClock, MockRover, ScriptedObstacles, blackboard_get, blackboard_set, make_context
+from aroa_bt.testing import seed_route
+from aroa_bt.testing.maps import centred_map
+from aroa_bt.tree import load_tree
+
+S = py_trees.common.Status
+
+
+@dataclass
+class Kit:
+    clock: ManualClock
+    rover: MockRover
+    obstacles: ScriptedObstacles
+    ctx: Context
+    root: py_trees.behaviour.Behaviour | None = None
+    judge: py_trees.behaviour.Behaviour | None = None
+
+    def load(self, tree: str = "aroa", route=((0.0, 2.0),)) -> py_trees.behaviour.Behaviour:
+        self.root = load_tree(tree, self.ctx)
+        seed_route(list(route))
+        return self.root
+
+    def tick(self, dt: float = 1 / 30, clear: bool = True, report: bool = True) -> py_trees.common.Status:
+        """Advance, refresh telemetry (and an empty scan unless told not to), tick the tree once."""
+        self.clock.advance(dt)
+        if report:
+            self.rover.report()
+        if clear:
+            self.obstacles.clear()
+        self.root.tick_once()
+        return self.root.status
+
+    def events(self, kind: str | None = None) -> list[str]:
+        return [e.text for e in self.ctx.record.events if kind is None or e.kind == kind]
+
+    def map_at(self, pose: Pose = Pose(0.0, 0.0, 0.0)) -> LocalMap:
+        """An empty local map centred on ``pose``, on the blackboard at ``/local_map``."""
+        m = centred_map(self.ctx.params, pose, self.clock.now())
+        blackboard_set("/local_map", m)
+        return m
+
+
+def make_kit(params: Params | None = None) -> Kit:
+    py_trees.blackboard.Blackboard.clear()
+    clock = ManualClock()
+    params = params or Params()
+    rover, obstacles = MockRover(clock), ScriptedObstacles(clock, params)
+    return Kit(clock, rover, obstacles, make_context(clock, rover, obstacles, params))
+
+
+def node(kit: Kit, cls, **extra):
+    """A behaviour with every port wired to the blackboard key of the same name."""
+    b = cls(name=cls.__name__, context=kit.ctx, **extra)
+    ports = list(cls.input_ports()) + list(cls.output_ports())
+    b.setup_ports({p: f"/{p}" for p in ports})
+    return b
+
+
+def run(b) -> py_trees.common.Status:
+    b.tick_once()
+    return b.status
+
+
+def acting(kit: Kit, cls, **extra) -> Actuate:
+    """The behaviour under ``Actuate``, so what it requests is sent as in a tree."""
+    act = Actuate(name="Act", child=node(kit, cls, **extra), context=kit.ctx)
+    act.setup_ports({"command": "/command"})
+    return act
+
+
+def sense(kit: Kit) -> None:
+    """The snapshot the sense nodes put on the blackboard at the top of a tick, judged (one guard
+    per kit, as in a tree: its blind verdict has hysteresis)."""
+    run(node(kit, sensing.SenseRover))
+    run(node(kit, sensing.SenseObstacles))
+    if kit.judge is None:
+        kit.judge = node(kit, safety.JudgeSafety)
+    run(kit.judge)
+
+
+def get(key: str):
+    return blackboard_get(key)
+
+
+def written(key: str) -> bool:
+    return key in py_trees.blackboard.Blackboard.storage

@@ -1,0 +1,226 @@
+"""One simulated mission per way the thesis's navigation fails in real rooms, end to end: the
+aroa tree gets through, and where the thesis's tree ("thesis") fails the same world with the same
+seed, that is asserted too, so each test shows the mechanism at work."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+import yaml
+
+from aroa_bt.frames import wrap_deg
+from aroa_bt.mission import load_mission
+from aroa_bt.record import DYNAMIC, RECOVERY
+from aroa_bt.rig import build_rig
+from aroa_bt.runner import Result, Run
+from aroa_bt.testing import worlds
+
+pytestmark = pytest.mark.slow
+
+HALF_WIDTH = worlds.ROVER_HALF_WIDTH
+
+
+def fly(folder: Path, tree: str, world: dict | worlds.WorldCase, waypoints=None, seed: int = 1,
+        time_limit: float = 60.0, params: dict | None = None, watch=None) -> tuple[Result, Run]:
+    """One mission on the simulator (fast); ``watch(run)`` is called after every tick."""
+    params = {"time_limit": time_limit, **(params or {})}
+    if isinstance(world, worlds.WorldCase):
+        path = world.write(folder, tree, seed, params)
+    else:
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / "world.yaml").write_text(yaml.safe_dump(world))
+        path = folder / f"{tree}.yaml"
+        path.write_text(yaml.safe_dump({"name": tree, "tree": tree, "waypoints": [list(w) for w in waypoints],
+                                        "start": {"x": 0.0, "y": 0.0, "heading": 0.0}, "world": "world.yaml",
+                                        "params": params}))
+    mission = load_mission(path)
+    run = Run(mission, build_rig(mission, fast=True, seed=seed))
+    if watch is not None:
+        tick = run.tick
+
+        def watched():
+            status = tick()
+            watch(run)
+            return status
+
+        run.tick = watched
+    result = run.execute()
+    assert result.last_command == "STOP"  # however it ends
+    return result, run
+
+
+def succeeded(result: Result) -> bool:
+    return result.arrived and result.collisions == 0
+
+
+def clear_of_obstacles(obstacles: list[dict], x: float, y: float, clearance: float) -> bool:
+    """(x, y) is farther than ``clearance`` from every (still) obstacle."""
+    return not worlds._occupancy(obstacles, x - 0.005, y - 0.005, 1, 1, 0.01, clearance)[0, 0]
+
+
+def arrived_truly(run: Run, waypoint, within: float = 0.35) -> bool:
+    """The simulated rover really is near the last waypoint (not only its estimate)."""
+    t = run.sim.rover.true_pose
+    return math.hypot(t.x - waypoint[0], t.y - waypoint[1]) <= within
+
+
+# 1 ------------------------------------------------------------------------------------------
+def test_inserted_waypoints_are_checked_and_replace_each_other(tmp_path):
+    """A detour that lands in a second box: every inserted waypoint keeps the rover clear of
+    both boxes, and a new plan replaces the old detour (the route never holds two)."""
+    case = worlds.make("detour_into_box", 1)
+    stacked: list[tuple] = []
+
+    def watch(run):
+        route = run.route
+        front = [w for w in route.points if w.inserted]
+        if len(front) >= 2 and tuple(front) != tuple(route.inserted[-len(front):]):
+            stacked.append(tuple(front))  # not the newest plan's corners, in order: a stack
+
+    result, run = fly(tmp_path / "aroa", "aroa", case, watch=watch)
+    assert succeeded(result), result.reason
+    assert arrived_truly(run, case.route[-1])
+    assert result.inserted_waypoints
+    for x, y in result.inserted_waypoints:
+        assert clear_of_obstacles(case.obstacles, x, y, HALF_WIDTH), (x, y)
+    assert not stacked
+
+    thesis, trun = fly(tmp_path / "thesis", "thesis", case, time_limit=60.0)
+    assert not succeeded(thesis)
+    assert any(not clear_of_obstacles(case.obstacles, x, y, HALF_WIDTH) for x, y in thesis.inserted_waypoints) \
+        or thesis.reason.startswith("time limit")
+
+
+# 2 ------------------------------------------------------------------------------------------
+MIN_RANGE_WALL = {"obstacles": [{"type": "box", "center": [0.5, 1.0], "size": [0.1, 0.9], "height": 0.6, "yaw": 0.0}]}
+
+
+def test_obstacle_at_the_cameras_minimum_range_is_not_driven_into(tmp_path):
+    """At the first waypoint the rover turns to face a wall 0.45 m away, at the camera's
+    minimum range: the thesis confirms it there and finds the way "clear" after one step,
+    since nothing nearer can be measured."""
+    route = [(0.0, 1.0), (1.5, 1.0)]
+    result, run = fly(tmp_path / "aroa", "aroa", MIN_RANGE_WALL, route)
+    assert succeeded(result), result.reason
+    assert arrived_truly(run, route[-1])
+    assert result.min_clearance_m > 0.0
+    thesis, trun = fly(tmp_path / "thesis", "thesis", MIN_RANGE_WALL, route)
+    assert not succeeded(thesis)
+    confirmed = [float(e.text.split()[3]) for e in trun.record.events if e.text.startswith("static obstacle at")]
+    assert confirmed and min(confirmed) <= 0.45  # confirmed at the camera's minimum range
+
+
+# 3 ------------------------------------------------------------------------------------------
+def test_a_corridor_with_a_box_is_passed(tmp_path):
+    case = worlds.make("corridor_box", 2)
+    result, run = fly(tmp_path / "aroa", "aroa", case, seed=2)
+    assert succeeded(result), result.reason
+    assert arrived_truly(run, case.route[-1])
+    thesis, _ = fly(tmp_path / "thesis", "thesis", case, seed=2)
+    assert not succeeded(thesis)
+
+
+# 4 ------------------------------------------------------------------------------------------
+BLIND = {"obstacles": [], "faults": {"camera_blind": {"start": 2.0}}}
+
+
+def test_blind_camera_stops_and_never_drives_blind(tmp_path):
+    """The camera goes blind for good 2 s into the run (a covered lens): the rover stops at once
+    and never drives forward blind; the thesis's tree holds STOP until the time limit."""
+    ys: list[float] = []
+
+    def watch(run):
+        if run.clock.now() > 2.5:
+            ys.append(run.sim.rover.true_pose.y)
+
+    result, run = fly(tmp_path / "aroa", "aroa", BLIND, [(0.0, 3.0)], time_limit=30.0, watch=watch)
+    assert result.collisions == 0 and not result.arrived
+    assert max(ys) - ys[0] < 0.1  # the stop itself, no more
+    thesis, _ = fly(tmp_path / "thesis", "thesis", BLIND, [(0.0, 3.0)], time_limit=30.0)
+    assert thesis.reason.startswith("time limit")  # the thesis's blind hold never ends
+
+
+def test_a_covered_lens_ends_the_mission_safely_with_a_clear_reason(tmp_path):
+    """Every pixel invalid is a camera fault: the guard holds STOP, and a hold that does not clear
+    within hold_timeout ends the mission safely, saying why, instead of waiting for the time limit."""
+    result, run = fly(tmp_path / "aroa", "aroa", BLIND, [(0.0, 3.0)], time_limit=45.0)
+    assert not result.arrived and result.last_command == "STOP"
+    assert result.reason.startswith("failed safely: held stopped for 10 s: camera:"), result.reason
+    assert result.sim_time_s < 20
+
+
+# 5 ------------------------------------------------------------------------------------------
+EDGE_ON = {"obstacles": [{"type": "box", "center": [0.0, 1.3], "size": [0.35, 0.35], "height": 0.4, "yaw": 45.0}]}
+
+
+def test_an_edge_on_box_is_static_not_dynamic(tmp_path):
+    """A box turned 45 deg, its edge to the rover: its near side in a single frame wanders
+    (speckles, flying pixels, noise), which the thesis takes for motion."""
+    result, run = fly(tmp_path / "aroa", "aroa", EDGE_ON, [(0.0, 2.5)])
+    assert succeeded(result), result.reason
+    assert not [e.text for e in run.record.events if e.kind == DYNAMIC]
+    thesis, trun = fly(tmp_path / "thesis", "thesis", EDGE_ON, [(0.0, 2.5)])
+    assert len([e for e in trun.record.events if e.kind == DYNAMIC]) >= 3
+
+
+# 6 ------------------------------------------------------------------------------------------
+@pytest.mark.xfail(reason="the heading error still grows with the turns, about 0.5-0.9 deg a 180 deg turn in "
+                          "place (seed 1: -1.8, -3.5, -5.4 ... -8.5 deg after 11 turns; seeds 2, 3: 4.3, 5.9 deg): "
+                          "in a turn only the gyro counts and its scale error is not corrected", strict=True)
+def test_heading_error_does_not_grow_with_turns(tmp_path):
+    """Eight turns of 180 deg in place (wheel slip in every one): the fused heading stays
+    within a few degrees of the truth; gyro-only-in-turns drifted 23 deg in 15-39 turns."""
+    route = [(0.0, 0.4), (0.0, 0.0)] * 4
+    errors, errors_at_waypoints = [], []
+
+    def watch(run):
+        r = run.sim.rover
+        errors.append(abs(wrap_deg(r.true_pose.heading - r.estimated_pose.heading)))
+        if len(run.route.reached) > len(errors_at_waypoints):
+            errors_at_waypoints.append(errors[-1])
+
+    result, run = fly(tmp_path / "aroa", "aroa", {"obstacles": []}, route, time_limit=120.0, watch=watch)
+    assert succeeded(result), result.reason
+    turns = result.commands.get("TURN_LEFT", 0) + result.commands.get("TURN_RIGHT", 0)
+    assert turns >= 8
+    assert errors[-1] <= 3.0 and max(errors) <= 4.0, (errors[-1], max(errors))
+    reached = errors_at_waypoints
+    assert reached[-1] <= reached[1] + 1.0, reached  # no more after eight turns than after one
+
+
+# 7 ------------------------------------------------------------------------------------------
+POLE = {"obstacles": [{"type": "cylinder", "center": [0.25, 1.0], "radius": 0.04, "height": 0.8}]}
+
+
+def test_the_footprint_swept_by_a_turn_is_checked(tmp_path):
+    """A pole just right of the first waypoint, clear of the rover driving there and of its
+    footprint facing either way, but in the way of its corner turning left in place: the rover
+    makes room (backs up) rather than turning into it."""
+    result, run = fly(tmp_path / "aroa", "aroa", POLE, [(0.0, 1.0), (-1.5, 1.0)])
+    assert result.collisions == 0 and result.min_clearance_m > 0.0
+    # It makes room: backs up, or drives on straight to where the footprint can turn.
+    assert any(e.kind == RECOVERY or "no room to turn" in e.text for e in run.record.events), \
+        [e.text for e in run.record.events]
+
+
+NEAR_POLE = {"obstacles": [{"type": "cylinder", "center": [0.22, 1.0], "radius": 0.04, "height": 0.8}]}
+
+
+def test_a_turn_in_place_beside_a_pole_does_not_hit_it(tmp_path):
+    """The pole 0.18 m right of the first waypoint's line, outside the detection envelope (no
+    envelope margin, for both trees): the thesis turns in place there and its corner hits it;
+    the aroa tree keeps its footprint, swept or not, off it and gets to the last waypoint."""
+    route = [(0.0, 1.0), (-1.5, 1.0)]
+    params = {"envelope_margin": 0.0}
+    result, run = fly(tmp_path / "aroa", "aroa", NEAR_POLE, route, time_limit=40.0, params=params)
+    assert result.collisions == 0 and arrived_truly(run, route[-1])
+    thesis, _ = fly(tmp_path / "thesis", "thesis", NEAR_POLE, route, time_limit=40.0, params=params)
+    assert thesis.collisions >= 1 and "turn" in thesis.reason
+
+
+def test_after_making_room_to_turn_the_rover_goes_on_to_the_waypoint(tmp_path):
+    route = [(0.0, 1.0), (-1.5, 1.0)]
+    result, run = fly(tmp_path / "aroa", "aroa", POLE, route)
+    assert succeeded(result) and arrived_truly(run, route[-1])

@@ -1,0 +1,167 @@
+"""The planner on the local map: through a gap, around a box, none into a closed room, a goal
+beyond the map; the swept-footprint and segment checks."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from aroa_bt.drivers.rover import Pose
+from aroa_bt.params import Params
+from aroa_bt.planner import Planner, inflation_radius, swept_clear, turn_radius
+from aroa_bt.testing.maps import free_box, centred_map, occupy, occupy_box
+
+P = Params()
+R = inflation_radius(P)
+
+
+def empty():
+    return centred_map(P, Pose(0.0, 0.0, 0.0))
+
+
+def legs(plan, start=(0.0, 0.0)):
+    pts = [start] + list(plan.points)
+    return list(zip(pts, pts[1:]))
+
+
+def crossing_x(plan, y, start=(0.0, 0.0)):
+    """Where the planned way crosses the line y (the first time)."""
+    for a, b in legs(plan, start):
+        if (a[1] - y) * (b[1] - y) <= 0 and a[1] != b[1]:
+            t = (y - a[1]) / (b[1] - a[1])
+            return a[0] + t * (b[0] - a[0])
+    return None
+
+
+def assert_clear(planner, plan, start=(0.0, 0.0)):
+    for a, b in legs(plan, start):
+        assert planner.segment_clear(a, b, R), (a, b)
+
+
+def test_straight_on_an_empty_map():
+    plan = Planner(empty(), P).plan((0.0, 0.0), (0.0, 2.0))
+    assert plan.points == ((0.0, 2.0),) and plan.length == pytest.approx(2.0) and not plan.leaves_map
+
+
+def test_through_a_045_m_gap():
+    m = empty()
+    occupy_box(m, -2.4, 0.98, -0.225, 1.06)
+    occupy_box(m, 0.225, 0.98, 2.4, 1.06)
+    planner = Planner(m, P)
+    plan = planner.plan((0.3, 0.0), (-0.4, 2.0))
+    assert plan is not None and plan.points[-1] == (-0.4, 2.0)
+    assert abs(crossing_x(plan, 1.02, (0.3, 0.0))) < 0.05  # through the middle of the gap
+    assert_clear(planner, plan, (0.3, 0.0))
+
+
+def test_no_way_through_a_gap_narrower_than_the_rover():
+    m = empty()
+    occupy_box(m, -2.4, 0.98, -0.15, 1.06)
+    occupy_box(m, 0.15, 0.98, 2.4, 1.06)
+    assert Planner(m, P).plan((0.0, 0.0), (0.0, 2.0)) is None  # the wall spans the map: no way round
+
+
+def test_around_a_box():
+    m = empty()
+    occupy_box(m, -0.2, 0.9, 0.2, 1.1)
+    planner = Planner(m, P)
+    plan = planner.plan((0.0, 0.0), (0.0, 2.0))
+    assert plan is not None and len(plan.points) >= 2 and plan.points[-1] == (0.0, 2.0)
+    assert_clear(planner, plan)
+    assert 2.0 < plan.length < 2.6
+    x = crossing_x(plan, 1.0)
+    assert abs(x) >= 0.2 + R - 0.04  # beside the box with the rover's half width and margin
+
+
+def test_keeps_off_obstacles_when_it_can():
+    m = empty()
+    occupy_box(m, -0.2, 0.9, 0.2, 1.1)
+    planner = Planner(m, P)
+    plan = planner.plan((0.0, 0.0), (0.0, 2.0))
+    # Where it turns, the rover keeps plan_keep_off (0.45 m) from the box rather than the tightest
+    # way's inflation radius, which is not much shorter here.
+    for corner in plan.points[:-1]:
+        assert planner.point_clear(*corner, P.plan_keep_off)
+    tight = Planner(m, Params(plan_keep_off=0.0)).plan((0.0, 0.0), (0.0, 2.0))
+    assert tight.length <= plan.length and not all(planner.point_clear(*c, P.plan_keep_off) for c in tight.points[:-1])
+
+
+def test_none_into_a_closed_room():
+    m = empty()
+    for box in ((-0.6, 1.4, 0.6, 1.5), (-0.6, 2.5, 0.6, 2.6), (-0.6, 1.4, -0.5, 2.6), (0.5, 1.4, 0.6, 2.6)):
+        occupy_box(m, *box)
+    assert Planner(m, P).plan((0.0, 0.0), (0.0, 2.0)) is None
+
+
+def test_none_to_a_goal_inside_an_obstacle():
+    m = empty()
+    occupy_box(m, -0.3, 1.2, 0.3, 1.8)
+    assert Planner(m, P).plan((0.0, 0.0), (0.0, 1.5)) is None
+
+
+def test_plans_from_a_start_inside_the_inflation():
+    m = empty()
+    occupy_box(m, 0.18, -0.3, 0.25, 0.3)  # a wall just beside the footprint, inside the inflation radius
+    assert not Planner(m, P).point_clear(0.0, 0.0, R)
+    plan = Planner(m, P).plan((0.0, 0.0), (-1.0, 1.0))
+    assert plan is not None and plan.points[-1] == (-1.0, 1.0)
+
+
+def test_goal_beyond_the_map():
+    m = empty()
+    occupy_box(m, -0.2, 0.9, 0.2, 1.1)
+    planner = Planner(m, P)
+    plan = planner.plan((0.0, 0.0), (0.0, 8.0))
+    assert plan is not None and plan.leaves_map and plan.points[-1] == (0.0, 8.0)
+    leave = plan.points[-2]
+    assert m.cell_of(*leave) is not None and leave[1] > 2.0  # the map's far border
+    assert_clear(planner, plan)
+    assert plan.length == pytest.approx(sum(math.dist(a, b) for a, b in legs(plan)))
+
+
+def test_goal_beyond_the_map_with_the_rover_walled_in():
+    m = empty()
+    for box in ((-0.6, -0.6, 0.6, -0.5), (-0.6, 0.5, 0.6, 0.6), (-0.6, -0.6, -0.5, 0.6), (0.5, -0.6, 0.6, 0.6)):
+        occupy_box(m, *box)
+    assert Planner(m, P).plan((0.0, 0.0), (0.0, 8.0)) is None
+
+
+def test_corners_keep_room_to_turn():
+    m = empty()
+    occupy_box(m, -0.2, 0.9, 0.2, 1.1)
+    planner = Planner(m, P)
+    plan = planner.plan((0.0, 0.0), (0.0, 2.0))
+    for corner in plan.points[:-1]:  # the rover turns in place at each corner
+        assert planner.point_clear(*corner, turn_radius(P) + P.plan_margin)
+
+
+def test_segment_clear():
+    m = empty()
+    occupy(m, [(0.3, 1.0)])
+    (cx, cy), = [m.center_of(*c) for c in [m.cell_of(0.3, 1.0)]]
+    planner = Planner(m, P)
+    assert planner.segment_clear((0.0, 0.0), (0.0, 2.0), cx - 0.01)
+    assert not planner.segment_clear((0.0, 0.0), (0.0, 2.0), cx + 0.01)
+    # The segment's ends count: one that stops short of the cell is measured from its end.
+    assert planner.segment_clear((cx, 0.0), (cx, cy - 0.21), 0.2)
+    assert not planner.segment_clear((cx, 0.0), (cx, cy - 0.19), 0.2)
+    # A point is a segment too.
+    assert not planner.segment_clear((cx, cy - 0.1), (cx, cy - 0.1), 0.2)
+    assert Planner(empty(), P).segment_clear((0.0, 0.0), (5.0, 5.0), 1.0)
+
+
+def test_swept_clear():
+    m = empty()
+    free_box(m, -1.0, -1.0, 1.0, 1.0)  # the floor seen around (unknown just behind a hit counts as solid)
+    planner = Planner(m, P)
+    assert swept_clear(planner, 0.0, 0.0, 0.0, 90.0, P.plan_margin / 2)
+    occupy(m, [(0.22, 0.02)])  # clear of the footprint at 0 and 90 deg, not of its corner between
+    assert not swept_clear(planner, 0.0, 0.0, 0.0, 90.0, P.plan_margin / 2)
+    assert swept_clear(planner, 0.0, 0.0, 0.0, 20.0, P.plan_margin / 2)
+    assert not swept_clear(planner, 0.0, 0.0, 0.0, 180.0, P.plan_margin / 2)
+    # The short way round: from 170 to -170 deg is 20 deg, not 340.
+    assert swept_clear(planner, 0.0, 0.0, 170.0, -170.0, P.plan_margin / 2) == swept_clear(
+        planner, 0.0, 0.0, 170.0, 190.0, P.plan_margin / 2)
+    # Far from the rover nothing counts.
+    assert swept_clear(planner, 1.0, 1.0, 0.0, 180.0, P.plan_margin / 2)
