@@ -86,6 +86,7 @@ class Params:
     replan_period: float = _p(1.0, "s", "a blocked leg is planned again at most this often", 0.0, 60.0)
     obstacle_thickness: float = _p(0.12, "m", "unknown cells this near an occupied one count as solid for the footprint's turns", 0.0, 1.0)
     obstacle_depth: float = _p(0.35, "m", "a route waypoint this near behind a surface the camera sees is inside that obstacle", 0.0, 5.0)
+    unreachable_confirm: float = _p(3.0, "s", "a route waypoint must look unreachable this long before it is given up", 0.0, 60.0)
     unreachable: str = _p("skip", "choice", "a route waypoint inside an obstacle: skip it (reported) or fail the mission", choices=("skip", "fail"))
     cruise_speed: float = _p(0.15, "m/s", "FORWARD speed while the map ahead is clear for cruise_clear_distance", 0.01, 0.30)
     cruise_clear_distance: float = _p(1.5, "m", "clear corridor ahead needed to drive at cruise_speed", 0.1, 10.0)

@@ -56,16 +56,19 @@ class Planner:
         self.p = params
 
     def clearance(self) -> np.ndarray:
-        """Distance (m) from each cell's centre to the nearest occupied cell's centre."""
-        occ = self.map.occupied()
+        """Distance (m) from each cell's centre to the nearest solid cell's centre (occupied, or
+        unknown just behind an occupied one: what the legs keep off too)."""
+        occ = self.map.solid(self.p.obstacle_thickness)
         if not occ.any():
             return np.full(occ.shape, np.inf, dtype=np.float32)
         free = (~occ).astype(np.uint8)
         return cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * self.map.resolution
 
     def occupied_points(self) -> tuple[np.ndarray, np.ndarray]:
-        """Mission-frame centres of the occupied cells, m."""
-        return self.map.occupied_centres()
+        """Mission-frame centres of the cells a leg must keep off: the occupied ones and the unknown
+        ones just behind them (``obstacle_thickness``: a wall seen from the front goes on behind
+        its face, beside a rover in a doorway, where nothing sees it)."""
+        return self.map.solid_centres(self.p.obstacle_thickness)
 
     def point_clear(self, x: float, y: float, radius: float, occ=None) -> bool:
         """No occupied cell centre within ``radius`` of (x, y)."""

@@ -35,10 +35,13 @@ from aroa_bt.waypoints import Waypoint
 MAP_PORT = {"local_map": port(LocalMap, "the local obstacle map")}
 
 
-def corridor_nearest(m: LocalMap, pose: Pose, half_width: float, length: float) -> tuple[float, float] | None:
-    """(forward, offset) in the rover frame of the nearest occupied cell centre in the corridor
-    ``0 <= forward <= length``, ``|offset| <= half_width`` ahead; None when it is clear."""
-    x, y = m.occupied_centres()
+def corridor_nearest(m: LocalMap, pose: Pose, half_width: float, length: float,
+                     seen_only: bool = False) -> tuple[float, float] | None:
+    """(forward, offset) in the rover frame of the nearest solid cell centre (occupied, or unknown
+    just behind an occupied one) in the corridor ``0 <= forward <= length``, ``|offset| <=
+    half_width`` ahead; None when it is clear. ``seen_only``: occupied cells alone (to track what
+    the camera sees)."""
+    x, y = m.occupied_centres() if seen_only else m.solid_centres(m.params.obstacle_thickness)
     if x.size == 0:
         return None
     h = math.radians(pose.heading)
@@ -158,7 +161,7 @@ class TrackStatic(AroaBehaviour):
             self.last_seq = scan.seq
             front = self.get_input("route").front
             length = min(distance(pose, front), self.ctx.params.detect_range) if front else p.detect_range
-            hit = corridor_nearest(self.get_input("local_map"), pose, detect_half_width(p), length + 0.2)
+            hit = corridor_nearest(self.get_input("local_map"), pose, detect_half_width(p), length + 0.2, seen_only=True)
             if hit is None:
                 self.missing += 1
             else:
@@ -345,9 +348,10 @@ class ReplanIfBlocked(AroaBehaviour):
 
 class SkipUnreachable(AroaBehaviour):
     """SUCCESS after giving up the route's next waypoint (reported with its coordinates) when it
-    turns out to lie inside an obstacle (no room for the rover within the waypoint radius) or the
-    plan found no way to it; with ``unreachable`` = fail it ends the mission instead
-    (``abort_reason``). FAILURE while there is nothing to give up."""
+    turns out to lie inside an obstacle (no room for the rover within the waypoint radius, or just
+    behind a surface the camera sees) or the plan found no way to it, for ``unreachable_confirm``
+    in a row; with ``unreachable`` = fail it ends the mission instead (``abort_reason``). FAILURE
+    while there is nothing to give up."""
 
     INPUT_PORTS = {**MAP_PORT, **ROUTE_IN, "pose": port(Pose, "estimated pose", required=False),
                    "no_way": port(Waypoint, "a route waypoint the plan found no way to", required=False)}
@@ -368,8 +372,16 @@ class SkipUnreachable(AroaBehaviour):
                 why = "inside an obstacle"
             elif self._behind_a_surface(m, goal, self.read("pose")):
                 why = f"inside an obstacle (within {p.obstacle_depth:g} m behind a surface the camera sees)"
+        now = self.ctx.clock.now()
         if not why:
+            self._since = None
             self.feedback_message = "next waypoint reachable"
+            return Status.FAILURE
+        # What moves (a person passing the waypoint) must not make it unreachable: it must last.
+        if self._since is None or self._since[0] != goal:
+            self._since = (goal, now)
+        if now - self._since[1] < p.unreachable_confirm:
+            self.feedback_message = f"waypoint looks unreachable ({why}): watching"
             return Status.FAILURE
         text = f"waypoint ({goal.x:.2f}, {goal.y:.2f}) unreachable: {why}"
         if p.unreachable == "fail":
@@ -380,6 +392,10 @@ class SkipUnreachable(AroaBehaviour):
         self.ctx.record.event(WAYPOINT_SKIPPED, text + "; skipped")
         self.feedback_message = text
         return Status.SUCCESS
+
+    def __init__(self, name: str, context, **kwargs) -> None:
+        super().__init__(name, context, **kwargs)
+        self._since: tuple[Waypoint, float] | None = None
 
     def _behind_a_surface(self, m: LocalMap, goal: Waypoint, pose: Pose | None) -> bool:
         """The goal is not known free and, looking from the rover, a surface the map holds lies
@@ -487,17 +503,19 @@ class SpeedLimit(AroaBehaviour):
 
 def _seen_free(m: LocalMap, pose: Pose, half_width: float, length: float) -> float:
     """Fraction of sample points of the corridor ahead (its centre line and edges, every 10 cm)
-    whose cells the map has seen free."""
-    free = m.free()
+    whose cells the map has seen free (outside the map counts as not seen)."""
     h = math.radians(pose.heading)
     s, c = math.sin(h), math.cos(h)
-    n = seen = 0
-    for f in np.arange(0.1, length + 1e-9, 0.1):
-        for o in (-half_width, 0.0, half_width):
-            cell = m.cell_of(pose.x + f * s + o * c, pose.y + f * c - o * s)
-            n += 1
-            seen += bool(cell is not None and free[cell])
-    return seen / n if n else 0.0
+    f = np.repeat(np.arange(0.1, length + 1e-9, 0.1), 3)
+    o = np.tile(np.array([-half_width, 0.0, half_width]), f.size // 3)
+    x, y = pose.x + f * s + o * c, pose.y + f * c - o * s
+    ox, oy = m.origin
+    ix = np.floor((x - ox) / m.resolution).astype(int)
+    iy = np.floor((y - oy) / m.resolution).astype(int)
+    inside = (ix >= 0) & (iy >= 0) & (ix < m.shape[1]) & (iy < m.shape[0])
+    if not f.size:
+        return 0.0
+    return float(np.count_nonzero(m.free()[iy[inside], ix[inside]])) / f.size
 
 
 class BackUp(AroaBehaviour):

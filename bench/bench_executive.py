@@ -50,8 +50,11 @@ def bench_tick(repeat: int) -> None:
         obstacles.clear()
         root.tick_once()
         if state == "confirming":
-            obstacles.box(0.0, 0.3, 1.0)
-            root.tick_once()
+            for _ in range(2):  # the map takes an obstacle on the evidence of two frames
+                clock.advance(1 / 30)
+                rover.report()
+                obstacles.box(0.0, 0.3, 1.0)
+                root.tick_once()
             assert rover.last[0] == Command.STOP
         visited = []
 

@@ -152,14 +152,19 @@ class LocalMap:
         """Centres of the occupied cells and of the unknown cells within ``thickness`` of one:
         the camera sees an obstacle's faces, not its depth, and a wall seen from the front goes
         on behind its face (for checks of the footprint beside the rover, which nothing sees)."""
-        key = ("solid", thickness)
-        if self._solid is None or self._solid[0] != key:
-            occ = self.occupied()
-            grown = self.inflated(thickness) & ~self.free()
-            iy, ix = np.nonzero(grown | occ)
+        self.solid(thickness)
+        if self._solid[2] is None:
+            iy, ix = np.nonzero(self._solid[1])
             ox, oy = self.origin
             res = self.resolution
-            self._solid = (key, (ox + (ix + 0.5) * res, oy + (iy + 0.5) * res))
+            self._solid = (thickness, self._solid[1], (ox + (ix + 0.5) * res, oy + (iy + 0.5) * res))
+        return self._solid[2]
+
+    def solid(self, thickness: float) -> np.ndarray:
+        """bool [iy, ix]: the occupied cells and the unknown ones within ``thickness`` of one
+        (worked out once per update)."""
+        if self._solid is None or self._solid[0] != thickness:
+            self._solid = (thickness, self.occupied() | (self.inflated(thickness) & ~self.free()), None)
         return self._solid[1]
 
     def _occupied_centres(self) -> tuple[np.ndarray, np.ndarray]:

@@ -26,14 +26,17 @@ STOP, FWD, BACK = Command.STOP, Command.FORWARD, Command.BACKWARD
 P = Params()
 
 
-def at(kit, pose=Pose(0.0, 0.0, 0.0), route=((0.0, 2.0),)):
+def at(kit, pose=Pose(0.0, 0.0, 0.0), route=((0.0, 2.0),), seen=True):
     """The rover at ``pose`` (telemetry and the sense snapshot), the route, an empty map."""
     kit.rover.report(pose)
     kit.obstacles.clear()
     sense(kit)
     if route is not None:
         blackboard_set("/route", route if isinstance(route, Route) else Route.of(route))
-    return kit.map_at(pose)
+    m = kit.map_at(pose)
+    if seen:  # the floor seen all round: only what a test puts there is an obstacle
+        free_box(m, pose.x - 3.0, pose.y - 3.0, pose.x + 3.0, pose.y + 3.0)
+    return m
 
 
 # ---------------------------------------------------------------------------------- UpdateMap
@@ -53,7 +56,7 @@ def test_update_map_needs_two_frames_and_remembers_the_blind_zone(kit):
     assert frame(1.0) == S.SUCCESS
     assert not b.map.occupied().any()  # one frame never makes a cell occupied
     assert frame(1.0) == S.SUCCESS
-    hit = nav.corridor_nearest(b.map, pose, 0.2, 2.0)
+    hit = nav.corridor_nearest(b.map, pose, 0.2, 2.0, seen_only=True)
     assert hit is not None and hit[0] == pytest.approx(1.0, abs=0.05) and abs(hit[1]) <= 0.2
     assert b.feedback_message.endswith("cells occupied") and int(b.feedback_message.split()[0]) >= 3
     # The same scan again (same seq) adds nothing.
@@ -65,7 +68,7 @@ def test_update_map_needs_two_frames_and_remembers_the_blind_zone(kit):
     near = Pose(0.0, 0.7, 0.0)
     for _ in range(10):
         assert frame(None, near) == S.SUCCESS
-    hit = nav.corridor_nearest(b.map, near, 0.2, 1.0)
+    hit = nav.corridor_nearest(b.map, near, 0.2, 1.0, seen_only=True)
     assert hit is not None and hit[0] == pytest.approx(0.3, abs=0.05)
 
 
@@ -77,7 +80,7 @@ def test_update_map_folds_in_the_front_ir_rangers(kit):
         kit.rover.report(pose, ir_ranges=(0.25, math.nan, math.nan, math.nan))  # front-right sees 0.25 m
         sense(kit)
         assert run(b) == S.SUCCESS
-    hit = nav.corridor_nearest(b.map, pose, 0.3, 1.0)
+    hit = nav.corridor_nearest(b.map, pose, 0.3, 1.0, seen_only=True)
     # The right ranger sits at the front right corner: 0.15 m + 0.25 m ahead, right of centre.
     assert hit is not None and hit[0] == pytest.approx(P.robot_length / 2 + 0.25, abs=0.05) and hit[1] > 0
 
@@ -483,8 +486,18 @@ def test_skip_unreachable_skips_a_waypoint_with_no_way(kit):
     assert kit.events(WAYPOINT_SKIPPED) == ["waypoint (0.00, 2.00) unreachable: no way to it on the map; skipped"]
 
 
+def test_skip_unreachable_waits_before_giving_a_waypoint_up():
+    kit = make_kit()  # unreachable_confirm 3 s: a person passing the waypoint does not make it unreachable
+    m = at(kit, route=[(0.0, 1.5)])
+    occupy_box(m, -0.35, 1.15, 0.35, 1.85)
+    b = node(kit, nav.SkipUnreachable)
+    assert run(b) == S.FAILURE and b.feedback_message.endswith("watching")
+    kit.clock.advance(Params().unreachable_confirm)
+    assert run(b) == S.SUCCESS and get("/route_out").skipped == (Waypoint(0.0, 1.5),)
+
+
 def test_skip_unreachable_fails_the_mission_when_told_to():
-    kit = make_kit(Params(unreachable="fail"))
+    kit = make_kit(Params(unreachable="fail", unreachable_confirm=0.0))
     m = at(kit, route=[(0.0, 1.5)])
     occupy_box(m, -0.35, 1.15, 0.35, 1.85)
     b = node(kit, nav.SkipUnreachable)
@@ -584,7 +597,7 @@ def test_stuck_not_at_the_waypoint_or_without_one(kit):
 
 # ---------------------------------------------------------------------------------- SpeedLimit
 def test_speed_limit(kit):
-    m = at(kit, route=[(0.0, 3.0)])
+    m = at(kit, route=[(0.0, 3.0)], seen=False)
     b = node(kit, nav.SpeedLimit)
     assert run(b) == S.SUCCESS and get("/speed") == P.forward_speed  # nothing seen ahead yet: not free
     free_box(m, -0.5, 0.0, 0.5, 2.0)

@@ -17,7 +17,10 @@ R = inflation_radius(P)
 
 
 def empty():
-    return centred_map(P, Pose(0.0, 0.0, 0.0))
+    """A map whose floor the camera has seen all round (only what a test puts there is solid)."""
+    m = centred_map(P, Pose(0.0, 0.0, 0.0))
+    free_box(m, -3.0, -3.0, 3.0, 3.0)
+    return m
 
 
 def legs(plan, start=(0.0, 0.0)):
