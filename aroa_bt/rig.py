@@ -10,7 +10,6 @@ from aroa_bt.clock import Clock, ManualClock, WallClock
 from aroa_bt.drivers.rover import RoverDriver
 from aroa_bt.errors import InputError
 from aroa_bt.mission import Mission
-from aroa_bt.perception.camera_model import KINECT2_IR
 from aroa_bt.perception.detector import Detector
 from aroa_bt.perception.sensor import DepthObstacleSensor, ObstacleSensor
 

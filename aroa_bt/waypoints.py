@@ -1,4 +1,4 @@
-"""The waypoint queue: where the rover still has to go, in order, in the mission frame."""
+"""Waypoints in the mission frame, and the thesis's waypoints file (the route itself is ``aroa_bt.route``)."""
 
 from __future__ import annotations
 
@@ -15,36 +15,6 @@ class Waypoint:
     y: float
     #: True for a waypoint the avoidance put before the route.
     inserted: bool = False
-
-
-class WaypointQueue:
-    """The remaining route: the front is the waypoint being driven to."""
-
-    def __init__(self, points: list[Waypoint] | None = None) -> None:
-        self._points: list[Waypoint] = list(points or [])
-        self.reached: list[Waypoint] = []
-        self.inserted: list[Waypoint] = []
-
-    def __len__(self) -> int:
-        return len(self._points)
-
-    def __iter__(self):
-        return iter(list(self._points))
-
-    @property
-    def front(self) -> Waypoint | None:
-        return self._points[0] if self._points else None
-
-    def pop(self) -> Waypoint:
-        wp = self._points.pop(0)
-        self.reached.append(wp)
-        return wp
-
-    def insert_front(self, x: float, y: float) -> Waypoint:
-        wp = Waypoint(x, y, inserted=True)
-        self._points.insert(0, wp)
-        self.inserted.append(wp)
-        return wp
 
 
 def read_waypoints_file(path: str | Path) -> list[Waypoint]:

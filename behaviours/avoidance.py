@@ -15,7 +15,6 @@ from aroa_bt.frames import rover_to_mission
 from aroa_bt.link import SentCommand
 from aroa_bt.perception.scan import Assessment, ObstacleScan, Side
 from aroa_bt.record import DYNAMIC, OBSTACLE_STOP, SIDE_CHOSEN, STATIC, WAYPOINT_INSERTED
-from aroa_bt.route import Route
 
 _ROUTE = {
     "scan": port(ObstacleScan, "latest obstacle scan"),

@@ -23,12 +23,10 @@ from aroa_bt.behaviours.base import COMMAND_PORT, AroaBehaviour, Status, port, t
 from aroa_bt.behaviours.path import ROUTE_IN, ROUTE_OUT, TURN_INPUTS, Turn, distance, heading_error
 from aroa_bt.drivers.rover import Command, Pose, Telemetry
 from aroa_bt.frames import advance, bearing_deg, wrap_deg
-from aroa_bt.link import SentCommand
 from aroa_bt.perception.local_map import LocalMap
 from aroa_bt.perception.scan import ObstacleScan
-from aroa_bt.planner import Plan, Planner, inflation_radius, swept_clear
-from aroa_bt.record import (DYNAMIC, OBSTACLE_STOP, SIDE_CHOSEN, STATIC, WAYPOINT_INSERTED,
-                            WAYPOINT_SKIPPED, RECOVERY)
+from aroa_bt.planner import Planner, inflation_radius, swept_clear
+from aroa_bt.record import DYNAMIC, RECOVERY, SIDE_CHOSEN, STATIC, WAYPOINT_INSERTED, WAYPOINT_SKIPPED
 from aroa_bt.route import Route
 from aroa_bt.waypoints import Waypoint
 

@@ -17,7 +17,6 @@ import numpy as np
 from aroa_bt.params import Params
 from aroa_bt.perception.local_map import LocalMap, PoseLike
 from aroa_bt.perception.scan import ObstacleScan, WideScan
-from aroa_bt.testing.mocks import ScriptedObstacles
 
 #: Half the field of view of the wide scans built here, deg (the Kinect v2's is about 35).
 HALF_FOV = 35.0

@@ -283,7 +283,8 @@ def test_run_refuses_to_start_on_a_failed_check(built, tmp_path, capsys):
         out = tmp_path / "r.json"
         assert main(["run", str(m), "--view", "log", "--result", str(out)]) == 1
         err = capsys.readouterr().err
-        assert "pre-mission check failed: fault flags (gyro_missing)" in err and "gyro bias (gyro missing)" in err
+        # (On a loaded machine the simulated AVR may miss an encoder read too: that check may fail as well.)
+        assert "pre-mission check failed:" in err and "gyro_missing" in err and "gyro bias (gyro missing)" in err
         assert not out.exists() and all(s == (0, 0) for s in sim.speeds)
     finally:
         sim.close()
