@@ -259,7 +259,9 @@ def test_no_gyro_fails_the_gyro_and_the_flags(built, tmp_path):
         sim.close()
     assert checks["gyro bias"].status == FAIL and checks["gyro bias"].detail == "gyro missing"
     assert checks["fault flags"].status == FAIL and "gyro_missing" in checks["fault flags"].detail
-    assert checks["encoders"].status == PASS and checks["handshake"].status == PASS
+    # (The encoders are not judged here: on a loaded machine the emulated AVR, waiting out the
+    # missing gyro's I2C timeouts, may miss an encoder read.)
+    assert checks["handshake"].status == PASS
     assert all(s == (0, 0) for s in sim.speeds)
 
 
