@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import threading
 import time
 from pathlib import Path
 
@@ -203,9 +204,17 @@ def test_map_layer_draws_the_local_map(page):
     snap = replace(run.snapshot, local_map=MapSnapshot(grid, (-1.0, -0.5), 0.04, 1.0))
     server = ConsoleServer("127.0.0.1", 0, new_token())
     server.start()
+    done = threading.Event()
+
+    def keep_publishing() -> None:  # as the runner does every tick, whenever the page connects
+        while not done.is_set():
+            server.publish(snap)
+            done.wait(0.1)
+
+    publisher = threading.Thread(target=keep_publishing, daemon=True)
     try:
         server.run = run
-        server.publish(snap)
+        publisher.start()
         page.goto(server.url)
         wait_until(page, "window.aroaConsole.stats.maps >= 1 && window.aroaConsole.stats.draws >= 2")
         page.evaluate("window.dispatchEvent(new Event('resize'))")
@@ -218,6 +227,8 @@ def test_map_layer_draws_the_local_map(page):
         assert shade(0.5, 1.0) < 40  # occupied: black
         assert shade(0.8, 0.3) > 200  # free: white
     finally:
+        done.set()
+        publisher.join(2.0)
         server.finish(None, linger_s=0.1)
         run.rig.close()
 
