@@ -47,23 +47,21 @@ def occupy(m: LocalMap, points, logodds: float | None = None) -> None:
 
 def occupy_box(m: LocalMap, x0: float, y0: float, x1: float, y1: float) -> None:
     """Every cell whose centre lies in the mission-frame rectangle [x0, x1] x [y0, y1]."""
-    res = m.resolution
-    ox, oy = m.origin
-    ix0, ix1 = math.ceil((x0 - ox) / res - 0.5), math.floor((x1 - ox) / res - 0.5)
-    iy0, iy1 = math.ceil((y0 - oy) / res - 0.5), math.floor((y1 - oy) / res - 0.5)
-    n = m.shape[0]
-    m._l[max(0, iy0):min(n, iy1 + 1), max(0, ix0):min(n, ix1 + 1)] = m.params.map_logodds_max
-    m.changed()
+    _fill_box(m, x0, y0, x1, y1, m.params.map_logodds_max)
 
 
 def free_box(m: LocalMap, x0: float, y0: float, x1: float, y1: float) -> None:
     """Make the cells in the rectangle known free (``map_logodds_min``)."""
+    _fill_box(m, x0, y0, x1, y1, m.params.map_logodds_min)
+
+
+def _fill_box(m: LocalMap, x0: float, y0: float, x1: float, y1: float, logodds: float) -> None:
     res = m.resolution
     ox, oy = m.origin
     ix0, ix1 = math.ceil((x0 - ox) / res - 0.5), math.floor((x1 - ox) / res - 0.5)
     iy0, iy1 = math.ceil((y0 - oy) / res - 0.5), math.floor((y1 - oy) / res - 0.5)
     n = m.shape[0]
-    m._l[max(0, iy0):min(n, iy1 + 1), max(0, ix0):min(n, ix1 + 1)] = m.params.map_logodds_min
+    m._l[max(0, iy0):min(n, iy1 + 1), max(0, ix0):min(n, ix1 + 1)] = logodds
     m.changed()
 
 
