@@ -216,8 +216,8 @@ def test_map_layer_draws_the_local_map(page):
         server.run = run
         publisher.start()
         page.goto(server.url)
-        wait_until(page, "window.aroaConsole.stats.maps >= 1 && window.aroaConsole.stats.draws >= 2")
-        page.evaluate("window.dispatchEvent(new Event('resize'))")
+        # The map image decodes on its own time: wait for a drawing that has it in.
+        wait_until(page, "document.getElementById('map').dataset.mapStamp === '1'")
 
         def shade(x: float, y: float) -> int:
             return page.evaluate(f"""() => {{ const c = document.getElementById('map');

@@ -223,6 +223,7 @@
       const [px, py] = toPx(ox, oy + gh * r);
       ctx.imageSmoothingEnabled = false;
       ctx.drawImage(mapImg, px, py, gw * r * scale, gh * r * scale);
+      canvas.dataset.mapStamp = String(mapMeta.stamp);
     }
     grid(scale, W, H);
     // The path driven.
