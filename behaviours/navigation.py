@@ -15,6 +15,7 @@ backs up along the path it came by, and gives up safely when that does not help.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -97,7 +98,7 @@ class UpdateMap(AroaBehaviour):
         if pose is not None and tel is not None and tel.pose_valid:
             self.map.update(pose, self.read("scan"), tel.ir_ranges, self.ctx.clock.now())
         self._set_output("local_map", self.map)
-        self.feedback_message = f"{self.map.occupied_centres()[0].size} cells occupied"
+        self.feedback_message = f"{np.count_nonzero(self.map.occupied())} cells occupied"
         return Status.SUCCESS
 
 
@@ -502,18 +503,23 @@ class SpeedLimit(AroaBehaviour):
 def _seen_free(m: LocalMap, pose: Pose, half_width: float, length: float) -> float:
     """Fraction of sample points of the corridor ahead (its centre line and edges, every 10 cm)
     whose cells the map has seen free (outside the map counts as not seen)."""
-    h = math.radians(pose.heading)
-    s, c = math.sin(h), math.cos(h)
-    f = np.repeat(np.arange(0.1, length + 1e-9, 0.1), 3)
-    o = np.tile(np.array([-half_width, 0.0, half_width]), f.size // 3)
-    x, y = pose.x + f * s + o * c, pose.y + f * c - o * s
-    ox, oy = m.origin
-    ix = np.floor((x - ox) / m.resolution).astype(int)
-    iy = np.floor((y - oy) / m.resolution).astype(int)
-    inside = (ix >= 0) & (iy >= 0) & (ix < m.shape[1]) & (iy < m.shape[0])
+    f, o = _corridor_samples(half_width, length)
     if not f.size:
         return 0.0
-    return float(np.count_nonzero(m.free()[iy[inside], ix[inside]])) / f.size
+    h = math.radians(pose.heading)
+    s, c = math.sin(h), math.cos(h)
+    ox, oy = m.origin
+    ix = np.floor((pose.x - ox + f * s + o * c) / m.resolution).astype(np.intp)
+    iy = np.floor((pose.y - oy + f * c - o * s) / m.resolution).astype(np.intp)
+    inside = (ix >= 0) & (iy >= 0) & (ix < m.shape[1]) & (iy < m.shape[0])
+    return float(np.count_nonzero(m.logodds[iy[inside], ix[inside]] <= m.params.map_free)) / f.size
+
+
+@functools.lru_cache(maxsize=8)
+def _corridor_samples(half_width: float, length: float) -> tuple[np.ndarray, np.ndarray]:
+    """(forward, offset) of the corridor's sample points, m: worked out once per shape."""
+    f = np.repeat(np.arange(0.1, length + 1e-9, 0.1), 3)
+    return f, np.tile(np.array([-half_width, 0.0, half_width]), f.size // 3)
 
 
 class BackUp(AroaBehaviour):

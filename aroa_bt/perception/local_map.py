@@ -72,7 +72,7 @@ class LocalMap:
         self._upd = np.zeros(n * n, dtype=np.float32)  # per-frame evidence, reused
         self._kernels: dict[float, np.ndarray] = {}
         self._centres: tuple[np.ndarray, np.ndarray] | None = None
-        self._solid = None
+        self._solid = self._occupied = self._free = None
         res = self.resolution
         p = params
         # Samples of a ray, half a cell apart, out to the map's corners from a rover off centre.
@@ -114,10 +114,16 @@ class LocalMap:
         return v
 
     def occupied(self) -> np.ndarray:
-        return self._l >= self.params.map_occupied
+        """bool [iy, ix], read-only (worked out once per update)."""
+        if self._occupied is None:
+            self._occupied = _read_only(self._l >= self.params.map_occupied)
+        return self._occupied
 
     def free(self) -> np.ndarray:
-        return self._l <= self.params.map_free
+        """bool [iy, ix], read-only (worked out once per update)."""
+        if self._free is None:
+            self._free = _read_only(self._l <= self.params.map_free)
+        return self._free
 
     def unknown(self) -> np.ndarray:
         return ~(self.occupied() | self.free())
@@ -127,19 +133,29 @@ class LocalMap:
         occupied cell's centre."""
         occ = self.occupied().view(np.uint8)
         if radius_m <= 0:
-            return occ.astype(bool)
+            return occ.astype(bool)  # a copy: the caller's to change
         kernel = self._kernels.get(radius_m)
         if kernel is None:
             k = int(math.floor(radius_m / self.resolution + 1e-9))
             yy, xx = np.mgrid[-k:k + 1, -k:k + 1]
             kernel = ((xx * xx + yy * yy) * self.resolution ** 2 <= radius_m ** 2 + 1e-12).astype(np.uint8)
             self._kernels[radius_m] = kernel
-        return cv2.dilate(occ, kernel, borderType=cv2.BORDER_CONSTANT, borderValue=0).astype(bool)
+        out = np.zeros(self.shape, bool)
+        x, y, w, h = cv2.boundingRect(occ)
+        if w == 0:
+            return out
+        # Only around what is occupied: a disc kernel costs per cell, and most of the map is not.
+        k = kernel.shape[0] // 2
+        x0, y0 = max(0, x - k), max(0, y - k)
+        x1, y1 = min(self.shape[1], x + w + k), min(self.shape[0], y + h + k)
+        roi = cv2.dilate(occ[y0:y1, x0:x1], kernel, borderType=cv2.BORDER_CONSTANT, borderValue=0)
+        out[y0:y1, x0:x1] = roi.view(bool)
+        return out
 
     def changed(self) -> None:
         """Forget what was worked out from the evidence since the last update (for code that
         writes the evidence itself, as tests do)."""
-        self._centres = self._solid = None
+        self._centres = self._solid = self._occupied = self._free = None
 
     def occupied_centres(self) -> tuple[np.ndarray, np.ndarray]:
         """Mission x, y of the centres of the occupied cells, m (worked out once per update: every
@@ -154,10 +170,7 @@ class LocalMap:
         on behind its face (for checks of the footprint beside the rover, which nothing sees)."""
         self.solid(thickness)
         if self._solid[2] is None:
-            iy, ix = np.nonzero(self._solid[1])
-            ox, oy = self.origin
-            res = self.resolution
-            self._solid = (thickness, self._solid[1], (ox + (ix + 0.5) * res, oy + (iy + 0.5) * res))
+            self._solid = (thickness, self._solid[1], self._centres_of(self._solid[1]))
         return self._solid[2]
 
     def solid(self, thickness: float) -> np.ndarray:
@@ -168,7 +181,11 @@ class LocalMap:
         return self._solid[1]
 
     def _occupied_centres(self) -> tuple[np.ndarray, np.ndarray]:
-        iy, ix = np.nonzero(self.occupied())
+        return self._centres_of(self.occupied())
+
+    def _centres_of(self, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        # flatnonzero: np.nonzero on a 2-D mask costs ten times as much, every tick.
+        iy, ix = np.divmod(np.flatnonzero(mask), mask.shape[1])
         ox, oy = self.origin
         return ox + (ix + 0.5) * self.resolution, oy + (iy + 0.5) * self.resolution
 
@@ -326,3 +343,8 @@ class LocalMap:
                 upd[idx[inside]] = p.map_hit
             done = True
         return done
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a

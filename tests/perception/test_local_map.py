@@ -257,6 +257,26 @@ def test_recentring_keeps_world_fixed_cells_in_place(det, renderer):
     assert np.all(f.map.logodds == 0)
 
 
+@pytest.mark.parametrize("seed", range(12))
+def test_inflated_is_every_cell_within_the_radius_of_an_occupied_one(seed):
+    """Random clusters, at the map's edges too: the same cells as the distance says."""
+    rng = np.random.default_rng(seed)
+    m = LocalMap(PARAMS)
+    m.update(Pose(0.0, 0.0, 0.0), None, (), 0.0)
+    n = m.shape[0]
+    for _ in range(int(rng.integers(0, 4))):
+        y0, x0 = rng.integers(-3, n, size=2)
+        m._l[max(0, y0):y0 + int(rng.integers(1, 6)), max(0, x0):x0 + int(rng.integers(1, 6))] = PARAMS.map_logodds_max
+    m.changed()
+    radius = float(rng.choice([0.04, 0.1, 0.12, 0.25]))
+    iy, ix = np.nonzero(m.occupied())
+    yy, xx = np.mgrid[:n, :n]
+    want = np.zeros((n, n), bool)
+    for cy, cx in zip(iy, ix):
+        want |= np.hypot(yy - cy, xx - cx) * m.resolution <= radius + 1e-9
+    np.testing.assert_array_equal(m.inflated(radius), want)
+
+
 def test_inflated_is_a_disc():
     m = LocalMap(PARAMS)
     m.update(Pose(0.0, 0.0, 0.0), None, (), 0.0)
