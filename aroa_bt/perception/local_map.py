@@ -66,6 +66,9 @@ class LocalMap:
         n = max(4, int(round(params.map_size / self.resolution)))
         self.shape = (n, n)
         self._l = np.zeros(self.shape, dtype=np.float32)
+        # Cells just behind a surface the camera or a ranger hit, as seen from where it looked:
+        # an obstacle goes on behind its face (a wall has depth), in front of it it does not.
+        self._behind = np.zeros(self.shape, dtype=bool)
         self._cell0: tuple[int, int] | None = None  # integer cell of the corner (x, y)
         self._stamp: float | None = None
         self._seq: int | None = None
@@ -165,19 +168,22 @@ class LocalMap:
         return self._centres
 
     def solid_centres(self, thickness: float) -> tuple[np.ndarray, np.ndarray]:
-        """Centres of the occupied cells and of the unknown cells within ``thickness`` of one:
-        the camera sees an obstacle's faces, not its depth, and a wall seen from the front goes
-        on behind its face (for checks of the footprint beside the rover, which nothing sees)."""
+        """Centres of the occupied cells and of the unknown cells within ``thickness`` of one and
+        behind it as it was seen: the camera sees an obstacle's faces, not its depth, and a wall
+        seen from the front goes on behind its face (for checks of the footprint beside the
+        rover, which nothing sees). In front of a face, where the camera has not yet looked,
+        nothing is assumed."""
         self.solid(thickness)
         if self._solid[2] is None:
             self._solid = (thickness, self._solid[1], self._centres_of(self._solid[1]))
         return self._solid[2]
 
     def solid(self, thickness: float) -> np.ndarray:
-        """bool [iy, ix]: the occupied cells and the unknown ones within ``thickness`` of one
-        (worked out once per update)."""
+        """bool [iy, ix]: the occupied cells and the unknown ones within ``thickness`` of one and
+        behind it (``solid_centres``; worked out once per update)."""
         if self._solid is None or self._solid[0] != thickness:
-            self._solid = (thickness, self.occupied() | (self.inflated(thickness) & ~self.free()), None)
+            behind = self.inflated(thickness) & self._behind & ~self.free()
+            self._solid = (thickness, self.occupied() | behind, None)
         return self._solid[1]
 
     def _occupied_centres(self) -> tuple[np.ndarray, np.ndarray]:
@@ -271,17 +277,10 @@ class LocalMap:
         self._cell0 = want
         if abs(sx) >= n or abs(sy) >= n:
             self._l.fill(0.0)
+            self._behind.fill(False)
             return
-        # New cell [iy, ix] is old cell [iy + sy, ix + sx]; what comes in is unknown.
-        self._l[:] = np.roll(self._l, (-sy, -sx), axis=(0, 1))
-        if sx > 0:
-            self._l[:, n - sx:] = 0.0
-        elif sx < 0:
-            self._l[:, :-sx] = 0.0
-        if sy > 0:
-            self._l[n - sy:, :] = 0.0
-        elif sy < 0:
-            self._l[:-sy, :] = 0.0
+        for layer, unknown in ((self._l, 0.0), (self._behind, False)):
+            _shift(layer, sx, sy, unknown)
 
     def _cells(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Flat cell index of mission points and which of them lie in the map."""
@@ -316,7 +315,18 @@ class LocalMap:
             hidx, hin = self._cells(np.float32(x0) + (st[hit] * r).astype(np.float32),
                                     np.float32(y0) + (ct[hit] * r).astype(np.float32))
             upd[hidx[hin]] = p.map_hit
+            self._mark_behind(np.float32(x0), np.float32(y0), st[hit], ct[hit], r.astype(np.float32))
         return True
+
+    def _mark_behind(self, x0, y0, st: np.ndarray, ct: np.ndarray, r: np.ndarray) -> None:
+        """Flags the cells up to ``obstacle_thickness`` beyond each hit along its ray."""
+        depth = np.arange(1, int(self.params.obstacle_thickness / (self.resolution / 2)) + 1,
+                          dtype=np.float32) * np.float32(self.resolution / 2)
+        if not depth.size:
+            return
+        reach = r[:, None] + depth[None, :]
+        idx, inside = self._cells(x0 + st[:, None] * reach, y0 + ct[:, None] * reach)
+        self._behind.reshape(-1)[idx[inside]] = True
 
     def _rays_from_ir(self, pose: PoseLike, ranges: tuple[float, ...], upd: np.ndarray) -> bool:
         p = self.params
@@ -341,8 +351,24 @@ class LocalMap:
                 idx, inside = self._cells(np.array([x0 + reach * s], np.float32),
                                           np.array([y0 + reach * c], np.float32))
                 upd[idx[inside]] = p.map_hit
+                self._mark_behind(np.float32(x0), np.float32(y0), np.array([s], np.float32),
+                                  np.array([c], np.float32), np.array([reach], np.float32))
             done = True
         return done
+
+
+def _shift(layer: np.ndarray, sx: int, sy: int, unknown) -> None:
+    """New cell [iy, ix] is old cell [iy + sy, ix + sx]; what comes in is ``unknown``."""
+    n = layer.shape[0]
+    layer[:] = np.roll(layer, (-sy, -sx), axis=(0, 1))
+    if sx > 0:
+        layer[:, n - sx:] = unknown
+    elif sx < 0:
+        layer[:, :-sx] = unknown
+    if sy > 0:
+        layer[n - sy:, :] = unknown
+    elif sy < 0:
+        layer[:-sy, :] = unknown
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:

@@ -322,3 +322,32 @@ def test_a_camera_hit_outweighs_a_free_ir_beam_in_the_same_frame(det, renderer):
     beam_x = PARAMS.robot_width / 2 - PARAMS.ir_inset
     assert without.map.occupied()[without.map.cell_of(beam_x, 0.74)]
     np.testing.assert_array_equal(with_ir.map.occupied(), without.map.occupied())
+
+
+def test_solid_goes_on_behind_a_face_as_it_was_seen_not_in_front_of_it():
+    """Walls have depth the camera does not see: the unknown cells just behind a face count as
+    solid. The unknown cells just in front of it (here nearer than the camera measures) are only
+    not yet seen: nothing is assumed there, or a corridor whose floor is still out of view
+    would look too narrow to enter."""
+    from aroa_bt.testing import ManualClock, ScriptedObstacles
+    from aroa_bt.testing.maps import centred_map, wide_face, with_wide
+
+    pose = Pose(0.0, 0.0, 0.0)
+    clock = ManualClock()
+    obstacles = ScriptedObstacles(clock)
+    m = centred_map(PARAMS, pose)
+    for _ in range(3):
+        clock.advance(FRAME)
+        scan = with_wide(obstacles.clear(), wide_face(PARAMS, 0.0, 0, 0.62, -0.2, 0.2, near=0.66))
+        m.update(pose, scan, (), clock.now())
+    thick = PARAMS.obstacle_thickness
+    solid = m.solid(thick)
+    face = [m.center_of(int(a), int(b)) for a, b in zip(*np.nonzero(m.occupied()))]
+    assert face and all(abs(y - 0.62) <= 0.06 for _, y in face)
+    behind, in_front = m.cell_of(0.0, 0.62 + 0.08), m.cell_of(0.0, 0.62 - 0.10)
+    free = m.free()
+    assert not free[behind] and not m.occupied()[behind] and solid[behind]
+    assert not free[in_front] and not m.occupied()[in_front] and not solid[in_front]
+    # Beside the face, level with it (no ray went behind there): not solid either.
+    beside = m.cell_of(0.33, 0.62)
+    assert not m.occupied()[beside] and not solid[beside]
