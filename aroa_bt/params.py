@@ -84,7 +84,7 @@ class Params:
     static_tolerance: float = _p(0.10, "m", "a tracked obstacle that moves more than this while watched is dynamic", 0.01, 2.0)
     confirm_frames: float = _p(5, "frames", "an obstacle is static when tracked in at least this many frames of the wait", 1, 100)
     replan_period: float = _p(1.0, "s", "a blocked leg is planned again at most this often", 0.0, 60.0)
-    obstacle_thickness: float = _p(0.12, "m", "unknown cells this near an occupied one count as solid for the footprint's turns", 0.0, 1.0)
+    obstacle_thickness: float = _p(0.12, "m", "unknown cells this far behind a surface seen (along the ray that saw it) count as solid", 0.0, 1.0)
     obstacle_depth: float = _p(0.35, "m", "a route waypoint this near behind a surface the camera sees is inside that obstacle", 0.0, 5.0)
     unreachable_confirm: float = _p(3.0, "s", "a route waypoint must look unreachable this long before it is given up", 0.0, 60.0)
     unreachable: str = _p("skip", "choice", "a route waypoint inside an obstacle: skip it (reported) or fail the mission", choices=("skip", "fail"))
@@ -97,6 +97,7 @@ class Params:
     recovery_wait: float = _p(1.0, "s", "a rover that cannot go on waits this long before backing up", 0.0, 60.0)
     backup_distance: float = _p(0.30, "m", "distance backed up in a recovery (Nav2's BackUp)", 0.05, 2.0)
     backup_speed: float = _p(0.05, "m/s", "speed of the back-up (Nav2's BackUp)", 0.01, 0.30)
+    backup_min: float = _p(0.05, "m", "a back-up with less room than this behind the rover (on the map) does not move", 0.0, 2.0)
     max_recoveries: float = _p(3, "1", "recoveries in a row without progress before the mission ends safely", 0, 100)
     # --- safety ---
     pose_timeout: float = _p(0.5, "s", "no new telemetry for this long: the pose is stale", 0.01, 10.0)

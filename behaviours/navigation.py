@@ -522,15 +522,34 @@ def _corridor_samples(half_width: float, length: float) -> tuple[np.ndarray, np.
     return f, np.tile(np.array([-half_width, 0.0, half_width]), f.size // 3)
 
 
+def room_behind(m: LocalMap, p, pose: Pose, distance: float) -> float:
+    """How far (m, up to ``distance``) the rover can back straight up before its footprint, grown
+    by ``plan_margin``, meets what the map remembers behind it (nothing looks back there: after a
+    turn in place the way it came is no longer behind it)."""
+    x, y = m.solid_centres(p.obstacle_thickness)
+    if x.size == 0:
+        return distance
+    h = math.radians(pose.heading)
+    s, c = math.sin(h), math.cos(h)
+    dx, dy = x - pose.x, y - pose.y
+    fwd, lat = dx * s + dy * c, dx * c - dy * s
+    grow = p.plan_margin + m.resolution / 2.0  # cell centres: a cell's near side may be half a cell nearer
+    back = p.robot_length / 2.0 + grow
+    behind = (np.abs(lat) <= p.robot_width / 2.0 + grow) & (fwd < -p.robot_length / 2.0) & (fwd >= -back - distance)
+    if not behind.any():
+        return distance
+    return max(0.0, float(-fwd[behind].max()) - back)
+
+
 class BackUp(AroaBehaviour):
     """Recovery: the rover cannot go on where it stands (too close to see, no room to turn).
     Holds STOP for ``recovery_wait`` (what blinds the camera often goes), then backs up
-    ``backup_distance`` at ``backup_speed`` along the path it came by (it was free), as Nav2's
-    BackUp does, and SUCCEEDS. After ``max_recoveries`` in a row without the rover getting
+    ``backup_distance`` at ``backup_speed``, as Nav2's BackUp does, and SUCCEEDS. It backs up
+    only as far as the map shows room behind (``room_behind``); with less than ``backup_min``
+    it does not move at all. After ``max_recoveries`` in a row without the rover getting
     anywhere it ends the mission safely (``abort_reason``)."""
 
-    INPUT_PORTS = {"pose": port(Pose, "estimated pose"), "telemetry": TURN_INPUTS["telemetry"],
-                   "scan": port(ObstacleScan, "latest obstacle scan", required=False)}
+    INPUT_PORTS = {"pose": port(Pose, "estimated pose"), "telemetry": TURN_INPUTS["telemetry"], **MAP_PORT}
     OUTPUT_PORTS = {**COMMAND_PORT, "abort_reason": port(str, "why the mission must end", required=False),
                     "recovering": port(bool, "true while backing up (it runs to its end)", required=False)}
 
@@ -565,16 +584,20 @@ class BackUp(AroaBehaviour):
                 return Status.FAILURE
             self.attempts += 1
             self.from_pose = pose
+            room = room_behind(self.get_input("local_map"), p, pose, p.backup_distance)
+            self.distance = room if room >= p.backup_min else 0.0
             self._set_output("recovering", True)
-            self.ctx.record.event(RECOVERY, f"recovery {self.attempts}: backing up {p.backup_distance:g} m")
+            self.ctx.record.event(RECOVERY, f"recovery {self.attempts}: backing up {round(self.distance, 2):g} m"
+                                  + ("" if room >= p.backup_distance else
+                                     f" (room behind for {room:.2f} m of {p.backup_distance:g} m)"))
         moved = math.hypot(pose.x - self.from_pose.x, pose.y - self.from_pose.y)
-        if moved >= p.backup_distance or now - self.started > p.recovery_wait + 3 * p.backup_distance / p.backup_speed:
+        if moved >= self.distance or now - self.started > p.recovery_wait + 3 * p.backup_distance / p.backup_speed:
             self.request(Command.STOP, why="backed up")
             self._set_output("recovering", False)
             self.feedback_message = f"backed up {moved:.2f} m"
             return Status.SUCCESS
         self.request(Command.BACKWARD, p.backup_speed, why="recovery: backing up")
-        self.feedback_message = f"backing up: {moved:.2f} of {p.backup_distance:g} m"
+        self.feedback_message = f"backing up: {moved:.2f} of {self.distance:.2f} m"
         return Status.RUNNING
 
 

@@ -50,7 +50,7 @@
                        telemetry="{telemetry}" recovering="{recovering}"/>
                 <Selector name="AheadOrBack" memory="true">
                   <PullAhead name="PullAhead" local_map="{local_map}" pose="{pose}" route="{route}" route_out="{route}"/>
-                  <BackUp name="Recover" pose="{pose}" telemetry="{telemetry}" scan="{scan}" command="{command}"
+                  <BackUp name="Recover" pose="{pose}" telemetry="{telemetry}" local_map="{local_map}" command="{command}"
                           recovering="{recovering}" abort_reason="{abort_reason}"/>
                 </Selector>
               </Sequence>
@@ -82,7 +82,7 @@
                    confirm_wait="1.0" command="{command}" confirmed_distance="{confirmed_distance}"/>
       <Selector name="SeeItFirst" memory="true">
         <FarEnoughToSee name="FarEnoughToSee" confirmed_distance="{confirmed_distance}"/>
-        <BackUp name="BackUpToSee" pose="{pose}" telemetry="{telemetry}" scan="{scan}" command="{command}"
+        <BackUp name="BackUpToSee" pose="{pose}" telemetry="{telemetry}" local_map="{local_map}" command="{command}"
                 recovering="{recovering}" abort_reason="{abort_reason}"/>
       </Selector>
       <PlanDetour name="ChooseSide" local_map="{local_map}" pose="{pose}" route="{route}" detour="{detour}"
@@ -91,7 +91,7 @@
         <TurnToFree name="ScanTurn" pose="{pose}" telemetry="{telemetry}" sent="{sent}" local_map="{local_map}"
                     scan="{scan}" free_heading="{free_heading}" turn_side="{turn_side}" detour="{detour}"
                     scan_max_total="30" command="{command}" abort_reason="{abort_reason}"/>
-        <BackUp name="MakeRoom" pose="{pose}" telemetry="{telemetry}" scan="{scan}" command="{command}"
+        <BackUp name="MakeRoom" pose="{pose}" telemetry="{telemetry}" local_map="{local_map}" command="{command}"
                 recovering="{recovering}" abort_reason="{abort_reason}"/>
       </Selector>
       <InsertDetour name="InsertWaypoint" route="{route}" detour="{detour}" route_out="{route}"/>

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import re
 
 import numpy as np
 import pytest
@@ -17,7 +18,7 @@ from aroa_bt.planner import Planner, footprint_hits, inflation_radius
 from aroa_bt.record import DYNAMIC, RECOVERY, SIDE_CHOSEN, STATIC, WAYPOINT_INSERTED, WAYPOINT_SKIPPED
 from aroa_bt.route import Route
 from aroa_bt.testing import blackboard_set
-from aroa_bt.testing.maps import free_box, clear, occupy, occupy_box, wide_face, with_wide
+from aroa_bt.testing.maps import free_box, clear, occupied_points, occupy, occupy_box, wide_face, with_wide
 from aroa_bt.waypoints import Waypoint
 
 from nav_kit import S, acting, get, make_kit, node, run, sense, written
@@ -711,3 +712,29 @@ def test_ir_flags_forbid_forward_and_make_the_rover_stuck(kit, flag):
     kit.rover.report(faults=frozenset())
     sense(kit)
     assert run(b) == S.SUCCESS and run(s) == S.FAILURE
+
+
+def test_back_up_keeps_off_what_the_map_remembers_behind(kit):
+    """After a turn in place the way the rover came is no longer behind it: it backs up only as
+    far as the map shows room, and not at all with less than ``backup_min``."""
+    m = at(kit)
+    occupy_box(m, -0.3, -0.45, 0.3, -0.40)  # a wall 0.40 m behind the reference point
+    b = acting(kit, nav.BackUp)
+    start = kit.rover.pose.y
+    statuses = back_up(kit, b, moved=lambda t: start - max(0.0, t - P.recovery_wait - 0.1) * P.backup_speed)
+    assert statuses[-1] == S.SUCCESS
+    nearest = -max(y for _, y in occupied_points(m))  # the wall cells' centres
+    room = nearest - P.robot_length / 2 - P.plan_margin - m.resolution / 2
+    gone = start - kit.rover.pose.y
+    assert gone == pytest.approx(room, abs=0.01) and gone < P.backup_distance
+    said = re.fullmatch(r"recovery 1: backing up ([0-9.]+) m \(room behind for ([0-9.]+) m of 0.3 m\)",
+                        kit.events(RECOVERY)[-1])
+    assert said and float(said[1]) == pytest.approx(room, abs=0.01) and said[1] == said[2]
+    # Right behind the footprint: it does not move at all.
+    m = at(kit, Pose(0.0, 0.0, 0.0))
+    occupy_box(m, -0.3, -0.23, 0.3, -0.17)
+    sent_before = len(kit.rover.sent)
+    b = acting(kit, nav.BackUp)
+    statuses = back_up(kit, b, moved=lambda t: 0.0 - max(0.0, t - P.recovery_wait - 0.1) * P.backup_speed)
+    assert statuses[-1] == S.SUCCESS and BACK not in kit.rover.commands[sent_before:]
+    assert kit.events(RECOVERY)[-1] == "recovery 1: backing up 0 m (room behind for 0.00 m of 0.3 m)"
