@@ -64,14 +64,15 @@ def forward_blocked(p, m: LocalMap, pose: Pose, blind: str | None, front: Waypoi
                     tel: Telemetry | None = None) -> str:
     """Why driving forward now is unsafe ('' when it is not): the camera does not see (the guard's
     ``blind``, with its hysteresis), the IR rangers' stop (the firmware refuses FORWARD), or
-    something in the footprint's corridor nearer than ``stop_distance`` (and than where the
+    something in the corridor PathBlocked checks nearer than ``stop_distance`` (and than where the
     footprint stops at the waypoint)."""
     if tel is not None and tel.faults & {"front_obstacle", "cliff"}:
         return "the IR rangers see something just ahead: " + ", ".join(sorted(tel.faults & {"front_obstacle", "cliff"}))
     if blind is None or blind:
         return f"not driving towards what the camera cannot see ({blind or 'no verdict'})"
     length = min(p.stop_distance, reach(p, pose, front))
-    hit = corridor_nearest(m, pose, p.robot_width / 2.0, length)
+    # As wide as PathBlocked's corridor: what stops the rover there never lets it creep on here.
+    hit = corridor_nearest(m, pose, detect_half_width(p), length)
     return f"too close: obstacle at {hit[0]:.2f} m" if hit is not None else ""
 
 
@@ -134,7 +135,8 @@ class PathBlocked(AroaBehaviour):
 
 class TrackStatic(AroaBehaviour):
     """Confirm static by tracking: with the rover stopped, follows the nearest obstacle in the
-    corridor over the frames of the wait (as the map sees it). SUCCESS when it was there in at
+    corridor over the frames of the wait (as the map sees it; what the camera cannot see now is
+    followed as the map remembers it). SUCCESS when it was there in at
     least ``confirm_frames`` of them and its near side stayed within ``static_tolerance`` of where
     it was first seen (static); FAILURE when it left the corridor or came nearer or went farther
     (dynamic: the route resumes)."""
@@ -160,7 +162,12 @@ class TrackStatic(AroaBehaviour):
             self.last_seq = scan.seq
             front = self.get_input("route").front
             length = min(distance(pose, front), self.ctx.params.detect_range) if front else p.detect_range
-            hit = corridor_nearest(self.get_input("local_map"), pose, detect_half_width(p), length + 0.2, seen_only=True)
+            m = self.get_input("local_map")
+            hit = corridor_nearest(m, pose, detect_half_width(p), length + 0.2, seen_only=True)
+            if hit is None:
+                # What the camera cannot see now (too near, or the unseen depth behind a face) is
+                # still on the map: it has not left the way, and it cannot be watched moving.
+                hit = corridor_nearest(m, pose, detect_half_width(p), length + 0.2)
             if hit is None:
                 self.missing += 1
             else:

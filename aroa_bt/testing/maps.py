@@ -45,6 +45,17 @@ def occupy(m: LocalMap, points, logodds: float | None = None) -> None:
     m.changed()
 
 
+def unseen_depth(m: LocalMap, points) -> None:
+    """Make the cells of the mission points unknown cells just behind a surface seen (what
+    ``LocalMap.solid`` counts as the obstacle's depth, when an occupied cell is near)."""
+    for x, y in points:
+        cell = m.cell_of(float(x), float(y))
+        assert cell is not None, f"({x}, {y}) is outside the map"
+        m._l[cell] = 0.0
+        m._behind[cell] = True
+    m.changed()
+
+
 def occupy_box(m: LocalMap, x0: float, y0: float, x1: float, y1: float) -> None:
     """Every cell whose centre lies in the mission-frame rectangle [x0, x1] x [y0, y1]."""
     _fill_box(m, x0, y0, x1, y1, m.params.map_logodds_max)

@@ -18,7 +18,7 @@ from aroa_bt.planner import Planner, footprint_hits, inflation_radius
 from aroa_bt.record import DYNAMIC, RECOVERY, SIDE_CHOSEN, STATIC, WAYPOINT_INSERTED, WAYPOINT_SKIPPED
 from aroa_bt.route import Route
 from aroa_bt.testing import blackboard_set
-from aroa_bt.testing.maps import free_box, clear, occupied_points, occupy, occupy_box, wide_face, with_wide
+from aroa_bt.testing.maps import free_box, clear, occupied_points, occupy, occupy_box, unseen_depth, wide_face, with_wide
 from aroa_bt.waypoints import Waypoint
 
 from nav_kit import S, acting, get, make_kit, node, run, sense, written
@@ -222,6 +222,18 @@ def test_track_static_calls_an_obstacle_that_leaves_dynamic(kit):
     statuses = watch(kit, b, m, 30, move=leave)
     assert statuses[-1] == S.FAILURE and len(statuses) == 7  # three frames without it
     assert kit.events(DYNAMIC) == ["obstacle dynamic (it left the way): resuming the route"]
+
+
+def test_track_static_follows_what_the_camera_cannot_see_as_the_map_remembers_it(kit):
+    """The unseen depth behind a face, in the corridor: the camera cannot watch it, but it has
+    not left the way. Calling it dynamic would let the rover creep on into it, a tick at a time."""
+    m = at(kit)
+    occupy(m, [(0.30, 0.30)])  # the face, beside the corridor
+    unseen_depth(m, [(0.18, 0.30), (0.22, 0.30), (0.26, 0.30)])  # its depth, in the corridor
+    b = acting(kit, nav.TrackStatic)
+    statuses = watch(kit, b, m, 30)
+    assert statuses[-1] == S.SUCCESS and get("/confirmed_distance") == pytest.approx(0.30, abs=0.03)
+    assert not kit.events(DYNAMIC)
 
 
 def test_track_static_an_edge_on_box_filling_in_is_static(kit):
@@ -558,6 +570,19 @@ def test_forward_clear_too_close(kit):
     clear(m)
     occupy_box(m, -0.1, 0.58, 0.1, 0.62)  # beyond stop_distance: planned around, not stopped for here
     assert run(b) == S.SUCCESS
+
+
+def test_forward_clear_is_as_wide_as_the_corridor_that_stops_the_rover(kit):
+    """A cell just outside the footprint's width but inside PathBlocked's corridor: the rover
+    stopped for it must not be let on by this check (it would creep on a tick at a time)."""
+    m = at(kit)
+    res = m.resolution
+    lateral = nav.detect_half_width(P) - 0.004  # a cell centre there: the cell reaches into the footprint
+    cx = m.center_of(*m.cell_of(lateral, 0.30))[0]
+    assert P.robot_width / 2 < cx <= nav.detect_half_width(P) and cx - res / 2 < P.robot_width / 2
+    occupy(m, [(cx, 0.30)])
+    b = node(kit, nav.ForwardClear)
+    assert run(b) == S.FAILURE and b.feedback_message.startswith("too close")
 
 
 def test_forward_clear_near_the_waypoint_ignores_what_lies_past_it(kit):
