@@ -214,6 +214,7 @@ class PlanDetour(AroaBehaviour):
             self._set_output("no_way", goal)
             self.feedback_message = f"no way to ({goal.x:.2f}, {goal.y:.2f})"
             return Status.FAILURE
+        self.reset_port("no_way")  # a way found: what was found before no longer holds
         first = plan.points[0]
         heading = bearing_deg(pose.x, pose.y, *first)
         turn = wrap_deg(heading - pose.heading)
@@ -344,6 +345,7 @@ class ReplanIfBlocked(AroaBehaviour):
             self._set_output("no_way", goal)
             self.feedback_message = "leg blocked, no way around"
             return Status.SUCCESS
+        self.reset_port("no_way")  # a way found: what was found before no longer holds
         corners = [c for c in plan.points if math.hypot(c[0] - goal.x, c[1] - goal.y) > 1e-6]
         self._set_output("route_out", route.with_detour(corners))
         self.ctx.record.event(WAYPOINT_INSERTED, "way ahead blocked: new waypoints "

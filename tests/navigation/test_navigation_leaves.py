@@ -288,6 +288,9 @@ def test_plan_detour_no_way_names_the_waypoint(kit):
     b = node(kit, nav.PlanDetour)
     assert run(b) == S.FAILURE and get("/no_way") == Waypoint(0.0, 2.0) and not written("/detour")
     assert b.feedback_message == "no way to (0.00, 2.00)"
+    # The room opens (what closed it walked away): the way found takes back the "no way".
+    free_box(m, -0.6, 1.4, 0.6, 1.5)
+    assert run(b) == S.SUCCESS and not written("/no_way")
 
 
 def test_plan_detour_without_a_goal_fails(kit):
@@ -461,6 +464,9 @@ def test_replan_if_blocked_no_way_writes_the_waypoint(kit):
     b = node(kit, nav.ReplanIfBlocked)
     assert run(b) == S.SUCCESS and b.feedback_message == "leg blocked, no way around"
     assert get("/no_way") == Waypoint(0.0, 2.0) and not written("/route_out")
+    free_box(m, 0.5, 1.4, 0.6, 2.6)  # the room opens on the right
+    kit.clock.advance(P.replan_period)
+    assert run(b) == S.RUNNING and b.feedback_message == "replanned" and not written("/no_way")
 
 
 def test_replan_if_blocked_without_a_route(kit):
