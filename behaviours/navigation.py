@@ -333,6 +333,7 @@ class ReplanIfBlocked(AroaBehaviour):
         m = self.get_input("local_map")
         planner = Planner(m, p)
         if planner.segment_clear((pose.x, pose.y), (front.x, front.y), inflation_radius(p), beside_start=False):
+            self.reset_port("no_way")  # the way on is clear now, whatever blocked it before
             self.feedback_message = "leg clear"
             return Status.SUCCESS
         now = self.ctx.clock.now()

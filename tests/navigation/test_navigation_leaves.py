@@ -467,6 +467,9 @@ def test_replan_if_blocked_no_way_writes_the_waypoint(kit):
     free_box(m, 0.5, 1.4, 0.6, 2.6)  # the room opens on the right
     kit.clock.advance(P.replan_period)
     assert run(b) == S.RUNNING and b.feedback_message == "replanned" and not written("/no_way")
+    blackboard_set("/no_way", Waypoint(0.0, 2.0))
+    free_box(m, -0.6, 1.4, 0.6, 1.5)  # and in front: the leg is clear, the old "no way" goes
+    assert run(b) == S.SUCCESS and b.feedback_message == "leg clear" and not written("/no_way")
 
 
 def test_replan_if_blocked_without_a_route(kit):
