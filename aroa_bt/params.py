@@ -24,6 +24,7 @@ def _p(default: Any, unit: str, doc: str, low: float | None = None, high: float 
 class Params:
     # --- path following (SPEC 4) ---
     waypoint_radius: float = _p(0.10, "m", "a waypoint is reached within this distance", 0.0, 5.0, True)
+    corner_reach: float = _p(0.25, "m", "a detour's corner this near that the rover may not drive on to counts as reached", 0.0, 5.0)
     heading_tolerance: float = _p(2.0, "deg", "drive forward when |bearing - heading| is within this", 0.0, 45.0, True)
     resend_period: float = _p(0.5, "s", "a moving command is sent again this often", 0.01, 10.0)
     turn_timeout: float = _p(30.0, "s", "a turn the rover has not reported done by then fails", 0.5, 600.0)

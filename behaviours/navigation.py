@@ -27,7 +27,7 @@ from aroa_bt.frames import advance, bearing_deg, wrap_deg
 from aroa_bt.perception.local_map import LocalMap
 from aroa_bt.perception.scan import ObstacleScan
 from aroa_bt.planner import Planner, inflation_radius, swept_clear
-from aroa_bt.record import DYNAMIC, RECOVERY, SIDE_CHOSEN, STATIC, WAYPOINT_INSERTED, WAYPOINT_SKIPPED
+from aroa_bt.record import DYNAMIC, RECOVERY, SIDE_CHOSEN, STATIC, WAYPOINT_INSERTED, WAYPOINT_REACHED, WAYPOINT_SKIPPED
 from aroa_bt.route import Route
 from aroa_bt.waypoints import Waypoint
 
@@ -454,6 +454,37 @@ class ForwardClear(AroaBehaviour):
                               self.get_input("route").front, self.read("telemetry"))
         self.feedback_message = why or "clear"
         return Status.FAILURE if why else Status.SUCCESS
+
+
+class PassCorner(AroaBehaviour):
+    """Recovery, before backing up: when the next waypoint is a detour's corner (inserted, not the
+    route's own) within ``corner_reach`` and the rover may not drive on to it (something too close
+    ahead, or the IR rangers' stop), takes it off the route (reported) and SUCCEEDS: a corner is
+    only a way point round an obstacle, and the next leg starts from where the rover stands.
+    FAILURE otherwise. A blind camera is no reason: unknown is not a way on."""
+
+    INPUT_PORTS = {**MAP_PORT, "pose": port(Pose, "estimated pose"), **ROUTE_IN,
+                   "blind": port(str, "why the camera cannot be trusted now, empty when it can", required=False),
+                   "telemetry": port(Telemetry, "latest telemetry (IR flags)", required=False),
+                   "corner_reach": tunable("a detour corner this near that cannot be driven to counts as reached, m")}
+    OUTPUT_PORTS = dict(ROUTE_OUT)
+
+    def update(self) -> Status:
+        pose, route = self.get_input("pose"), self.get_input("route")
+        front = route.front
+        if front is None or not front.inserted or distance(pose, front) > self.tunable("corner_reach"):
+            return Status.FAILURE
+        blind = self.read("blind")
+        if blind is None or blind or abs(heading_error(pose, front)) > self.ctx.params.heading_tolerance:
+            return Status.FAILURE
+        why = forward_blocked(self.ctx.params, self.get_input("local_map"), pose, blind, front, self.read("telemetry"))
+        if not why:
+            return Status.FAILURE
+        self._set_output("route_out", route.popped())
+        self.ctx.record.event(WAYPOINT_REACHED, f"corner ({front.x:.2f}, {front.y:.2f}) passed "
+                              f"{distance(pose, front):.2f} m short: {why}")
+        self.feedback_message = "corner passed"
+        return Status.SUCCESS
 
 
 class Stuck(AroaBehaviour):

@@ -43,12 +43,15 @@
               </Inverter>
               <HoldStop name="StopForAbort" command="{command}"/>
             </Sequence>
-            <!-- Cannot go on where it stands (too close to see, no room to turn): back up, to the end. -->
+            <!-- Cannot go on where it stands (too close to see, no room to turn): pass a corner it cannot
+                 quite reach, or pull ahead, or back up, to the end. -->
             <SuccessIsRunning name="RecoverThenGoOn">
               <Sequence name="Recovery" memory="false">
                 <Stuck name="Stuck" local_map="{local_map}" pose="{pose}" route="{route}" blind="{blind}"
                        telemetry="{telemetry}" recovering="{recovering}"/>
                 <Selector name="AheadOrBack" memory="true">
+                  <PassCorner name="PassCorner" local_map="{local_map}" pose="{pose}" route="{route}" blind="{blind}"
+                              telemetry="{telemetry}" route_out="{route}"/>
                   <PullAhead name="PullAhead" local_map="{local_map}" pose="{pose}" route="{route}" route_out="{route}"/>
                   <BackUp name="Recover" pose="{pose}" telemetry="{telemetry}" local_map="{local_map}" command="{command}"
                           recovering="{recovering}" abort_reason="{abort_reason}"/>

@@ -15,7 +15,7 @@ from aroa_bt.drivers.rover import Command, Pose
 from aroa_bt.link import SentCommand
 from aroa_bt.params import Params
 from aroa_bt.planner import Planner, footprint_hits, inflation_radius
-from aroa_bt.record import DYNAMIC, RECOVERY, SIDE_CHOSEN, STATIC, WAYPOINT_INSERTED, WAYPOINT_SKIPPED
+from aroa_bt.record import DYNAMIC, RECOVERY, SIDE_CHOSEN, STATIC, WAYPOINT_INSERTED, WAYPOINT_REACHED, WAYPOINT_SKIPPED
 from aroa_bt.route import Route
 from aroa_bt.testing import blackboard_set
 from aroa_bt.testing.maps import free_box, clear, occupied_points, occupy, occupy_box, unseen_depth, wide_face, with_wide
@@ -772,3 +772,34 @@ def test_back_up_keeps_off_what_the_map_remembers_behind(kit):
     statuses = back_up(kit, b, moved=lambda t: 0.0 - max(0.0, t - P.recovery_wait - 0.1) * P.backup_speed)
     assert statuses[-1] == S.SUCCESS and BACK not in kit.rover.commands[sent_before:]
     assert kit.events(RECOVERY)[-1] == "recovery 1: backing up 0 m (room behind for 0.00 m of 0.3 m)"
+
+
+# ---------------------------------------------------------------------------------- PassCorner
+def corner_route(x: float, y: float, inserted: bool = True) -> Route:
+    own = Waypoint(0.0, 3.0)
+    return Route(points=(Waypoint(x, y, inserted),) + ((own,) if inserted else ()), reached=(),
+                 inserted=(Waypoint(x, y, True),) if inserted else (), skipped=())
+
+
+def test_pass_corner_takes_off_a_near_corner_the_rover_may_not_drive_on_to(kit):
+    at(kit, route=corner_route(0.0, 0.18))
+    kit.rover.report(faults=frozenset({"front_obstacle"}))
+    sense(kit)
+    b = node(kit, nav.PassCorner)
+    assert run(b) == S.SUCCESS
+    assert get("/route_out").front == Waypoint(0.0, 3.0)  # on to the next leg, from here
+    assert kit.events(WAYPOINT_REACHED) == [
+        "corner (0.00, 0.18) passed 0.18 m short: the IR rangers see something just ahead: front_obstacle"]
+
+
+@pytest.mark.parametrize("case", ["the route's own", "too far", "not blocked", "blind", "not facing it"])
+def test_pass_corner_leaves_everything_else_to_the_other_recoveries(kit, case):
+    x, y = (0.3, 0.12) if case == "not facing it" else (0.0, 0.40 if case == "too far" else 0.18)
+    route = corner_route(x, y, inserted=case != "the route's own")
+    at(kit, route=route)
+    kit.rover.report(faults=frozenset() if case == "not blocked" else frozenset({"front_obstacle"}))
+    if case == "blind":
+        kit.obstacles.set(valid_fraction=0.1)
+    sense(kit)
+    b = node(kit, nav.PassCorner)
+    assert run(b) == S.FAILURE and not written("/route_out") and not kit.events(WAYPOINT_REACHED)
