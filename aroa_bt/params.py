@@ -77,6 +77,7 @@ class Params:
     insert_distance_factor: float = _p(2.0, "1", "new waypoint at this many times the confirmed distance ahead", 0.5, 10.0)
     # --- navigation on the local map ---
     plan_margin: float = _p(0.02, "m", "the planned path keeps the footprint this far from obstacle cells sideways", 0.0, 1.0)
+    plan_leg_clearance: float = _p(0.06, "m", "a planned leg keeps up to this much more than the inflation from obstacles, where the way it replaces did", 0.0, 1.0)
     plan_keep_off: float = _p(0.45, "m", "cells nearer an obstacle than this cost more to cross (the plan keeps off when it can)", 0.0, 5.0)
     plan_near_cost: float = _p(3.0, "1", "extra cost of a cell at the inflation edge, falling to 0 at plan_keep_off", 0.0, 100.0)
     plan_unknown_cost: float = _p(0.3, "1", "extra cost of crossing a cell the map knows nothing of", 0.0, 100.0)

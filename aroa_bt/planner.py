@@ -156,7 +156,7 @@ class Planner:
         pts[0] = start
         if g is not None:
             pts[-1] = goal
-        corners = self._simplify(pts, c, r_in)
+        corners = self._simplify(pts, [float(c[cell]) for cell in cells], r_in)
         # A first corner where the rover already stands (within the waypoint radius) is no corner.
         while len(corners) > 2 and math.hypot(corners[1][0] - start[0], corners[1][1] - start[1]) <= self.p.waypoint_radius:
             del corners[1]
@@ -184,17 +184,25 @@ class Planner:
         cells.reverse()
         return cells
 
-    def _simplify(self, pts: list[tuple[float, float]], c: np.ndarray, radius: float) -> list[tuple[float, float]]:
+    def _simplify(self, pts: list[tuple[float, float]], clear: list[float], radius: float) -> list[tuple[float, float]]:
         """Straight legs by line of sight: from each corner, on along the path while the leg stays
         clear; the corner kept is the farthest of those whose turning circle is clear (the rover
-        turns in place there), or the farthest in sight when none is. The goal needs no circle."""
+        turns in place there), or the farthest in sight when none is. The goal needs no circle.
+        A leg keeps as far from obstacles as the path it replaces did (``clear``: each point's
+        clearance), up to ``plan_leg_clearance`` more than ``radius``: cutting a corner close
+        where there is room leaves nothing for the drift of the pose."""
         occ = self.occupied_points()
         r_turn = turn_radius(self.p) + self.p.plan_margin
+        cap = radius + self.p.plan_leg_clearance
         out = [pts[0]]
         i, last = 0, len(pts) - 1
         while i < last:
             j = i + 1
-            while j < last and self.segment_clear(pts[i], pts[j + 1], radius, occ):
+            keep = min(cap, clear[j])
+            while j < last:
+                keep = min(keep, clear[j + 1])
+                if not self.segment_clear(pts[i], pts[j + 1], max(radius, keep), occ):
+                    break
                 j += 1
             k = j
             while k > i and k != last and not self.point_clear(*pts[k], r_turn, occ):

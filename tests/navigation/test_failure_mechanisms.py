@@ -224,3 +224,30 @@ def test_after_making_room_to_turn_the_rover_goes_on_to_the_waypoint(tmp_path):
     route = [(0.0, 1.0), (-1.5, 1.0)]
     result, run = fly(tmp_path / "aroa", "aroa", POLE, route)
     assert succeeded(result) and arrived_truly(run, route[-1])
+
+
+# Seen in the navigation bench, each one mission ------------------------------------------------
+@pytest.mark.parametrize("kind, seed, mechanism", [
+    ("narrow_corridor", 1, "unknown cells in front of a wall taken for its depth made a 0.60 m corridor "
+                           "look shut: the rover went round outside it and clipped the wall's end"),
+    ("wall_door", 7, "a door jamb the camera could not see was called dynamic again and again: the rover "
+                     "crept on into it a tick at a time"),
+    ("person_head_on", 5, "a person who blocked the way for a moment left a 'no way' behind that made the "
+                          "goal unreachable seconds later"),
+    ("slalom", 4, "a detour corner 0.15 m away behind the IR rangers' stop: three back-ups, then a safe failure"),
+])
+def test_bench_worlds_that_used_to_fail(tmp_path, kind, seed, mechanism):
+    case = worlds.make(kind, seed)
+    result, run = fly(tmp_path, "aroa", case, seed=seed, time_limit=120.0)
+    assert succeeded(result), f"{mechanism}: {result.reason}, {result.collisions} collisions"
+    assert arrived_truly(run, case.route[-1])
+
+
+def test_backing_up_after_a_turn_keeps_off_the_wall_behind(tmp_path):
+    """A box in a corridor leaving 0.39 m on either side for a 0.34 m rover: too tight. It turned in
+    place at the box, then backed straight up into the corridor's wall behind it. Now it backs up
+    only as far as the map shows room, and gives up safely without touching anything."""
+    case = worlds.make("corridor_box", 1)
+    result, run = fly(tmp_path, "aroa", case, seed=1, time_limit=200.0)
+    assert result.collisions == 0 and run.sim.min_clearance > 0.0
+    assert result.arrived or result.reason.startswith("failed safely")
