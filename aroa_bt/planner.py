@@ -201,7 +201,8 @@ class Planner:
             keep = min(cap, clear[j])
             while j < last:
                 keep = min(keep, clear[j + 1])
-                if not self.segment_clear(pts[i], pts[j + 1], max(radius, keep), occ):
+                # Less a cell: a straight leg passes nearer than the cells of the staircase it replaces.
+                if not self.segment_clear(pts[i], pts[j + 1], max(radius, keep - self.map.resolution), occ):
                     break
                 j += 1
             k = j
