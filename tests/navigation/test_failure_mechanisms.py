@@ -226,17 +226,19 @@ def test_after_making_room_to_turn_the_rover_goes_on_to_the_waypoint(tmp_path):
     assert succeeded(result) and arrived_truly(run, route[-1])
 
 
-# Seen in the navigation bench, each one mission ------------------------------------------------
+# Seen in the navigation bench, each one mission. The first two fail on the tree before the map kept
+# unknown cells as solid only behind a surface and a way found took back an old "no way"; the last
+# two failed on the way there, and stay as missions of what the tree must not do.
 @pytest.mark.parametrize("kind, seed, mechanism", [
     ("narrow_corridor", 1, "unknown cells in front of a wall taken for its depth made a 0.60 m corridor "
                            "look shut: the rover went round outside it and clipped the wall's end"),
-    ("wall_door", 7, "a door jamb the camera could not see was called dynamic again and again: the rover "
-                     "crept on into it a tick at a time"),
     ("person_head_on", 5, "a person who blocked the way for a moment left a 'no way' behind that made the "
                           "goal unreachable seconds later"),
+    ("wall_door", 7, "a door jamb the camera could not see was called dynamic again and again: the rover "
+                     "crept on into it a tick at a time"),
     ("slalom", 4, "a detour corner 0.15 m away behind the IR rangers' stop: three back-ups, then a safe failure"),
 ])
-def test_bench_worlds_that_used_to_fail(tmp_path, kind, seed, mechanism):
+def test_bench_worlds_that_failed(tmp_path, kind, seed, mechanism):
     case = worlds.make(kind, seed)
     result, run = fly(tmp_path, "aroa", case, seed=seed, time_limit=120.0)
     assert succeeded(result), f"{mechanism}: {result.reason}, {result.collisions} collisions"
