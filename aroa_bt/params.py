@@ -126,6 +126,9 @@ class Params:
     # --- the runner ---
     tick_rate: float = _p(30.0, "Hz", "behaviour tree ticks per second", 1.0, 1000.0)
     time_limit: float = _p(600.0, "s", "a mission that has not arrived by then ends as a safe failure", 1.0, 86400.0)
+    # --- recording (aroa run --record) ---
+    record_depth_rate: float = _p(10.0, "Hz", "depth frames are recorded this often at most (0: every frame the camera gives); "
+                                  "--record-depth-rate overrides it", 0.0, 1000.0)
     # --- the browser console ---
     console_update_rate: float = _p(15.0, "Hz", "the console sends each browser the state this often at most", 1.0, 60.0)
     console_depth_rate: float = _p(6.0, "Hz", "the console sends the depth image this often at most", 0.5, 30.0)

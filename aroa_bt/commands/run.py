@@ -137,7 +137,7 @@ def _run(mission: Mission, args: argparse.Namespace, out: ClosablePipe, result_p
     from aroa_bt.view import make_view
 
     monitors = groot_options.monitor_views(args)  # a busy port or a bad .btlog name: nothing opened yet
-    monitors += recording_options.recorder_views(args)  # an unwritable --record FILE: nothing opened yet
+    monitors += recording_options.recorder_views(args, mission.params)  # an unwritable --record FILE: nothing opened yet
     monitors += console_options.console_views(args, mission.params)
     rig = build_rig(mission, fast=args.fast, seed=args.seed)
     if not (args.skip_checks or mission.uses_sim):  # a real rover: `aroa check` first; nothing has been sent

@@ -9,6 +9,7 @@ A string is its uint32 length with the NUL, the bytes and the NUL.
 
 from __future__ import annotations
 
+import functools
 import math
 import struct
 from typing import Any
@@ -37,8 +38,7 @@ _LE_CDR = b"\x00\x01\x00\x00"
 
 
 def _string(buf: bytearray, text: str) -> None:
-    while len(buf) % 4:
-        buf.append(0)
+    _align(buf, 4)
     raw = text.encode() + b"\x00"
     buf += struct.pack("<I", len(raw)) + raw
 
@@ -48,20 +48,29 @@ def _align(buf: bytearray, n: int) -> None:
         buf.append(0)
 
 
-def image_cdr(frame: Any, frame_id: str = "camera") -> bytes:
-    """The frame (``depth`` HxW float32 metres, ``stamp`` s) as a 32FC1 Image message."""
-    depth = np.ascontiguousarray(frame.depth, dtype="<f4")
-    h, w = depth.shape
-    ns = max(0, int(round(frame.stamp * 1e9)))
-    body = bytearray(struct.pack("<iI", ns // 1_000_000_000, ns % 1_000_000_000))
+@functools.lru_cache(maxsize=8)
+def _after_stamp(height: int, width: int, frame_id: str) -> bytes:
+    """Every field after the stamp: the same for every frame of one camera."""
+    body = bytearray(8)  # the stamp's place, for the alignment
     _string(body, frame_id)
     _align(body, 4)
-    body += struct.pack("<II", h, w)
+    body += struct.pack("<II", height, width)
     _string(body, "32FC1")
     body.append(0)  # little endian
     _align(body, 4)
-    body += struct.pack("<II", 4 * w, depth.nbytes)
-    return b"".join((_LE_CDR, bytes(body), depth.tobytes()))
+    body += struct.pack("<II", 4 * width, 4 * width * height)
+    return bytes(body[8:])
+
+
+def image_cdr(depth: np.ndarray, stamp: float, frame_id: str = "camera") -> bytes:
+    """A depth image (HxW float32 metres, taken at ``stamp`` s) as a 32FC1 Image message.
+
+    The pixels are copied once, straight from the array: this runs for every recorded frame."""
+    depth = np.ascontiguousarray(depth, dtype="<f4")
+    h, w = depth.shape
+    ns = max(0, int(round(stamp * 1e9)))
+    stamp = struct.pack("<iI", ns // 1_000_000_000, ns % 1_000_000_000)
+    return b"".join((_LE_CDR, stamp, _after_stamp(h, w, frame_id), depth))
 
 
 def read_image_cdr(data: bytes | memoryview) -> dict[str, Any]:

@@ -5,9 +5,13 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from aroa_bt.errors import InputError
 from aroa_bt.outputs import check_output_path
+
+if TYPE_CHECKING:
+    from aroa_bt.params import Params
 
 
 def rate(text: str) -> float:
@@ -15,8 +19,8 @@ def rate(text: str) -> float:
         value = float(text)
     except ValueError:
         value = math.nan
-    if not (value > 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"expected a positive number of frames per second, got {text!r}")
+    if not (value >= 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"expected frames per second, 0 or more (0: every frame), got {text!r}")
     return value
 
 
@@ -26,12 +30,13 @@ def add_options(p: argparse.ArgumentParser) -> None:
                         "the tree each tick, events, scans, the local map, the mission), for Foxglove and "
                         "`aroa replay`. Needs mcap (the formats extra)")
     p.add_argument("--record-depth-rate", type=rate, metavar="HZ",
-                   help="record depth frames no faster than this (default: every frame the camera gives)")
+                   help="record depth frames no faster than this, 0: every frame the camera gives (default: the "
+                        "record_depth_rate parameter, `aroa params`)")
 
 
-def recorder_views(args: argparse.Namespace) -> list:
+def recorder_views(args: argparse.Namespace, params: Params) -> list:
     """The recorder the options ask for, checked before any driver opens: the file can be written
-    and the mcap package is there."""
+    and the mcap package is there. The depth rate is the option's, else the mission's parameter."""
     path = getattr(args, "record", None)
     if path is None:
         if getattr(args, "record_depth_rate", None) is not None:
@@ -45,4 +50,5 @@ def recorder_views(args: argparse.Namespace) -> list:
         raise InputError(None, "--record", missing)
     from aroa_bt.recording.mcap_writer import McapRecorder
 
-    return [McapRecorder(path, args.record_depth_rate)]
+    hz = params.record_depth_rate if args.record_depth_rate is None else args.record_depth_rate
+    return [McapRecorder(path, hz or None)]

@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import base64
 import json
+import os
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -20,8 +20,11 @@ from mcap.reader import make_reader
 from aroa_bt.cli import main as aroa
 from aroa_bt.mission import load_mission
 from aroa_bt.perception.local_map import MapSnapshot
+from aroa_bt.recording import items as record_items
+from aroa_bt.recording import messages as record_messages
 from aroa_bt.recording.cdr_image import read_image_cdr
 from aroa_bt.recording.mcap_writer import McapRecorder
+from aroa_bt.recording.pipe import RING_SIZE
 from aroa_bt.recording.schemas import CHANNELS
 from aroa_bt.rig import build_rig
 from aroa_bt.runner import Run
@@ -166,7 +169,7 @@ def test_the_replay_finds_a_scan_that_differs(recorded, tmp_path):
 
 def test_the_grid_message_holds_the_map_row_by_row():
     grid = np.arange(12, dtype=np.uint8).reshape(3, 4)  # 3 rows (y), 4 columns (x)
-    m = McapRecorder._grid(MapSnapshot(grid, (-1.0, 2.0), 0.04, 5.0))
+    m = json.loads(record_messages.grid(record_items.local_map(MapSnapshot(grid, (-1.0, 2.0), 0.04, 5.0))))
     assert (m["column_count"], m["row_stride"], m["cell_stride"]) == (4, 4, 1)
     assert m["pose"]["position"] == {"x": -1.0, "y": 2.0, "z": 0.0} and m["fields"][0]["type"] == 1  # UINT8
     np.testing.assert_array_equal(np.frombuffer(base64.b64decode(m["data"]), np.uint8).reshape(3, 4), grid)
@@ -176,9 +179,6 @@ def test_a_blocked_writer_drops_with_a_counter_and_never_blocks_the_tick(tmp_pat
     mission = load_mission(MISSION)
     run = Run(mission, build_rig(mission, fast=True))
     recorder = McapRecorder(tmp_path / "r.mcap", queue_size=4)
-    gate = threading.Event()
-    real = recorder._snapshot
-    recorder._snapshot = lambda s: (gate.wait(), real(s))  # the disk hangs
     slowest = []
 
     class Timer:
@@ -193,7 +193,7 @@ def test_a_blocked_writer_drops_with_a_counter_and_never_blocks_the_tick(tmp_pat
                 run.operator.stop("enough")
 
         def stop(self, run, result):
-            gate.set()
+            os.kill(recorder._proc.pid, signal.SIGCONT)
             recorder.stop(run, result)
 
     recorder_start = recorder.start
@@ -201,6 +201,7 @@ def test_a_blocked_writer_drops_with_a_counter_and_never_blocks_the_tick(tmp_pat
     class Starter:
         def start(self, run):
             recorder_start(run)
+            os.kill(recorder._proc.pid, signal.SIGSTOP)  # the writer (the disk) hangs
 
         def update(self, run):
             pass
@@ -209,12 +210,17 @@ def test_a_blocked_writer_drops_with_a_counter_and_never_blocks_the_tick(tmp_pat
             pass
 
     run.execute([Starter(), Timer()])
-    # A blocking put would hang here until the gate opens at the end; a shared machine may delay a
-    # thread switch now and then, so the bound is on the median and a generous maximum.
-    assert recorder.dropped >= 60 - 4 - 1 and float(np.median(slowest)) < 1e-3 and max(slowest) < 0.1
+    # A blocking write would hang here until the writer goes on at the end; a shared machine may
+    # delay the tick now and then, so the bound is on the median and a generous maximum.
+    assert float(np.median(slowest)) < 1e-3 and max(slowest) < 0.1
     _, messages, metadata = read(tmp_path / "r.mcap")
-    assert metadata["aroa.recorder"]["dropped_snapshots"] == str(recorder.dropped)
-    assert 0 < len(messages["/tree/status"]) <= 5
+    assert metadata["aroa.recorder"]["dropped_snapshots"] == str(recorder.dropped) and recorder.error is None
+    # Every frame's pixels go with its tick: the shared ring holds some, the queue four, the rest drop.
+    held = RING_SIZE // (424 * 512 * 4) + 1
+    assert 0 < len(messages["/tree/status"]) <= 4 + held and recorder.dropped >= 60 - 4 - held
+    # Each tick and each event was written or counted as dropped: none lost without a count.
+    assert (len(messages["/tree/status"]) + len(messages.get("/events", [])) + recorder.dropped
+            == run.ticks + len(run.record.events))
 
 
 def test_ctrl_c_leaves_a_readable_file(tmp_path):
@@ -238,9 +244,10 @@ def test_record_bad_paths_and_rates_are_exit_2_before_anything_moves(tmp_path, c
     assert "--record" in capsys.readouterr().err
     assert aroa(["run", str(MISSION), "--fast", "--view", "quiet", "--record", str(tmp_path)]) == 2
     assert "it is a folder" in capsys.readouterr().err
-    with pytest.raises(SystemExit) as e:
-        aroa(["run", str(MISSION), "--record", str(tmp_path / "r.mcap"), "--record-depth-rate", "0"])
-    assert e.value.code == 2
+    for bad in ("-1", "nan", "fast"):
+        with pytest.raises(SystemExit) as e:
+            aroa(["run", str(MISSION), "--record", str(tmp_path / "r.mcap"), "--record-depth-rate", bad])
+        assert e.value.code == 2
     assert aroa(["run", str(MISSION), "--view", "quiet", "--record-depth-rate", "5"]) == 2
     assert "needs --record" in capsys.readouterr().err
 
@@ -268,3 +275,20 @@ def test_a_set_depth_rate_records_fewer_frames_and_still_replays(tmp_path, capsy
     assert float(np.median(np.diff(times))) == pytest.approx(0.1, rel=0.05)
     assert aroa(["replay", str(path), "--fast", "--view", "quiet"]) == 0
     assert "the same" in capsys.readouterr().out
+
+
+def test_the_depth_rate_is_the_option_else_the_parameter_and_0_is_every_frame(tmp_path):
+    import argparse
+
+    from aroa_bt.params import Params
+    from aroa_bt.recording.options import recorder_views
+
+    def rate(option, params=Params()):
+        args = argparse.Namespace(record=tmp_path / "r.mcap", record_depth_rate=option)
+        return recorder_views(args, params)[0].depth_rate_hz
+
+    assert rate(None) == Params().record_depth_rate > 0
+    assert rate(None, Params().with_overrides(record_depth_rate=5.0)) == 5.0
+    assert rate(None, Params().with_overrides(record_depth_rate=0.0)) is None  # every frame
+    assert rate(15.0, Params().with_overrides(record_depth_rate=5.0)) == 15.0
+    assert rate(0.0) is None
