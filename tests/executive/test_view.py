@@ -69,7 +69,7 @@ def test_at_80x24_the_running_branch_is_on_screen_while_driving():
     for name in ("* AROA", "* FollowPath", "* Steer", "* DriveForward"):
         assert name in text, text
     assert "idle:" in text  # idle branches folded
-    assert "command FORWARD 0.10 m/s" in text
+    assert f"command FORWARD {run.snapshot.sent.parameter:.2f} m/s" in text  # 0.10, or 0.15 cruising
     assert re.search(r"route   2 waypoints: \(-?\d\.\d\d, \d\.\d\d\)", text), text  # the detour first
     assert "↗" in text and "#" in text and "*" in text  # the rover heading right of +y, the box, the detour
     run.link.stop()
