@@ -81,9 +81,6 @@ class LocalMap:
         # Samples of a ray, half a cell apart, out to the map's corners from a rover off centre.
         reach = n * res * math.sqrt(0.5) + p.map_recentre + res
         self._steps = ((np.arange(int(math.ceil(reach / (res / 2)))) + 0.5) * (res / 2)).astype(np.float32)
-        # Samples beyond a hit, half a cell apart, out to the obstacle's unseen depth.
-        self._behind_steps = np.arange(1, int(p.obstacle_thickness / (res / 2)) + 1,
-                                       dtype=np.float32) * np.float32(res / 2)
         side = p.robot_width / 2.0 - p.ir_inset
         self._ir_pos = ((side, p.robot_length / 2.0), (-side, p.robot_length / 2.0))  # right, left
         self._ir_steps = self._steps[self._steps < p.ir_max_range]
@@ -323,7 +320,8 @@ class LocalMap:
 
     def _mark_behind(self, x0, y0, st: np.ndarray, ct: np.ndarray, r: np.ndarray) -> None:
         """Flags the cells up to ``obstacle_thickness`` beyond each hit along its ray."""
-        depth = self._behind_steps
+        depth = np.arange(1, int(self.params.obstacle_thickness / (self.resolution / 2)) + 1,
+                          dtype=np.float32) * np.float32(self.resolution / 2)
         if not depth.size:
             return
         reach = r[:, None] + depth[None, :]
