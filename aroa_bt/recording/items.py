@@ -83,11 +83,10 @@ class TickItems:
             marks["telemetry"] = tel.seq
             item["telemetry"] = telemetry(tel)
         sent = s.sent
-        if sent is not None and sent.command is not None and sent.seq != last.get("sent"):
+        if self._new_command(sent):
             marks["sent"] = sent.seq
             why = s.request.why if s.request is not None and s.request.command == sent.command else ""
-            item["sent"] = {"at": float(sent.at), "command": sent.command.name, "parameter": float(sent.parameter),
-                            "seq": int(sent.seq), "why": why}
+            item["sent"] = command(sent, why)
         if s.scan is not None and s.scan.seq != last.get("scan"):
             marks["scan"] = s.scan.seq
             item["scan"] = scan(s.scan)
@@ -98,3 +97,15 @@ class TickItems:
 
     def sent(self, marks: dict[str, Any]) -> None:
         self._sent.update(marks)
+
+    def last_command(self, sent, why: str) -> dict[str, Any] | None:
+        """The command sent after the last item went (the STOP that ends a run), None when none was."""
+        return command(sent, why) if self._new_command(sent) else None
+
+    def _new_command(self, sent) -> bool:
+        return sent is not None and sent.command is not None and sent.seq != self._sent.get("sent")
+
+
+def command(sent, why: str) -> dict[str, Any]:
+    return {"at": float(sent.at), "command": sent.command.name, "parameter": float(sent.parameter),
+            "seq": int(sent.seq), "why": why}

@@ -99,6 +99,11 @@ class McapRecorder:
     def stop(self, run, result) -> None:
         if self._proc is None:
             return
+        # The runner's STOP after the last tick went with no snapshot: it ends the commands topic.
+        last = self._items.last_command(run.link.sent, f"the run ended: {result.reason}")
+        if last is not None:
+            with self._lock:
+                self._sender.send(("command", last), force=True)
         for _attempt in range(3):  # a second Ctrl-C while the file is finished must not lose it
             try:
                 self._end()

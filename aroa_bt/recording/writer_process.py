@@ -9,8 +9,9 @@ run's last message, with a ``stop`` frame; a closed pipe (the recorder's process
 too. Either way the file is finished (summary and index).
 
 Frames: ``("start", {path, t, mission, depth_correction, depth_rate_hz})`` first, then
-``("tick", item)`` (``aroa_bt.recording.items``), ``("event", {t, kind, text})`` and
-``("stop", {dropped})``. Its stdout carries one JSON line when the file is open (or could not
+``("tick", item)`` (``aroa_bt.recording.items``), ``("event", {t, kind, text})``, the command
+sent after the last tick (``("command", {at, command, parameter, seq, why})``: the STOP that
+ends every run) and ``("stop", {dropped})``. Its stdout carries one JSON line when the file is open (or could not
 be) and one at the end: the messages written per topic and the first error.
 """
 
@@ -68,6 +69,8 @@ class Recording:
                 self._tick(body)
             elif kind == "event":
                 self._write("/events", body["t"], messages.event(body))
+            elif kind == "command":
+                self._write("/rover/commands", body["at"], messages.command(body))
         except Exception as e:  # a full disk must not stop the mission: say it at the end
             self.error = f"{type(e).__name__}: {e}"
 

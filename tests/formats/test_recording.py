@@ -99,7 +99,8 @@ def test_every_channel_is_there_with_its_schema_and_rate(recorded):
     assert count["/tree/status"] == result.ticks == seen.ticks
     assert count["/camera/depth"] == len(seen.depth) > 100
     assert count["/rover/telemetry"] == count["/rover/pose"] == count["/tf"] == len(seen.telemetry) > 100
-    assert count["/rover/commands"] == len(seen.sent) > 0
+    sent = seen.sent | {run.link.sent.seq}  # and the STOP the runner sends after the last tick
+    assert count["/rover/commands"] == len(sent) > 1 and messages["/rover/commands"][-1][2]["command"] == "STOP"
     assert count["/perception/scan"] == len(seen.scan) > 100
     assert count["/map/local"] == len(seen.maps)
     assert count["/events"] == len(run.record.events)
