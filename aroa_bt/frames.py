@@ -57,3 +57,12 @@ def rover_to_mission(
     h = math.radians(heading_deg)
     c, s = math.cos(h), math.sin(h)
     return x + forward * s + offset * c, y + forward * c - offset * s
+
+
+def mission_to_rover(px, py, x: float, y: float, heading_deg: float):
+    """Mission-frame points (floats or numpy arrays) in the rover frame at (x, y, heading):
+    (forward, offset), offset + to the right. The inverse of ``rover_to_mission``."""
+    h = math.radians(heading_deg)
+    s, c = math.sin(h), math.cos(h)
+    dx, dy = px - x, py - y
+    return dx * s + dy * c, dx * c - dy * s

@@ -27,6 +27,8 @@ class Params:
     corner_reach: float = _p(0.25, "m", "a detour's corner this near that the rover may not drive on to counts as reached", 0.0, 5.0)
     heading_tolerance: float = _p(2.0, "deg", "drive forward when |bearing - heading| is within this", 0.0, 45.0, True)
     resend_period: float = _p(0.5, "s", "a moving command is sent again this often", 0.01, 10.0)
+    unwind_turn: float = _p(160.0, "deg", "a turn to a waypoint of at least this goes the way that brings the net rotation back towards zero (the gyro's scale error then cancels); 180: never", 90.0, 180.0)
+    turn_rest: float = _p(0.4, "s", "a turn starts once the rover has stood still this long, so the firmware learns the gyro's bias again", 0.0, 10.0)
     turn_timeout: float = _p(30.0, "s", "a turn the rover has not reported done by then fails", 0.5, 600.0)
     forward_speed: float = _p(0.10, "m/s", "speed of FORWARD (the thesis's 0.1 m/s)", 0.01, 0.30)
     # --- the rover (SPEC 1) ---
@@ -107,6 +109,7 @@ class Params:
     pose_jump_limit: float = _p(0.5, "m", "a pose that jumps farther than this between reports is implausible", 0.01, 10.0)
     heading_jump_limit: float = _p(5.0, "deg", "driving forward, a heading that changes more than this between reports is implausible", 0.1, 180.0)
     hold_timeout: float = _p(10.0, "s", "held stopped this long (stale pose, link, camera) without it clearing: the mission ends safely; 0 never", 0.0, 86400.0)
+    hold_clear_time: float = _p(1.0, "s", "the time held (hold_timeout) adds up over holds with clears shorter than this between them: a reason that flickers is one hold", 0.0, 600.0)
     blind_clear_time: float = _p(0.5, "s", "a blind camera must see again for this long before the rover moves", 0.0, 10.0)
     # --- the serial link ---
     connect_timeout: float = _p(3.0, "s", "the rover's serial port must open within this at start, or the run fails naming it", 0.1, 600.0)

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from aroa_bt.frames import mission_to_rover, wrap_deg
 from aroa_bt.params import Params
 from aroa_bt.perception.local_map import LocalMap
 
@@ -218,11 +219,7 @@ class Planner:
 def footprint_hits(px: np.ndarray, py: np.ndarray, x: float, y: float, heading: float,
                    half_width: float, half_length: float) -> np.ndarray:
     """Which of the points (px, py) lie inside the footprint at (x, y, heading)."""
-    h = math.radians(heading)
-    s, c = math.sin(h), math.cos(h)
-    dx, dy = px - x, py - y
-    fwd = dx * s + dy * c
-    lat = dx * c - dy * s
+    fwd, lat = mission_to_rover(px, py, x, y, heading)
     return (np.abs(fwd) <= half_length) & (np.abs(lat) <= half_width)
 
 
@@ -230,8 +227,6 @@ def swept_clear(planner: Planner, x: float, y: float, heading: float, target: fl
     """The footprint (grown by ``margin``) turning in place at (x, y) from ``heading`` to ``target``
     the short way meets no occupied cell centre, nor an unknown one just behind one (obstacles
     have depth the camera does not see)."""
-    from aroa_bt.frames import wrap_deg
-
     p = planner.p
     px, py = planner.map.solid_centres(p.obstacle_thickness)
     hw, hl = p.robot_width / 2.0 + margin, p.robot_length / 2.0 + margin

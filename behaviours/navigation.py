@@ -23,7 +23,7 @@ import numpy as np
 from aroa_bt.behaviours.base import COMMAND_PORT, AroaBehaviour, Status, port, tunable
 from aroa_bt.behaviours.path import ROUTE_IN, ROUTE_OUT, TURN_INPUTS, Turn, distance, heading_error
 from aroa_bt.drivers.rover import Command, Pose, Telemetry
-from aroa_bt.frames import advance, bearing_deg, wrap_deg
+from aroa_bt.frames import advance, bearing_deg, mission_to_rover, wrap_deg
 from aroa_bt.perception.local_map import LocalMap
 from aroa_bt.perception.scan import ObstacleScan
 from aroa_bt.planner import Planner, inflation_radius, swept_clear
@@ -43,11 +43,7 @@ def corridor_nearest(m: LocalMap, pose: Pose, half_width: float, length: float,
     x, y = m.occupied_centres() if seen_only else m.solid_centres(m.params.obstacle_thickness)
     if x.size == 0:
         return None
-    h = math.radians(pose.heading)
-    s, c = math.sin(h), math.cos(h)
-    dx, dy = x - pose.x, y - pose.y
-    fwd = dx * s + dy * c
-    lat = dx * c - dy * s
+    fwd, lat = mission_to_rover(x, y, pose.x, pose.y, pose.heading)
     inside = (fwd >= 0.0) & (fwd <= length) & (np.abs(lat) <= half_width)
     if not inside.any():
         return None
@@ -570,10 +566,7 @@ def room_behind(m: LocalMap, p, pose: Pose, distance: float) -> float:
     x, y = m.solid_centres(p.obstacle_thickness)
     if x.size == 0:
         return distance
-    h = math.radians(pose.heading)
-    s, c = math.sin(h), math.cos(h)
-    dx, dy = x - pose.x, y - pose.y
-    fwd, lat = dx * s + dy * c, dx * c - dy * s
+    fwd, lat = mission_to_rover(x, y, pose.x, pose.y, pose.heading)
     grow = p.plan_margin + m.resolution / 2.0  # cell centres: a cell's near side may be half a cell nearer
     back = p.robot_length / 2.0 + grow
     behind = (np.abs(lat) <= p.robot_width / 2.0 + grow) & (fwd < -p.robot_length / 2.0) & (fwd >= -back - distance)

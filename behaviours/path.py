@@ -8,6 +8,8 @@ from aroa_bt.behaviours.base import COMMAND_PORT, AroaBehaviour, Status, port, t
 from aroa_bt.drivers.rover import Command, Pose, Telemetry
 from aroa_bt.frames import bearing_deg, wrap_deg
 from aroa_bt.link import TURNS, SentCommand
+from aroa_bt.perception.local_map import LocalMap
+from aroa_bt.planner import Planner, swept_clear
 from aroa_bt.record import WAYPOINT_REACHED
 from aroa_bt.route import Route
 from aroa_bt.waypoints import Waypoint
@@ -17,6 +19,7 @@ TURN_INPUTS = {
     "pose": port(Pose, "estimated pose"),
     "telemetry": port(Telemetry, "latest telemetry", required=False),
     "sent": port(SentCommand, "the last command sent", required=False),
+    "turn_rest": tunable("a turn starts once the rover has stood still this long (the gyro learns its bias), s"),
 }
 ROUTE_IN = {"route": port(Route, "the remaining route")}
 ROUTE_OUT = {"route_out": port(Route, "the route after this node's change")}
@@ -43,21 +46,28 @@ def stopped(tel: Telemetry | None, sent: SentCommand) -> bool:
 class Turn:
     """One in-place turn to an absolute heading, shared by the path following and the avoidance.
 
-    It asks for STOP until the rover is still (every action ends in STOP, and the gyro's bias is
-    learnt at rest), then for the turn. The turn is done when the rover has taken the command,
-    reports STOP again and its heading is at the target: a rover that says it is done while its
-    heading has not followed has lost its pose (the thesis's failure after a turn), and that fails
-    the turn with ``failure`` set, as a timeout does.
+    It asks for STOP until the rover is still and has stood for ``turn_rest`` (every action ends
+    in STOP, and the firmware learns the gyro's bias only at rest: a mission that never stands
+    still never follows the bias's drift), then for the turn. The turn is done when the rover has
+    taken the command, reports STOP again and its heading is at the target: a rover that says it
+    is done while its heading has not followed has lost its pose (the thesis's failure after a
+    turn), and that fails the turn with ``failure`` set, as a timeout does.
+
+    The rover turns the short way to the heading it is sent. A turn the long way goes by ``via``,
+    a heading on that way: first there, then to the target.
     """
 
-    def __init__(self, target: float, right: bool, started: float) -> None:
+    def __init__(self, target: float, right: bool, started: float, via: float | None = None) -> None:
         self.target = wrap_deg(target)
         self.command = Command.TURN_RIGHT if right else Command.TURN_LEFT
         self.started = started
         self.turning = False
         self.failure = ""
+        #: The headings still to be turned to, the target last.
+        self.aims = ([wrap_deg(via)] if via is not None else []) + [self.target]
         #: Stamp of the telemetry that reported the turn done.
         self.done_at: float | None = None
+        self._still_since: float | None = None
 
     def step(self, node: AroaBehaviour) -> Status:
         """SUCCESS when done, FAILURE (with ``failure``) on a lost pose or a timeout, RUNNING meanwhile
@@ -70,19 +80,30 @@ class Turn:
             return Status.FAILURE
         if not self.turning:
             if not stopped(tel, sent):
+                self._still_since = None
                 node.request(Command.STOP, why=f"stop before turning to {self.target:.1f} deg")
                 return Status.RUNNING
+            if self._still_since is None:
+                self._still_since = now
+            if now - self._still_since < node.tunable("turn_rest"):
+                node.request(Command.STOP, why=f"still before turning to {self.target:.1f} deg")
+                return Status.RUNNING
             self.turning = True
-        mine = sent.command == self.command and sent.parameter == self.target
+        aim = self.aims[0]
+        mine = sent.command == self.command and sent.parameter == aim
         if mine and sent.taken_by(tel) and tel.state == Command.STOP:
-            off = abs(wrap_deg(tel.pose.heading - self.target))
+            off = abs(wrap_deg(tel.pose.heading - aim))
             if off > p.heading_tolerance:
-                self.failure = (f"pose not updated after a turn: the rover reports the turn to {self.target:.1f} deg "
+                self.failure = (f"pose not updated after a turn: the rover reports the turn to {aim:.1f} deg "
                                 f"done at {tel.pose.heading:.1f} deg")
                 return Status.FAILURE
-            self.done_at = tel.stamp
-            return Status.SUCCESS
-        node.request(self.command, self.target, why=f"turn to {self.target:.1f} deg")
+            if len(self.aims) == 1:
+                self.done_at = tel.stamp
+                return Status.SUCCESS
+            self.aims.pop(0)
+            aim = self.aims[0]
+        node.request(self.command, aim, why=f"turn to {self.target:.1f} deg" + (
+            f" by {aim:.1f} deg" if aim != self.target else ""))
         return Status.RUNNING
 
 
@@ -143,16 +164,44 @@ class HeadingAligned(AroaBehaviour):
 class TurnToBearing(AroaBehaviour):
     """Turns in place towards the goal: right for a positive (wrapped) error or a goal straight
     behind, left otherwise. RUNNING until the rover reports the turn done. A timeout, or a turn
-    the rover calls done while its pose did not follow, fails it and the mission (``abort_reason``)."""
+    the rover calls done while its pose did not follow, fails it and the mission (``abort_reason``).
 
-    INPUT_PORTS = {**TURN_INPUTS, "goal": port(Waypoint, "current waypoint")}
+    With ``winding`` and ``local_map`` wired, a turn of at least ``unwind_turn`` goes the way that
+    brings the net rotation back towards zero, when the map shows room for it: a gyro's scale
+    error is a fraction of the net rotation, so back-and-forth turns then cancel it rather than
+    add it up.
+    """
+
+    INPUT_PORTS = {**TURN_INPUTS, "goal": port(Waypoint, "current waypoint"),
+                   "winding": port(float, "net rotation since the start, deg, + clockwise", required=False),
+                   "local_map": port(LocalMap, "the local obstacle map (room for the long way)", required=False),
+                   "unwind_turn": tunable("a turn of at least this may go the long way to unwind, deg")}
     OUTPUT_PORTS = {**COMMAND_PORT, "abort_reason": port(str, "why the mission must end", required=False)}
 
     def initialise(self) -> None:
         pose, goal = self.get_input("pose"), self.get_input("goal")
         err = heading_error(pose, goal)
-        self.turn = Turn(pose.heading + err, err > 0, self.ctx.clock.now())
+        long_way = self._long_way(pose, err)
+        if long_way is None:
+            self.turn = Turn(pose.heading + err, err > 0, self.ctx.clock.now())
+        else:
+            self.turn = Turn(pose.heading + err, long_way > 0, self.ctx.clock.now(),
+                             via=pose.heading + long_way / 2.0)
         self.feedback_message = f"{self.turn.command.name} to {self.turn.target:.1f} deg"
+
+    def _long_way(self, pose: Pose, err: float) -> float | None:
+        """The turn the long way (deg, + clockwise) when it unwinds and has room, else None."""
+        winding, m = self.read("winding"), self.read("local_map")
+        if winding is None or m is None or abs(err) < self.tunable("unwind_turn"):
+            return None
+        long_way = err - math.copysign(360.0, err)
+        if abs(winding + long_way) >= abs(winding + err):
+            return None
+        p = self.ctx.params
+        planner, via = Planner(m, p), pose.heading + long_way / 2.0
+        room = (swept_clear(planner, pose.x, pose.y, pose.heading, via, p.plan_margin)
+                and swept_clear(planner, pose.x, pose.y, via, pose.heading + err, p.plan_margin))
+        return long_way if room else None
 
     def update(self) -> Status:
         status = self.turn.step(self)

@@ -32,7 +32,11 @@ class JudgeSafety(AroaBehaviour):
     failure) means localization cannot be trusted again in this mission: ``abort_reason`` is
     written and the mission ends as a safe failure. The other reasons are transient: the rover
     is held stopped until they clear. A blind camera clears only after ``blind_clear_time`` of
-    sight (hysteresis), so a flickering view does not start and stop the rover. Always SUCCESS.
+    sight (hysteresis), so a flickering view does not start and stop the rover. Held for
+    ``hold_timeout`` ends the mission safely: the time held adds up over holds with clears shorter
+    than ``hold_clear_time`` between them (a camera that finds a valid pixel now and then is still
+    not seeing), while brief holds with the rover going on between them never reach it.
+    Always SUCCESS.
     """
 
     INPUT_PORTS = {
@@ -43,6 +47,7 @@ class JudgeSafety(AroaBehaviour):
         "sent": port(SentCommand, "the last command sent", required=False),
         "blind_clear_time": tunable("seeing again for this long ends a blind hold, s"),
         "hold_timeout": tunable("held stopped this long without the reason clearing ends the mission, s (0: never)"),
+        "hold_clear_time": tunable("the time held adds up over holds with clears shorter than this between, s"),
         "blind_stops": port(bool, "a blind camera holds the rover (else the tree keeps it from driving on)",
                             required=False),
     }
@@ -62,19 +67,26 @@ class JudgeSafety(AroaBehaviour):
         self._was_safe = True
         self._seeing_since: float | None = None
         self._blind_hold = False
-        self._held_since: float | None = None
+        self._held_since: float | None = None  # the start of the hold under way
+        self._held_before = 0.0  # s held in earlier holds, since the last long enough clear
+        self._safe_since: float | None = None
 
     def update(self) -> Status:
         self._set_output("blind", "camera not judged")  # until _check gets as far as the view
         reason, fatal = self._check()
         now = self.ctx.clock.now()
         if not reason:
-            self._held_since = None
+            if self._held_since is not None:
+                self._held_before += now - self._held_since
+                self._held_since, self._safe_since = None, now
+            if self._safe_since is not None and now - self._safe_since >= self.tunable("hold_clear_time"):
+                self._held_before, self._safe_since = 0.0, None
         elif self._held_since is None:
             self._held_since = now
         limit = self.tunable("hold_timeout")
-        if reason and not fatal and limit > 0 and now - self._held_since >= limit:
-            reason, fatal = f"held stopped for {now - self._held_since:.0f} s: {reason}", True
+        held = self._held_before + (now - self._held_since if self._held_since is not None else 0.0)
+        if reason and not fatal and limit > 0 and held >= limit:
+            reason, fatal = f"held stopped for {held:.0f} s: {reason}", True
         self._set_output("unsafe_reason", reason)
         if fatal:
             self._set_output("abort_reason", reason)

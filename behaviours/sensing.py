@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from aroa_bt.behaviours.base import AroaBehaviour, Status, port
 from aroa_bt.drivers.rover import LinkHealth, Pose, Telemetry
+from aroa_bt.frames import wrap_deg
 from aroa_bt.link import SentCommand
 from aroa_bt.perception.depth_camera import CameraHealth, DepthFrame
 from aroa_bt.perception.scan import ObstacleScan
@@ -21,7 +22,13 @@ class SenseRover(AroaBehaviour):
         "telemetry": port(Telemetry, "the latest telemetry as received"),
         "link": port(LinkHealth, "the rover link's health", required=False),
         "sent": port(SentCommand, "the last command sent to the rover", required=False),
+        "winding": port(float, "net rotation of the heading since the first pose, deg, + clockwise", required=False),
     }
+
+    def __init__(self, name: str, context, **kwargs) -> None:
+        super().__init__(name, context, **kwargs)
+        self._winding = 0.0
+        self._last_heading: float | None = None
 
     def update(self) -> Status:
         link = self.ctx.link
@@ -31,6 +38,12 @@ class SenseRover(AroaBehaviour):
         if tel is not None:
             self._set_output("telemetry", tel)
             self._set_output("pose", tel.pose)
+            h = tel.pose.heading
+            if self._last_heading is not None:
+                # Telemetry comes at 20 Hz and a turn is under 40 deg/s: no step is near 180 deg.
+                self._winding += wrap_deg(h - self._last_heading)
+            self._last_heading = h
+            self._set_output("winding", self._winding)
             self.feedback_message = f"({tel.pose.x:.2f}, {tel.pose.y:.2f}) {tel.pose.heading:.1f} deg {tel.state.name}"
         else:
             self.feedback_message = "no telemetry yet"

@@ -8,7 +8,8 @@
   <BehaviorTree ID="AROA">
     <Sequence name="AROA" memory="false">
       <!-- Sense: one snapshot of the rover, the camera and the map, judged, at the top of the tick. -->
-      <SenseRover name="SenseRover" pose="{pose}" telemetry="{telemetry}" link="{link}" sent="{sent}"/>
+      <SenseRover name="SenseRover" pose="{pose}" telemetry="{telemetry}" link="{link}" sent="{sent}"
+                  winding="{winding}"/>
       <SenseObstacles name="SenseObstacles" scan="{scan}" camera="{camera}" depth="{depth}"/>
       <UpdateMap name="UpdateMap" pose="{pose}" scan="{scan}" telemetry="{telemetry}" local_map="{local_map}"/>
       <!-- A blind camera does not hold the rover here: it only keeps it from driving forward,
@@ -60,7 +61,7 @@
             </SuccessIsRunning>
             <SuccessIsRunning name="FollowThenGoOn">
               <SubTree ID="Follow" name="Follow" local_map="{local_map}" blind="{blind}" pose="{pose}"
-                       route="{route}" telemetry="{telemetry}" sent="{sent}" command="{command}"
+                       route="{route}" telemetry="{telemetry}" sent="{sent}" winding="{winding}" command="{command}"
                        no_way="{no_way}" abort_reason="{abort_reason}"/>
             </SuccessIsRunning>
             <!-- Nothing above can act this tick (it should not last): hold STOP, and give up safely
@@ -120,7 +121,8 @@
             <Sequence name="Turn" memory="true">
               <RoomToTurn name="RoomToTurn" local_map="{local_map}" pose="{pose}" goal="{goal}"/>
               <TurnToBearing name="TurnToBearing" pose="{pose}" telemetry="{telemetry}" sent="{sent}"
-                             goal="{goal}" command="{command}" abort_reason="{abort_reason}"/>
+                             goal="{goal}" winding="{winding}" local_map="{local_map}" command="{command}"
+                             abort_reason="{abort_reason}"/>
             </Sequence>
           </Selector>
           <ForwardClear name="ForwardClear" local_map="{local_map}" pose="{pose}" route="{route}" blind="{blind}"

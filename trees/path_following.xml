@@ -22,11 +22,12 @@
           <PopWaypoint name="PopWaypoint" route="{route}" route_out="{route}"/>
         </Sequence>
         <Sequence name="Steer" memory="false">
-          <!-- memory: a turn once started runs until the rover reports it done -->
+          <!-- memory: a turn once started runs until the rover reports it done; as the thesis's,
+               it starts as soon as the rover reports STOP (turn_rest 0) -->
           <Selector name="Aligned" memory="true">
             <HeadingAligned name="HeadingAligned" pose="{pose}" goal="{goal}"/>
             <TurnToBearing name="TurnToBearing" pose="{pose}" telemetry="{telemetry}" sent="{sent}"
-                           goal="{goal}" command="{command}" abort_reason="{abort_reason}"/>
+                           goal="{goal}" turn_rest="0" command="{command}" abort_reason="{abort_reason}"/>
           </Selector>
           <DriveForward name="DriveForward" speed="{speed}" command="{command}"/>
         </Sequence>

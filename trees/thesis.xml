@@ -53,8 +53,8 @@
                      confirmed_distance="{confirmed_distance}"/>
       <ChooseSide name="ChooseSide" scan="{scan}" pose="{pose}" route="{route}" turn_side="{turn_side}"/>
       <ScanTurn name="ScanTurn" scan="{scan}" pose="{pose}" telemetry="{telemetry}" sent="{sent}"
-                turn_side="{turn_side}" confirmed_distance="{confirmed_distance}" command="{command}"
-                abort_reason="{abort_reason}"/>
+                turn_side="{turn_side}" confirmed_distance="{confirmed_distance}" turn_rest="0"
+                command="{command}" abort_reason="{abort_reason}"/>
       <InsertWaypoint name="InsertWaypoint" pose="{pose}" confirmed_distance="{confirmed_distance}"
                       route="{route}" route_out="{route}"/>
     </Sequence>

@@ -10,7 +10,9 @@ it by whole cells, so a cell always stands for the same patch of floor. It is bu
   to be measured;
 * the two front IR rangers, which do see that blind zone: the same along their beams, with a
   weaker ``map_ir_miss`` for the free beam (it sees only at its own height, not what is lower);
-  no reading counts as free from ``ir_min_range`` to ``ir_max_range``;
+  no reading counts as free from ``ir_min_range`` to ``ir_max_range``. A free beam clears
+  neither what the camera made solid nor the depth behind any hit (it passes through a cell
+  along a line; what fills the rest of it stays); a hit a ranger alone saw, it may clear;
 * time: evidence fades towards unknown at ``map_decay`` per second, so a person who walks away
   out of view leaves the map within ``(map_logodds_max - map_occupied) / map_decay`` seconds (in
   view, the free rays clear it within a few frames).
@@ -31,6 +33,7 @@ from typing import Protocol
 import cv2
 import numpy as np
 
+from aroa_bt.frames import mission_to_rover
 from aroa_bt.params import Params
 from aroa_bt.perception.scan import ObstacleScan, WideScan
 
@@ -69,6 +72,9 @@ class LocalMap:
         # Cells just behind a surface the camera or a ranger hit, as seen from where it looked:
         # an obstacle goes on behind its face (a wall has depth), in front of it it does not.
         self._behind = np.zeros(self.shape, dtype=bool)
+        # Cells the camera hit or saw just behind a hit, until it sees them free: an IR ranger's
+        # free beam does not clear them (below).
+        self._camera_solid = np.zeros(self.shape, dtype=bool)
         self._cell0: tuple[int, int] | None = None  # integer cell of the corner (x, y)
         self._stamp: float | None = None
         self._seq: int | None = None
@@ -203,11 +209,7 @@ class LocalMap:
         x, y = self.occupied_centres()
         if x.size == 0:
             return math.inf
-        h = math.radians(pose.heading)
-        s, c = math.sin(h), math.cos(h)
-        dx, dy = x - pose.x, y - pose.y
-        fwd = dx * s + dy * c
-        lat = dx * c - dy * s
+        fwd, lat = mission_to_rover(x, y, pose.x, pose.y, pose.heading)
         half = self.resolution / 2.0
         inside = (fwd >= -half) & (fwd <= length + half) & (np.abs(lat) <= half_width + half)
         if not inside.any():
@@ -262,6 +264,7 @@ class LocalMap:
             np.maximum(flat, 0.0, out=flat, where=hit)
             flat += upd
             np.clip(flat, p.map_logodds_min, p.map_logodds_max, out=flat)
+            self._camera_solid &= self._l > p.map_free
 
     def _recentre(self, pose: PoseLike) -> None:
         n = self.shape[0]
@@ -278,8 +281,9 @@ class LocalMap:
         if abs(sx) >= n or abs(sy) >= n:
             self._l.fill(0.0)
             self._behind.fill(False)
+            self._camera_solid.fill(False)
             return
-        for layer, unknown in ((self._l, 0.0), (self._behind, False)):
+        for layer, unknown in ((self._l, 0.0), (self._behind, False), (self._camera_solid, False)):
             _shift(layer, sx, sy, unknown)
 
     def _cells(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -315,11 +319,15 @@ class LocalMap:
             hidx, hin = self._cells(np.float32(x0) + (st[hit] * r).astype(np.float32),
                                     np.float32(y0) + (ct[hit] * r).astype(np.float32))
             upd[hidx[hin]] = p.map_hit
-            self._mark_behind(np.float32(x0), np.float32(y0), st[hit], ct[hit], r.astype(np.float32))
+            self._camera_solid.reshape(-1)[hidx[hin]] = True
+            self._mark_behind(np.float32(x0), np.float32(y0), st[hit], ct[hit], r.astype(np.float32),
+                              self._camera_solid)
         return True
 
-    def _mark_behind(self, x0, y0, st: np.ndarray, ct: np.ndarray, r: np.ndarray) -> None:
-        """Flags the cells up to ``obstacle_thickness`` beyond each hit along its ray."""
+    def _mark_behind(self, x0, y0, st: np.ndarray, ct: np.ndarray, r: np.ndarray,
+                     also: np.ndarray | None = None) -> None:
+        """Flags the cells up to ``obstacle_thickness`` beyond each hit along its ray (in ``also``
+        too, when given)."""
         depth = np.arange(1, int(self.params.obstacle_thickness / (self.resolution / 2)) + 1,
                           dtype=np.float32) * np.float32(self.resolution / 2)
         if not depth.size:
@@ -327,12 +335,15 @@ class LocalMap:
         reach = r[:, None] + depth[None, :]
         idx, inside = self._cells(x0 + st[:, None] * reach, y0 + ct[:, None] * reach)
         self._behind.reshape(-1)[idx[inside]] = True
+        if also is not None:
+            also.reshape(-1)[idx[inside]] = True
 
     def _rays_from_ir(self, pose: PoseLike, ranges: tuple[float, ...], upd: np.ndarray) -> bool:
         p = self.params
         h = math.radians(pose.heading)
         s, c = math.sin(h), math.cos(h)
         done = False
+        flat_l = self._l.reshape(-1)
         for (off, fwd), r in zip(self._ir_pos, ranges[:2]):
             x0, y0 = pose.x + fwd * s + off * c, pose.y + fwd * c - off * s
             r = float(r)
@@ -344,8 +355,13 @@ class LocalMap:
                 idx, inside = self._cells(np.float32(x0) + np.float32(s) * steps,
                                           np.float32(y0) + np.float32(c) * steps)
                 free_idx = idx[inside]
-                # A cell the camera or the other ranger hit this frame stays hit.
-                keep = upd[free_idx] <= 0
+                # A cell the camera or the other ranger hit this frame stays hit. What the camera
+                # made solid stays solid, and so does the depth behind any hit: the beam is a line
+                # through a 4 cm cell, and a door jamb's corner beside it is still there when it
+                # passes by. What a ranger alone saw (its hit), a ranger may clear.
+                occupied = flat_l[free_idx] >= p.map_occupied
+                keep = ((upd[free_idx] <= 0) & ~self._camera_solid.reshape(-1)[free_idx]
+                        & ~(self._behind.reshape(-1)[free_idx] & ~occupied))
                 upd[free_idx[keep]] = np.minimum(upd[free_idx[keep]], -p.map_ir_miss)
             if seen:
                 idx, inside = self._cells(np.array([x0 + reach * s], np.float32),

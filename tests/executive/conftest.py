@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import pytest
 
+from aroa_bt.params import Params
 from exec_kit import Kit, make_kit
 
 
 @pytest.fixture
 def kit() -> Kit:
-    return make_kit()
+    # A turn starts as soon as the rover reports STOP here; the rest before it has tests of its own.
+    return make_kit(Params(turn_rest=0.0))

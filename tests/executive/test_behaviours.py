@@ -12,9 +12,12 @@ from aroa_bt.behaviours.acting import Actuate
 from aroa_bt.behaviours.timing import Timeout
 from aroa_bt.drivers.rover import Command, Pose
 from aroa_bt.testing import blackboard_get, blackboard_set
+from aroa_bt.testing.maps import centred_map
 from aroa_bt.tree import aroa_nodes, groot_models
 from aroa_bt.route import Route
 from aroa_bt.waypoints import Waypoint
+
+from exec_kit import make_kit
 
 S = py_trees.common.Status
 
@@ -97,6 +100,101 @@ def test_turn_to_bearing_runs_until_done(kit):
     kit.rover.finish_turn()
     sense(kit)
     assert run(b) == S.SUCCESS and kit.rover.last[0] == Command.STOP  # every action ends in STOP
+
+
+def test_sense_rover_counts_the_net_rotation_across_the_wrap(kit):
+    b = node(kit, sensing.SenseRover)
+    for heading in (170.0, 179.0, -175.0, -160.0, 175.0, 10.0):
+        kit.rover.report(Pose(0.0, 0.0, heading))
+        run(b)
+    # +9, +6, +15, then -25 back over the wrap, then -165 the short way: 170 -> 10 is -160 net.
+    assert blackboard_get("/winding") == pytest.approx(-160.0)
+
+
+def test_a_turn_starts_only_once_the_rover_has_stood_still_for_turn_rest():
+    """The firmware learns the gyro's bias only at rest: a mission that turns the moment the rover
+    reports STOP never stands still, and the bias it drives on is the one from before the start."""
+    kit = make_kit()  # turn_rest at its default
+    rest = kit.ctx.params.turn_rest
+    assert rest > 0
+    blackboard_set("/pose", Pose(0.0, 0.0, 0.0))
+    blackboard_set("/goal", Waypoint(-1.0, 0.0))
+    b = acting(kit, path.TurnToBearing)
+    kit.rover.report(state=Command.FORWARD)  # still coasting: the rest has not begun
+    sense(kit)
+    assert run(b) == S.RUNNING and kit.rover.last[0] == Command.STOP
+    kit.clock.advance(1.0)
+    kit.rover.report()  # STOP taken
+    sense(kit)
+    assert run(b) == S.RUNNING and kit.rover.last[0] == Command.STOP
+    kit.clock.advance(rest - 0.05)
+    kit.rover.report()
+    sense(kit)
+    assert run(b) == S.RUNNING and kit.rover.last[0] == Command.STOP
+    kit.clock.advance(0.1)
+    kit.rover.report()
+    sense(kit)
+    assert run(b) == S.RUNNING and kit.rover.last == (Command.TURN_LEFT, -90.0)
+
+
+def _half_turn(kit, winding: float, goal=Waypoint(0.02, -1.0)):
+    """TurnToBearing from heading 0 to a goal just right of straight behind (+178.9 deg), the
+    net rotation so far ``winding``, an empty map around the rover."""
+    blackboard_set("/pose", Pose(0.0, 0.0, 0.0))
+    blackboard_set("/goal", goal)
+    blackboard_set("/local_map", centred_map(kit.ctx.params, Pose(0.0, 0.0, 0.0)))
+    b = acting(kit, path.TurnToBearing)
+    kit.rover.report()
+    sense(kit)
+    blackboard_set("/winding", winding)
+    assert run(b) == S.RUNNING
+    return b
+
+
+def test_a_half_turn_goes_the_way_that_unwinds_by_a_heading_on_that_way(kit):
+    target = path.heading_error(Pose(0.0, 0.0, 0.0), Waypoint(0.02, -1.0))
+    assert 178.0 < target < 180.0  # the short way is right
+    b = _half_turn(kit, winding=175.0)  # half a turn right already: this one goes left
+    cmd, via = kit.rover.last
+    assert cmd == Command.TURN_LEFT and via == pytest.approx((target - 360.0) / 2.0)
+    kit.rover.finish_turn()
+    sense(kit)
+    assert run(b) == S.RUNNING and kit.rover.last == (Command.TURN_LEFT, pytest.approx(target))
+    kit.rover.report()  # taken
+    sense(kit)
+    assert run(b) == S.RUNNING
+    kit.rover.finish_turn()
+    sense(kit)
+    assert run(b) == S.SUCCESS and kit.rover.last[0] == Command.STOP
+    assert [c for c in kit.rover.commands if c != Command.STOP] == [Command.TURN_LEFT, Command.TURN_LEFT]
+
+
+def test_a_half_turn_goes_the_short_way_when_that_unwinds_or_is_not_a_half_turn(kit):
+    _half_turn(kit, winding=-175.0)
+    assert kit.rover.last[0] == Command.TURN_RIGHT and kit.rover.last[1] == pytest.approx(178.85, abs=0.1)
+    kit = make_kit(kit.ctx.params)
+    _half_turn(kit, winding=175.0, goal=Waypoint(1.0, -1.0))  # +135 deg: under unwind_turn
+    assert kit.rover.last == (Command.TURN_RIGHT, pytest.approx(135.0))
+
+
+def test_a_half_turn_goes_the_short_way_without_room_the_long_way(kit, monkeypatch):
+    swept = []
+    monkeypatch.setattr(path, "swept_clear", lambda planner, x, y, h, target, margin: swept.append(target) or False)
+    _half_turn(kit, winding=175.0)
+    assert swept and kit.rover.last[0] == Command.TURN_RIGHT
+
+
+def test_a_half_turn_without_the_winding_wired_goes_the_short_way_as_the_thesis(kit):
+    blackboard_set("/pose", Pose(0.0, 0.0, 0.0))
+    blackboard_set("/goal", Waypoint(0.02, -1.0))
+    b = path.TurnToBearing(name="TurnToBearing", context=kit.ctx)
+    b.setup_ports({p: f"/{p}" for p in ("pose", "telemetry", "sent", "goal", "command", "abort_reason")})
+    act = Actuate(name="Act", child=b, context=kit.ctx)
+    act.setup_ports({"command": "/command"})
+    blackboard_set("/winding", 175.0)  # on the blackboard, but not this node's port
+    kit.rover.report()
+    sense(kit)
+    assert run(act) == S.RUNNING and kit.rover.last[0] == Command.TURN_RIGHT
 
 
 def test_drive_forward_resends_and_stops_when_no_longer_asked(kit):
@@ -254,7 +352,8 @@ def test_groot_models_list_every_node_and_port():
     scan = models["ScanTurn"]
     assert scan.tag == "Action"
     assert {p.attrib["name"] for p in scan.findall("input_port")} == {
-        "scan", "pose", "telemetry", "sent", "turn_side", "confirmed_distance", "scan_step", "scan_max_total"}
+        "scan", "pose", "telemetry", "sent", "turn_rest", "turn_side", "confirmed_distance", "scan_step",
+        "scan_max_total"}
     assert {p.attrib["name"] for p in scan.findall("output_port")} == {"command", "abort_reason"}
     assert models["IsSafe"].tag == "Condition" and models["Timeout"].tag == "Decorator"
 

@@ -10,5 +10,6 @@ from nav_kit import Kit, make_kit
 
 @pytest.fixture
 def kit() -> Kit:
-    # A waypoint that looks unreachable is given up at once here; the wait has a test of its own.
-    return make_kit(Params(unreachable_confirm=0.0))
+    # A waypoint that looks unreachable is given up at once here, and a turn starts as soon as the
+    # rover reports STOP; the wait and the rest have tests of their own.
+    return make_kit(Params(unreachable_confirm=0.0, turn_rest=0.0))

@@ -166,12 +166,9 @@ def test_an_edge_on_box_is_static_not_dynamic(tmp_path):
 
 
 # 6 ------------------------------------------------------------------------------------------
-@pytest.mark.xfail(reason="the heading error still grows with the turns, about 0.5-0.9 deg a 180 deg turn in "
-                          "place (seed 1: -1.8, -3.5, -5.4 ... -8.5 deg after 11 turns; seeds 2, 3: 4.3, 5.9 deg): "
-                          "in a turn only the gyro counts and its scale error is not corrected", strict=True)
-def test_heading_error_does_not_grow_with_turns(tmp_path):
-    """Eight turns of 180 deg in place (wheel slip in every one): the fused heading stays
-    within a few degrees of the truth; gyro-only-in-turns drifted 23 deg in 15-39 turns."""
+def _heading_errors(folder: Path, seed: int, params: dict | None = None) -> tuple[list[float], list[float]]:
+    """Eight turns of 180 deg in place (wheel slip in every one), back and forth on an empty floor:
+    the heading error after every tick and at every waypoint, deg."""
     route = [(0.0, 0.4), (0.0, 0.0)] * 4
     errors, errors_at_waypoints = [], []
 
@@ -181,13 +178,29 @@ def test_heading_error_does_not_grow_with_turns(tmp_path):
         if len(run.route.reached) > len(errors_at_waypoints):
             errors_at_waypoints.append(errors[-1])
 
-    result, run = fly(tmp_path / "aroa", "aroa", {"obstacles": []}, route, time_limit=120.0, watch=watch)
+    result, run = fly(folder, "aroa", {"obstacles": []}, route, seed=seed, time_limit=120.0, watch=watch,
+                      params=params)
     assert succeeded(result), result.reason
-    turns = result.commands.get("TURN_LEFT", 0) + result.commands.get("TURN_RIGHT", 0)
-    assert turns >= 8
+    assert result.commands.get("TURN_LEFT", 0) + result.commands.get("TURN_RIGHT", 0) >= 8
+    return errors, errors_at_waypoints
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_heading_error_does_not_grow_with_turns(tmp_path, seed):
+    """The fused heading stays within a few degrees of the truth; gyro-only-in-turns drifted 23 deg
+    in 15-39 turns. Three things hold it: the gyro is integrated all the time; the rover stands
+    still for ``turn_rest`` before each turn, so the firmware follows the bias's drift; and a half
+    turn goes the way that unwinds, so the gyro's scale error cancels instead of adding up."""
+    errors, reached = _heading_errors(tmp_path, seed)
     assert errors[-1] <= 3.0 and max(errors) <= 4.0, (errors[-1], max(errors))
-    reached = errors_at_waypoints
     assert reached[-1] <= reached[1] + 1.0, reached  # no more after eight turns than after one
+
+
+def test_turning_on_the_move_and_always_the_short_way_the_heading_error_grows(tmp_path):
+    """The same mission with neither the rest before a turn nor the unwinding: the bias the
+    firmware learnt before the start and the scale error of every half turn add up."""
+    errors, reached = _heading_errors(tmp_path, 1, {"turn_rest": 0.0, "unwind_turn": 180.0})
+    assert reached[-1] > reached[1] + 3.0, reached
 
 
 # 7 ------------------------------------------------------------------------------------------
@@ -248,8 +261,10 @@ def test_bench_worlds_that_failed(tmp_path, kind, seed, mechanism):
 def test_backing_up_after_a_turn_keeps_off_the_wall_behind(tmp_path):
     """A box in a corridor leaving 0.39 m on either side for a 0.34 m rover: too tight. It turned in
     place at the box, then backed straight up into the corridor's wall behind it. Now it backs up
-    only as far as the map shows room, and gives up safely without touching anything."""
+    only as far as the map shows room, and gives up safely, or goes round the outside of the
+    corridor, without touching anything. The time limit is the bench's (10 t_opt + 30 s): the way
+    round is three times the way through."""
     case = worlds.make("corridor_box", 1)
-    result, run = fly(tmp_path, "aroa", case, seed=1, time_limit=200.0)
+    result, run = fly(tmp_path, "aroa", case, seed=1, time_limit=10 * worlds.shortest_path(case) / 0.1 + 30)
     assert result.collisions == 0 and run.sim.min_clearance > 0.0
     assert result.arrived or result.reason.startswith("failed safely")

@@ -21,7 +21,7 @@ from aroa_bt.testing import ManualClock, MockRover, ScriptedObstacles, blackboar
 from aroa_bt.tree import resolve_tree
 from aroa_bt.waypoints import Waypoint
 
-from nav_kit import Kit, S, make_kit, node, run, sense
+from nav_kit import Kit, S, make_kit, node, run, sense, written
 
 STOP, FWD, BACK = Command.STOP, Command.FORWARD, Command.BACKWARD
 
@@ -83,6 +83,36 @@ def test_camera_fault_stops(kit):
     kit.obstacles.camera = CameraHealth(False, "3 frames dropped")
     kit.tick()
     assert kit.rover.last[0] == STOP and "stop: camera: 3 frames dropped" in kit.events()
+
+
+def flicker(kit: Kit, seconds: float, every: int) -> None:
+    """A camera with no valid depth that gives one good frame every ``every`` ticks."""
+    for k in range(int(seconds * 30)):
+        ok = k % every == every - 1
+        kit.obstacles.camera = CameraHealth(True) if ok else CameraHealth(False, f"frame {k} has no valid depth")
+        if kit.tick() != S.RUNNING:
+            return
+
+
+def test_a_hold_that_flickers_is_one_hold_and_ends_the_mission_safely(kit):
+    """Facing a wall nearer than the camera's minimum range, a good frame now and then cleared the
+    hold for a tick and started its clock again: the rover sat there until the time limit."""
+    driving(kit)
+    flicker(kit, Params().hold_timeout + 1.0, every=15)
+    reason = blackboard_get("/abort_reason")
+    assert reason.startswith("held stopped for 10 s: camera:") and kit.rover.last[0] == STOP
+
+
+def test_safe_for_the_hold_clear_time_starts_the_holds_clock_again(kit):
+    p = Params()
+    driving(kit)
+    for _ in range(3):
+        flicker(kit, p.hold_timeout - 2.0, every=10 ** 6)  # held, never clear
+        kit.obstacles.camera = CameraHealth(True)
+        for _ in range(int((p.hold_clear_time + 0.2) * 30)):
+            kit.tick()
+    assert not written("/abort_reason") or not blackboard_get("/abort_reason")
+    assert kit.rover.last[0] == FWD  # each hold shorter than hold_timeout: it drives on
 
 
 def blind_until_done(kit, seconds=90.0):

@@ -351,3 +351,31 @@ def test_solid_goes_on_behind_a_face_as_it_was_seen_not_in_front_of_it():
     # Beside the face, level with it (no ray went behind there): not solid either.
     beside = m.cell_of(0.33, 0.62)
     assert not m.occupied()[beside] and not solid[beside]
+
+
+def test_a_free_ir_beam_does_not_clear_what_the_camera_made_solid():
+    """A door jamb's corner in a cell the right ranger's beam passes through, beside the corner:
+    the beam sees nothing, and the camera saw the jamb there. It stays solid (it was cleared in a
+    few ticks, and the rover drove on into the jamb)."""
+    from aroa_bt.perception.scan import ObstacleScan
+    from aroa_bt.testing.maps import wide_face
+
+    p = PARAMS
+    side = p.robot_width / 2 - p.ir_inset  # the right ranger's offset
+    m = LocalMap(p)
+    pose = Pose(0.0, 0.0, 0.0)
+    for seq in (1, 2):
+        wide = wide_face(p, 0.0, seq, 0.55, left=side - 0.06, right=side + 0.06)
+        m.update(pose, ObstacleScan(0.0, seq, np.zeros(0), np.zeros(0), 1.0, False, wide), NAN2, 0.0)
+    cell = m.cell_of(side, 0.54)
+    assert m.occupied()[cell]
+    for k in range(30):  # a second of free beams, no new frame
+        m.update(pose, None, NAN2, k / 30.0)
+    assert m.occupied()[cell]
+    assert m.solid(p.obstacle_thickness)[m.cell_of(side, 0.58)]  # and the jamb's depth behind it
+    # The beam still clears what only a ranger saw (test_ir_rangers_cover_the_blind_zone), and
+    # the camera's own free rays clear the jamb when it has gone.
+    for seq in range(3, 12):
+        wide = wide_face(p, 0.0, seq, None)
+        m.update(pose, ObstacleScan(0.0, seq, np.zeros(0), np.zeros(0), 1.0, False, wide), NAN2, 0.0)
+    assert not m.occupied()[cell]
