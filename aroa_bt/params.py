@@ -60,7 +60,7 @@ class Params:
     map_free: float = _p(-0.8, "1", "a cell with at most this log-odds is free; between the two it is unknown", -20.0, 0.0)
     map_logodds_max: float = _p(3.0, "1", "evidence of a cell is clamped to this at most", 0.0, 50.0, True)
     map_logodds_min: float = _p(-2.0, "1", "evidence of a cell is clamped to this at least", -50.0, -0.01)
-    map_decay: float = _p(0.05, "1/s", "evidence fades towards unknown at this rate (log-odds per second)", 0.0, 100.0)
+    map_decay: float = _p(0.02, "1/s", "evidence fades towards unknown at this rate (log-odds per second): what was seen stays about 100 s out of view", 0.0, 100.0)
     map_recentre: float = _p(0.2, "m", "the map moves (by whole cells) when the rover is this far off its centre", 0.0, 10.0)
     ir_inset: float = _p(0.03, "m", "the front IR rangers sit at the front corners, this far inside the footprint's sides", 0.0, 0.5)
     ir_min_range: float = _p(0.10, "m", "nearest distance the front IR rangers measure", 0.0, 5.0)

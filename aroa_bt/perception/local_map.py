@@ -15,7 +15,8 @@ it by whole cells, so a cell always stands for the same patch of floor. It is bu
   along a line; what fills the rest of it stays); a hit a ranger alone saw, it may clear;
 * time: evidence fades towards unknown at ``map_decay`` per second, so a person who walks away
   out of view leaves the map within ``(map_logodds_max - map_occupied) / map_decay`` seconds (in
-  view, the free rays clear it within a few frames).
+  view, the free rays clear it within a few frames). That is 100 s by default: long enough that
+  a wall seen on the way in is still there when the rover turns or backs up beside it.
 
 One frame never makes a cell occupied (``map_hit < map_occupied``), and two always do: a hit
 first forgets that the cell was seen free, so an obstacle that appears where the floor was seen

@@ -258,13 +258,16 @@ def test_bench_worlds_that_failed(tmp_path, kind, seed, mechanism):
     assert arrived_truly(run, case.route[-1])
 
 
-def test_backing_up_after_a_turn_keeps_off_the_wall_behind(tmp_path):
-    """A box in a corridor leaving 0.39 m on either side for a 0.34 m rover: too tight. It turned in
-    place at the box, then backed straight up into the corridor's wall behind it. Now it backs up
-    only as far as the map shows room, and gives up safely, or goes round the outside of the
+@pytest.mark.parametrize("seed, mechanism", [
+    (1, "it turned in place at the box, then backed straight up into the corridor's wall behind it"),
+    (13, "the wall behind had been seen 45 s before and had faded from the map (map_decay 0.05/s)"),
+])
+def test_backing_up_after_a_turn_keeps_off_the_wall_behind(tmp_path, seed, mechanism):
+    """A box in a corridor leaving too little room on either side for a 0.34 m rover. Now it backs
+    up only as far as the map shows room, and gives up safely, or goes round the outside of the
     corridor, without touching anything. The time limit is the bench's (10 t_opt + 30 s): the way
     round is three times the way through."""
-    case = worlds.make("corridor_box", 1)
-    result, run = fly(tmp_path, "aroa", case, seed=1, time_limit=10 * worlds.shortest_path(case) / 0.1 + 30)
-    assert result.collisions == 0 and run.sim.min_clearance > 0.0
-    assert result.arrived or result.reason.startswith("failed safely")
+    case = worlds.make("corridor_box", seed)
+    result, run = fly(tmp_path, "aroa", case, seed=seed, time_limit=10 * worlds.shortest_path(case) / 0.1 + 30)
+    assert result.collisions == 0 and run.sim.min_clearance > 0.0, mechanism
+    assert result.arrived or result.reason.startswith("failed safely"), result.reason
