@@ -117,6 +117,7 @@ class Params:
     missing_ack_limit: float = _p(3, "commands", "this many commands in a row unacknowledged (after their resends): the link is not ok", 1, 100)
     # --- pre-mission checks (aroa check) ---
     check_duration: float = _p(2.0, "s", "the pre-mission checks watch the standing rover this long", 0.5, 60.0)
+    check_settle: float = _p(0.5, "s", "after the handshake the checks wait up to this for a report with a pose (a rover just reset by the port opening has not read its encoders yet)", 0.0, 10.0)
     check_link_timeout: float = _p(5.0, "s", "the handshake and the first telemetry must come within this before the checks", 0.5, 60.0)
     check_telemetry_rate: float = _p(20.0, "Hz", "telemetry slower than this fails the checks", 1.0, 1000.0)
     check_heading_drift: float = _p(0.5, "deg", "the heading of the standing rover may move at most this during the checks", 0.0, 45.0, True)

@@ -112,6 +112,12 @@ def _watch(rig, params: Params) -> _Watch:
     t0 = clock.now()
     while not _handshaken(rover) and clock.now() - t0 < params.check_link_timeout:
         clock.sleep(step)
+    # Opening the port resets an Arduino: its first reports come before its first encoder and
+    # ranger reads, flagged as faults it does not have. The watch starts at its first pose (a
+    # rover whose encoders never read still shows it, a moment later, in every report).
+    settled = clock.now() + params.check_settle
+    while clock.now() < settled and not getattr(rover.telemetry(), "pose_valid", False):
+        clock.sleep(step)
     w.link_wait = clock.now() - t0
     w.first_health = rover.health()
     w.camera_health_first = rig.obstacles.health()

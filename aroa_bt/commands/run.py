@@ -119,6 +119,9 @@ def main(args: argparse.Namespace) -> int:
     plot_path = check_output_path(args.plot, "plot (--plot)")
     # SIGTERM and a lost terminal (SIGHUP) end a mission like Ctrl-C: the runner sends STOP on the way out.
     handlers = {sig: signal.signal(sig, _interrupt_on) for sig in (signal.SIGTERM, signal.SIGHUP)}
+    # Ctrl-C too, even when whatever started this ignored it (a shell's `&`, nohup in a script):
+    # Python then leaves SIGINT ignored, and the rover would drive on through it.
+    handlers[signal.SIGINT] = signal.signal(signal.SIGINT, signal.default_int_handler)
     stdout = sys.stdout
     sys.stdout = out = ClosablePipe(stdout)
     try:

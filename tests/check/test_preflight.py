@@ -4,6 +4,7 @@ real firmware in simavr with parts missing. Nothing moves during the checks."""
 from __future__ import annotations
 
 import dataclasses
+import math
 import json
 from pathlib import Path
 
@@ -146,6 +147,38 @@ def test_a_heading_or_a_bias_that_moves_at_rest_fails(tmp_path):
     assert turning.status == FAIL and "the heading moved 2.0" in turning.detail and "keep the rover still" in turning.fix
     walking = judged(0.0, 0.1)
     assert walking.status == FAIL and "the bias changed by 0.2" in walking.detail
+
+
+def test_a_rover_just_reset_is_judged_from_its_first_pose_on(tmp_path):
+    """Opening the port resets an Arduino: its first report comes before its first encoder and
+    ranger reads, with their flags and no pose. That is not a fault; encoders that never read are."""
+    from aroa_bt.clock import ManualClock
+    from aroa_bt.drivers.rover import LinkHealth, Pose
+    from aroa_bt.rig import Rig
+    from aroa_bt.testing import MockRover, ScriptedObstacles
+
+    mission = load_mission(sim_mission(tmp_path, "obstacles: []\n"))
+    booting = dict(pose_valid=False, faults=frozenset({"encoder1_invalid", "encoder2_invalid", "pose_invalid", "cliff"}))
+
+    def judged(reads_from: float):
+        clock = ManualClock()
+        rover = MockRover(clock)
+
+        def report(t0: float, t1: float) -> None:  # 25 Hz; the encoders read from ``reads_from`` s on
+            if int(t1 * 25) != int(t0 * 25):
+                fields = {} if t1 >= reads_from else booting
+                rover.report(Pose(0.0, 0.0, 0.0), ir_ranges=(float("nan"),) * 2 + (0.12, 0.12), **fields)
+
+        clock.on_advance(report)
+        rover.link = LinkHealth(True, "", {"gyro_bias_dps": 0.03})
+        rover.report(**booting)
+        return by_name(run_checks(mission, Rig(clock, rover, ScriptedObstacles(clock))))
+
+    reset = judged(0.1)
+    assert reset["fault flags"].status == PASS and reset["encoders"].status == PASS, reset
+    broken = judged(math.inf)
+    assert broken["fault flags"].status == FAIL and "encoder1_invalid" in broken["fault flags"].detail
+    assert broken["encoders"].status == FAIL and "invalid in every report" in broken["encoders"].detail
 
 
 def test_disk_space_for_the_recording(tmp_path):

@@ -89,6 +89,22 @@ def test_ctrl_c_on_the_command_line_sends_stop_and_exits_130(tmp_path):
     assert result["commands"].get("FORWARD", 0) >= 1
 
 
+def test_ctrl_c_stops_the_rover_even_when_the_parent_ignored_it(tmp_path):
+    """Started from a script with `&` (or nohup), a process inherits SIGINT ignored, and Python
+    keeps it so: `kill -INT` then did nothing and the rover drove on to the end."""
+    out = tmp_path / "r.json"
+    proc = subprocess.Popen([sys.executable, "-m", "aroa_bt.cli", "run", str(ROOT / "missions/nothing_in_front.yaml"),
+                             "--view", "log", "--result", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    assert proc.stdout.readline().decode().startswith("mission Nothing in front")
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=30)
+    assert proc.returncode == 130, stderr.decode()
+    result = json.loads(out.read_text())
+    assert result["interrupted"] and result["last_command"] == "STOP"
+
+
 @pytest.mark.parametrize("sig, name", [(signal.SIGTERM, "SIGTERM"), (signal.SIGHUP, "SIGHUP"),
                                        (signal.SIGINT, "Ctrl-C")])
 def test_a_signal_is_reported_as_what_it_is(tmp_path, sig, name):
