@@ -38,6 +38,7 @@ class RoverPeer:
         self.hello_version = p.VERSION
         self.seq_skip = 0  # frames to skip in the next telemetry (makes a gap)
         self.x = 0.0
+        self.ir_mm = (150, 0, 80, 81)  # front right, front left (0: nothing in range), down right, down left
         self._seq = 0
         self._t0 = time.monotonic()
         self._uptime_offset = 0
@@ -125,7 +126,7 @@ class RoverPeer:
         with self.lock:
             uptime = (int((time.monotonic() - self._t0) * 1000) + self._uptime_offset) & 0xFFFFFFFF  # millis() wraps
             return p.TelemetryMsg(self.boot_id, uptime, self.x, 0.0, 0.5, self.state,
-                                  self.last_command_id, 0, 0, (150, 0, 80, 81), self.flags, 0, 0, 105)
+                                  self.last_command_id, 0, 0, self.ir_mm, self.flags, 0, 0, 105)
 
     def _on(self, frame: p.Frame, msg: p.Message) -> None:
         self.host_seqs.append(frame.seq)

@@ -19,6 +19,10 @@ from rover_peer import RoverPeer
 
 def test_stale_telemetry_over_the_link_stops_the_rover(tmp_path):
     peer = RoverPeer(tmp_path)
+    # Nothing ahead. The peer's usual front right reading, 0.15 m, is an obstacle 0.30 m ahead in
+    # the map once two reports have come in: a rover that got them while still held (the link
+    # not yet healthy) rightly never drove towards it, and backed away.
+    peer.ir_mm = (0, 0, 80, 81)
     clock = WallClock()
     driver = ArduinoRover(peer.path, 57600, clock, reconnect_period=0.1)
     try:
