@@ -7,8 +7,7 @@ import sys
 from pathlib import Path
 
 from aroa_bt.errors import InputError
-
-DEFAULT_PORT = 1667
+from aroa_bt.groot.protocol import DEFAULT_PORT
 
 
 def port(text: str) -> int:

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 from typing import Callable
 
 PROTOCOL_ID = 2
+#: The REP port Groot2 connects to unless told otherwise (BehaviorTree.CPP's Groot2Publisher's); PUB is on the next.
+DEFAULT_PORT = 1667
 HEADER = struct.Struct("<BBI")
 
 FULLTREE, STATUS, BLACKBOARD = b"T", b"S", b"B"

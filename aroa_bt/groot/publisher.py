@@ -19,7 +19,6 @@ import py_trees
 from aroa_bt.errors import InputError
 from aroa_bt.groot import model, protocol
 from aroa_bt.groot.blackboard import dump
-from aroa_bt.groot.options import DEFAULT_PORT
 from aroa_bt.groot.tracker import StatusTracker
 from aroa_bt.runner import QuietView, Result, Run
 
@@ -44,7 +43,7 @@ def _epoch_us() -> int:
 
 
 class Groot2View(QuietView):
-    def __init__(self, port: int = DEFAULT_PORT) -> None:
+    def __init__(self, port: int = protocol.DEFAULT_PORT) -> None:
         import zmq
 
         self._zmq = zmq
