@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import traceback
 
 from aroa_bt import __version__
 from aroa_bt.errors import DeviceError, InputError
@@ -12,7 +13,9 @@ from aroa_bt.errors import DeviceError, InputError
 #: Subcommands, each a module of ``aroa_bt.commands`` with ``register(subparsers)``.
 COMMANDS = ("run", "check", "params", "tree", "detect", "calibrate", "replay", "service")
 
-EXIT_ARRIVED, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+#: Exit codes (``aroa run --help`` explains them). 70 is sysexits' EX_SOFTWARE: an exception that
+#: nothing handles is a bug, and the service starts the mission again only after one (or a crash).
+EXIT_ARRIVED, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_SOFTWARE, EXIT_INTERRUPTED = 0, 1, 2, 70, 130
 
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
@@ -48,6 +51,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt as e:
         print(f"aroa: interrupted ({getattr(e, 'reason', 'Ctrl-C')})", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except Exception:  # a bug outside the tick (whose own errors the runner ends in STOP): not a safe failure
+        traceback.print_exc()
+        print("aroa: unexpected error (the traceback above)", file=sys.stderr)
+        return EXIT_SOFTWARE
 
 
 if __name__ == "__main__":

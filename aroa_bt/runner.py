@@ -63,6 +63,8 @@ class Result:
     def exit_code(self) -> int:
         if self.interrupted:
             return 130
+        if self.error:  # an exception no behaviour handles: a bug (sysexits' EX_SOFTWARE), not a safe failure
+            return 70
         return 0 if self.arrived else 1
 
 

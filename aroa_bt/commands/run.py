@@ -22,8 +22,11 @@ if TYPE_CHECKING:
 EXIT_CODES = """exit codes:
   0    arrived: every waypoint reached
   1    failed safely: the rover was stopped (obstacle it could not pass, lost pose, link or
-       camera fault, time limit, error), or a pre-mission check failed and nothing moved
+       camera fault, time limit), or a pre-mission check failed or a device could not be
+       opened and nothing moved; the service does not start it again: a person looks first
   2    bad input: a mission, tree, world, waypoints file or argument cannot be used; nothing moved
+  70   unexpected error: an exception nothing handles (a bug; the traceback is printed); STOP
+       was sent to the rover if it had started; the service starts the mission again
   130  interrupted: Ctrl-C, SIGTERM, SIGHUP or the output closed; the rover was stopped"""
 
 #: numpy's seeds are 32-bit unsigned.

@@ -45,11 +45,33 @@ def test_print_writes_a_unit_that_runs_the_mission_with_the_event_log(capsys):
     assert s["Restart"] == "on-failure"
     # The stop signal is one the executive turns into STOP; bad input and a person's stop are final.
     assert s["KillSignal"] in ("SIGTERM", "SIGINT")
-    assert s["RestartPreventExitStatus"] == "2" and s["SuccessExitStatus"] == "130"
+    assert s["SuccessExitStatus"] == "130"
     # Nothing is run when it ends: the last word to the rover is the executive's STOP (or the watchdog's).
     assert not {"ExecStop", "ExecStopPost"} & set(s)
     assert cp["Install"]["WantedBy"] == "multi-user.target"
     assert "BindsTo" not in cp["Unit"]  # the simulator needs no device
+
+
+def _restarts(service: configparser.SectionProxy, code: int) -> bool:
+    """Whether systemd starts the unit again after the executive exits with ``code``
+    (systemd.service: Restart=on-failure restarts on an unclean exit code, less the ones listed)."""
+    assert service["Restart"] == "on-failure"
+    clean = {0} | {int(c) for c in service.get("SuccessExitStatus", "").split()}
+    prevent = {int(c) for c in service.get("RestartPreventExitStatus", "").split()}
+    return code not in clean and code not in prevent
+
+
+def test_the_unit_starts_the_mission_again_only_after_a_crash(capsys):
+    """A mission that ended safely waits for a person; only an unexpected error (70) restarts it
+    (a death by a signal is unclean too, and restarts under on-failure)."""
+    from aroa_bt.cli import EXIT_ARRIVED, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_SOFTWARE
+
+    assert main(["service", "--print", "--mission", str(BOX), "--user", "odroid"]) == 0
+    s = parse_unit(capsys.readouterr().out)["Service"]
+    assert EXIT_SOFTWARE == 70
+    assert _restarts(s, EXIT_SOFTWARE)
+    for code in (EXIT_ARRIVED, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED):
+        assert not _restarts(s, code), code
 
 
 def test_an_arduino_mission_binds_the_unit_to_its_port(arduino_mission):

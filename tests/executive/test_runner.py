@@ -51,7 +51,7 @@ def make_run(params=Params(), **rover_kw):
 def test_exception_in_a_behaviour_ends_in_stop():
     run, rover = make_run(raise_at=1.0)
     result = run.execute()
-    assert result.error and not result.arrived and result.exit_code == 1
+    assert result.error and not result.arrived and result.exit_code == 70
     assert result.reason == "error: RuntimeError: encoder read failed"
     assert rover.last[0] == Command.STOP and Command.FORWARD in rover.commands
     assert result.last_command == "STOP"
