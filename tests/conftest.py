@@ -1,0 +1,36 @@
+"""Marks for the whole suite.
+
+``floors``: the tests of the code that leans on numpy, OpenCV, PyYAML, rich or pyserial, the
+libraries whose lowest declared versions (tools/floors.txt, Debian bookworm's on the rover) differ
+from the newest. run-tests runs these again on the floors; the rest exercise the project's own
+logic, the same on any version of them. A test module is in when its path starts with one of these.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+FLOOR_PATHS = (
+    "tests/perception/",      # numpy and OpenCV: depth, point clouds, detection, the local map
+    "tests/calibration/",     # OpenCV: chessboards, intrinsics, stereo, planes; PyYAML: calibration files
+    "tests/sim/",             # numpy and OpenCV: the renderer, the world, the rover model
+    "tests/drivers/",         # pyserial: the link over a pty
+    "tests/check/",           # pyserial and PyYAML: the pre-mission checks
+    "tests/formats/",         # numpy arrays in CDR and MCAP
+    "tests/navigation/test_planner.py",      # OpenCV: inflation and the way's clearance
+    "tests/navigation/test_footprint",       # numpy: the footprint and the map queries
+    "tests/executive/test_inputs.py",        # PyYAML: missions and worlds
+    "tests/executive/test_yaml_inputs.py",
+    "tests/executive/test_params.py",
+    "tests/executive/test_view.py",          # rich: the terminal view
+    "tests/executive/test_plot.py",          # OpenCV: the plot
+    "tests/executive/test_camera_chain.py",
+    "tests/console/test_console_wire.py",    # OpenCV: the map image sent to the page
+    "tests/missions/test_sim_missions.py::test_same_seed_same_run",  # one whole mission
+)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:
+        if item.nodeid.startswith(FLOOR_PATHS):
+            item.add_marker(pytest.mark.floors)
