@@ -18,7 +18,7 @@ import py_trees
 
 from aroa_bt.errors import InputError
 from aroa_bt.groot import model, protocol
-from aroa_bt.groot.blackboard import dump
+from aroa_bt.groot.blackboard import Dumper
 from aroa_bt.groot.tracker import StatusTracker
 from aroa_bt.runner import QuietView, Result, Run
 
@@ -53,6 +53,8 @@ class Groot2View(QuietView):
         self.publisher_address = f"tcp://{HOST}:{self.port + 1}"
         self._status = b""
         self._storage: dict = {}
+        self._dumper = Dumper()  # the server thread's alone
+        self._answered: tuple[dict, tuple[str, ...], bytes] | None = None  # the last answer, for a storage unchanged since
         self._recording_since: int | None = None
         self._transitions: collections.deque[bytes] = collections.deque(maxlen=MAX_TRANSITIONS)
         self._stopping = threading.Event()
@@ -146,10 +148,16 @@ class Groot2View(QuietView):
     def _blackboards(self, names: list[str]) -> bytes:
         import msgpack
 
-        storage = self._storage
+        storage, asked = self._storage, tuple(names)
+        last = self._answered
+        if last is not None and last[0] is storage and last[1] == asked:  # no tick since: the same answer
+            return last[2]
         spaces = {s.name: s.namespace for s in self.tree.subtrees}
-        out = {name: dump(storage, spaces[name]) for name in names if name in spaces}
-        return msgpack.packb(out or None)
+        wanted = {name: spaces[name] for name in asked if name in spaces}
+        dumped = self._dumper.dump(storage, wanted.values())
+        answer = msgpack.packb({name: dumped[ns] for name, ns in wanted.items()} or None)
+        self._answered = (storage, asked, answer)
+        return answer
 
     def _start_recording(self) -> int:
         self._transitions.clear()
