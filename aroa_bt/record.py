@@ -1,7 +1,7 @@
 """What happened during a mission: timestamped events and their counts.
 
-Behaviours report events here ("obstacle at 0.62 m"); the live view shows them and the result
-counts them (obstacle stops, static confirmations).
+Behaviours report events here ("obstacle at 0.62 m"); the snapshots carry them to the views
+(``history``) and the result counts them (obstacle stops, static confirmations).
 """
 
 from __future__ import annotations
@@ -42,9 +42,17 @@ class MissionRecord:
         self.events: list[Event] = []
         self.counts: Counter[str] = Counter()
         self._listeners: list[Callable[[Event], None]] = []
+        self._history: tuple[Event, ...] = ()
 
     def subscribe(self, listener: Callable[[Event], None]) -> None:
         self._listeners.append(listener)
+
+    def history(self) -> tuple[Event, ...]:
+        """The events so far, oldest first, as one immutable value (made again only after a new
+        event: every tick's snapshot holds it)."""
+        if len(self._history) != len(self.events):
+            self._history = tuple(self.events)
+        return self._history
 
     def event(self, kind: str, text: str) -> Event:
         ev = Event(self.clock.now(), kind, text)

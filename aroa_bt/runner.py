@@ -2,11 +2,13 @@
 
 STOP is sent when the tree succeeds or fails, when the time limit passes, on Ctrl-C (and the
 signals and closed outputs that stand for it), on an operator's Stop and on any exception raised
-by a behaviour or a driver. After every tick it takes the snapshot the views read.
+by a behaviour or a driver. After every tick that a view needs it, it takes the snapshot the
+views read (``View.needs_snapshot``; a view without that attribute gets one every tick).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import asdict, dataclass, field
@@ -14,7 +16,7 @@ from typing import Any, Iterable, Protocol
 
 import py_trees
 
-from aroa_bt import snapshot
+from aroa_bt import keys, snapshot
 from aroa_bt.clock import Clock
 from aroa_bt.context import Context
 from aroa_bt.drivers.rover import Command
@@ -26,10 +28,6 @@ from aroa_bt.route import Route
 from aroa_bt.tree import load_tree
 
 Status = py_trees.common.Status
-
-#: Blackboard keys the runner writes (the tree reads them): the route and the operator's pause.
-RUNNER_KEYS = ("route", "paused")
-
 
 @dataclass
 class Result:
@@ -69,12 +67,17 @@ class Result:
 
 
 class View(Protocol):
+    """Shown or written from the run. ``needs_snapshot`` (optional, True when missing): False for
+    a view that never reads ``run.snapshot``, so the runner need not take one for it."""
+
     def start(self, run: "Run") -> None: ...
     def update(self, run: "Run") -> None: ...
     def stop(self, run: "Run", result: Result) -> None: ...
 
 
 class QuietView:
+    needs_snapshot = False
+
     def start(self, run: "Run") -> None:
         pass
 
@@ -98,13 +101,19 @@ class Run:
         self.root = root or load_tree(mission.tree, self.ctx)
         self.operator = OperatorInbox()
         self._bb = py_trees.blackboard.Client(name="runner")
-        for key in RUNNER_KEYS:
+        for key in keys.RUNNER_KEYS:
             self._bb.register_key(key=f"/{key}", access=py_trees.common.Access.WRITE)
-        self._bb.set("/route", Route.of(mission.waypoints))
-        self._bb.set("/paused", False)
+        self._bb.set(keys.ROUTE, Route.of(mission.waypoints))
+        self._bb.set(keys.PAUSED, False)
         self.ticks = 0
         self.estimated_path: list[tuple[float, float, float]] = []
+        #: The latest snapshot (None until one is taken): what the views read.
         self.snapshot: snapshot.TickSnapshot | None = None
+        #: What the views may know of the rig (the detection's correction and envelope), fixed now.
+        self.setup = snapshot.Setup.of(rig)
+        self._snapshots = snapshot.Snapshots(self.root)
+        self._events_seen = 0
+        self._avoidance = [n for n in self.root.iterate() if n.name.rsplit(".", 1)[-1] == keys.AVOIDANCE]
 
     @property
     def sim(self):
@@ -112,31 +121,41 @@ class Run:
 
     @property
     def route(self) -> Route:
-        return self._bb.get("/route")
+        return self._bb.get(keys.ROUTE)
 
     @property
     def avoiding(self) -> bool:
         """An avoidance is under way: route edits wait until it is over."""
-        return any(n.status == Status.RUNNING and n.name.rsplit(".", 1)[-1] == "Avoidance"
-                   for n in self.root.iterate())
+        return any(n.status == Status.RUNNING for n in self._avoidance)
 
-    def tick(self) -> Status:
+    def tick(self, take_snapshot: bool = True) -> Status:
+        """One tick; then the snapshot, unless ``take_snapshot`` is False (no view needs it)."""
         self._take_operator()
         self.root.tick_once()
         self.ticks += 1
-        self.snapshot = snapshot.take(self.clock.now(), self.ticks, self.root)
-        pose = self.snapshot.pose
+        if take_snapshot:
+            self.take_snapshot()
+        pose = py_trees.blackboard.Blackboard.storage.get(keys.POSE)
         if pose is not None and (not self.estimated_path or self.estimated_path[-1][1:] != (pose.x, pose.y)):
             self.estimated_path.append((self.clock.now(), pose.x, pose.y))
         return self.root.status
 
+    def take_snapshot(self) -> snapshot.TickSnapshot:
+        """The snapshot of the tree and the blackboard now, made the latest."""
+        events = self.record.history()
+        new, self._events_seen = len(events) - self._events_seen, len(events)
+        sim = self.sim
+        self.snapshot = self._snapshots.take(self.clock.now(), self.ticks, events, new,
+                                             sim.true_pose if sim is not None else None)
+        return self.snapshot
+
     def _take_operator(self) -> None:
-        self._bb.set("/paused", self.operator.paused)
+        self._bb.set(keys.PAUSED, self.operator.paused)
         if self.avoiding:
             return
         for edit in self.operator.take_edits():
             try:
-                self._bb.set("/route", apply_edit(self.route, edit))
+                self._bb.set(keys.ROUTE, apply_edit(self.route, edit))
                 self.record.event("route_edit", f"operator: {edit.op} waypoint"
                                   + (f" ({edit.x:.2f}, {edit.y:.2f})" if edit.op != "delete" else f" {edit.index}"))
             except IndexError as e:
@@ -144,16 +163,19 @@ class Run:
 
     def execute(self, views: "View | Iterable[View] | None" = None) -> Result:
         views = _views(views)
+        snapshots = any(getattr(view, "needs_snapshot", True) for view in views)
         p = self.params
         t0, wall0 = self.clock.now(), time.monotonic()
         arrived, interrupted, error = False, False, False
         reason = ""
         try:
+            if snapshots and self.snapshot is None:
+                self.take_snapshot()  # tick 0: the views start from the run as it stands
             for view in views:
                 view.start(self)
             next_tick = t0
             while True:
-                status = self.tick()
+                status = self.tick(snapshots)
                 for view in views:
                     view.update(self)
                 if status == Status.SUCCESS:
@@ -185,6 +207,14 @@ class Run:
         finally:
             self._stop_everything()
         self.record.event(MISSION_END, reason)
+        if snapshots and self.snapshot is not None:
+            # The last tick's snapshot with the end's events and the STOP sent after it: the node
+            # states as the last tick left them, not as stopping the tree reset them.
+            events = self.record.history()
+            self.snapshot = dataclasses.replace(
+                self.snapshot, events=events, sent=self.link.sent,
+                new_events=self.snapshot.new_events + len(events) - self._events_seen)
+            self._events_seen = len(events)
         result = self._result(arrived, reason, t0, wall0, interrupted, error)
         for view in views:
             view.stop(self, result)
@@ -206,7 +236,7 @@ class Run:
         self.rig.close()
 
     def _failure_reason(self) -> str:
-        abort = py_trees.blackboard.Blackboard.storage.get("/abort_reason")
+        abort = py_trees.blackboard.Blackboard.storage.get(keys.ABORT_REASON)
         if abort:
             return f"failed safely: {abort}"
         tip = self.root.tip()

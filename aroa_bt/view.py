@@ -304,7 +304,8 @@ def summary_lines(result: Result) -> list[str]:
 
 
 class LogView(QuietView):
-    """One line per event, for logs and non-terminals."""
+    """One line per event, for logs and non-terminals: printed as the event happens (on the
+    tick's thread), so it needs no snapshot."""
 
     def __init__(self, stream=None) -> None:
         self.stream = stream or sys.stdout
@@ -328,7 +329,10 @@ class LogView(QuietView):
 class LiveView(QuietView):
     """The tree redrawn beside the rover's state, a map and the latest events, fitted to the
     terminal's size. Frames are drawn on rich's refresh thread from the run's latest snapshot, up
-    to ``max_fps``: the tick never waits for the terminal."""
+    to ``max_fps``: the tick never waits for the terminal. Only the snapshot is read there (and
+    the mission and parameters, fixed at the start)."""
+
+    needs_snapshot = True
 
     def __init__(self, console: Console | None = None, max_fps: float = 10.0) -> None:
         self.console = console or Console()
@@ -363,10 +367,11 @@ class LiveView(QuietView):
         width, height = self.console.size
         height = max(12, height - 1)  # a line for the cursor below the frame
         snap = run.snapshot
-        nodes = snap.nodes if snap is not None else node_states(run.root)
+        if snap is None:
+            return Text(f"tree {run.mission.tree.name}: waiting for the first tick", style="dim")
+        nodes = snap.nodes
         right = max(38, min(56, width // 2 - 2))
-        t = snap.t if snap is not None else run.clock.now()
-        title = f"tree {run.mission.tree.name}  t={t:.1f} s"
+        title = f"tree {run.mission.tree.name}  t={snap.t:.1f} s"
         if result is not None:
             title += "  ARRIVED" if result.arrived else "  NOT ARRIVED"
         tree = Panel(tree_renderable(nodes, max_lines=height - 2), title=title,
@@ -377,7 +382,7 @@ class LiveView(QuietView):
         events_h = height - state_h - map_h
         side: list = [state, self._map(run, snap, right - 4, map_h)]
         if events_h >= 3:
-            side.append(self._events(run, events_h))
+            side.append(self._events(snap, events_h))
         grid = Table.grid(expand=True)
         grid.add_column(ratio=1)
         grid.add_column(width=right)
@@ -388,19 +393,19 @@ class LiveView(QuietView):
         t = Table.grid(padding=(0, 1))
         t.add_column(style="bold", no_wrap=True)
         t.add_column(no_wrap=True, overflow="ellipsis", max_width=max(10, width - 12))
-        tel = snap.telemetry if snap is not None else None
+        tel = snap.telemetry
         if tel is not None:
             t.add_row("pose", f"{tel.pose.x:+.2f}, {tel.pose.y:+.2f} m {tel.pose.heading:+.1f} deg")
             t.add_row("state", f"{tel.state.name}, {snap.t - tel.stamp:.2f} s old")
         else:
             t.add_row("pose", "no telemetry")
-        if run.sim is not None:
-            tp = run.sim.true_pose
+        tp = snap.true_pose
+        if tp is not None:
             t.add_row("true", f"{tp.x:+.2f}, {tp.y:+.2f} m {tp.heading:+.1f} deg")
-        route = snap.route if snap is not None else run.route
+        route = snap.route
         names = [f"({w.x:.2f}, {w.y:.2f})" + ("*" if w.inserted else "") for w in route]
         t.add_row("route", (plural(len(names), "waypoint") + ": " + " → ".join(names)) if names else "done")
-        scan = snap.scan if snap is not None else None
+        scan = snap.scan
         if scan is not None:
             text = f"valid {scan.valid_fraction:.0%}" + (" BLIND" if scan.blind else "")
             front = route.front
@@ -411,10 +416,9 @@ class LiveView(QuietView):
             t.add_row("scan", Text(text, style="red" if scan.blind else ""))
         else:
             t.add_row("scan", "no frame")
-        sent = snap.sent if snap is not None else None
+        sent = snap.sent
         t.add_row("command", command_text(sent.command, sent.parameter) if sent is not None and sent.command else "-")
-        link = snap.link if snap is not None else None
-        cam = snap.camera if snap is not None else None
+        link, cam = snap.link, snap.camera
         health = Text()
         for name, h in (("link", link), ("camera", cam)):
             health.append(f"{name} ")
@@ -426,12 +430,12 @@ class LiveView(QuietView):
     def _map(self, run: Run, snap, cols: int, height: int) -> Panel:
         scale = 0.15
         lines = map_lines(snap, run.params, cols, height - 2, scale)
-        src = "map" if snap is not None and snap.local_map is not None else "scan"
+        src = "map" if snap.local_map is not None else "scan"
         return Panel(_block(lines), height=height, title_align="left", title=f"{src} {scale:g} m/char",
                      subtitle="# obstacle o waypoint", subtitle_align="right")
 
-    def _events(self, run: Run, height: int) -> Panel:
-        lines = [Text(f"{ev.t:6.1f} s {ev.text}") for ev in run.record.events[-(height - 2):]]
+    def _events(self, snap, height: int) -> Panel:
+        lines = [Text(f"{ev.t:6.1f} s {ev.text}") for ev in snap.events[-(height - 2):]]
         return Panel(_block(lines) if lines else Text("-"), title="events", height=height,
                      title_align="left")
 

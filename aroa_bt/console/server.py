@@ -397,7 +397,8 @@ class ConsoleServer:
             browser.wake.set()
 
     def _follow(self, snap: TickSnapshot) -> None:
-        """The path driven, the speeds and the new events, kept on this thread."""
+        """The path driven, the speeds and the new events, kept on this thread (the snapshot holds
+        every event so far: those of the snapshots this thread skipped too)."""
         pose = snap.pose
         if pose is not None:
             if not self._path or math.hypot(pose.x - self._path[-1][0], pose.y - self._path[-1][1]) >= PATH_STEP_M:
@@ -410,17 +411,14 @@ class ConsoleServer:
                 self._prev_pose = (snap.t, pose.x, pose.y, pose.heading)
             elif prev is None:
                 self._prev_pose = (snap.t, pose.x, pose.y, pose.heading)
-        run = self.run
-        if run is not None:
-            events = run.record.events
-            for ev in events[len(self._events):]:
-                self._events.append([round(ev.t, 2), ev.kind, ev.text])
+        for ev in snap.events[len(self._events):]:
+            self._events.append([round(ev.t, 2), ev.kind, ev.text])
 
     def _depth(self, snap: TickSnapshot) -> dict[str, Any] | None:
         depth = snap.depth
-        detector = getattr(getattr(getattr(self.run, "ctx", None), "obstacles", None), "detector", None)
+        hit_mask = getattr(getattr(self.run, "setup", None), "hit_mask", None)
         try:
-            hits = detector.hit_mask(depth.depth) if detector is not None else None
+            hits = hit_mask(depth.depth) if hit_mask is not None else None
         except (ValueError, TypeError):  # a frame of another shape than the detector's: no marks
             hits = None
         url, w, h = wire.depth_image(depth.depth, hits, self.params.max_range)

@@ -15,6 +15,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from aroa_bt import keys
 from aroa_bt.drivers.rover import Command
 from aroa_bt.snapshot import TickSnapshot
 
@@ -58,7 +59,7 @@ def tree_shape(snap: TickSnapshot) -> list[list[Any]]:
 
 
 def avoiding(snap: TickSnapshot) -> bool:
-    return any(n.name == "Avoidance" and n.status.name == "RUNNING" for n in snap.nodes)
+    return any(n.name == keys.AVOIDANCE and n.status.name == "RUNNING" for n in snap.nodes)
 
 
 def state_parts(snap: TickSnapshot, speed: tuple[float, float] | None) -> dict[str, Any]:

@@ -62,8 +62,7 @@ class McapRecorder:
     # ------------------------------------------------------------------------------- the view
     def start(self, run) -> None:
         t = run.clock.now()
-        detector = getattr(run.rig.obstacles, "detector", None)
-        correction = getattr(detector, "correction", None) or DepthCorrection()  # none: zero
+        correction = run.setup.depth_correction or DepthCorrection()  # none: zero
         start = {"path": str(self.path), "t": t, "depth_rate_hz": self.depth_rate_hz,
                  "mission": messages.mission(run, t, self.depth_rate_hz),
                  "depth_correction": messages.depth_correction(correction, t)}
@@ -99,8 +98,9 @@ class McapRecorder:
     def stop(self, run, result) -> None:
         if self._proc is None:
             return
-        # The runner's STOP after the last tick went with no snapshot: it ends the commands topic.
-        last = self._items.last_command(run.link.sent, f"the run ended: {result.reason}")
+        # The runner's STOP after the last tick is in the last snapshot only: it ends the commands topic.
+        snap = run.snapshot
+        last = self._items.last_command(snap.sent, f"the run ended: {result.reason}") if snap is not None else None
         if last is not None:
             with self._lock:
                 self._sender.send(("command", last), force=True)

@@ -85,16 +85,27 @@ _EDGES = ((0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4)
 
 
 class _ZBuffer:
-    """True depth of the nearest surface so far: the floor's until an obstacle is drawn. The
-    full-frame copy is made only then, so a frame with nothing in view costs none."""
+    """True depth of the nearest surface so far: the floor's until an obstacle is drawn. Only the
+    rectangle the obstacles drew in is held (grown to take in each new one), so a frame with
+    nothing in view costs nothing and a small obstacle far away costs no full-frame copy."""
 
     def __init__(self, floor: np.ndarray) -> None:
         self._floor, self._buf = floor, None
+        self._at = (0, 0, 0, 0)  # (v0, v1, u0, u1) of the frame that ``_buf`` holds
 
     def view(self, v0: int, v1: int, u0: int, u1: int) -> np.ndarray:
-        if self._buf is None:
-            self._buf = self._floor.copy()
-        return self._buf[v0:v1, u0:u1]
+        a0, a1, b0, b1 = self._at
+        if self._buf is None or v0 < a0 or v1 > a1 or u0 < b0 or u1 > b1:
+            if self._buf is not None:
+                v0n, v1n, u0n, u1n = min(v0, a0), max(v1, a1), min(u0, b0), max(u1, b1)
+            else:
+                v0n, v1n, u0n, u1n = v0, v1, u0, u1
+            buf = self._floor[v0n:v1n, u0n:u1n].copy()
+            if self._buf is not None:
+                buf[a0 - v0n:a1 - v0n, b0 - u0n:b1 - u0n] = self._buf
+            self._buf, self._at = buf, (v0n, v1n, u0n, u1n)
+            a0, b0 = v0n, u0n
+        return self._buf[v0 - a0:v1 - a0, u0 - b0:u1 - b0]
 
 
 class DepthRenderer:
@@ -137,6 +148,8 @@ class DepthRenderer:
         self.mix = rng.random((bank_size, h, w), dtype=np.float32) if flying_pixels else None
         self.noisy_floor = np.stack([self._measure(self.floor, self.noise[k], self.drop[k])
                                      for k in range(bank_size)])
+        # Read-only: a frame with nothing drawn on the floor is handed out as the bank frame itself.
+        self.noisy_floor.flags.writeable = False
 
     @property
     def bank_size(self) -> int:
@@ -171,10 +184,10 @@ class DepthRenderer:
         """One depth frame (float32 m, NaN invalid) from the camera on a rover at ``pose``.
 
         ``obstacles`` pairs each obstacle with its centre at the frame's time. ``noisy`` False
-        gives the true depths (range limits still applied), for tests.
+        gives the true depths (range limits still applied), for tests. A noisy frame is
+        read-only: one with nothing drawn on the floor is a frame of the bank itself.
         """
         k = noise_index % self.bank_size
-        out = self.noisy_floor[k].copy() if noisy else self._exact(self.floor)
         r_wc, c = self.camera_pose(pose)
         zbuf = _ZBuffer(self.floor)
         touched = []  # rectangles where obstacles may have come nearer than the floor
@@ -185,6 +198,12 @@ class DepthRenderer:
                 rect = self._cast(obstacle, center, r_wc, c, zbuf)
                 if rect is not None:
                     touched.append(rect)
+        if not noisy:
+            out = self._exact(self.floor)
+        elif touched or speckle is not None:
+            out = self.noisy_floor[k].copy()
+        else:
+            return self.noisy_floor[k]
         for v0, v1, u0, u1 in _merge(touched):
             zb = zbuf.view(v0, v1, u0, u1)
             if noisy and self.mix is not None:
@@ -197,6 +216,8 @@ class DepthRenderer:
             np.copyto(out[v0:v1, u0:u1], meas, where=hit)
         if speckle is not None:
             self._speckle(out, speckle)
+        if noisy:
+            out.flags.writeable = False
         return out
 
     def _exact(self, depth: np.ndarray) -> np.ndarray:

@@ -150,3 +150,69 @@ def test_a_closed_pipe_ends_the_output_quietly_and_keeps_the_result(tmp_path, fa
         assert "aroa: interrupted (output closed)" in stderr
     else:
         assert aroa.returncode in (0, 130), stderr
+
+
+# --------------------------------------------------------------------------- snapshots
+
+
+class Watcher:
+    """A view without ``needs_snapshot``: it gets a snapshot after every tick."""
+
+    def __init__(self) -> None:
+        self.ticks, self.events = [], []
+
+    def start(self, run) -> None:
+        self.first = run.snapshot
+
+    def update(self, run) -> None:
+        self.ticks.append(run.snapshot.tick)
+        self.events += run.snapshot.tick_events
+
+    def stop(self, run, result) -> None:
+        self.last = run.snapshot
+
+
+def test_no_snapshot_is_taken_when_no_view_needs_one():
+    from aroa_bt.runner import QuietView
+
+    run, _ = make_run()
+    result = run.execute(QuietView())
+    assert result.ticks > 10 and run.snapshot is None
+    assert run.estimated_path  # the runner's own record of the pose needs none either
+
+
+def test_a_view_gets_every_tick_and_every_event_through_the_snapshots():
+    run, rover = make_run()
+    watcher = Watcher()
+    result = run.execute(watcher)
+    assert result.ticks > 10 and result.last_command == "STOP"
+    assert watcher.first is not None and watcher.first.tick == 0  # before the first tick
+    assert watcher.ticks == list(range(1, run.ticks + 1))
+    last = watcher.last
+    # The last snapshot: the last tick's node states, the end's events and the STOP sent after it.
+    assert last.tick == run.ticks and last.nodes[0].status.name == "FAILURE"  # not reset by the stop
+    assert last.events == tuple(run.record.events) and last.events[-1].kind == "mission_end"
+    assert watcher.events + [e for e in last.tick_events if e not in watcher.events] == run.record.events
+    assert last.sent.command == Command.STOP and last.sent.seq == run.link.sent.seq
+    assert last.true_pose is None  # no simulator
+
+
+def test_a_node_that_did_not_change_keeps_its_state_object():
+    run, _ = make_run()
+    run.tick()
+    first = run.snapshot.nodes
+    run.clock.sleep(1 / 30)
+    run.tick()
+    second = run.snapshot.nodes
+    assert [n.uid for n in second] == [n.uid for n in first] == list(range(1, len(first) + 1))
+    assert any(a is b for a, b in zip(first, second))
+    fresh = __import__("aroa_bt.snapshot", fromlist=["node_states"]).node_states(run.root)
+    assert second == fresh  # the same values as reading the whole tree again
+
+
+def test_the_tree_loader_does_not_import_the_runner():
+    code = ("import sys, aroa_bt.tree as t; keys = t.runner_keys(); "
+            "assert 'aroa_bt.runner' not in sys.modules, 'runner imported'; print(sorted(keys))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "['paused', 'route']"

@@ -181,3 +181,21 @@ def test_the_summary_says_what_is_not_known():
 def test_log_is_the_default_off_a_terminal():
     assert isinstance(make_view(None, Console(file=io.StringIO())), LogView)
     assert isinstance(make_view(None, Console(file=io.StringIO(), force_terminal=True)), LiveView)
+
+
+def test_the_live_view_draws_only_from_the_snapshot():
+    """The true pose and the events come from the snapshot, not from the simulator or the record
+    (which the tick thread changes while the view draws on its own thread)."""
+    from aroa_bt.drivers.rover import Pose
+    from aroa_bt.record import Event
+
+    run = box_run()
+    view = LiveView(small_console())
+    tick_until(run, lambda s: s.t > 0.3)
+    run.snapshot = dataclasses.replace(run.snapshot, true_pose=Pose(1.23, -0.45, 67.0),
+                                       events=(Event(0.2, "static", "only in the snapshot"),))
+    run.record.event("static", "an event the snapshot does not hold")
+    text = "\n".join(frame(view, run))
+    assert "true    +1.23, -0.45 m +67.0 deg" in text, text
+    assert "only in the snapshot" in text and "does not hold" not in text
+    run.link.stop()

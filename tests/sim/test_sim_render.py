@@ -370,3 +370,48 @@ def test_a_frame_with_no_obstacle_in_view_copies_no_z_buffer(method):
     ahead = _placed({"type": "box", "center": [0.0, 2.0], "size": [0.5, 0.5], "height": 0.5})
     d = rend.render(Pose(0, 0, 0), ahead)
     assert copies and np.nanmin(d) < 2.0  # an obstacle in view is still drawn
+
+
+def test_obstacles_apart_render_as_each_alone():
+    """The z-buffer holds only the rectangle the obstacles drew in, grown for each: obstacles in
+    different parts of the image (or one inside the other's rectangle) render as each alone."""
+    rend = _renderer()
+    left = {"type": "box", "center": [-0.8, 2.0], "size": [0.3, 0.3], "height": 0.4}
+    right = {"type": "cylinder", "center": [0.9, 2.5], "radius": 0.15, "height": 0.8}
+    behind = {"type": "box", "center": [-0.8, 3.5], "size": [1.5, 0.2], "height": 1.2}
+    for order in ((left, right, behind), (behind, right, left), (right, behind, left)):
+        for noisy in (False, True):
+            both = rend.render(Pose(0.1, 0, 3.0), _placed(*order), noise_index=1, noisy=noisy)
+            alone = [rend.render(Pose(0.1, 0, 3.0), _placed(ob), noise_index=1, noisy=noisy) for ob in order]
+            floor = rend.render(Pose(0.1, 0, 3.0), [], noise_index=1, noisy=noisy)
+            # Each pixel is the floor's unless an obstacle alone changed it; then that obstacle's, or
+            # where several did (one hides another), the nearest of them.
+            changed = np.stack([~((a == floor) | (np.isnan(a) & np.isnan(floor))) for a in alone])
+            count = changed.sum(axis=0)
+            assert (count == 1).sum() > 3000 and (count > 1).sum() > 100
+            same = lambda x, y: np.array_equal(x, y, equal_nan=True)  # noqa: E731
+            assert same(both[count == 0], floor[count == 0])
+            for a, c in zip(alone, changed):
+                assert same(both[c & (count == 1)], a[c & (count == 1)])
+            if not noisy:
+                near = np.min(np.where(changed, np.stack(alone), np.inf), axis=0)
+                known = (count > 1) & np.isfinite(near)
+                assert same(both[known], near[known])
+
+
+def test_frames_are_read_only_and_one_with_nothing_drawn_is_the_bank_frame():
+    rend = _renderer()
+    empty = rend.render(Pose(0, 0, 0), [], noise_index=3)
+    assert not empty.flags.writeable and np.shares_memory(empty, rend.noisy_floor[3])
+    behind = rend.render(Pose(0, 0, 0), _placed({"type": "box", "center": [0.0, -2.0], "size": [1, 1], "height": 1}),
+                         noise_index=3)
+    assert np.shares_memory(behind, rend.noisy_floor)  # out of view: nothing drawn either
+    boxed = rend.render(Pose(0, 0, 0), _placed({"type": "box", "center": [0.0, 2.0], "size": [0.5, 0.3],
+                                                "height": 0.5}), noise_index=3)
+    speck = rend.render(Pose(0, 0, 0), [], noise_index=3, speckle=Speckle(0.0, 1.0, 0.15))
+    for d in (boxed, speck):
+        assert not d.flags.writeable and not np.shares_memory(d, rend.noisy_floor)
+        assert not np.array_equal(d, empty, equal_nan=True)
+    with pytest.raises(ValueError):
+        empty[0, 0] = 1.0  # the bank stays as it was
+    assert rend.render(Pose(0, 0, 0), [], noisy=False).flags.writeable  # the exact depths are the test's
