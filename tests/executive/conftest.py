@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from aroa_bt.params import Params
-from exec_kit import Kit, make_kit
+from aroa_bt.testing.kit import Kit, make_kit
 
 
 @pytest.fixture

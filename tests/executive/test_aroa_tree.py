@@ -8,8 +8,7 @@ import py_trees
 from aroa_bt.drivers.rover import Command, Pose
 from aroa_bt.params import Params
 from aroa_bt.testing import blackboard_get
-
-from exec_kit import make_kit
+from aroa_bt.testing.kit import make_kit
 
 S = py_trees.common.Status
 STOP, FWD, RIGHT, LEFT = Command.STOP, Command.FORWARD, Command.TURN_RIGHT, Command.TURN_LEFT

@@ -16,36 +16,9 @@ from aroa_bt.testing.maps import centred_map
 from aroa_bt.tree import aroa_nodes, groot_models
 from aroa_bt.route import Route
 from aroa_bt.waypoints import Waypoint
-
-from exec_kit import make_kit
+from aroa_bt.testing.kit import acting, make_kit, node, run, sense
 
 S = py_trees.common.Status
-
-
-def node(kit, cls, **extra):
-    """A behaviour with every port wired to the blackboard key of the same name."""
-    b = cls(name=cls.__name__, context=kit.ctx, **extra)
-    ports = list(cls.input_ports()) + list(cls.output_ports())
-    b.setup_ports({p: f"/{p}" for p in ports})
-    return b
-
-
-def run(b):
-    b.tick_once()
-    return b.status
-
-
-def acting(kit, cls, **extra):
-    """The behaviour under ``Actuate``, so what it requests is sent as in a tree."""
-    act = Actuate(name="Act", child=node(kit, cls, **extra), context=kit.ctx)
-    act.setup_ports({"command": "/command"})
-    return act
-
-
-def sense(kit):
-    """The snapshot the sense nodes put on the blackboard at the top of a tick."""
-    run(node(kit, sensing.SenseRover))
-    run(node(kit, sensing.SenseObstacles))
 
 
 def test_sense_rover_publishes_telemetry(kit):

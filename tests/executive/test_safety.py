@@ -9,8 +9,7 @@ from aroa_bt.drivers.rover import Command, LinkHealth, Pose
 from aroa_bt.params import Params
 from aroa_bt.perception.depth_camera import CameraHealth
 from aroa_bt.testing import blackboard_get
-
-from exec_kit import make_kit
+from aroa_bt.testing.kit import make_kit
 
 S = py_trees.common.Status
 STOP, FWD = Command.STOP, Command.FORWARD

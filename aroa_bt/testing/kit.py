@@ -1,4 +1,11 @@
-"""Tick-by-tick helpers for the navigation leaves and the aroa tree on the testing kit's mocks."""
+"""The testing kit in one piece: a manual clock, the mocks and a context, with helpers to load and
+tick a packaged tree or to tick one behaviour alone with its ports on the blackboard.
+
+    kit = make_kit(Params(turn_rest=0.0))
+    kit.load("aroa", route=[(0, 2)])
+    kit.tick()                       # one tick 1/30 s later, with fresh telemetry and an empty scan
+    b = node(kit, sensing.UpdateMap)  # one leaf, every port at the blackboard key of its name
+"""
 
 from __future__ import annotations
 
@@ -12,6 +19,7 @@ from aroa_bt.context import Context
 from aroa_bt.drivers.rover import Pose
 from aroa_bt.params import Params
 from aroa_bt.perception.local_map import LocalMap
+from aroa_bt.route import Route
 from aroa_bt.testing import ManualClock, MockRover, ScriptedObstacles, blackboard_get, blackboard_set, make_context
 from aroa_bt.testing import seed_route
 from aroa_bt.testing.maps import centred_map
@@ -29,10 +37,15 @@ class Kit:
     root: py_trees.behaviour.Behaviour | None = None
     judge: py_trees.behaviour.Behaviour | None = None
 
-    def load(self, tree: str = "aroa", route=((0.0, 2.0),)) -> py_trees.behaviour.Behaviour:
+    def load(self, tree: str = "thesis", route=((0.0, 2.0),)) -> py_trees.behaviour.Behaviour:
+        """Load a packaged tree (or an XML file) on this kit's context, the route on the blackboard."""
         self.root = load_tree(tree, self.ctx)
         seed_route(list(route))
         return self.root
+
+    @property
+    def route(self) -> Route:
+        return blackboard_get("/route")
 
     def tick(self, dt: float = 1 / 30, clear: bool = True, report: bool = True) -> py_trees.common.Status:
         """Advance, refresh telemetry (and an empty scan unless told not to), tick the tree once."""
@@ -55,6 +68,7 @@ class Kit:
 
 
 def make_kit(params: Params | None = None) -> Kit:
+    """A kit on a clean blackboard."""
     py_trees.blackboard.Blackboard.clear()
     clock = ManualClock()
     params = params or Params()
@@ -62,7 +76,7 @@ def make_kit(params: Params | None = None) -> Kit:
     return Kit(clock, rover, obstacles, make_context(clock, rover, obstacles, params))
 
 
-def node(kit: Kit, cls, **extra):
+def node(kit: Kit, cls, **extra) -> py_trees.behaviour.Behaviour:
     """A behaviour with every port wired to the blackboard key of the same name."""
     b = cls(name=cls.__name__, context=kit.ctx, **extra)
     ports = list(cls.input_ports()) + list(cls.output_ports())
@@ -70,7 +84,7 @@ def node(kit: Kit, cls, **extra):
     return b
 
 
-def run(b) -> py_trees.common.Status:
+def run(b: py_trees.behaviour.Behaviour) -> py_trees.common.Status:
     b.tick_once()
     return b.status
 
