@@ -7,7 +7,7 @@
     camera: {driver: sim}          # or {driver: kinect2} / {driver: replay, source: frames/, ...};
                                    # calibration: ir.yaml and depth_correction: depth.yaml from `aroa calibrate`
     world: worlds/box.yaml         # for the simulator, relative to this file
-    params: {confirm_wait: 2.0}    # overrides of `aroa params`
+    params: {confirm_wait: 1.0}    # overrides of `aroa params`
 
 Everything is checked when the file is loaded; an error names the file, the key and what was
 expected, and nothing runs.
@@ -23,7 +23,7 @@ from aroa_bt.drivers.rover import Pose
 from aroa_bt.inputs import known_keys, mapping, number, pair, read_yaml
 from aroa_bt.errors import InputError
 from aroa_bt.params import Params
-from aroa_bt.tree import packaged_trees, resolve_tree, validate
+from aroa_bt.tree import Pin, packaged_trees, resolve_tree, validate
 from aroa_bt.waypoints import Waypoint, read_waypoints_file
 
 MISSION_KEYS = ("name", "description", "tree", "waypoints", "waypoints_file", "start", "rover", "camera",
@@ -57,7 +57,7 @@ def load_mission(path: str | Path) -> Mission:
     base = file.resolve().parent
 
     tree = _tree(data, f, base)
-    validate(tree)
+    pins = validate(tree)
     waypoints = _waypoints(data, f, base)
     start = _start(data.get("start"), f)
     rover = _driver(data.get("rover"), f, "rover", ROVER_DRIVERS)
@@ -80,10 +80,23 @@ def load_mission(path: str | Path) -> Mission:
             from aroa_bt.drivers.sim.world import load_world
             load_world(world)  # checked now, so a bad world stops the mission before anything moves
     params = Params.from_mapping(data.get("params"), file=f)
+    _not_pinned(data.get("params") or {}, pins, f)
     return Mission(file=file, name=_text(data.get("name", file.stem), f, "name"), tree=tree,
                    waypoints=tuple(waypoints), start=start, rover=rover, camera=camera, world=world,
                    params=params, description=str(data.get("description") or ""),
                    uses_sim=uses_sim)
+
+
+def _not_pinned(overrides: Mapping[str, Any], pins: list[Pin], f: str) -> None:
+    """A parameter the tree pins (a constant on the node's port) would not reach that node: setting
+    it in the mission is a mistake, not a silent no-op."""
+    pins = [p for p in pins if p.param in overrides]
+    if pins:
+        name = pins[0].param
+        where = "; ".join(str(p) for p in pins if p.param == name)
+        raise InputError(f, f"params.{name}", f"the tree pins it ({where}), so the mission's value would not "
+                         "reach it; expected a parameter the tree reads (remove it here, or run a copy of the "
+                         "tree without the pin)")
 
 
 def _text(value: Any, f: str, key: str) -> str:

@@ -10,11 +10,13 @@ registry.
 
 from __future__ import annotations
 
+import collections
 import difflib
 import functools
 import importlib.resources
 import inspect
 import xml.etree.ElementTree as ET
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable
 
@@ -27,6 +29,7 @@ from aroa_bt.behaviours import acting, avoidance, navigation, path, safety, sens
 from aroa_bt.behaviours.base import AroaBehaviour
 from aroa_bt.context import Context
 from aroa_bt.errors import InputError
+from aroa_bt.params import Params
 
 _STRUCTURAL = {"behaviortree", "subtree", "subtreeplus", "root", "include", "import",
                "treenodesmodel"}
@@ -126,13 +129,14 @@ def runner_keys() -> frozenset[str]:
     """The blackboard keys the runner writes before the first tick (at the root of the
     blackboard): a tree may read them without a node writing them. The runner's own list, read
     late because the runner imports this module."""
-    from aroa_bt.keys import RUNNER_KEYS
+    from aroa_bt.runner import RUNNER_KEYS
 
     return frozenset(RUNNER_KEYS)
 
 
-#: Tree files that passed ``validate``, with what they were when they did (paths, sizes, times).
-_validated: dict[Path, tuple] = {}
+#: Tree files that passed ``validate``, with what they were when they did (paths, sizes, times)
+#: and their pins.
+_validated: dict[Path, tuple[tuple, list["Pin"]]] = {}
 
 
 def _stamp(files: Iterable[Path]) -> tuple:
@@ -144,23 +148,25 @@ def _stamp(files: Iterable[Path]) -> tuple:
 
 
 def _still_valid(file: Path) -> bool:
-    stamp = _validated.get(file)
-    if stamp is None:
+    memo = _validated.get(file)
+    if memo is None:
         return False
+    stamp = memo[0]
     try:
         return _stamp(f for f, _, _ in stamp[:-1]) == stamp
     except OSError:
         return False
 
 
-def validate(file: Path, nodes: dict[str, type] | None = None) -> None:
-    """Check a tree file before parsing; raises InputError naming the file and the node.
+def validate(file: Path, nodes: dict[str, type] | None = None) -> list["Pin"]:
+    """Check a tree file before parsing; raises InputError naming the file and the node. Returns
+    the tree's pins (``pinned_parameters``).
 
     Each file is read once; a tree checked before and unchanged since is not checked again (a
     mission is checked when it loads, and its run builds the same tree)."""
     memo = nodes is None
     if memo and _still_valid(file):
-        return
+        return list(_validated[file][1])
     nodes = nodes if nodes is not None else aroa_nodes()
     roots = _read_tree_files(file)
     index = _tree_index(roots)
@@ -180,21 +186,34 @@ def validate(file: Path, nodes: dict[str, type] | None = None) -> None:
         raise InputError(file, f"main_tree_to_execute=\"{main}\"", f"no BehaviorTree with that ID (defined: {', '.join(sorted(index))})")
     _check_subtree_cycles(index, main)
     _check_wiring(index, main, nodes)
+    pins = _pins(index, main, nodes)
     if memo:
-        _validated[file] = _stamp(roots)
+        _validated[file] = (_stamp(roots), pins)
+    return list(pins)
+
+
+#: Blackboard keys read after each tick outside the tree (the runner and the views, through
+#: ``aroa_bt.snapshot``): a tree's node may write them without another node reading them.
+OUTSIDE_READS = frozenset({"pose", "telemetry", "link", "camera", "scan", "depth", "sent", "route", "goal",
+                           "unsafe_reason", "abort_reason", "paused", "local_map"})
 
 
 def _check_wiring(index: dict[str, tuple[Path, ET.Element]], main: str, nodes: dict[str, type]) -> None:
-    """Every required input port reads a blackboard key that some node's output port writes, or
-    that the runner provides (``runner_keys``). A misspelt key (``scan="{scann}"``) would otherwise
-    be read as "nothing yet" for ever.
+    """Every ``{key}`` a port names is both written and read: an input port reads a key that some
+    node's output port writes or that the runner provides (``runner_keys``), whether the port is
+    required or optional (an optional input nothing writes is its default for ever); an output port
+    writes a key that some node reads or the runner and the views read (``OUTSIDE_READS``). A
+    misspelt key (``scan="{scann}"``) would otherwise be read as "nothing yet" for ever.
 
     Keys resolve as py_trees' parser resolves them: ``{key}`` is the key of the tree it appears in;
     a ``<SubTree>`` attribute ``inner="{outer}"`` maps the subtree's ``{inner}`` to the outer key,
     and a subtree key that is not mapped is the subtree's own.
     """
     written = {f"/{k}" for k in runner_keys()}
-    reads: list[tuple[str, str, Path, ET.Element, str]] = []  # key, how it was mapped, file, node, port
+    read = {f"/{k}" for k in OUTSIDE_READS}
+    Use = tuple[str, str, Path, ET.Element, str]  # key, how it was mapped, file, node, port
+    reads: list[Use] = []
+    writes: list[Use] = []
 
     def resolve(value: str, table: dict[str, tuple[str, str]], ns: str) -> tuple[str, str] | None:
         """(absolute key, how it got there) of a ``{key}`` value; None for a constant."""
@@ -211,9 +230,13 @@ def _check_wiring(index: dict[str, tuple[Path, ET.Element]], main: str, nodes: d
             ins, outs = nodes[tag].input_ports(), nodes[tag].output_ports()
             for port, value in elem.attrib.items():
                 key = resolve(value, table, ns) if port in ins or port in outs else None
-                if key is not None and port in outs:
+                if key is None:
+                    continue
+                if port in outs:
                     written.add(key[0])
-                elif key is not None and ins[port].required and not ins[port].has_default:
+                    writes.append((key[0], key[1], file, elem, port))
+                if port in ins:
+                    read.add(key[0])
                     reads.append((key[0], key[1], file, elem, port))
             for port, info in ins.items():
                 if port not in elem.attrib and info.required and not info.has_default:
@@ -239,15 +262,29 @@ def _check_wiring(index: dict[str, tuple[Path, ET.Element]], main: str, nodes: d
 
     main_file, main_bt = index[main]
     walk(main_bt, main_file, {}, "/")
-    for key, via, file, elem, port in reads:
-        if key in written:
-            continue
+    unread = [w for w in writes if w[0] not in read]
+    unwritten = [r for r in reads if r[0] not in written]
+    # A misspelling leaves a write unread and a read unwritten: the side with fewer uses of its
+    # key is the odd one out (SenseObstacles' scan="{scann}" beside the many readers of {scan}).
+    uses = collections.Counter(u[0] for u in writes + reads)
+    odd_write = min(unread, key=lambda w: uses[w[0]], default=None)
+    odd_read = min(unwritten, key=lambda r: uses[r[0]], default=None)
+    if odd_write is not None and (odd_read is None or uses[odd_write[0]] < uses[odd_read[0]]):
+        key, via, file, elem, port = odd_write
+        raise InputError(file, f"{_node_label(elem)} {port}=\"{elem.attrib[port]}\"",
+                         f"writes the blackboard key {key}{via}, which no node reads and the runner and the "
+                         f"views do not either{_closest(key, read)}")
+    if odd_read is not None:
+        key, via, file, elem, port = odd_read
         known = sorted(k for k in written if not k.startswith("="))
-        close = difflib.get_close_matches(key, known, n=1)
-        hint = f"; did you mean {close[0]}?" if close else ""
         raise InputError(file, f"{_node_label(elem)} {port}=\"{elem.attrib[port]}\"",
                          f"reads the blackboard key {key}{via}, which no node writes and the runner does not "
-                         f"provide{hint} (written: {', '.join(known)})")
+                         f"provide{_closest(key, written)} (written: {', '.join(known)})")
+
+
+def _closest(key: str, keys: Iterable[str]) -> str:
+    close = difflib.get_close_matches(key, sorted(k for k in keys if not k.startswith("=")), n=1)
+    return f"; did you mean {close[0]}?" if close else ""
 
 
 def _name_attr(elem: ET.Element) -> str:
@@ -339,6 +376,52 @@ def _check_port_value(file: Path, elem: ET.Element, cls: type, port: str, value:
             return
     name = getattr(data_type, "__name__", str(data_type))
     raise InputError(file, where, f"expected a {name} value or a blackboard reference such as {{{port}}}")
+
+
+@dataclass(frozen=True)
+class Pin:
+    """A tunable port given a constant in the XML: the tree's value, whatever the parameter says."""
+
+    param: str
+    value: str
+    file: Path
+    node: str
+
+    def __str__(self) -> str:
+        return f"{self.file.name}: {self.node} {self.param}=\"{self.value}\""
+
+
+def tunable_ports(cls: type) -> set[str]:
+    """The ports of a node class that default to the parameter of the same name (``tunable``)."""
+    names = {f.name for f in Params.schema()}
+    return {p for p, info in cls.input_ports().items() if p in names and not info.required}
+
+
+def pinned_parameters(file: Path) -> list[Pin]:
+    """Every tunable the tree runs with a constant of its own instead of the parameter, in the
+    trees that ``file``'s main tree instantiates; the tree is checked first (``validate``)."""
+    return validate(file)
+
+
+def _pins(index: dict[str, tuple[Path, ET.Element]], main: str, nodes: dict[str, type]) -> list[Pin]:
+    pins: list[Pin] = []
+    seen: set[str] = set()
+    pending = [main]
+    while pending:
+        tree_id = pending.pop()
+        if tree_id in seen:
+            continue
+        seen.add(tree_id)
+        f, bt = index[tree_id]
+        for elem in bt.iter():
+            if elem.tag.lower() in ("subtree", "subtreeplus"):
+                pending.append(elem.attrib["ID"])
+            elif elem.tag in nodes:
+                for port in sorted(tunable_ports(nodes[elem.tag]) & set(elem.attrib)):
+                    value = elem.attrib[port]
+                    if not value.startswith("{"):
+                        pins.append(Pin(port, value, f, _node_label(elem)))
+    return sorted(pins, key=lambda p: (p.file.name, p.node, p.param))
 
 
 def load_tree(name_or_path: str | Path, context: Context, relative_to: Path | None = None) -> py_trees.behaviour.Behaviour:

@@ -83,20 +83,22 @@
       <StopForObstacle name="StopAtObstacle" obstacle_distance="{obstacle_distance}"
                        obstacle_offset="{obstacle_offset}" command="{command}"/>
       <TrackStatic name="ConfirmStatic" local_map="{local_map}" pose="{pose}" route="{route}" scan="{scan}"
-                   confirm_wait="1.0" command="{command}" confirmed_distance="{confirmed_distance}"/>
+                   command="{command}" confirmed_distance="{confirmed_distance}"/>
+      <!-- The back-ups here run to their end within this sequence: their `recovering` flag is for
+           Stuck's recovery alone, so it is not wired. -->
       <Selector name="SeeItFirst" memory="true">
         <FarEnoughToSee name="FarEnoughToSee" confirmed_distance="{confirmed_distance}"/>
         <BackUp name="BackUpToSee" pose="{pose}" telemetry="{telemetry}" local_map="{local_map}" command="{command}"
-                recovering="{recovering}" abort_reason="{abort_reason}"/>
+                abort_reason="{abort_reason}"/>
       </Selector>
       <PlanDetour name="ChooseSide" local_map="{local_map}" pose="{pose}" route="{route}" detour="{detour}"
                   free_heading="{free_heading}" turn_side="{turn_side}" no_way="{no_way}"/>
       <Selector name="TurnOrMakeRoom" memory="true">
         <TurnToFree name="ScanTurn" pose="{pose}" telemetry="{telemetry}" sent="{sent}" local_map="{local_map}"
                     scan="{scan}" free_heading="{free_heading}" turn_side="{turn_side}" detour="{detour}"
-                    scan_max_total="30" command="{command}" abort_reason="{abort_reason}"/>
+                    command="{command}" abort_reason="{abort_reason}"/>
         <BackUp name="MakeRoom" pose="{pose}" telemetry="{telemetry}" local_map="{local_map}" command="{command}"
-                recovering="{recovering}" abort_reason="{abort_reason}"/>
+                abort_reason="{abort_reason}"/>
       </Selector>
       <InsertDetour name="InsertWaypoint" route="{route}" detour="{detour}" route_out="{route}"/>
     </Sequence>

@@ -5,6 +5,8 @@
 
   <BehaviorTree ID="Gauss">
     <Sequence name="Gauss" memory="false">
+      <!-- Pinned on purpose, as the thesis's rover had it: no blind hold after the camera sees again,
+           no hold timeout (a mission cannot set these for this tree). -->
       <SenseRover name="SenseRover" pose="{pose}" telemetry="{telemetry}" link="{link}" sent="{sent}"/>
       <SenseObstacles name="SenseObstacles" scan="{scan}" camera="{camera}" depth="{depth}"/>
       <JudgeSafety name="JudgeSafety" telemetry="{telemetry}" scan="{scan}" link="{link}" camera="{camera}"
@@ -27,7 +29,7 @@
             </SuccessIsRunning>
             <SuccessIsRunning name="FollowThenGoOn">
               <SubTree ID="FollowPath" name="Follow" pose="{pose}" route="{route}" telemetry="{telemetry}"
-                       sent="{sent}" speed="{speed}" command="{command}" abort_reason="{abort_reason}"/>
+                       sent="{sent}" command="{command}" abort_reason="{abort_reason}"/>
             </SuccessIsRunning>
           </Selector>
         </Sequence>

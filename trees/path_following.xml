@@ -23,13 +23,13 @@
         </Sequence>
         <Sequence name="Steer" memory="false">
           <!-- memory: a turn once started runs until the rover reports it done; as the thesis's,
-               it starts as soon as the rover reports STOP (turn_rest 0) -->
+               it starts as soon as the rover reports STOP (turn_rest 0, pinned on purpose) -->
           <Selector name="Aligned" memory="true">
             <HeadingAligned name="HeadingAligned" pose="{pose}" goal="{goal}"/>
             <TurnToBearing name="TurnToBearing" pose="{pose}" telemetry="{telemetry}" sent="{sent}"
                            goal="{goal}" turn_rest="0" command="{command}" abort_reason="{abort_reason}"/>
           </Selector>
-          <DriveForward name="DriveForward" speed="{speed}" command="{command}"/>
+          <DriveForward name="DriveForward" command="{command}"/>
         </Sequence>
       </Selector>
     </Sequence>

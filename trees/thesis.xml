@@ -7,7 +7,9 @@
 
   <BehaviorTree ID="Thesis">
     <Sequence name="Thesis" memory="false">
-      <!-- Sense: one snapshot of the rover and the camera, judged, at the top of the tick. -->
+      <!-- Sense: one snapshot of the rover and the camera, judged, at the top of the tick. Pinned on
+           purpose, as the thesis had it: the rover moves as soon as the camera sees again, and a hold
+           lasts until it clears (a mission cannot set these for this tree). -->
       <SenseRover name="SenseRover" pose="{pose}" telemetry="{telemetry}" link="{link}" sent="{sent}"/>
       <SenseObstacles name="SenseObstacles" scan="{scan}" camera="{camera}" depth="{depth}"/>
       <JudgeSafety name="JudgeSafety" telemetry="{telemetry}" scan="{scan}" link="{link}" camera="{camera}"
@@ -33,7 +35,7 @@
             </Sequence>
             <SuccessIsRunning name="FollowThenGoOn">
               <SubTree ID="FollowPath" name="Follow" pose="{pose}" route="{route}" telemetry="{telemetry}"
-                       sent="{sent}" speed="{speed}" command="{command}" abort_reason="{abort_reason}"/>
+                       sent="{sent}" command="{command}" abort_reason="{abort_reason}"/>
             </SuccessIsRunning>
           </Selector>
         </Sequence>
@@ -52,6 +54,7 @@
       <ConfirmStatic name="ConfirmStatic" scan="{scan}" pose="{pose}" route="{route}" command="{command}"
                      confirmed_distance="{confirmed_distance}"/>
       <ChooseSide name="ChooseSide" scan="{scan}" pose="{pose}" route="{route}" turn_side="{turn_side}"/>
+      <!-- turn_rest 0, pinned on purpose: the thesis turned as soon as the rover reported STOP. -->
       <ScanTurn name="ScanTurn" scan="{scan}" pose="{pose}" telemetry="{telemetry}" sent="{sent}"
                 turn_side="{turn_side}" confirmed_distance="{confirmed_distance}" turn_rest="0"
                 command="{command}" abort_reason="{abort_reason}"/>

@@ -1,5 +1,6 @@
-"""Blackboard wiring checked when a tree loads: a key a node needs that nothing writes is an error
-naming the key, the node and the file; each tree file is read once per check, and a run does not
+"""Blackboard wiring checked when a tree loads: a key a node reads (required or optional) that
+nothing writes, and a key a node writes that nothing reads, are errors naming the key, the node,
+the port, the closest key and the file; each tree file is read once per check, and a run does not
 check its tree twice."""
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from py_trees.ports import BehaviourWithPorts, PortInformation
 from aroa_bt.cli import main
 from aroa_bt.errors import InputError
 from aroa_bt.mission import load_mission
-from aroa_bt.tree import packaged_trees, resolve_tree, runner_keys, trees_dir, validate
+from aroa_bt.tree import OUTSIDE_READS, aroa_nodes, packaged_trees, resolve_tree, runner_keys, trees_dir, validate
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -49,7 +50,8 @@ USE = '<BehaviorTree ID="Use"><Sequence name="Use"><Reader name="R" thing="{thin
     ('<Reader name="R" thing="{thing}"/><Writer name="W" thing="{thing}"/>', ""),
     ('<Writer name="W" thing="{a}"/><SubTree ID="Use" name="U" thing="{a}"/>', USE),
     ('<SubTree ID="Use" name="U" thing="5"/>', USE),  # a constant given to the subtree
-    ('<Writer name="W" thing="{thing}"/><Reader name="R" thing="{thing}" hint="{nobody}"/>', ""),  # optional
+    ('<Writer name="W" thing="{thing}"/><Reader name="R" thing="{thing}" hint="{thing}"/>', ""),  # optional
+    ('<Writer name="W" thing="{pose}"/>', ""),  # written for the views (the snapshot reads it)
 ])
 def test_wired_trees_pass(tmp_path, body, subtrees):
     validate(tree(tmp_path, body, subtrees), NODES)
@@ -67,6 +69,15 @@ def test_wired_trees_pass(tmp_path, body, subtrees):
      r"reads the blackboard key /U/thing, which no node writes"),
     ('<Writer name="W" thing="{thing}"/><Reader name="R"/>', "", "t.xml",
      r'<Reader name="R">: input port `thing` is not connected'),
+    # An optional input nothing writes would be its default for ever.
+    ('<Writer name="W" thing="{thing}"/><Reader name="R" thing="{thing}" hint="{thnig}"/>', "", "t.xml",
+     r'<Reader name="R"> hint="\{thnig\}": reads the blackboard key /thnig, which no node writes .*did you mean /thing\?'),
+    # An output nothing reads: its readers' key is misspelt, or it is.
+    ('<Writer name="W" thing="{thingg}"/><Writer name="W2" thing="{thing}"/><Reader name="R" thing="{thing}"/>', "",
+     "t.xml", r'<Writer name="W"> thing="\{thingg\}": writes the blackboard key /thingg, which no node reads and '
+     r'the runner and the views do not either; did you mean /thing\?'),
+    ('<Writer name="W" thing="{thing}"/><SubTree ID="Use" name="U" thing="{thing}"/>'
+     '<Writer name="W2" thing="{thing2}"/>', USE, "t.xml", r'<Writer name="W2"> thing="\{thing2\}": writes .*/thing2'),
 ])
 def test_a_key_nobody_writes_is_an_error_naming_key_node_and_file(tmp_path, body, subtrees, file, match):
     with pytest.raises(InputError, match=match) as e:
@@ -118,9 +129,41 @@ def test_a_misspelt_key_in_the_packaged_tree_stops_the_mission_at_load(tmp_path,
     assert key in err and "SubTree" in err and "Traceback" not in err
 
 
-@pytest.mark.parametrize("name", ["aroa", "gauss"])
+@pytest.mark.parametrize("name", ["aroa", "thesis", "gauss"])
 def test_the_packaged_trees_are_wired(name):
-    validate(resolve_tree(name))
+    validate(resolve_tree(name), nodes=aroa_nodes())  # checked afresh, not from the memo
+
+
+def test_a_misspelt_output_in_the_packaged_tree_stops_the_mission_at_load(tmp_path, capsys):
+    """SenseObstacles' ``scan="{scann}"``: before, it loaded and the rover stopped 10 s later with
+    "no camera frame yet"; now nothing opens, and the error says where and what was meant."""
+    for f in trees_dir().glob("*.xml"):
+        shutil.copy(f, tmp_path / f.name)
+    xml = tmp_path / "aroa.xml"
+    text = xml.read_text()
+    assert text.count('scan="{scan}" camera="{camera}"') == 1
+    xml.write_text(text.replace('scan="{scan}" camera="{camera}"', 'scan="{scann}" camera="{camera}"'))
+    (tmp_path / "m.yaml").write_text("tree: aroa.xml\nwaypoints: [[0, 2]]\n")
+    with pytest.raises(InputError, match=r'<SenseObstacles name="SenseObstacles"> scan="\{scann\}": writes the '
+                       r'blackboard key /scann, which no node reads .*did you mean /scan\?') as e:
+        load_mission(tmp_path / "m.yaml")
+    assert Path(e.value.file) == xml
+    assert main(["run", str(tmp_path / "m.yaml"), "--fast", "--view", "quiet"]) == 2
+    err = capsys.readouterr().err
+    assert str(xml) in err and "/scann" in err and "Traceback" not in err
+
+
+def test_the_keys_the_views_read_are_known_to_the_check():
+    """Every root key the runner and the snapshot name is one the check lets a tree write unread."""
+    import re
+
+    found: set[str] = set()
+    for name in ("snapshot.py", "runner.py", "keys.py"):
+        f = ROOT / "aroa_bt" / name
+        if f.exists():
+            found |= set(re.findall(r'"/([a-z_]+)"', f.read_text()))
+    assert {"pose", "depth", "local_map"} <= found  # the files were read
+    assert found <= OUTSIDE_READS | runner_keys(), found - OUTSIDE_READS
 
 
 def test_a_tree_name_typo_names_the_mission_key_and_the_runnable_trees(tmp_path):
