@@ -129,7 +129,7 @@ def runner_keys() -> frozenset[str]:
     """The blackboard keys the runner writes before the first tick (at the root of the
     blackboard): a tree may read them without a node writing them. The runner's own list, read
     late because the runner imports this module."""
-    from aroa_bt.runner import RUNNER_KEYS
+    from aroa_bt.keys import RUNNER_KEYS
 
     return frozenset(RUNNER_KEYS)
 

@@ -10,7 +10,7 @@ import pytest
 from aroa_bt.errors import InputError
 from aroa_bt.mission import load_mission
 from aroa_bt.tree import aroa_nodes, packaged_trees, pinned_parameters, resolve_tree, trees_dir, tunable_ports
-from exec_kit import make_kit
+from aroa_bt.testing.kit import make_kit
 
 #: The pins the packaged trees keep on purpose, each with its reason in the XML beside it: the
 #: thesis's rover turned as soon as it reported STOP, moved as soon as the camera saw again and held
