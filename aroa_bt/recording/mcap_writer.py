@@ -56,8 +56,9 @@ class McapRecorder:
         self._proc: subprocess.Popen | None = None
         self._ack_fd: int | None = None
         self._sender: FrameSender | None = None
-        self._lock = threading.Lock()  # one frame at a time on the pipe, whichever thread reports an event
+        self._lock = threading.Lock()  # one frame at a time on the pipe
         self._stopping = False
+        self._events_done = 0
 
     # ------------------------------------------------------------------------------- the view
     def start(self, run) -> None:
@@ -88,10 +89,11 @@ class McapRecorder:
         if not reply.get("ready"):
             self._end()
             raise OSError(f"recording {self.path}: {reply.get('error') or 'the writer process did not start'}")
-        run.record.subscribe(self._on_event)
 
     def update(self, run) -> None:
-        item, marks = self._items.take(run.snapshot)
+        snap = run.snapshot
+        self._events(snap)
+        item, marks = self._items.take(snap)
         if self._put(("tick", item)):
             self._items.sent(marks)
 
@@ -100,7 +102,10 @@ class McapRecorder:
             return
         # The runner's STOP after the last tick is in the last snapshot only: it ends the commands topic.
         snap = run.snapshot
-        last = self._items.last_command(snap.sent, f"the run ended: {result.reason}") if snap is not None else None
+        last = None
+        if snap is not None:
+            self._events(snap)  # the end's
+            last = self._items.last_command(snap.sent, f"the run ended: {result.reason}")
         if last is not None:
             with self._lock:
                 self._sender.send(("command", last), force=True)
@@ -121,8 +126,12 @@ class McapRecorder:
             self.dropped += 1
             return False
 
-    def _on_event(self, event) -> None:
-        self._put(("event", {"t": event.t, "kind": event.kind, "text": event.text}))
+    def _events(self, snap) -> None:
+        """The events that came since the last snapshot this recorder saw, each a frame (the
+        snapshot holds them all: none is missed)."""
+        for event in snap.events[self._events_done:]:
+            self._put(("event", {"t": event.t, "kind": event.kind, "text": event.text}))
+        self._events_done = len(snap.events)
 
     # ------------------------------------------------------------------------------- the writer process
     def _reply(self) -> dict[str, Any]:

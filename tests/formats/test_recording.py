@@ -293,3 +293,46 @@ def test_the_depth_rate_is_the_option_else_the_parameter_and_0_is_every_frame(tm
     assert rate(None, Params().with_overrides(record_depth_rate=0.0)) is None  # every frame
     assert rate(15.0, Params().with_overrides(record_depth_rate=5.0)) == 15.0
     assert rate(0.0) is None
+
+
+class NoDrivers:
+    """Stands between the recorder and the run: only the snapshot, the setup, the mission and the
+    clock; reading the rig, the link or the record fails the test."""
+
+    def __init__(self, run) -> None:
+        self._run = run
+
+    def __getattr__(self, name):
+        if name in ("snapshot", "setup", "mission", "clock"):
+            return getattr(self._run, name)
+        raise AssertionError(f"the recorder read run.{name}")
+
+
+def test_the_recorder_reads_only_the_snapshots_and_what_is_fixed_at_the_start(tmp_path):
+    from aroa_bt.perception.depth_correction import DepthCorrection
+    from aroa_bt.snapshot import Setup
+
+    mission = load_mission(MISSION)
+    run = Run(mission, build_rig(mission, fast=True))
+    run.setup = Setup(depth_correction=DepthCorrection(shift_m=0.012, a=0.001))
+    recorder = McapRecorder(tmp_path / "r.mcap", queue_size=100_000)
+
+    class Behind:
+        def start(self, run):
+            recorder.start(NoDrivers(run))
+
+        def update(self, run):
+            recorder.update(NoDrivers(run))
+            if run.ticks == 90:
+                run.operator.stop("enough")
+
+        def stop(self, run, result):
+            recorder.stop(NoDrivers(run), result)
+
+    result = run.execute([Behind()])
+    _, messages, _ = read(tmp_path / "r.mcap")
+    correction = messages["/camera/depth_correction"][0][2]
+    assert (correction["shift_m"], correction["a"]) == (0.012, 0.001)
+    events = [body["message"] for _, _, body in messages["/events"]]
+    assert events == [e.text for e in run.record.events] and "enough" in events[-1]
+    assert messages["/rover/commands"][-1][2]["command"] == "STOP" and result.last_command == "STOP"
