@@ -104,7 +104,8 @@ def test_run_help_lists_the_exit_codes(capsys):
     with pytest.raises(SystemExit):
         main(["run", "--help"])
     out = capsys.readouterr().out
-    for code, meaning in (("0", "arrived"), ("1", "failed safely"), ("2", "bad input"), ("130", "interrupted")):
+    for code, meaning in (("0", "arrived"), ("1", "failed safely"), ("2", "bad input"), ("70", "unexpected error"),
+                          ("130", "interrupted")):
         assert f"  {code}" in out and meaning in out, out
 
 
