@@ -25,6 +25,7 @@ from py_trees.parsers import behaviour_tree_xml as bt_xml
 from py_trees.ports import PortsMixin
 from py_trees.ports_utils import convert_str_to_type
 
+from aroa_bt import keys
 from aroa_bt.behaviours import acting, avoidance, navigation, path, safety, sensing, timing
 from aroa_bt.behaviours.base import AroaBehaviour
 from aroa_bt.context import Context
@@ -192,10 +193,9 @@ def validate(file: Path, nodes: dict[str, type] | None = None) -> list["Pin"]:
     return list(pins)
 
 
-#: Blackboard keys read after each tick outside the tree (the runner and the views, through
-#: ``aroa_bt.snapshot``): a tree's node may write them without another node reading them.
-OUTSIDE_READS = frozenset({"pose", "telemetry", "link", "camera", "scan", "depth", "sent", "route", "goal",
-                           "unsafe_reason", "abort_reason", "paused", "local_map"})
+#: Blackboard keys read after each tick outside the tree (the snapshot the views read holds every
+#: key of ``aroa_bt.keys``): a tree's node may write them without another node reading them.
+OUTSIDE_READS = frozenset(v[1:] for v in vars(keys).values() if isinstance(v, str) and v.startswith("/"))
 
 
 def _check_wiring(index: dict[str, tuple[Path, ET.Element]], main: str, nodes: dict[str, type]) -> None:

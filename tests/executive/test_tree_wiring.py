@@ -162,7 +162,7 @@ def test_the_keys_the_views_read_are_known_to_the_check():
         f = ROOT / "aroa_bt" / name
         if f.exists():
             found |= set(re.findall(r'"/([a-z_]+)"', f.read_text()))
-    assert {"pose", "depth", "local_map"} <= found  # the files were read
+    assert {"pose", "depth", "local_map"} <= found & OUTSIDE_READS  # the files were read
     assert found <= OUTSIDE_READS | runner_keys(), found - OUTSIDE_READS
 
 
