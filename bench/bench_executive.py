@@ -1,12 +1,14 @@
 """Benchmarks of the executive: one tick of the AROA tree, the simulator's speed, the reaction time.
 
-    .venv/bin/python bench/bench_executive.py [--quick]
+    .venv/bin/python bench/bench_executive.py [--quick] [--only tick|sim|reaction]
 
 1. One full tick of the AROA tree with the obstacle scan already computed (mock drivers), while
    driving and while confirming an obstacle; baseline: py_trees ticking a flat Sequence of as many
    trivial leaves as the AROA tick visits (the library's own floor), measured in the same run.
 2. The simulator on the box-avoidance mission with the full 512 x 424 camera at 30 fps and the
-   real detection: simulated seconds per wall second; baseline: the same run's simulated time.
+   real detection, no view: simulated seconds per wall second (and per CPU second of this
+   process: the machine may be shared) with rendering on; baseline: the same mission and seed
+   with rendering off (its frames replayed from a recording of the run), measured in the same run.
 3. Reaction time on the obstacle-appears mission: from the first frame that shows the obstacle in
    the envelope to STOP sent, in simulated time, over several seeds, with the wall time the
    detection and the tick take for that frame.
@@ -20,6 +22,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import py_trees
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -72,21 +75,88 @@ def bench_tick(repeat: int) -> None:
               f"   ratio {ours / base:4.2f}   goal <= 500 us")
 
 
+class _Patches:
+    """The frames of one run as the bank frame each started from plus the rectangle that differs
+    from it: recorded from a run rendering as usual, handed out again in the same order by a run
+    that does not render (the same frames, so the same mission, tick for tick)."""
+
+    def __init__(self, renderer) -> None:
+        self.renderer, self.frames, self._i = renderer, [], 0
+
+    def record(self, render):
+        bank = self.renderer.noisy_floor
+
+        def recording(pose, obstacles, noise_index=0, speckle=None, noisy=True):
+            out = render(pose, obstacles, noise_index, speckle, noisy)
+            k = noise_index % len(bank)
+            differ = ~((out == bank[k]) | (np.isnan(out) & np.isnan(bank[k])))
+            rows, cols = np.flatnonzero(differ.any(axis=1)), np.flatnonzero(differ.any(axis=0))
+            patch = None
+            if rows.size:
+                v0, v1, u0, u1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
+                patch = (v0, v1, u0, u1, out[v0:v1, u0:u1].copy())
+            self.frames.append((k, patch))
+            return out
+        return recording
+
+    def replay(self, renderer):
+        bank = renderer.noisy_floor
+
+        def replaying(pose, obstacles, noise_index=0, speckle=None, noisy=True):
+            k, patch = self.frames[self._i]
+            self._i += 1
+            if patch is None:
+                return bank[k]
+            out = bank[k].copy()
+            v0, v1, u0, u1, data = patch
+            out[v0:v1, u0:u1] = data
+            out.flags.writeable = False
+            return out
+        return replaying
+
+
 def bench_sim(seeds: list[int]) -> None:
     from aroa_bt.mission import load_mission
     from aroa_bt.rig import build_rig
     from aroa_bt.runner import Run
 
-    print("2. simulator speed, box avoidance, full camera at 30 fps with detection")
+    print("2. simulator speed, box avoidance, full camera at 30 fps with detection, no view")
+    print("   rendering off: the same run with every frame replayed from a recording of it (the bank frame, or")
+    print("   a copy of it with one patch; the same frames, so the same mission) instead of rendered")
     mission = load_mission(ROOT / "missions/box_avoidance.yaml")
-    ratios = []
+
+    def run(seed: int, patches: _Patches, how: str):
+        rig = build_rig(mission, fast=True, seed=seed)
+        cam = rig.sim.camera
+        if how == "record":
+            patches.renderer = cam.renderer
+            cam.renderer.render = patches.record(cam.renderer.render)
+        elif how == "off":
+            cam.renderer.render = patches.replay(cam.renderer)
+        cpu = time.process_time()
+        r = Run(mission, rig).execute()
+        return r, time.process_time() - cpu
+
+    rates: dict[str, list[float]] = {"on": [], "off": [], "on cpu": [], "off cpu": []}
     for seed in seeds:
-        run = Run(mission, build_rig(mission, fast=True, seed=seed))
-        r = run.execute()
-        ratios.append(r.sim_time_s / r.wall_time_s)
-        print(f"   seed {seed}: {r.sim_time_s:6.1f} s simulated in {r.wall_time_s:5.2f} s wall = "
-              f"{r.sim_time_s / r.wall_time_s:5.1f}x real time ({'arrived' if r.arrived else r.reason})")
-    print(f"   median {statistics.median(ratios):.1f}x real time   goal >= 10x")
+        patches = _Patches(None)
+        ref, _ = run(seed, patches, "record")  # untimed: the diffs cost more than the frames
+        on, on_cpu = run(seed, patches, "on")
+        off, off_cpu = run(seed, patches, "off")
+        same = all((r.ticks, r.path_length_m, r.commands, r.reason) == (ref.ticks, ref.path_length_m, ref.commands,
+                                                                          ref.reason) for r in (on, off))
+        rates["on"].append(on.sim_time_s / on.wall_time_s)
+        rates["off"].append(off.sim_time_s / off.wall_time_s)
+        rates["on cpu"].append(on.sim_time_s / on_cpu)
+        rates["off cpu"].append(off.sim_time_s / off_cpu)
+        print(f"   seed {seed}: {on.sim_time_s:5.1f} s simulated ({'arrived' if on.arrived else on.reason}); rendering on "
+              f"{rates['on'][-1]:5.1f}x real time ({rates['on cpu'][-1]:5.1f}x per CPU second), off "
+              f"{rates['off'][-1]:5.1f}x ({rates['off cpu'][-1]:5.1f}x); ratio on/off {rates['on'][-1] / rates['off'][-1]:4.2f}"
+              + ("" if same else "   THE RUNS DIFFER"))
+    med = {k: statistics.median(v) for k, v in rates.items()}
+    print(f"   median: rendering on {med['on']:.1f}x real time, off {med['off']:.1f}x, ratio on/off "
+          f"{med['on'] / med['off']:.2f} (per CPU second: on {med['on cpu']:.1f}x, off {med['off cpu']:.1f}x)   "
+          f"goal: on >= 30x")
 
 
 def bench_reaction(seeds: list[int]) -> None:
@@ -167,11 +237,15 @@ def bench_reaction(seeds: list[int]) -> None:
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="fewer repetitions and seeds")
+    ap.add_argument("--only", choices=("tick", "sim", "reaction"), help="only this benchmark")
     args = ap.parse_args()
-    bench_tick(300 if args.quick else 3000)
     seeds = [1, 2] if args.quick else [1, 2, 3, 4, 5]
-    bench_sim(seeds)
-    bench_reaction(seeds)
+    if args.only in (None, "tick"):
+        bench_tick(300 if args.quick else 3000)
+    if args.only in (None, "sim"):
+        bench_sim(seeds)
+    if args.only in (None, "reaction"):
+        bench_reaction(seeds)
     return 0
 
 
