@@ -50,10 +50,9 @@ def advance(x: float, y: float, heading_deg: float, distance: float) -> tuple[fl
     return x + distance * math.sin(h), y + distance * math.cos(h)
 
 
-def rover_to_mission(
-    x: float, y: float, heading_deg: float, offset: float, forward: float
-) -> tuple[float, float]:
-    """A point given in the rover frame (offset right, forward) in the mission frame."""
+def rover_to_mission(x: float, y: float, heading_deg: float, offset, forward):
+    """Rover-frame points (offset right, forward; floats or numpy arrays) of the rover at
+    (x, y, heading) in the mission frame. The inverse of ``mission_to_rover``."""
     h = math.radians(heading_deg)
     c, s = math.cos(h), math.sin(h)
     return x + forward * s + offset * c, y + forward * c - offset * s

@@ -19,8 +19,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from aroa_bt.frames import mission_to_rover, wrap_deg
 from aroa_bt.params import Params
+from aroa_bt.perception.footprint import in_disc, near_segment
 from aroa_bt.perception.local_map import LocalMap
 
 _SQRT2 = math.sqrt(2.0)
@@ -72,27 +72,22 @@ class Planner:
         return self.map.solid_centres(self.p.obstacle_thickness)
 
     def point_clear(self, x: float, y: float, radius: float, occ=None) -> bool:
-        """No occupied cell centre within ``radius`` of (x, y)."""
-        ox_, oy_ = self.occupied_points() if occ is None else occ
-        return not bool(np.any((ox_ - x) ** 2 + (oy_ - y) ** 2 <= radius * radius))
+        """No solid cell centre within ``radius`` of (x, y)."""
+        px, py = self.occupied_points() if occ is None else occ
+        return not bool(in_disc(px, py, 0.0, x, y, radius).any())
 
     def segment_clear(self, a: tuple[float, float], b: tuple[float, float], radius: float, occ=None,
                       beside_start: bool = True) -> bool:
-        """Every point of the segment a-b is farther than ``radius`` from every occupied cell centre
-        (the same measure the corridor check ahead of the rover uses). With ``beside_start`` False
-        the cells within ``radius`` of ``a`` itself are left out: where the rover stands now is
-        for the checks of its footprint, not of the way ahead."""
+        """No solid cell centre within ``radius`` of the segment a-b (the measure of the plan's
+        clearance). With ``beside_start`` False the cells within ``radius`` of ``a`` itself are
+        left out: where the rover stands now is for the checks of its footprint, not of the way
+        ahead."""
         px, py = self.occupied_points() if occ is None else occ
+        side = 0.0
         if not beside_start and px.size:
-            keep = (px - a[0]) ** 2 + (py - a[1]) ** 2 > radius * radius
+            keep = ~in_disc(px, py, side, a[0], a[1], radius)
             px, py = px[keep], py[keep]
-        if px.size == 0:
-            return True
-        dx, dy = b[0] - a[0], b[1] - a[1]
-        n = dx * dx + dy * dy
-        t = np.zeros_like(px) if n == 0 else np.clip(((px - a[0]) * dx + (py - a[1]) * dy) / n, 0.0, 1.0)
-        d2 = (px - a[0] - t * dx) ** 2 + (py - a[1] - t * dy) ** 2
-        return not bool(np.any(d2 <= radius * radius))
+        return not bool(near_segment(px, py, side, a, b, radius).any())
 
     def plan(self, start: tuple[float, float], goal: tuple[float, float]) -> Plan | None:
         """The plan from ``start`` to ``goal``, or None when the map shows no way. A way with
@@ -214,30 +209,3 @@ class Planner:
             out.append(pts[k])
             i = k
         return out
-
-
-def footprint_hits(px: np.ndarray, py: np.ndarray, x: float, y: float, heading: float,
-                   half_width: float, half_length: float) -> np.ndarray:
-    """Which of the points (px, py) lie inside the footprint at (x, y, heading)."""
-    fwd, lat = mission_to_rover(px, py, x, y, heading)
-    return (np.abs(fwd) <= half_length) & (np.abs(lat) <= half_width)
-
-
-def swept_clear(planner: Planner, x: float, y: float, heading: float, target: float, margin: float) -> bool:
-    """The footprint (grown by ``margin``) turning in place at (x, y) from ``heading`` to ``target``
-    the short way meets no occupied cell centre, nor an unknown one just behind one (obstacles
-    have depth the camera does not see)."""
-    p = planner.p
-    px, py = planner.map.solid_centres(p.obstacle_thickness)
-    hw, hl = p.robot_width / 2.0 + margin, p.robot_length / 2.0 + margin
-    reach = math.hypot(hw, hl)
-    near = (px - x) ** 2 + (py - y) ** 2 <= reach * reach
-    if not near.any():
-        return True
-    px, py = px[near], py[near]
-    turn = wrap_deg(target - heading)
-    n = max(2, int(abs(turn) / 5.0) + 2)
-    for a in np.linspace(0.0, turn, n):
-        if footprint_hits(px, py, x, y, heading + float(a), hw, hl).any():
-            return False
-    return True

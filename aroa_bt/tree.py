@@ -26,7 +26,7 @@ from py_trees.ports import PortsMixin
 from py_trees.ports_utils import convert_str_to_type
 
 from aroa_bt import keys
-from aroa_bt.behaviours import acting, avoidance, navigation, path, safety, sensing, timing
+from aroa_bt.behaviours import acting, avoidance, detours, following, path, recovery, safety, sensing, timing
 from aroa_bt.behaviours.base import AroaBehaviour
 from aroa_bt.context import Context
 from aroa_bt.errors import InputError
@@ -39,7 +39,7 @@ _STRUCTURAL = {"behaviortree", "subtree", "subtreeplus", "root", "include", "imp
 def aroa_nodes() -> dict[str, type]:
     """Every node class the AROA trees can use, by XML tag."""
     nodes: dict[str, type] = {}
-    for module in (sensing, safety, acting, path, avoidance, navigation, timing):
+    for module in (sensing, safety, acting, path, avoidance, following, detours, recovery, timing):
         for name, cls in inspect.getmembers(module, inspect.isclass):
             if (cls.__module__ == module.__name__ and issubclass(cls, PortsMixin)
                     and not name.startswith("_") and cls is not AroaBehaviour):

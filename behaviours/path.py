@@ -8,8 +8,8 @@ from aroa_bt.behaviours.base import COMMAND_PORT, AroaBehaviour, Status, port, t
 from aroa_bt.drivers.rover import Command, Pose, Telemetry
 from aroa_bt.frames import bearing_deg, wrap_deg
 from aroa_bt.link import TURNS, SentCommand
+from aroa_bt.perception.footprint import swept_clear
 from aroa_bt.perception.local_map import LocalMap
-from aroa_bt.planner import Planner, swept_clear
 from aroa_bt.record import WAYPOINT_REACHED
 from aroa_bt.route import Route
 from aroa_bt.waypoints import Waypoint
@@ -23,6 +23,7 @@ TURN_INPUTS = {
 }
 ROUTE_IN = {"route": port(Route, "the remaining route")}
 ROUTE_OUT = {"route_out": port(Route, "the route after this node's change")}
+MAP_PORT = {"local_map": port(LocalMap, "the local obstacle map")}
 
 
 def heading_error(pose: Pose, goal: Waypoint) -> float:
@@ -198,9 +199,9 @@ class TurnToBearing(AroaBehaviour):
         if abs(winding + long_way) >= abs(winding + err):
             return None
         p = self.ctx.params
-        planner, via = Planner(m, p), pose.heading + long_way / 2.0
-        room = (swept_clear(planner, pose.x, pose.y, pose.heading, via, p.plan_margin)
-                and swept_clear(planner, pose.x, pose.y, via, pose.heading + err, p.plan_margin))
+        via = pose.heading + long_way / 2.0
+        room = (swept_clear(m, pose.x, pose.y, pose.heading, via, p.plan_margin)
+                and swept_clear(m, pose.x, pose.y, via, pose.heading + err, p.plan_margin))
         return long_way if room else None
 
     def update(self) -> Status:

@@ -210,3 +210,15 @@ class MissionNotAborted(AroaBehaviour):
         reason = self.read("abort_reason")
         self.feedback_message = reason or ""
         return Status.FAILURE if reason else Status.SUCCESS
+
+
+class Paused(AroaBehaviour):
+    """SUCCESS while the operator has paused the mission."""
+
+    KIND = "Condition"
+    INPUT_PORTS = {"paused": port(bool, "the operator paused the mission", required=False)}
+
+    def update(self) -> Status:
+        paused = bool(self.read("paused"))
+        self.feedback_message = "paused by the operator" if paused else ""
+        return Status.SUCCESS if paused else Status.FAILURE

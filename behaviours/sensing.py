@@ -1,15 +1,20 @@
-"""Sensing: one snapshot of the rover and its camera onto the blackboard at the top of each tick.
+"""Sensing: one snapshot of the rover and its camera onto the blackboard at the top of each tick,
+and the local map folded from it.
 
-Only these nodes read the drivers (through the context); every other leaf reads their ports.
+Only the snapshot's nodes read the drivers (through the context); every other leaf reads their ports.
 """
 
 from __future__ import annotations
 
+import numpy as np
+
 from aroa_bt.behaviours.base import AroaBehaviour, Status, port
+from aroa_bt.behaviours.path import MAP_PORT
 from aroa_bt.drivers.rover import LinkHealth, Pose, Telemetry
 from aroa_bt.frames import wrap_deg
 from aroa_bt.link import SentCommand
 from aroa_bt.perception.depth_camera import CameraHealth, DepthFrame
+from aroa_bt.perception.local_map import LocalMap
 from aroa_bt.perception.scan import ObstacleScan
 
 
@@ -73,4 +78,25 @@ class SenseObstacles(AroaBehaviour):
                                      + (" BLIND" if scan.blind else f", nearest {scan.nearest:.2f} m"))
         else:
             self.feedback_message = "no frame yet"
+        return Status.SUCCESS
+
+
+class UpdateMap(AroaBehaviour):
+    """Sense: folds the newest scan and the front IR rangers into the local map at the pose."""
+
+    INPUT_PORTS = {"pose": port(Pose, "estimated pose", required=False),
+                   "scan": port(ObstacleScan, "latest obstacle scan", required=False),
+                   "telemetry": port(Telemetry, "latest telemetry (IR rangers)", required=False)}
+    OUTPUT_PORTS = dict(MAP_PORT)
+
+    def __init__(self, name: str, context, **kwargs) -> None:
+        super().__init__(name, context, **kwargs)
+        self.map = LocalMap(context.params)
+
+    def update(self) -> Status:
+        pose, tel = self.read("pose"), self.read("telemetry")
+        if pose is not None and tel is not None and tel.pose_valid:
+            self.map.update(pose, self.read("scan"), tel.ir_ranges, self.ctx.clock.now())
+        self._set_output("local_map", self.map)
+        self.feedback_message = f"{np.count_nonzero(self.map.occupied())} cells occupied"
         return Status.SUCCESS

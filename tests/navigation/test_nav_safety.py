@@ -9,7 +9,7 @@ from pathlib import Path
 import py_trees
 import pytest
 
-from aroa_bt.behaviours import navigation as nav
+from aroa_bt.behaviours import detours, following, sensing
 from aroa_bt.drivers.rover import Command, LinkHealth, Pose
 from aroa_bt.mission import Mission
 from aroa_bt.params import Params
@@ -20,8 +20,7 @@ from aroa_bt.runner import Run
 from aroa_bt.testing import ManualClock, MockRover, ScriptedObstacles, blackboard_get, make_context
 from aroa_bt.tree import resolve_tree
 from aroa_bt.waypoints import Waypoint
-
-from nav_kit import Kit, S, make_kit, node, run, sense, written
+from aroa_bt.testing.kit import Kit, S, make_kit, node, run, sense, written
 
 STOP, FWD, BACK = Command.STOP, Command.FORWARD, Command.BACKWARD
 
@@ -221,7 +220,7 @@ def _run_with(params=Params(), raise_in=None, at=1.0):
     return Run(mission, Rig(clock, rover, obstacles)), rover
 
 
-@pytest.mark.parametrize("leaf", [nav.SpeedLimit, nav.ForwardClear, nav.UpdateMap, nav.PathBlocked])
+@pytest.mark.parametrize("leaf", [following.SpeedLimit, following.ForwardClear, sensing.UpdateMap, detours.PathBlocked])
 def test_exception_in_a_navigation_leaf_ends_in_stop(monkeypatch, leaf):
     original = leaf.update
 
@@ -257,5 +256,5 @@ def test_cruise_only_where_the_map_has_seen_the_way_free(kit):
     from aroa_bt.route import Route
 
     blackboard_set("/route", Route.of([(0.0, 3.0)]))
-    b = node(kit, nav.SpeedLimit)
+    b = node(kit, following.SpeedLimit)
     assert run(b) == S.SUCCESS and blackboard_get("/speed") == Params().forward_speed

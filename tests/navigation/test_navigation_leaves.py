@@ -10,18 +10,18 @@ import re
 import numpy as np
 import pytest
 
-from aroa_bt.behaviours import navigation as nav
+from aroa_bt.behaviours import detours, following, recovery, safety, sensing
 from aroa_bt.drivers.rover import Command, Pose
 from aroa_bt.link import SentCommand
 from aroa_bt.params import Params
-from aroa_bt.planner import Planner, footprint_hits, inflation_radius
+from aroa_bt.perception.footprint import corridor_nearest, footprint_hits
+from aroa_bt.planner import Planner, inflation_radius
 from aroa_bt.record import DYNAMIC, RECOVERY, SIDE_CHOSEN, STATIC, WAYPOINT_INSERTED, WAYPOINT_REACHED, WAYPOINT_SKIPPED
 from aroa_bt.route import Route
 from aroa_bt.testing import blackboard_set
 from aroa_bt.testing.maps import free_box, clear, occupied_points, occupy, occupy_box, unseen_depth, wide_face, with_wide
 from aroa_bt.waypoints import Waypoint
-
-from nav_kit import S, acting, get, make_kit, node, run, sense, written
+from aroa_bt.testing.kit import S, acting, get, make_kit, node, run, sense, written
 
 STOP, FWD, BACK = Command.STOP, Command.FORWARD, Command.BACKWARD
 P = Params()
@@ -42,7 +42,7 @@ def at(kit, pose=Pose(0.0, 0.0, 0.0), route=((0.0, 2.0),), seen=True):
 
 # ---------------------------------------------------------------------------------- UpdateMap
 def test_update_map_needs_two_frames_and_remembers_the_blind_zone(kit):
-    b = node(kit, nav.UpdateMap)
+    b = node(kit, sensing.UpdateMap)
     assert run(b) == S.SUCCESS and get("/local_map") is b.map  # no telemetry yet: published, untouched
     assert not b.map.occupied().any()
     pose = Pose(0.0, 0.0, 0.0)
@@ -57,7 +57,7 @@ def test_update_map_needs_two_frames_and_remembers_the_blind_zone(kit):
     assert frame(1.0) == S.SUCCESS
     assert not b.map.occupied().any()  # one frame never makes a cell occupied
     assert frame(1.0) == S.SUCCESS
-    hit = nav.corridor_nearest(b.map, pose, 0.2, 2.0, seen_only=True)
+    hit = corridor_nearest(b.map, pose, 0.2, 2.0, seen_only=True)
     assert hit is not None and hit[0] == pytest.approx(1.0, abs=0.05) and abs(hit[1]) <= 0.2
     assert b.feedback_message.endswith("cells occupied") and int(b.feedback_message.split()[0]) >= 3
     # The same scan again (same seq) adds nothing.
@@ -69,25 +69,25 @@ def test_update_map_needs_two_frames_and_remembers_the_blind_zone(kit):
     near = Pose(0.0, 0.7, 0.0)
     for _ in range(10):
         assert frame(None, near) == S.SUCCESS
-    hit = nav.corridor_nearest(b.map, near, 0.2, 1.0, seen_only=True)
+    hit = corridor_nearest(b.map, near, 0.2, 1.0, seen_only=True)
     assert hit is not None and hit[0] == pytest.approx(0.3, abs=0.05)
 
 
 def test_update_map_folds_in_the_front_ir_rangers(kit):
-    b = node(kit, nav.UpdateMap)
+    b = node(kit, sensing.UpdateMap)
     pose = Pose(0.0, 0.0, 0.0)
     for _ in range(2):
         kit.clock.advance(0.05)
         kit.rover.report(pose, ir_ranges=(0.25, math.nan, math.nan, math.nan))  # front-right sees 0.25 m
         sense(kit)
         assert run(b) == S.SUCCESS
-    hit = nav.corridor_nearest(b.map, pose, 0.3, 1.0, seen_only=True)
+    hit = corridor_nearest(b.map, pose, 0.3, 1.0, seen_only=True)
     # The right ranger sits at the front right corner: 0.15 m + 0.25 m ahead, right of centre.
     assert hit is not None and hit[0] == pytest.approx(P.robot_length / 2 + 0.25, abs=0.05) and hit[1] > 0
 
 
 def test_update_map_ignores_an_invalid_pose(kit):
-    b = node(kit, nav.UpdateMap)
+    b = node(kit, sensing.UpdateMap)
     for _ in range(3):
         kit.clock.advance(0.05)
         kit.rover.report(Pose(0.0, 0.0, 0.0), pose_valid=False, ir_ranges=(0.25, 0.25, math.nan, math.nan))
@@ -100,7 +100,7 @@ def test_update_map_ignores_an_invalid_pose(kit):
 def test_path_blocked_on_the_map_ahead(kit):
     m = at(kit)
     occupy_box(m, -0.1, 0.8, 0.1, 0.9)
-    b = node(kit, nav.PathBlocked)
+    b = node(kit, detours.PathBlocked)
     # Stopped, facing the waypoint: about to drive, so it looks.
     assert run(b) == S.SUCCESS
     assert get("/obstacle_distance") == pytest.approx(0.82, abs=0.03) and abs(get("/obstacle_offset")) <= 0.1 + 1e-9
@@ -114,7 +114,7 @@ def test_path_blocked_on_the_map_ahead(kit):
 def test_path_blocked_clear(kit, box, why):
     m = at(kit)
     occupy_box(m, *box)
-    b = node(kit, nav.PathBlocked)
+    b = node(kit, detours.PathBlocked)
     assert run(b) == S.FAILURE and b.feedback_message == why and not written("/obstacle_distance")
 
 
@@ -122,7 +122,7 @@ def test_path_blocked_sees_the_corridor_to_its_edges(kit):
     # The corridor is as wide as the footprint plus half the plan's margin: 0.18 m each side.
     m = at(kit)
     occupy(m, [(0.16, 0.7)])
-    b = node(kit, nav.PathBlocked)
+    b = node(kit, detours.PathBlocked)
     assert run(b) == S.SUCCESS and get("/obstacle_offset") == pytest.approx(0.16, abs=0.021)
     clear(m)
     occupy(m, [(-0.16, 0.7)])
@@ -132,14 +132,14 @@ def test_path_blocked_sees_the_corridor_to_its_edges(kit):
 def test_path_blocked_ignores_what_lies_past_the_waypoint(kit):
     m = at(kit, route=[(0.0, 0.5)])
     occupy_box(m, -0.1, 0.8, 0.1, 0.9)  # 0.3 m past the waypoint, past the footprint's front there
-    b = node(kit, nav.PathBlocked)
+    b = node(kit, detours.PathBlocked)
     assert run(b) == S.FAILURE and b.feedback_message.startswith("clear for 0.65")
 
 
 def test_path_blocked_off_while_turning_or_not_facing(kit):
     m = at(kit)
     occupy_box(m, -0.1, 0.8, 0.1, 0.9)
-    b = node(kit, nav.PathBlocked)
+    b = node(kit, detours.PathBlocked)
     kit.ctx.link.send(Command.TURN_RIGHT, 30.0)
     kit.rover.report()  # taken: turning
     sense(kit)
@@ -173,7 +173,7 @@ def watch(kit, b, m, frames, dt=0.1, move=None, new_scans=True):
 def test_track_static_confirms_over_the_frames_of_the_wait(kit):
     m = at(kit)
     occupy_box(m, -0.1, 0.8, 0.1, 0.9)
-    b = acting(kit, nav.TrackStatic)
+    b = acting(kit, detours.TrackStatic)
     statuses = watch(kit, b, m, 30)
     # confirm_wait (2 s) from the first tick, at 10 frames a second.
     assert set(statuses[:-1]) == {S.RUNNING} and statuses[-1] == S.SUCCESS and len(statuses) in (21, 22)
@@ -185,7 +185,7 @@ def test_track_static_confirms_over_the_frames_of_the_wait(kit):
 def test_track_static_waits_for_enough_frames(kit):
     m = at(kit)
     occupy_box(m, -0.1, 0.8, 0.1, 0.9)
-    b = acting(kit, nav.TrackStatic)
+    b = acting(kit, detours.TrackStatic)
     assert run(b) == S.RUNNING  # the first frame
     # 3 s with no new frame: the wait is over but it has seen only one.
     assert watch(kit, b, m, 30, new_scans=False) == [S.RUNNING] * 30
@@ -203,7 +203,7 @@ def test_track_static_calls_a_moving_obstacle_dynamic(kit):
             clear(m)
             occupy_box(m, -0.1, 0.6, 0.1, 0.7)  # it came 0.2 m nearer
 
-    b = acting(kit, nav.TrackStatic)
+    b = acting(kit, detours.TrackStatic)
     statuses = watch(kit, b, m, 30, move=approach)
     assert statuses[-1] == S.FAILURE and len(statuses) == 6
     assert kit.events(DYNAMIC) == ["obstacle dynamic (it moved): resuming the route"]
@@ -218,7 +218,7 @@ def test_track_static_calls_an_obstacle_that_leaves_dynamic(kit):
         if i == 4:
             clear(m)
 
-    b = acting(kit, nav.TrackStatic)
+    b = acting(kit, detours.TrackStatic)
     statuses = watch(kit, b, m, 30, move=leave)
     assert statuses[-1] == S.FAILURE and len(statuses) == 7  # three frames without it
     assert kit.events(DYNAMIC) == ["obstacle dynamic (it left the way): resuming the route"]
@@ -230,7 +230,7 @@ def test_track_static_follows_what_the_camera_cannot_see_as_the_map_remembers_it
     m = at(kit)
     occupy(m, [(0.30, 0.30)])  # the face, beside the corridor
     unseen_depth(m, [(0.18, 0.30), (0.22, 0.30), (0.26, 0.30)])  # its depth, in the corridor
-    b = acting(kit, nav.TrackStatic)
+    b = acting(kit, detours.TrackStatic)
     statuses = watch(kit, b, m, 30)
     assert statuses[-1] == S.SUCCESS and get("/confirmed_distance") == pytest.approx(0.30, abs=0.03)
     assert not kit.events(DYNAMIC)
@@ -245,7 +245,7 @@ def test_track_static_an_edge_on_box_filling_in_is_static(kit):
     def fill(i):
         occupy(m, [(0.02 + 0.04 * (i + 1), 0.82 + 0.04 * (i + 1)), (0.02 - 0.04 * (i + 1), 0.82 + 0.04 * (i + 1))])
 
-    b = acting(kit, nav.TrackStatic)
+    b = acting(kit, detours.TrackStatic)
     statuses = watch(kit, b, m, 30, move=lambda i: fill(min(i, 3)))
     assert statuses[-1] == S.SUCCESS and get("/confirmed_distance") == pytest.approx(0.78, abs=0.03)
 
@@ -254,7 +254,7 @@ def test_track_static_confirm_wait_port(kit):
     m = at(kit)
     occupy_box(m, -0.1, 0.8, 0.1, 0.9)
     blackboard_set("/confirm_wait", 1.0)  # the XML's confirm_wait="1.0"
-    b = acting(kit, nav.TrackStatic)
+    b = acting(kit, detours.TrackStatic)
     statuses = watch(kit, b, m, 30)
     assert statuses[-1] == S.SUCCESS and len(statuses) in (11, 12)  # 1 s, not the parameter's 2 s
 
@@ -263,7 +263,7 @@ def test_track_static_confirm_wait_port(kit):
 def test_plan_detour_goes_round_the_free_side(kit):
     m = at(kit)
     occupy_box(m, -0.5, 0.8, 0.1, 1.0)  # most of the box is left of the way
-    b = node(kit, nav.PlanDetour)
+    b = node(kit, detours.PlanDetour)
     assert run(b) == S.SUCCESS
     detour = get("/detour")
     assert detour[-1] == pytest.approx((0.0, 2.0)) and len(detour) >= 2
@@ -277,7 +277,7 @@ def test_plan_detour_goes_round_the_free_side(kit):
 def test_plan_detour_mirrored_goes_left(kit):
     m = at(kit)
     occupy_box(m, -0.1, 0.8, 0.5, 1.0)
-    b = node(kit, nav.PlanDetour)
+    b = node(kit, detours.PlanDetour)
     assert run(b) == S.SUCCESS and get("/turn_side") == "LEFT" and -90.0 < get("/free_heading") < 0.0
 
 
@@ -285,7 +285,7 @@ def test_plan_detour_no_way_names_the_waypoint(kit):
     m = at(kit)
     for x0, y0, x1, y1 in ((-0.6, 1.4, 0.6, 1.5), (-0.6, 2.5, 0.6, 2.6), (-0.6, 1.4, -0.5, 2.6), (0.5, 1.4, 0.6, 2.6)):
         occupy_box(m, x0, y0, x1, y1)  # a closed room round the waypoint
-    b = node(kit, nav.PlanDetour)
+    b = node(kit, detours.PlanDetour)
     assert run(b) == S.FAILURE and get("/no_way") == Waypoint(0.0, 2.0) and not written("/detour")
     assert b.feedback_message == "no way to (0.00, 2.00)"
     # The room opens (what closed it walked away): the way found takes back the "no way".
@@ -295,7 +295,7 @@ def test_plan_detour_no_way_names_the_waypoint(kit):
 
 def test_plan_detour_without_a_goal_fails(kit):
     at(kit, route=Route())
-    assert run(node(kit, nav.PlanDetour)) == S.FAILURE and not written("/detour")
+    assert run(node(kit, detours.PlanDetour)) == S.FAILURE and not written("/detour")
 
 
 # ---------------------------------------------------------------------------------- TurnToFree
@@ -318,7 +318,7 @@ def step(kit, b, report=True):
 def test_turn_to_free_turns_straight_there_and_looks_with_a_fresh_frame(kit):
     m = turn_setup(kit, 40.0, [(0.6, 0.7), (0.0, 2.0)])
     occupy_box(m, -0.2, 0.8, 0.2, 0.9)  # what it avoids, straight ahead
-    b = acting(kit, nav.TurnToFree)
+    b = acting(kit, detours.TurnToFree)
     assert run(b) == S.RUNNING and kit.rover.last == (Command.TURN_RIGHT, 40.0)  # straight to it, no 10 deg step
     assert step(kit, b) == S.RUNNING and kit.rover.commands == [Command.TURN_RIGHT]  # turning
     kit.clock.advance(1 / 30)
@@ -336,13 +336,13 @@ def test_turn_to_free_turns_straight_there_and_looks_with_a_fresh_frame(kit):
 
 def test_turn_to_free_already_facing_looks_at_once(kit):
     turn_setup(kit, 1.0, [(0.0, 2.0)])
-    b = acting(kit, nav.TurnToFree)
+    b = acting(kit, detours.TurnToFree)
     assert run(b) == S.SUCCESS and kit.rover.commands == [STOP]
 
 
 def test_turn_to_free_steps_to_the_side_when_the_new_heading_is_blocked(kit):
     m = turn_setup(kit, -30.0, [(-0.6, 1.0), (0.0, 2.0)], side="LEFT")
-    b = acting(kit, nav.TurnToFree)
+    b = acting(kit, detours.TurnToFree)
     assert run(b) == S.RUNNING and kit.rover.last == (Command.TURN_LEFT, -30.0)
     occupy_box(m, -0.45, 0.55, -0.25, 0.7)  # seen after the turn: something along the first leg
     targets, status = [-30.0], S.RUNNING
@@ -364,15 +364,15 @@ def test_turn_to_free_steps_to_the_side_when_the_new_heading_is_blocked(kit):
     assert targets == pytest.approx([-30.0 - 10.0 * i for i in range(len(targets))])
     pose = kit.rover.pose
     assert pose.heading == pytest.approx(targets[-1])
-    assert nav.corridor_nearest(m, pose, nav.detect_half_width(P), 1.0) is None
+    assert corridor_nearest(m, pose, following.detect_half_width(P), 1.0) is None
     before = Pose(0.0, 0.0, targets[-2])
-    assert nav.corridor_nearest(m, before, nav.detect_half_width(P), 1.0) is not None
+    assert corridor_nearest(m, before, following.detect_half_width(P), 1.0) is not None
 
 
 def test_turn_to_free_gives_up_past_scan_max_total(kit):
     m = turn_setup(kit, 40.0, [(0.6, 0.7), (0.0, 2.0)])
     blackboard_set("/scan_max_total", 5.0)  # not even one 10 deg step
-    b = acting(kit, nav.TurnToFree)
+    b = acting(kit, detours.TurnToFree)
     run(b)
     occupy_box(m, 0.25, 0.25, 0.45, 0.4)  # found along the new heading
     kit.clock.advance(0.1)
@@ -393,14 +393,14 @@ def test_turn_to_free_refuses_a_turn_whose_footprint_hits(kit):
     px, py = np.array([0.22]), np.array([0.02])
     assert not footprint_hits(px, py, 0.0, 0.0, 0.0, hw, hl).any()
     assert not footprint_hits(px, py, 0.0, 0.0, 90.0, hw, hl).any()
-    b = acting(kit, nav.TurnToFree)
+    b = acting(kit, detours.TurnToFree)
     assert run(b) == S.FAILURE and b.decorated.feedback_message == "no room to turn"
     assert kit.rover.commands == [STOP]
 
 
 def test_turn_to_free_a_turn_the_pose_does_not_follow_aborts(kit):
     turn_setup(kit, 40.0, [(0.6, 0.7), (0.0, 2.0)])
-    b = acting(kit, nav.TurnToFree)
+    b = acting(kit, detours.TurnToFree)
     run(b)
     kit.clock.advance(0.1)
     kit.rover.report(state=STOP)  # took the turn, says done, heading still 0
@@ -415,7 +415,7 @@ def test_insert_detour_replaces_the_old_detour(kit):
     old = Route.of([(0.0, 2.0), (1.0, 2.0)]).with_detour([(0.5, 0.5)])
     blackboard_set("/route", old)
     blackboard_set("/detour", ((0.4, 0.8), (0.4, 1.4), (0.0, 2.0)))
-    b = node(kit, nav.InsertDetour)
+    b = node(kit, detours.InsertDetour)
     assert run(b) == S.SUCCESS
     new = get("/route_out")
     assert [(w.x, w.y, w.inserted) for w in new.points] == [(0.4, 0.8, True), (0.4, 1.4, True),
@@ -426,7 +426,7 @@ def test_insert_detour_replaces_the_old_detour(kit):
 def test_insert_detour_straight_to_the_goal_drops_the_old_detour(kit):
     blackboard_set("/route", Route.of([(0.0, 2.0)]).with_detour([(0.5, 0.5)]))
     blackboard_set("/detour", ((0.0, 2.0),))
-    assert run(node(kit, nav.InsertDetour)) == S.SUCCESS
+    assert run(node(kit, detours.InsertDetour)) == S.SUCCESS
     assert get("/route_out").points == (Waypoint(0.0, 2.0),)
     assert kit.events(WAYPOINT_INSERTED) == ["new waypoints none (straight to the goal)"]
 
@@ -434,14 +434,14 @@ def test_insert_detour_straight_to_the_goal_drops_the_old_detour(kit):
 # ---------------------------------------------------------------------------------- ReplanIfBlocked
 def test_replan_if_blocked_leaves_a_clear_leg(kit):
     at(kit)
-    b = node(kit, nav.ReplanIfBlocked)
+    b = node(kit, detours.ReplanIfBlocked)
     assert run(b) == S.SUCCESS and b.feedback_message == "leg clear" and not written("/route_out")
 
 
 def test_replan_if_blocked_replans_then_waits_a_period(kit):
     m = at(kit, route=[(0.0, 2.5)])
     occupy_box(m, -0.2, 1.5, 0.1, 1.6)  # on the leg, beyond detect_range
-    b = node(kit, nav.ReplanIfBlocked)
+    b = node(kit, detours.ReplanIfBlocked)
     assert run(b) == S.RUNNING and b.feedback_message == "replanned"
     new = get("/route_out")
     assert new.front.inserted and new.goal == Waypoint(0.0, 2.5)
@@ -461,7 +461,7 @@ def test_replan_if_blocked_no_way_writes_the_waypoint(kit):
     m = at(kit)
     for box in ((-0.6, 1.4, 0.6, 1.5), (-0.6, 2.5, 0.6, 2.6), (-0.6, 1.4, -0.5, 2.6), (0.5, 1.4, 0.6, 2.6)):
         occupy_box(m, *box)
-    b = node(kit, nav.ReplanIfBlocked)
+    b = node(kit, detours.ReplanIfBlocked)
     assert run(b) == S.SUCCESS and b.feedback_message == "leg blocked, no way around"
     assert get("/no_way") == Waypoint(0.0, 2.0) and not written("/route_out")
     free_box(m, 0.5, 1.4, 0.6, 2.6)  # the room opens on the right
@@ -474,20 +474,20 @@ def test_replan_if_blocked_no_way_writes_the_waypoint(kit):
 
 def test_replan_if_blocked_without_a_route(kit):
     at(kit, route=Route())
-    assert run(node(kit, nav.ReplanIfBlocked)) == S.SUCCESS
+    assert run(node(kit, detours.ReplanIfBlocked)) == S.SUCCESS
 
 
 # ---------------------------------------------------------------------------------- SkipUnreachable
 def test_skip_unreachable_keeps_a_reachable_waypoint(kit):
     at(kit)
-    b = node(kit, nav.SkipUnreachable)
+    b = node(kit, detours.SkipUnreachable)
     assert run(b) == S.FAILURE and b.feedback_message == "next waypoint reachable" and not written("/route_out")
 
 
 def test_skip_unreachable_skips_a_waypoint_inside_an_obstacle(kit):
     m = at(kit, route=Route.of([(0.0, 1.5), (1.0, 2.5)]).with_detour([(0.5, 0.5)]))
     occupy_box(m, -0.35, 1.15, 0.35, 1.85)
-    b = node(kit, nav.SkipUnreachable)
+    b = node(kit, detours.SkipUnreachable)
     assert run(b) == S.SUCCESS
     new = get("/route_out")
     assert new.points == (Waypoint(1.0, 2.5),) and new.skipped == (Waypoint(0.0, 1.5),)
@@ -497,13 +497,13 @@ def test_skip_unreachable_skips_a_waypoint_inside_an_obstacle(kit):
 def test_skip_unreachable_a_small_obstacle_on_the_waypoint_leaves_room(kit):
     m = at(kit, route=[(0.0, 1.5)])
     occupy_box(m, 0.2, 1.4, 0.3, 1.6)  # beside the waypoint: the rover still fits within its radius
-    assert run(node(kit, nav.SkipUnreachable)) == S.FAILURE
+    assert run(node(kit, detours.SkipUnreachable)) == S.FAILURE
 
 
 def test_skip_unreachable_skips_a_waypoint_with_no_way(kit):
     at(kit)
     blackboard_set("/no_way", Waypoint(0.0, 2.0))
-    b = node(kit, nav.SkipUnreachable)
+    b = node(kit, detours.SkipUnreachable)
     assert run(b) == S.SUCCESS and get("/route_out").skipped == (Waypoint(0.0, 2.0),)
     assert kit.events(WAYPOINT_SKIPPED) == ["waypoint (0.00, 2.00) unreachable: no way to it on the map; skipped"]
 
@@ -512,7 +512,7 @@ def test_skip_unreachable_waits_before_giving_a_waypoint_up():
     kit = make_kit()  # unreachable_confirm 3 s: a person passing the waypoint does not make it unreachable
     m = at(kit, route=[(0.0, 1.5)])
     occupy_box(m, -0.35, 1.15, 0.35, 1.85)
-    b = node(kit, nav.SkipUnreachable)
+    b = node(kit, detours.SkipUnreachable)
     assert run(b) == S.FAILURE and b.feedback_message.endswith("watching")
     kit.clock.advance(Params().unreachable_confirm)
     assert run(b) == S.SUCCESS and get("/route_out").skipped == (Waypoint(0.0, 1.5),)
@@ -522,7 +522,7 @@ def test_skip_unreachable_fails_the_mission_when_told_to():
     kit = make_kit(Params(unreachable="fail", unreachable_confirm=0.0))
     m = at(kit, route=[(0.0, 1.5)])
     occupy_box(m, -0.35, 1.15, 0.35, 1.85)
-    b = node(kit, nav.SkipUnreachable)
+    b = node(kit, detours.SkipUnreachable)
     assert run(b) == S.FAILURE
     assert get("/abort_reason") == "waypoint (0.00, 1.50) unreachable: inside an obstacle"
     assert not written("/route_out") and not kit.events(WAYPOINT_SKIPPED)
@@ -530,15 +530,15 @@ def test_skip_unreachable_fails_the_mission_when_told_to():
 
 def test_skip_unreachable_goal_outside_the_map_is_not_judged(kit):
     at(kit, route=[(0.0, 4.0)])
-    assert run(node(kit, nav.SkipUnreachable)) == S.FAILURE
+    assert run(node(kit, detours.SkipUnreachable)) == S.FAILURE
     at(kit, route=Route())
-    assert run(node(kit, nav.SkipUnreachable)) == S.FAILURE
+    assert run(node(kit, detours.SkipUnreachable)) == S.FAILURE
 
 
 # ---------------------------------------------------------------------------------- ForwardClear
 def test_forward_clear_on_an_empty_map(kit):
     at(kit)
-    b = node(kit, nav.ForwardClear)
+    b = node(kit, following.ForwardClear)
     assert run(b) == S.SUCCESS and b.feedback_message == "clear"
 
 
@@ -547,13 +547,13 @@ def test_forward_clear_not_without_a_frame(kit):
     sense(kit)  # no frame yet: nothing on /scan
     kit.map_at()
     blackboard_set("/route", Route.of([(0.0, 2.0)]))
-    b = node(kit, nav.ForwardClear)
+    b = node(kit, following.ForwardClear)
     assert run(b) == S.FAILURE and b.feedback_message.startswith("not driving towards what the camera cannot see")
 
 
 def test_forward_clear_blind_camera_has_hysteresis(kit):
     at(kit)
-    b = node(kit, nav.ForwardClear)
+    b = node(kit, following.ForwardClear)
     kit.obstacles.set(valid_fraction=0.1)
     sense(kit)
     assert run(b) == S.FAILURE and b.feedback_message == (
@@ -574,7 +574,7 @@ def test_forward_clear_blind_camera_has_hysteresis(kit):
 def test_forward_clear_too_close(kit):
     m = at(kit)
     occupy_box(m, -0.1, 0.40, 0.1, 0.44)  # under the camera's minimum range
-    b = node(kit, nav.ForwardClear)
+    b = node(kit, following.ForwardClear)
     assert run(b) == S.FAILURE and b.feedback_message == "too close: obstacle at 0.42 m"
     clear(m)
     occupy_box(m, -0.1, 0.58, 0.1, 0.62)  # beyond stop_distance: planned around, not stopped for here
@@ -586,24 +586,24 @@ def test_forward_clear_is_as_wide_as_the_corridor_that_stops_the_rover(kit):
     stopped for it must not be let on by this check (it would creep on a tick at a time)."""
     m = at(kit)
     res = m.resolution
-    lateral = nav.detect_half_width(P) - 0.004  # a cell centre there: the cell reaches into the footprint
+    lateral = following.detect_half_width(P) - 0.004  # a cell centre there: the cell reaches into the footprint
     cx = m.center_of(*m.cell_of(lateral, 0.30))[0]
-    assert P.robot_width / 2 < cx <= nav.detect_half_width(P) and cx - res / 2 < P.robot_width / 2
+    assert P.robot_width / 2 < cx <= following.detect_half_width(P) and cx - res / 2 < P.robot_width / 2
     occupy(m, [(cx, 0.30)])
-    b = node(kit, nav.ForwardClear)
+    b = node(kit, following.ForwardClear)
     assert run(b) == S.FAILURE and b.feedback_message.startswith("too close")
 
 
 def test_forward_clear_near_the_waypoint_ignores_what_lies_past_it(kit):
     m = at(kit, route=[(0.0, 0.2)])
     occupy_box(m, -0.1, 0.40, 0.1, 0.44)
-    assert run(node(kit, nav.ForwardClear)) == S.SUCCESS
+    assert run(node(kit, following.ForwardClear)) == S.SUCCESS
 
 
 # ---------------------------------------------------------------------------------- Stuck
 def test_stuck_facing_the_waypoint_too_close_or_blind(kit):
     m = at(kit)
-    b = node(kit, nav.Stuck)
+    b = node(kit, recovery.Stuck)
     assert run(b) == S.FAILURE
     occupy_box(m, -0.1, 0.40, 0.1, 0.44)
     assert run(b) == S.SUCCESS and b.feedback_message == "too close: obstacle at 0.42 m"
@@ -616,7 +616,7 @@ def test_stuck_facing_the_waypoint_too_close_or_blind(kit):
 def test_stuck_no_room_to_turn(kit):
     m = at(kit, route=[(1.0, 0.0)])  # 90 deg right
     free_box(m, -1.0, -1.0, 1.0, 1.0)
-    b = node(kit, nav.Stuck)
+    b = node(kit, recovery.Stuck)
     assert run(b) == S.FAILURE  # room
     occupy(m, [(0.22, 0.02)])
     assert run(b) == S.SUCCESS and b.feedback_message == "no room to turn to 90.0 deg"
@@ -625,15 +625,15 @@ def test_stuck_no_room_to_turn(kit):
 def test_stuck_not_at_the_waypoint_or_without_one(kit):
     m = at(kit, route=[(0.0, 0.05)])
     occupy_box(m, -0.1, 0.40, 0.1, 0.44)
-    assert run(node(kit, nav.Stuck)) == S.FAILURE
+    assert run(node(kit, recovery.Stuck)) == S.FAILURE
     at(kit, route=Route())
-    assert run(node(kit, nav.Stuck)) == S.FAILURE
+    assert run(node(kit, recovery.Stuck)) == S.FAILURE
 
 
 # ---------------------------------------------------------------------------------- SpeedLimit
 def test_speed_limit(kit):
     m = at(kit, route=[(0.0, 3.0)], seen=False)
-    b = node(kit, nav.SpeedLimit)
+    b = node(kit, following.SpeedLimit)
     assert run(b) == S.SUCCESS and get("/speed") == P.forward_speed  # nothing seen ahead yet: not free
     free_box(m, -0.5, 0.0, 0.5, 2.0)
     assert run(b) == S.SUCCESS and get("/speed") == P.cruise_speed
@@ -662,7 +662,7 @@ def back_up(kit, b, moved=None, seconds=30.0, dt=0.1):
 
 def test_back_up_waits_then_backs_up_along_the_way_it_came(kit):
     at(kit)
-    b = acting(kit, nav.BackUp)
+    b = acting(kit, recovery.BackUp)
     start = kit.rover.pose.y
     statuses = back_up(kit, b, moved=lambda t: start - max(0.0, t - P.recovery_wait - 0.1) * P.backup_speed)
     assert statuses[-1] == S.SUCCESS
@@ -678,7 +678,7 @@ def test_back_up_waits_then_backs_up_along_the_way_it_came(kit):
 
 def test_back_up_that_gets_nowhere_ends_in_time(kit):
     at(kit)
-    b = acting(kit, nav.BackUp)
+    b = acting(kit, recovery.BackUp)
     statuses = back_up(kit, b)  # the rover does not move
     assert statuses[-1] == S.SUCCESS
     assert len(statuses) * 0.1 == pytest.approx(P.recovery_wait + 3 * P.backup_distance / P.backup_speed, abs=0.2)
@@ -687,7 +687,7 @@ def test_back_up_that_gets_nowhere_ends_in_time(kit):
 
 def test_back_up_gives_up_safely_after_max_recoveries(kit):
     at(kit)
-    b = acting(kit, nav.BackUp)
+    b = acting(kit, recovery.BackUp)
     for i in range(int(P.max_recoveries)):
         y0 = kit.rover.pose.y
         assert back_up(kit, b, moved=lambda t: y0 - max(0.0, t - 1.1) * 0.05)[-1] == S.SUCCESS
@@ -701,7 +701,7 @@ def test_back_up_gives_up_safely_after_max_recoveries(kit):
 
 def test_back_up_progress_resets_the_count(kit):
     at(kit)
-    b = acting(kit, nav.BackUp)
+    b = acting(kit, recovery.BackUp)
     for i in range(int(P.max_recoveries) + 1):
         y0 = kit.rover.pose.y + 1.0  # got 0.7 m past where the last recovery started
         kit.rover.report(Pose(0.0, y0, 0.0))
@@ -713,7 +713,7 @@ def test_back_up_progress_resets_the_count(kit):
 
 # ---------------------------------------------------------------------------------- Paused, RoomToTurn
 def test_paused(kit):
-    b = node(kit, nav.Paused)
+    b = node(kit, safety.Paused)
     assert run(b) == S.FAILURE  # nothing written: not paused
     blackboard_set("/paused", True)
     assert run(b) == S.SUCCESS and b.feedback_message == "paused by the operator"
@@ -725,7 +725,7 @@ def test_room_to_turn_checks_the_swept_footprint(kit):
     m = at(kit)
     free_box(m, -1.0, -1.0, 1.0, 1.0)  # the floor seen around (unknown just behind a hit counts as solid)
     blackboard_set("/goal", Waypoint(1.0, 0.0))  # 90 deg right
-    b = node(kit, nav.RoomToTurn)
+    b = node(kit, recovery.RoomToTurn)
     assert run(b) == S.SUCCESS and b.feedback_message == "room to turn"
     occupy(m, [(0.22, 0.02)])  # clear of the footprint at 0 and at 90 deg: only the sweep meets it
     assert run(b) == S.FAILURE and b.feedback_message == "no room to turn to 90.0 deg"
@@ -739,9 +739,9 @@ def test_ir_flags_forbid_forward_and_make_the_rover_stuck(kit, flag):
     at(kit)
     kit.rover.report(faults=frozenset({flag}))
     sense(kit)
-    b = node(kit, nav.ForwardClear)
+    b = node(kit, following.ForwardClear)
     assert run(b) == S.FAILURE and b.feedback_message == f"the IR rangers see something just ahead: {flag}"
-    s = node(kit, nav.Stuck)
+    s = node(kit, recovery.Stuck)
     assert run(s) == S.SUCCESS and flag in s.feedback_message
     kit.rover.report(faults=frozenset())
     sense(kit)
@@ -753,7 +753,7 @@ def test_back_up_keeps_off_what_the_map_remembers_behind(kit):
     far as the map shows room, and not at all with less than ``backup_min``."""
     m = at(kit)
     occupy_box(m, -0.3, -0.45, 0.3, -0.40)  # a wall 0.40 m behind the reference point
-    b = acting(kit, nav.BackUp)
+    b = acting(kit, recovery.BackUp)
     start = kit.rover.pose.y
     statuses = back_up(kit, b, moved=lambda t: start - max(0.0, t - P.recovery_wait - 0.1) * P.backup_speed)
     assert statuses[-1] == S.SUCCESS
@@ -768,7 +768,7 @@ def test_back_up_keeps_off_what_the_map_remembers_behind(kit):
     m = at(kit, Pose(0.0, 0.0, 0.0))
     occupy_box(m, -0.3, -0.23, 0.3, -0.17)
     sent_before = len(kit.rover.sent)
-    b = acting(kit, nav.BackUp)
+    b = acting(kit, recovery.BackUp)
     statuses = back_up(kit, b, moved=lambda t: 0.0 - max(0.0, t - P.recovery_wait - 0.1) * P.backup_speed)
     assert statuses[-1] == S.SUCCESS and BACK not in kit.rover.commands[sent_before:]
     assert kit.events(RECOVERY)[-1] == "recovery 1: backing up 0 m (room behind for 0.00 m of 0.3 m)"
@@ -785,7 +785,7 @@ def test_pass_corner_takes_off_a_near_corner_the_rover_may_not_drive_on_to(kit):
     at(kit, route=corner_route(0.0, 0.18))
     kit.rover.report(faults=frozenset({"front_obstacle"}))
     sense(kit)
-    b = node(kit, nav.PassCorner)
+    b = node(kit, recovery.PassCorner)
     assert run(b) == S.SUCCESS
     assert get("/route_out").front == Waypoint(0.0, 3.0)  # on to the next leg, from here
     assert kit.events(WAYPOINT_REACHED) == [
@@ -801,5 +801,5 @@ def test_pass_corner_leaves_everything_else_to_the_other_recoveries(kit, case):
     if case == "blind":
         kit.obstacles.set(valid_fraction=0.1)
     sense(kit)
-    b = node(kit, nav.PassCorner)
+    b = node(kit, recovery.PassCorner)
     assert run(b) == S.FAILURE and not written("/route_out") and not kit.events(WAYPOINT_REACHED)

@@ -9,7 +9,8 @@ import pytest
 
 from aroa_bt.drivers.rover import Pose
 from aroa_bt.params import Params
-from aroa_bt.planner import Planner, inflation_radius, swept_clear, turn_radius
+from aroa_bt.perception.footprint import swept_clear
+from aroa_bt.planner import Planner, inflation_radius, turn_radius
 from aroa_bt.testing.maps import free_box, centred_map, occupy, occupy_box
 
 P = Params()
@@ -157,14 +158,13 @@ def test_segment_clear():
 def test_swept_clear():
     m = empty()
     free_box(m, -1.0, -1.0, 1.0, 1.0)  # the floor seen around (unknown just behind a hit counts as solid)
-    planner = Planner(m, P)
-    assert swept_clear(planner, 0.0, 0.0, 0.0, 90.0, P.plan_margin / 2)
+    assert swept_clear(m, 0.0, 0.0, 0.0, 90.0, P.plan_margin / 2)
     occupy(m, [(0.22, 0.02)])  # clear of the footprint at 0 and 90 deg, not of its corner between
-    assert not swept_clear(planner, 0.0, 0.0, 0.0, 90.0, P.plan_margin / 2)
-    assert swept_clear(planner, 0.0, 0.0, 0.0, 20.0, P.plan_margin / 2)
-    assert not swept_clear(planner, 0.0, 0.0, 0.0, 180.0, P.plan_margin / 2)
+    assert not swept_clear(m, 0.0, 0.0, 0.0, 90.0, P.plan_margin / 2)
+    assert swept_clear(m, 0.0, 0.0, 0.0, 20.0, P.plan_margin / 2)
+    assert not swept_clear(m, 0.0, 0.0, 0.0, 180.0, P.plan_margin / 2)
     # The short way round: from 170 to -170 deg is 20 deg, not 340.
-    assert swept_clear(planner, 0.0, 0.0, 170.0, -170.0, P.plan_margin / 2) == swept_clear(
-        planner, 0.0, 0.0, 170.0, 190.0, P.plan_margin / 2)
+    assert swept_clear(m, 0.0, 0.0, 170.0, -170.0, P.plan_margin / 2) == swept_clear(
+        m, 0.0, 0.0, 170.0, 190.0, P.plan_margin / 2)
     # Far from the rover nothing counts.
-    assert swept_clear(planner, 1.0, 1.0, 0.0, 180.0, P.plan_margin / 2)
+    assert swept_clear(m, 1.0, 1.0, 0.0, 180.0, P.plan_margin / 2)
