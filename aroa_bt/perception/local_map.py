@@ -20,7 +20,10 @@ it by whole cells, so a cell always stands for the same patch of floor. It is bu
 
 One frame never makes a cell occupied (``map_hit < map_occupied``), and two always do: a hit
 first forgets that the cell was seen free, so an obstacle that appears where the floor was seen
-is in the map as quickly as one seen where nothing was known. A cell is hit or cleared at
+is in the map as quickly as one seen where nothing was known. The other way round too: two
+frames in a row of the camera seeing through a cell forget that it was hit, so where a person
+walked is not occupied after two frames and free after three (a moving thing leaves no wall
+behind it), except next to a cell that stays solid (the edge of a thin pole a ray sees past). A cell is hit or cleared at
 most once per frame, however many rays cross it. The rays are precomputed sample points (half a
 cell apart) in the rover frame; per frame they are only rotated, binned and masked.
 """
@@ -76,10 +79,14 @@ class LocalMap:
         # Cells the camera hit or saw just behind a hit, until it sees them free: an IR ranger's
         # free beam does not clear them (below).
         self._camera_solid = np.zeros(self.shape, dtype=bool)
+        # Cells the camera's last frame saw through (and did not hit): a second frame in a row
+        # that sees through one clears what was hit there (_forget_hits).
+        self._seen_free = np.zeros(self.shape, dtype=bool)
         self._cell0: tuple[int, int] | None = None  # integer cell of the corner (x, y)
         self._stamp: float | None = None
         self._seq: int | None = None
         self._upd = np.zeros(n * n, dtype=np.float32)  # per-frame evidence, reused
+        self._ring = np.ones((3, 3), np.uint8)
         self._kernels: dict[float, np.ndarray] = {}
         self._centres: tuple[np.ndarray, np.ndarray] | None = None
         self._solid = self._occupied = self._free = None
@@ -252,9 +259,11 @@ class LocalMap:
         upd = self._upd
         upd.fill(0.0)
         touched = False
+        seen_free = None
         if scan is not None and scan.seq != self._seq and scan.wide is not None:
             self._seq = scan.seq
             touched |= self._rays_from_scan(pose, scan.wide, upd)
+            seen_free = upd < 0  # by the camera (the IR rangers' weaker beams come next)
         if ir_ranges:
             touched |= self._rays_from_ir(pose, ir_ranges, upd)
         if touched:
@@ -263,9 +272,28 @@ class LocalMap:
             # floor was is as quickly occupied (two frames) as where nothing was known.
             hit = upd > 0
             np.maximum(flat, 0.0, out=flat, where=hit)
+            if seen_free is not None:
+                self._forget_hits(flat, seen_free, hit)
             flat += upd
             np.clip(flat, p.map_logodds_min, p.map_logodds_max, out=flat)
             self._camera_solid &= self._l > p.map_free
+
+    def _forget_hits(self, flat: np.ndarray, seen_free: np.ndarray, hit: np.ndarray) -> None:
+        """The camera seeing through a cell in two frames in a row forgets that it was hit: where
+        a person stood is no longer occupied after two frames, and free after three, not the ten
+        a clamped cell takes (the trail of a person who crossed was confirmed a static obstacle).
+        One frame never does (as one hit never makes a cell occupied): the edge of the view,
+        sweeping past a pole as the rover turns, grazes the cell of the pole's face once. Nor
+        next to a cell that stays solid (hit this frame, or occupied and not seen through): a
+        ray seeing past a thin pole's edge passes through the cell of that edge."""
+        last = self._seen_free.reshape(-1)
+        seen = seen_free & last & (flat > 0)
+        last[:] = seen_free & ~hit
+        if not seen.any():
+            return
+        stays = hit | ((flat >= self.params.map_occupied) & ~seen)
+        near = cv2.dilate(stays.reshape(self.shape).view(np.uint8), self._ring).view(bool).reshape(-1)
+        np.minimum(flat, 0.0, out=flat, where=seen & ~near)
 
     def _recentre(self, pose: PoseLike) -> None:
         n = self.shape[0]
@@ -283,8 +311,10 @@ class LocalMap:
             self._l.fill(0.0)
             self._behind.fill(False)
             self._camera_solid.fill(False)
+            self._seen_free.fill(False)
             return
-        for layer, unknown in ((self._l, 0.0), (self._behind, False), (self._camera_solid, False)):
+        for layer, unknown in ((self._l, 0.0), (self._behind, False), (self._camera_solid, False),
+                               (self._seen_free, False)):
             _shift(layer, sx, sy, unknown)
 
     def _cells(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

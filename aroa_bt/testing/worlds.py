@@ -5,7 +5,8 @@ case is a world (the simulator's YAML mapping), a route and a start. Kinds: a 0.
 corridor with a box, a wall with a door, an L-shaped corridor, a U trap, a field of cylinders, a
 box just past a turn of the route, a waypoint inside a box, a detour that lands in a second box,
 a person who walks into the way and stops, a person who walks head on and steps aside, a narrow
-corridor, two boxes to slalom, the thesis's box, and an empty floor.
+corridor, two boxes to slalom, the thesis's box, an empty floor, and a BARN-style field of thin
+poles between two walls.
 
 ``shortest_path`` measures the optimal way (obstacles inflated by half the rover's width, a fine
 grid, Dijkstra) for the BARN-style score.
@@ -201,9 +202,37 @@ def empty_floor(rng) -> WorldCase:
     return WorldCase("empty_floor", [], [(0.0, 3.0)], description="nothing: phantom stops only")
 
 
+#: The pole field: its width between the walls' faces, where it starts and ends (m, forward of the
+#: start), the goal's distance, the poles' radius, the grid their centres lie on, and the
+#: narrowest gap between two poles (or a pole and a wall): a little over the rover's width.
+POLE_FIELD_WIDTH, POLE_FIELD_Y, POLE_GOAL_Y = 3.6, (1.0, 7.0), 8.0
+POLE_RADIUS, POLE_GRID, POLE_MIN_GAP = 0.06, 0.12, 0.42
+
+
+def poles(rng) -> WorldCase:
+    """BARN-style: thin poles at random points of a grid across the whole width between two
+    walls, none nearer another (or a wall) than ``POLE_MIN_GAP`` surface to surface, so some way
+    through always exists; the density varies from seed to seed."""
+    half = POLE_FIELD_WIDTH / 2
+    reach = half - POLE_RADIUS - POLE_MIN_GAP  # keeps the gap to the walls' faces too
+    xs = np.arange(-math.floor(reach / POLE_GRID), math.floor(reach / POLE_GRID) + 1) * POLE_GRID
+    ys = np.arange(math.ceil(POLE_FIELD_Y[0] / POLE_GRID), math.floor(POLE_FIELD_Y[1] / POLE_GRID) + 1) * POLE_GRID
+    spacing = 2 * POLE_RADIUS + POLE_MIN_GAP
+    centres: list[tuple[float, float]] = []
+    for _ in range(int(rng.integers(60, 400))):
+        x, y = float(rng.choice(xs)), float(rng.choice(ys))
+        if all(math.hypot(x - a, y - b) >= spacing - 1e-9 for a, b in centres):
+            centres.append((x, y))
+    wall_x = half + 0.05  # the walls' centre lines: 0.10 m thick, faces at +-half
+    obs = [_wall(-wall_x, -0.6, -wall_x, POLE_GOAL_Y + 0.6), _wall(wall_x, -0.6, wall_x, POLE_GOAL_Y + 0.6)]
+    obs += [_cyl(x, y, POLE_RADIUS, 0.8) for x, y in centres]
+    return WorldCase("poles", obs, [(0.0, POLE_GOAL_Y)],
+                     description=f"{len(centres)} poles of {POLE_RADIUS:g} m radius, gaps of {POLE_MIN_GAP:g} m at least")
+
+
 KINDS: dict[str, Callable] = {f.__name__: f for f in (
     gap, corridor_box, wall_door, l_corridor, u_trap, cylinders, box_past_turn, waypoint_in_box,
-    detour_into_box, person_stops, person_head_on, narrow_corridor, slalom, thesis_box, empty_floor)}
+    detour_into_box, person_stops, person_head_on, narrow_corridor, slalom, thesis_box, empty_floor, poles)}
 
 
 def make(kind: str, seed: int) -> WorldCase:
