@@ -15,6 +15,7 @@ obstacle are skipped (or end the mission, as the ``unreachable`` parameter says)
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -99,6 +100,11 @@ class TrackStatic(AroaBehaviour):
                 # What the camera cannot see now (too near, or the unseen depth behind a face) is
                 # still on the map: it has not left the way, and it cannot be watched moving.
                 hit = corridor_nearest(m, pose, detect_half_width(p), length + 0.2)
+            if hit is None and self.seen and self.seen[-1][0] < camera_reach(p):
+                # Last seen nearer than the camera measures: it cannot be seen leaving. Gone
+                # from the map there is no proof that it went (a pole 0.37 m ahead was called
+                # dynamic and driven into): it is still where it was last seen.
+                hit = self.seen[-1]
             if hit is None:
                 self.missing += 1
             else:
@@ -124,6 +130,12 @@ class TrackStatic(AroaBehaviour):
         return Status.FAILURE
 
 
+def camera_reach(p) -> float:
+    """Forward distance from the reference point (m) nearer than which the camera measures
+    nothing: its minimum range from where it is mounted."""
+    return p.min_range + p.camera_offset_y
+
+
 class FarEnoughToSee(AroaBehaviour):
     """SUCCESS when the confirmed obstacle is far enough for the camera to see it whole (beyond
     its minimum range, with ``see_margin``): nearer, only the IR rangers' two beams know of it, and
@@ -134,7 +146,7 @@ class FarEnoughToSee(AroaBehaviour):
 
     def update(self) -> Status:
         p = self.ctx.params
-        need = p.min_range + p.camera_offset_y + p.see_margin
+        need = camera_reach(p) + p.see_margin
         d = self.get_input("confirmed_distance")
         self.feedback_message = f"obstacle at {d:.2f} m, the camera sees from {need:.2f} m"
         return Status.SUCCESS if d >= need else Status.FAILURE
@@ -156,12 +168,19 @@ class PlanDetour(AroaBehaviour):
         goal = route.goal
         if goal is None:
             return Status.FAILURE
-        plan = Planner(self.get_input("local_map"), self.ctx.params).plan((pose.x, pose.y), (goal.x, goal.y))
+        planner = Planner(self.get_input("local_map"), self.ctx.params)
+        plan = planner.plan((pose.x, pose.y), (goal.x, goal.y))
         if plan is None:
             self._set_output("no_way", goal)
             self.feedback_message = f"no way to ({goal.x:.2f}, {goal.y:.2f})"
             return Status.FAILURE
         self.reset_port("no_way")  # a way found: what was found before no longer holds
+        kept = self._current_way(planner, pose, route)
+        if kept is not None and plan.length > kept[1] - self.ctx.params.plan_switch_margin:
+            # The detour being driven is still clear and the new plan is hardly shorter: keep it
+            # (at the edge of a pole field the plan flipped between far left and far right as
+            # the map filled in, 9 plans in 11 s).
+            plan = dataclasses.replace(plan, points=kept[0], length=kept[1])
         first = plan.points[0]
         heading = bearing_deg(pose.x, pose.y, *first)
         turn = wrap_deg(heading - pose.heading)
@@ -173,6 +192,26 @@ class PlanDetour(AroaBehaviour):
                               f"({len(plan.points)} legs)")
         self.feedback_message = f"{side} to {heading:.1f} deg"
         return Status.SUCCESS
+
+    def _current_way(self, planner: Planner, pose: Pose, route: Route) -> tuple[tuple, float] | None:
+        """The detour being driven (the inserted corners before the route's next waypoint, that
+        waypoint last) and its length from the rover, when the map shows every leg of it clear;
+        None when there is none or it is blocked."""
+        corners = []
+        for w in route.points:
+            corners.append((w.x, w.y))
+            if not w.inserted:
+                break
+        if len(corners) < 2:
+            return None
+        r = inflation_radius(self.ctx.params)
+        a, length = (pose.x, pose.y), 0.0
+        for i, b in enumerate(corners):
+            if not planner.segment_clear(a, b, r, beside_start=i > 0):
+                return None
+            length += math.hypot(b[0] - a[0], b[1] - a[1])
+            a = b
+        return tuple(corners), length
 
 
 class TurnToFree(AroaBehaviour):
@@ -211,10 +250,11 @@ class TurnToFree(AroaBehaviour):
                 right = wrap_deg(self.target - pose.heading) > 0
                 self.turn = Turn(self.target, right, now)
         if self.turn is not None:
-            status = self.turn.step(self)
+            status = self.turn.step(self, m)
             if status == Status.FAILURE:
-                self._set_output("abort_reason", f"scan {self.turn.failure}")
-                self.feedback_message = self.turn.failure
+                if not self.turn.blocked:  # no room to go on: the avoidance fails (MakeRoom), not the mission
+                    self._set_output("abort_reason", f"scan {self.turn.failure}")
+                self.feedback_message = self.turn.blocked or self.turn.failure
                 return Status.FAILURE
             if status == Status.RUNNING:
                 self.feedback_message = f"turning to {self.target:.1f} deg"

@@ -68,11 +68,15 @@ class Turn:
         self.aims = ([wrap_deg(via)] if via is not None else []) + [self.target]
         #: Stamp of the telemetry that reported the turn done.
         self.done_at: float | None = None
+        #: Why the turn was stopped part way (the map shows no room to go on), "" if it was not:
+        #: a FAILURE with ``blocked`` set ends the turn, not the mission.
+        self.blocked = ""
         self._still_since: float | None = None
 
-    def step(self, node: AroaBehaviour) -> Status:
-        """SUCCESS when done, FAILURE (with ``failure``) on a lost pose or a timeout, RUNNING meanwhile
-        (the command for this tick requested on ``node``)."""
+    def step(self, node: AroaBehaviour, local_map: LocalMap | None = None) -> Status:
+        """SUCCESS when done, FAILURE (with ``failure``) on a lost pose or a timeout, or (with
+        ``blocked``) when ``local_map``, given, shows no room to turn on; RUNNING meanwhile (the
+        command for this tick requested on ``node``)."""
         p, now = node.ctx.params, node.ctx.clock.now()
         tel: Telemetry | None = node.read("telemetry")
         sent: SentCommand = node.read("sent") or SentCommand()
@@ -103,9 +107,26 @@ class Turn:
                 return Status.SUCCESS
             self.aims.pop(0)
             aim = self.aims[0]
+        if local_map is not None and not self._room(local_map, node.get_input("pose"), p.plan_margin):
+            # Checked at every tick of the turn, not only before it: what the map learns while
+            # the rover turns (a pole the IR rangers or the sweeping view find) stops it, where it
+            # used to push on against the pole until the timeout.
+            self.blocked = f"no room to turn on to {self.target:.1f} deg"
+            node.request(Command.STOP, why=self.blocked)
+            return Status.FAILURE
         node.request(self.command, aim, why=f"turn to {self.target:.1f} deg" + (
             f" by {aim:.1f} deg" if aim != self.target else ""))
         return Status.RUNNING
+
+    def _room(self, m: LocalMap, pose: Pose, margin: float) -> bool:
+        """The footprint turning on from the pose through the headings still to go meets
+        nothing the map holds (in view or not)."""
+        heading = pose.heading
+        for aim in self.aims:
+            if not swept_clear(m, pose.x, pose.y, heading, aim, margin):
+                return False
+            heading = aim
+        return True
 
 
 class MissionComplete(AroaBehaviour):
@@ -182,16 +203,16 @@ class TurnToBearing(AroaBehaviour):
     def initialise(self) -> None:
         pose, goal = self.get_input("pose"), self.get_input("goal")
         err = heading_error(pose, goal)
-        long_way = self._long_way(pose, err)
-        if long_way is None:
+        via = self._long_way_via(pose, err)
+        if via is None:
             self.turn = Turn(pose.heading + err, err > 0, self.ctx.clock.now())
         else:
-            self.turn = Turn(pose.heading + err, long_way > 0, self.ctx.clock.now(),
-                             via=pose.heading + long_way / 2.0)
+            self.turn = Turn(pose.heading + err, err < 0, self.ctx.clock.now(), via=via)
         self.feedback_message = f"{self.turn.command.name} to {self.turn.target:.1f} deg"
 
-    def _long_way(self, pose: Pose, err: float) -> float | None:
-        """The turn the long way (deg, + clockwise) when it unwinds and has room, else None."""
+    def _long_way_via(self, pose: Pose, err: float) -> float | None:
+        """The heading halfway round the long way (the turn goes by it) when that way unwinds and
+        has room, else None. The long way turns against ``err``."""
         winding, m = self.read("winding"), self.read("local_map")
         if winding is None or m is None or abs(err) < self.tunable("unwind_turn"):
             return None
@@ -202,13 +223,14 @@ class TurnToBearing(AroaBehaviour):
         via = pose.heading + long_way / 2.0
         room = (swept_clear(m, pose.x, pose.y, pose.heading, via, p.plan_margin)
                 and swept_clear(m, pose.x, pose.y, via, pose.heading + err, p.plan_margin))
-        return long_way if room else None
+        return via if room else None
 
     def update(self) -> Status:
-        status = self.turn.step(self)
+        status = self.turn.step(self, self.read("local_map"))
         if status == Status.FAILURE:
-            self._set_output("abort_reason", self.turn.failure)
-            self.feedback_message = self.turn.failure
+            if not self.turn.blocked:  # no room to go on: the recovery's to sort out, not an end
+                self._set_output("abort_reason", self.turn.failure)
+            self.feedback_message = self.turn.blocked or self.turn.failure
         return status
 
 

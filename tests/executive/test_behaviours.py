@@ -151,10 +151,14 @@ def test_a_half_turn_goes_the_short_way_when_that_unwinds_or_is_not_a_half_turn(
 
 
 def test_a_half_turn_goes_the_short_way_without_room_the_long_way(kit, monkeypatch):
+    # No room the long way (its first half, to the heading on that way, is blocked); the short
+    # way has room (RoomToTurn found it so, and the turn checks it again at every tick).
     swept = []
-    monkeypatch.setattr(path, "swept_clear", lambda planner, x, y, h, target, margin: swept.append(target) or False)
+    short = path.heading_error(Pose(0.0, 0.0, 0.0), Waypoint(0.02, -1.0))
+    monkeypatch.setattr(path, "swept_clear", lambda planner, x, y, h, target, margin:
+                        swept.append(target) or abs(target - short) < 1e-6)
     _half_turn(kit, winding=175.0)
-    assert swept and kit.rover.last[0] == Command.TURN_RIGHT
+    assert swept and swept[0] != pytest.approx(short) and kit.rover.last[0] == Command.TURN_RIGHT
 
 
 def test_a_half_turn_without_the_winding_wired_goes_the_short_way_as_the_thesis(kit):
