@@ -373,10 +373,11 @@ class SkipUnreachable(AroaBehaviour):
             self._since = None
             self.feedback_message = "next waypoint reachable"
             return Status.FAILURE
-        # What moves (a person passing the waypoint) must not make it unreachable: it must last.
-        if self._since is None or self._since[0] != goal:
-            self._since = (goal, now)
-        if now - self._since[1] < p.unreachable_confirm:
+        # What moves (a person passing the waypoint) must not make it unreachable: it must last,
+        # and for one reason (the watch starts again when the reason changes).
+        if self._since is None or self._since[:2] != (goal, why):
+            self._since = (goal, why, now)
+        if now - self._since[2] < p.unreachable_confirm:
             self.feedback_message = f"waypoint looks unreachable ({why}): watching"
             return Status.FAILURE
         text = f"waypoint ({goal.x:.2f}, {goal.y:.2f}) unreachable: {why}"
@@ -391,7 +392,7 @@ class SkipUnreachable(AroaBehaviour):
 
     def __init__(self, name: str, context, **kwargs) -> None:
         super().__init__(name, context, **kwargs)
-        self._since: tuple[Waypoint, float] | None = None
+        self._since: tuple[Waypoint, str, float] | None = None
 
     def _behind_a_surface(self, m: LocalMap, goal: Waypoint, pose: Pose | None) -> bool:
         """The goal is not known free and, looking from the rover, a surface the map holds lies
