@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import _thread
 import argparse
 import json
 import os
+import select
 import signal
+import stat
 import sys
+import threading
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
@@ -62,32 +66,62 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=main)
 
 
-def _interrupt_on(signum: int, frame: Any) -> None:
-    raise Interrupted(signal.Signals(signum).name)
-
-
 class ClosablePipe:
     """stdout that a closed reader (``aroa run M --view log | head -1``) cannot crash.
 
     The first write to a closed pipe ends the mission as Ctrl-C does (the runner stops the rover)
     while it is running; after the end it only drops the output. Everything written from then on
-    goes nowhere, and so does Python's final flush.
+    goes nowhere, and so does Python's final flush. A pipe is also watched between writes: a log
+    view may print nothing for a long while, and the mission ends when the reader goes, not at
+    the next event.
     """
+
+    #: How often the watcher looks at the pipe, s.
+    WATCH_PERIOD = 0.2
 
     def __init__(self, stream: TextIO) -> None:
         self._stream = stream
         self.closed_by_reader = False
         self.mission_running = True
+        self._ended = threading.Event()
 
-    def _closed(self) -> None:
-        first = not self.closed_by_reader
-        self.closed_by_reader = True
+    def watch(self) -> None:
+        """Watch the pipe in a daemon thread (nothing to watch on a terminal or a file)."""
+        try:
+            fd = self._stream.fileno()
+            is_pipe = stat.S_ISFIFO(os.fstat(fd).st_mode)
+        except (OSError, ValueError, AttributeError):
+            return
+        if is_pipe:
+            threading.Thread(target=self._watch, args=(fd,), name="aroa-stdout-watch", daemon=True).start()
+
+    def end(self) -> None:
+        self._ended.set()
+
+    def _watch(self, fd: int) -> None:
+        poll = select.poll()
+        poll.register(fd, 0)  # POLLERR, reported always: no reader is left on the pipe
+        while not self._ended.is_set():
+            if poll.poll(self.WATCH_PERIOD * 1000) and not self._ended.is_set() and not self.closed_by_reader:
+                self.closed_by_reader = True
+                self._to_devnull()
+                if self.mission_running:
+                    # The tick's thread ends the mission as on SIGTERM (the rover is stopped).
+                    _thread.interrupt_main(signal.SIGTERM)
+                return
+
+    def _to_devnull(self) -> None:
         try:
             devnull = os.open(os.devnull, os.O_WRONLY)
             os.dup2(devnull, self._stream.fileno())
             os.close(devnull)
         except (OSError, ValueError):
             pass
+
+    def _closed(self) -> None:
+        first = not self.closed_by_reader
+        self.closed_by_reader = True
+        self._to_devnull()
         if first and self.mission_running:
             raise Interrupted("output closed")
 
@@ -120,16 +154,23 @@ def main(args: argparse.Namespace) -> int:
     mission = load_mission(args.mission)
     result_path = check_output_path(args.result, "result (--result)")
     plot_path = check_output_path(args.plot, "plot (--plot)")
+    stdout = sys.stdout
+    out = ClosablePipe(stdout)
+
+    def interrupt(signum: int, frame: Any) -> None:
+        raise Interrupted("output closed" if out.closed_by_reader else signal.Signals(signum).name)
+
     # SIGTERM and a lost terminal (SIGHUP) end a mission like Ctrl-C: the runner sends STOP on the way out.
-    handlers = {sig: signal.signal(sig, _interrupt_on) for sig in (signal.SIGTERM, signal.SIGHUP)}
+    handlers = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGTERM, signal.SIGHUP)}
     # Ctrl-C too, even when whatever started this ignored it (a shell's `&`, nohup in a script):
     # Python then leaves SIGINT ignored, and the rover would drive on through it.
     handlers[signal.SIGINT] = signal.signal(signal.SIGINT, signal.default_int_handler)
-    stdout = sys.stdout
-    sys.stdout = out = ClosablePipe(stdout)
+    sys.stdout = out
+    out.watch()
     try:
         return _run(mission, args, out, result_path, plot_path)
     finally:
+        out.end()
         sys.stdout = stdout
         for sig, handler in handlers.items():
             signal.signal(sig, handler)

@@ -128,7 +128,8 @@ def test_a_signal_is_reported_as_what_it_is(tmp_path, sig, name):
 @pytest.mark.parametrize("fast", [False, True])
 def test_a_closed_pipe_ends_the_output_quietly_and_keeps_the_result(tmp_path, fast):
     """`aroa run M --view log | head -1`, through a real pipe into a real head: no traceback; the
-    rover is stopped and the result written. In real time the mission ends when the output closes;
+    rover is stopped and the result written. In real time the mission ends when the output closes
+    (the pipe is watched between writes);
     a fast mission may be over first, and only its last lines are lost."""
     head = subprocess.run(["sh", "-c", "command -v head"], capture_output=True, text=True).stdout.strip()
     if not head:
@@ -148,6 +149,8 @@ def test_a_closed_pipe_ends_the_output_quietly_and_keeps_the_result(tmp_path, fa
         assert aroa.returncode == 130, stderr
         assert result["reason"] == "interrupted (output closed)" and result["interrupted"]
         assert "aroa: interrupted (output closed)" in stderr
+        # Ended when head went, not at the mission's next event (its first comes about 20 s in).
+        assert result["sim_time_s"] < 10.0, result["sim_time_s"]
     else:
         assert aroa.returncode in (0, 130), stderr
 
