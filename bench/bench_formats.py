@@ -48,9 +48,9 @@ class TickTimer:
         self._t0 = 0.0
         tick = run.tick
 
-        def timed_tick():
+        def timed_tick(*args, **kwargs):
             self._t0 = time.perf_counter()
-            return tick()
+            return tick(*args, **kwargs)
 
         run.tick = timed_tick
 
