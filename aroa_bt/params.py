@@ -65,11 +65,6 @@ class Params:
     ir_inset: float = _p(0.03, "m", "the front IR rangers sit at the front corners, this far inside the footprint's sides", 0.0, 0.5)
     ir_min_range: float = _p(0.10, "m", "nearest distance the front IR rangers measure", 0.0, 5.0)
     ir_max_range: float = _p(0.80, "m", "farthest distance the front IR rangers measure; no reading = free up to it", 0.01, 5.0)
-    evidence_k: float = _p(2, "frames", "an envelope column is an obstacle when seen in at least k ...", 1, 10)
-    evidence_n: float = _p(3, "frames", "... of the last n frames at a consistent distance", 1, 10)
-    evidence_tolerance: float = _p(0.10, "m", "consistent distance: within this of each other after the rover's own motion", 0.0, 2.0, True)
-    evidence_columns: float = _p(2, "columns", "consistent place: within this many columns of each other", 0, 20)
-    evidence_heading_tolerance: float = _p(3.0, "deg", "frames taken at a heading more than this away are not compared", 0.0, 180.0)
     # --- avoidance (SPEC 7) ---
     near_threshold: float = _p(0.75, "m", "an obstacle nearer than this is avoided away from its side", 0.0, 5.0)
     side_split_offset: float = _p(0.0, "m", "lateral line between left and right (rover frame; the thesis's -0.025 m camera x)", -0.5, 0.5)
@@ -80,9 +75,7 @@ class Params:
     # --- navigation on the local map ---
     plan_margin: float = _p(0.02, "m", "the planned path keeps the footprint this far from obstacle cells sideways", 0.0, 1.0)
     plan_leg_clearance: float = _p(0.06, "m", "a planned leg keeps up to this much more than the inflation from obstacles, where the way it replaces did", 0.0, 1.0)
-    plan_keep_off: float = _p(0.45, "m", "cells nearer an obstacle than this cost more to cross (the plan keeps off when it can)", 0.0, 5.0)
-    plan_near_cost: float = _p(3.0, "1", "extra cost of a cell at the inflation edge, falling to 0 at plan_keep_off", 0.0, 100.0)
-    plan_unknown_cost: float = _p(0.3, "1", "extra cost of crossing a cell the map knows nothing of", 0.0, 100.0)
+    plan_keep_off: float = _p(0.45, "m", "the plan keeps this far from obstacles where the way that does is not much longer than the tightest", 0.0, 5.0)
     detect_range: float = _p(1.0, "m", "an obstacle on the way within this distance stops the rover (farther ones are planned around)", 0.3, 10.0)
     stop_distance: float = _p(0.45, "m", "never drive forward with an obstacle nearer than this ahead (the camera sees from 0.40 m)", 0.1, 5.0)
     static_tolerance: float = _p(0.10, "m", "a tracked obstacle that moves more than this while watched is dynamic", 0.01, 2.0)
@@ -219,11 +212,6 @@ def _consistent(p: Params, file: str | None) -> None:
     if p.floor_clearance >= p.envelope_top:
         raise InputError(file, "params.floor_clearance",
                          f"expected below the envelope top (robot_height + envelope_margin = {p.envelope_top:g} m)")
-    for name in ("evidence_k", "evidence_n", "evidence_columns"):
-        if getattr(p, name) != int(getattr(p, name)):
-            raise InputError(file, f"params.{name}", f"expected a whole number, got {getattr(p, name):g}")
-    if p.evidence_k > p.evidence_n:
-        raise InputError(file, "params.evidence_k", f"expected <= evidence_n ({p.evidence_n:g}), got {p.evidence_k:g}")
     if p.ir_min_range >= p.ir_max_range:
         raise InputError(file, "params.ir_min_range", f"expected < ir_max_range ({p.ir_max_range:g} m), got {p.ir_min_range:g}")
     if p.map_occupied > p.map_logodds_max:

@@ -1,14 +1,16 @@
 """Detours planned on the local obstacle map.
 
-The map's occupied cells are inflated by the rover's half width plus a margin: the rover's
-reference point may go where the distance to every occupied cell exceeds that (the footprint
-then clears the obstacles sideways). A* runs on the map's cells (8-connected) from the rover to
-the goal; cells near obstacles cost more (the rover keeps off them when it can), unknown cells a
-little more than free ones (they are only unknown, and beyond the camera's reach everything is),
-and cells outside the map are free: a goal outside is reached through the border cell nearest
-the straight line, plus the straight-line distance from there. (Breadth first by dilation: OpenCV does the work, which matters on the rover's 32-bit ARM.) The path is then cut into
-straight legs by line of sight on the same inflated grid, and the corners where the rover turns
-in place are kept where its whole turning circle is clear.
+The map's solid cells (occupied, or unknown just behind an occupied one) are inflated by the
+rover's half width plus a margin: the rover's reference point may go where its clearance (the
+distance to every solid cell) exceeds that, and the footprint then clears the obstacles sideways.
+The way is found breadth first over those cells (8-connected, by dilation: OpenCV does the work,
+which matters on the rover's 32-bit ARM) from the rover to the goal, and followed back from the
+goal through the cells with the most clearance (the middle of a passage). Cells outside the map
+are free: a goal outside is reached through the reached border cell nearest it counting the way
+there, plus the straight line from there. A way that keeps ``plan_keep_off`` from obstacles is
+taken unless it is much longer than the tightest one. The way is then cut into straight legs by
+line of sight, each keeping as far off as the cells it replaces (``plan_leg_clearance``), and
+the corners where the rover turns in place are kept where its whole turning circle is clear.
 """
 
 from __future__ import annotations
@@ -23,9 +25,8 @@ from aroa_bt.params import Params
 from aroa_bt.perception.footprint import in_disc, near_segment
 from aroa_bt.perception.local_map import LocalMap
 
-_SQRT2 = math.sqrt(2.0)
-_NEIGHBOURS = ((-1, 0, 1.0), (1, 0, 1.0), (0, -1, 1.0), (0, 1, 1.0),
-               (-1, -1, _SQRT2), (-1, 1, _SQRT2), (1, -1, _SQRT2), (1, 1, _SQRT2))
+#: The 8 neighbours of a cell, (dy, dx).
+_NEIGHBOURS = ((-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1))
 
 
 @dataclass(frozen=True)
@@ -171,7 +172,7 @@ class Planner:
         while dist[iy, ix] > 0:
             want = dist[iy, ix] - 1
             best, best_c = None, -1.0
-            for dy, dx, _ in _NEIGHBOURS:
+            for dy, dx in _NEIGHBOURS:
                 ny, nx = iy + dy, ix + dx
                 if 0 <= ny < h and 0 <= nx < w and dist[ny, nx] == want and c[ny, nx] > best_c:
                     best, best_c = (ny, nx), float(c[ny, nx])

@@ -6,7 +6,7 @@ The rover drives at 0.1 m/s through a room with boxes, a cylinder and a person c
 now and then; the simulator's camera renders its Kinect v2 frames (noise, dropouts, false
 positives) once, up front. Then, frame after frame, in turn on the same frame: a plain copy of the
 frame (the floor of any work on it), the envelope detection alone, the detection with the wide
-scan, the map update (wide scan, IR rangers, decay, recentring) and the evidence filter. Prints
+scan, and the map update (wide scan, IR rangers, decay, recentring). Prints
 medians and ratios to the copy and to the envelope detection alone.
 
 Goals: map update <= 1 ms a frame; map update + detection <= 1.5 ms.
@@ -30,7 +30,6 @@ from aroa_bt.frames import advance
 from aroa_bt.params import Params
 from aroa_bt.perception.camera_model import KINECT2_IR
 from aroa_bt.perception.detector import Detector
-from aroa_bt.perception.evidence import EvidenceFilter
 from aroa_bt.perception.geometry import Envelope, Mount
 from aroa_bt.perception.local_map import LocalMap
 
@@ -83,10 +82,10 @@ def main() -> int:
           f"wide scan: {det.wide.bearings.size} bins over {det.wide.n_pixels} pixels; "
           f"map {LocalMap(params).shape[0]}^2 cells of {params.map_resolution:g} m")
 
-    times: dict[str, list[float]] = {k: [] for k in ("copy", "envelope", "detect", "map", "evidence")}
+    times: dict[str, list[float]] = {k: [] for k in ("copy", "envelope", "detect", "map")}
     seq = 0
     for _ in range(args.reps):
-        local_map, evidence = LocalMap(params), EvidenceFilter.from_params(params)
+        local_map = LocalMap(params)
         for i, (d, (pose, _, _, ir)) in enumerate(zip(frames, plan)):
             seq += 1
             stamp = seq * FRAME
@@ -99,9 +98,7 @@ def main() -> int:
             t3 = time.perf_counter()
             local_map.update(pose, scan, ir, stamp)
             t4 = time.perf_counter()
-            evidence.update(scan, pose)
-            t5 = time.perf_counter()
-            for k, dt in zip(times, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4)):
+            for k, dt in zip(times, (t1 - t0, t2 - t1, t3 - t2, t4 - t3)):
                 times[k].append(dt)
     med = {k: 1e3 * statistics.median(v) for k, v in times.items()}
     together = [a + b for a, b in zip(times["detect"], times["map"])]
@@ -110,7 +107,6 @@ def main() -> int:
              "envelope": "baseline: Detector.scan, envelope only",
              "detect": "Detector.scan with the wide scan",
              "map": "LocalMap.update",
-             "evidence": "EvidenceFilter.update",
              "detect+map": "detection + map update"}
     width = max(map(len, names.values()))
     print(f"{'':{width}}  median ms   x copy   x envelope-only")

@@ -37,7 +37,7 @@ from typing import Protocol
 import cv2
 import numpy as np
 
-from aroa_bt.frames import mission_to_rover
+from aroa_bt.frames import rover_to_mission
 from aroa_bt.params import Params
 from aroa_bt.perception.scan import ObstacleScan, WideScan
 
@@ -209,30 +209,6 @@ class LocalMap:
         ox, oy = self.origin
         return ox + (ix + 0.5) * self.resolution, oy + (iy + 0.5) * self.resolution
 
-    def blocked_ahead(self, pose: PoseLike, half_width: float, length: float) -> float:
-        """Nearest forward distance (m, from the reference point) of an occupied cell in the
-        rectangle ``0 <= forward <= length``, ``|offset| <= half_width`` ahead of the rover; inf
-        when none. A cell counts when any part of it may lie inside (its centre within half a
-        cell of the rectangle) and its distance is that of its near side."""
-        x, y = self.occupied_centres()
-        if x.size == 0:
-            return math.inf
-        fwd, lat = mission_to_rover(x, y, pose.x, pose.y, pose.heading)
-        half = self.resolution / 2.0
-        inside = (fwd >= -half) & (fwd <= length + half) & (np.abs(lat) <= half_width + half)
-        if not inside.any():
-            return math.inf
-        return max(0.0, float(fwd[inside].min()) - half)
-
-    def occupied_within(self, x: float, y: float, radius: float) -> bool:
-        """Any occupied cell within ``radius`` of the mission point (x, y) (e.g. the disc a turn in
-        place sweeps); a cell counts when its centre is within half a cell diagonal of the disc."""
-        cx, cy = self.occupied_centres()
-        if cx.size == 0:
-            return False
-        reach = radius + self.resolution * math.sqrt(0.5)
-        return bool(np.any((cx - x) ** 2 + (cy - y) ** 2 <= reach * reach))
-
     def snapshot(self) -> MapSnapshot:
         p = self.params
         l = self._l
@@ -330,9 +306,8 @@ class LocalMap:
     def _rays_from_scan(self, pose: PoseLike, wide: WideScan, upd: np.ndarray) -> bool:
         p = self.params
         h = math.radians(pose.heading)
-        s, c = math.sin(h), math.cos(h)
         ox, oy = wide.origin  # the camera's floor point in the rover frame
-        x0, y0 = pose.x + oy * s + ox * c, pose.y + oy * c - ox * s
+        x0, y0 = rover_to_mission(pose.x, pose.y, pose.heading, ox, oy)
         theta = np.radians(wide.bearings) + h
         st, ct = np.sin(theta).astype(np.float32), np.cos(theta).astype(np.float32)
         steps = self._steps
@@ -376,7 +351,7 @@ class LocalMap:
         done = False
         flat_l = self._l.reshape(-1)
         for (off, fwd), r in zip(self._ir_pos, ranges[:2]):
-            x0, y0 = pose.x + fwd * s + off * c, pose.y + fwd * c - off * s
+            x0, y0 = rover_to_mission(pose.x, pose.y, pose.heading, off, fwd)
             r = float(r)
             seen = not (math.isnan(r) or r > p.ir_max_range)
             reach = max(r, p.ir_min_range) if seen else p.ir_max_range

@@ -10,10 +10,11 @@ import pytest
 from aroa_bt.drivers.rover import Pose
 from aroa_bt.drivers.sim.render import DepthRenderer, Speckle
 from aroa_bt.drivers.sim.world import Box, Cylinder
-from aroa_bt.frames import advance
+from aroa_bt.frames import advance, mission_to_rover
 from aroa_bt.params import Params
 from aroa_bt.perception.camera_model import KINECT2_IR
 from aroa_bt.perception.detector import Detector
+from aroa_bt.perception.footprint import corridor_nearest
 from aroa_bt.perception.geometry import Mount
 from aroa_bt.perception.local_map import UNKNOWN, LocalMap
 
@@ -88,16 +89,14 @@ def test_static_box_becomes_occupied_at_its_cells(det, renderer, heading):
     pts = f.occupied_points()
     assert len(pts) >= 8
     # In the rover frame every occupied cell lies on the box's near face (1.2 m ahead, 0.5 m wide).
-    h = math.radians(heading)
-    dx, dy = pts[:, 0] - pose.x, pts[:, 1] - pose.y
-    fwd = dx * math.sin(h) + dy * math.cos(h)
-    lat = dx * math.cos(h) - dy * math.sin(h)
+    fwd, lat = mission_to_rover(pts[:, 0], pts[:, 1], pose.x, pose.y, heading)
     res = PARAMS.map_resolution
     assert np.all(np.abs(fwd - 1.2) <= res * 1.5)
     assert np.all(np.abs(lat) <= 0.25 + res)
     assert lat.max() - lat.min() >= 0.5 - 3 * res  # the whole face
-    assert f.map.blocked_ahead(pose, 0.22, 3.0) == pytest.approx(1.2, abs=res * 1.5)
-    assert f.map.blocked_ahead(pose, 0.22, 1.0) == math.inf  # beyond the rectangle
+    ahead = corridor_nearest(f.map, pose, 0.22, 3.0, seen_only=True)
+    assert ahead is not None and ahead[0] == pytest.approx(1.2, abs=res * 1.5)
+    assert corridor_nearest(f.map, pose, 0.22, 1.0, seen_only=True) is None  # beyond the corridor
     # The floor between the rover and the box is free; behind the box unknown.
     assert f.map.free()[f.map.cell_of(*advance(pose.x, pose.y, heading, 0.9))]
     assert not f.map.free()[f.map.cell_of(*advance(pose.x, pose.y, heading, 1.5))]
@@ -198,8 +197,8 @@ def test_obstacle_seen_while_approaching_stays_when_too_near_to_measure(det, ren
     assert not scan.assess(4.5).obstacle  # the camera no longer sees it...
     for _ in range(5):
         f.frame(pose, [box])
-    ahead = f.map.blocked_ahead(pose, 0.22, 1.0)
-    assert ahead == pytest.approx(1.5 - y, abs=0.06)  # ...the map still does
+    ahead = corridor_nearest(f.map, pose, 0.22, 1.0, seen_only=True)
+    assert ahead is not None and ahead[0] == pytest.approx(1.5 - y, abs=0.06)  # ...the map still does
 
 
 def test_ir_rangers_cover_the_blind_zone():
@@ -220,7 +219,8 @@ def test_ir_rangers_cover_the_blind_zone():
     assert m.free()[m.cell_of(right_corner[0] + 0.7, -right_corner[1])]
     assert not m.free()[m.cell_of(right_corner[0] + 0.9, -right_corner[1])]
     assert not m.free()[m.cell_of(right_corner[0] + 0.04, -right_corner[1])]  # under its minimum
-    assert m.blocked_ahead(pose, 0.22, 1.0) == pytest.approx(PARAMS.robot_length / 2 + 0.30, abs=0.04)
+    ahead = corridor_nearest(m, pose, 0.22, 1.0, seen_only=True)
+    assert ahead is not None and ahead[0] == pytest.approx(PARAMS.robot_length / 2 + 0.30, abs=0.04)
     # It leaves: the beam clears the cell.
     for _ in range(12):
         m.update(pose, None, NAN2, 0.0)
@@ -289,8 +289,6 @@ def test_inflated_is_a_disc():
     dist = np.hypot(yy - iy, xx - ix) * res
     np.testing.assert_array_equal(inf, dist <= 0.2 + 1e-9)
     np.testing.assert_array_equal(m.inflated(0.0), m.occupied())
-    x, y = m.center_of(iy, ix)
-    assert m.occupied_within(x + 0.3, y, 0.3) and not m.occupied_within(x + 0.4, y, 0.3)
 
 
 def test_snapshot(det, renderer):

@@ -1,4 +1,4 @@
-"""The local map's and the evidence filter's parameters are checked with the rest of the schema."""
+"""The local map's parameters are checked with the rest of the schema."""
 
 from __future__ import annotations
 
@@ -9,9 +9,6 @@ from aroa_bt.params import Params
 
 
 @pytest.mark.parametrize("values,key", [
-    ({"evidence_k": 4}, "params.evidence_k"),
-    ({"evidence_k": 2.5}, "params.evidence_k"),
-    ({"evidence_columns": 1.5}, "params.evidence_columns"),
     ({"map_occupied": 4.0}, "params.map_occupied"),
     ({"map_free": -3.0}, "params.map_free"),
     ({"ir_min_range": 0.9}, "params.ir_min_range"),
@@ -28,4 +25,3 @@ def test_defaults_hold_the_maps_promises():
     p = Params()
     assert p.map_hit < p.map_occupied  # one frame never makes a cell occupied
     assert p.map_free < -p.map_miss  # one free ray does not make a cell free either
-    assert 1 <= p.evidence_k <= p.evidence_n
