@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import types
 from typing import Any, Union, get_args, get_origin
 
 import py_trees
@@ -107,7 +108,7 @@ def _plain_types(data_type: Any) -> tuple[type, ...] | None:
     """The classes ``isinstance`` can check for this port type, or None when only py_trees can."""
     if isinstance(data_type, type) and get_origin(data_type) is None:
         return (data_type,)
-    if get_origin(data_type) is Union or type(data_type).__name__ == "UnionType":
+    if get_origin(data_type) is Union or isinstance(data_type, types.UnionType):
         args = get_args(data_type)
         if all(isinstance(a, type) and get_origin(a) is None for a in args):
             return tuple(args)

@@ -98,6 +98,9 @@ class LocalMap:
         side = p.robot_width / 2.0 - p.ir_inset
         self._ir_pos = ((side, p.robot_length / 2.0), (-side, p.robot_length / 2.0))  # right, left
         self._ir_steps = self._steps[self._steps < p.ir_max_range]
+        # Samples beyond a hit, half a cell apart, out to the obstacle's unseen depth.
+        self._behind_steps = np.arange(1, int(p.obstacle_thickness / (res / 2)) + 1,
+                                       dtype=np.float32) * np.float32(res / 2)
 
     # ------------------------------------------------------------------ geometry
     @property
@@ -334,8 +337,7 @@ class LocalMap:
                      also: np.ndarray | None = None) -> None:
         """Flags the cells up to ``obstacle_thickness`` beyond each hit along its ray (in ``also``
         too, when given)."""
-        depth = np.arange(1, int(self.params.obstacle_thickness / (self.resolution / 2)) + 1,
-                          dtype=np.float32) * np.float32(self.resolution / 2)
+        depth = self._behind_steps
         if not depth.size:
             return
         reach = r[:, None] + depth[None, :]
