@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 
 from aroa_bt.params import Params
-from aroa_bt.perception.footprint import in_disc, near_segment
+from aroa_bt.perception.footprint import cell_side, clearance_grid, in_disc, near_segment
 from aroa_bt.perception.local_map import LocalMap
 
 #: The 8 neighbours of a cell, (dy, dx).
@@ -40,8 +40,8 @@ class Plan:
 
 
 def inflation_radius(p: Params) -> float:
-    """How far the rover's centre line keeps from an obstacle's cell centre, m: half its width
-    plus the margin. The corridor checked ahead of a driving rover has this half width too."""
+    """How far the rover's centre line keeps from any part of a solid cell, m: half its width
+    plus the margin."""
     return p.robot_width / 2.0 + p.plan_margin
 
 
@@ -58,13 +58,10 @@ class Planner:
         self.p = params
 
     def clearance(self) -> np.ndarray:
-        """Distance (m) from each cell's centre to the nearest solid cell's centre (occupied, or
-        unknown just behind an occupied one: what the legs keep off too)."""
-        occ = self.map.solid(self.p.obstacle_thickness)
-        if not occ.any():
-            return np.full(occ.shape, np.inf, dtype=np.float32)
-        free = (~occ).astype(np.uint8)
-        return cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * self.map.resolution
+        """Distance (m) from each cell's centre to the nearest point of a solid cell (occupied, or
+        unknown just behind an occupied one: what the legs keep off too), by the cell rule of
+        ``aroa_bt.perception.footprint``."""
+        return clearance_grid(self.map.solid(self.p.obstacle_thickness), self.map.resolution)
 
     def occupied_points(self) -> tuple[np.ndarray, np.ndarray]:
         """Mission-frame centres of the cells a leg must keep off: the occupied ones and the unknown
@@ -73,18 +70,18 @@ class Planner:
         return self.map.solid_centres(self.p.obstacle_thickness)
 
     def point_clear(self, x: float, y: float, radius: float, occ=None) -> bool:
-        """No solid cell centre within ``radius`` of (x, y)."""
+        """No solid cell reaches within ``radius`` of (x, y)."""
         px, py = self.occupied_points() if occ is None else occ
-        return not bool(in_disc(px, py, 0.0, x, y, radius).any())
+        return not bool(in_disc(px, py, cell_side(self.map), x, y, radius).any())
 
     def segment_clear(self, a: tuple[float, float], b: tuple[float, float], radius: float, occ=None,
                       beside_start: bool = True) -> bool:
-        """No solid cell centre within ``radius`` of the segment a-b (the measure of the plan's
+        """No solid cell reaches within ``radius`` of the segment a-b (the measure of the plan's
         clearance). With ``beside_start`` False the cells within ``radius`` of ``a`` itself are
         left out: where the rover stands now is for the checks of its footprint, not of the way
         ahead."""
         px, py = self.occupied_points() if occ is None else occ
-        side = 0.0
+        side = cell_side(self.map)
         if not beside_start and px.size:
             keep = ~in_disc(px, py, side, a[0], a[1], radius)
             px, py = px[keep], py[keep]
@@ -112,7 +109,13 @@ class Planner:
         if s is None:
             return None
         passable = c > radius
-        passable[s] = True  # the rover stands where it stands
+        if not passable[s]:
+            # The rover stands where it stands: it may leave through the cells of its turning
+            # circle that are no nearer an obstacle than its own (it gets no nearer to anything).
+            yy, xx = np.ogrid[:h, :w]
+            k = turn_radius(self.p) / res
+            passable |= (c >= c[s]) & ((yy - s[0]) ** 2 + (xx - s[1]) ** 2 <= k * k)
+            passable[s] = True
         g = m.cell_of(*goal)
         if g is not None and not passable[g]:
             return None

@@ -1,9 +1,11 @@
 """The rover's footprint, the shapes it sweeps, and which cells of the local map lie in them.
 
-**When a cell counts.** A map cell is a square ``map_resolution`` on a side. The primitives
-below count a cell when any part of its square (``side``) lies within the shape; the queries of
-the leaves still pass the cells as points (their centres), as they did before this module, and
-``room_behind`` grows its box by half a cell.
+**When a cell counts.** A map cell is a square ``map_resolution`` on a side, and what the map
+holds there may be anywhere in it. A cell counts in a shape when any part of its square, edges
+included, lies within the shape. Every query here, and the planner's clearance, keeps that one
+rule (``cell_side``): a cell that only reaches into the footprint is in the footprint. The one
+approximation is on the safe side: ``room_behind`` takes a cell's reach along the heading (the
+projection of its square), which may be a little nearer than its nearest corner.
 
 The shapes, each in the frame it is stated in (``aroa_bt.frames``):
 
@@ -21,6 +23,7 @@ from __future__ import annotations
 import functools
 import math
 
+import cv2
 import numpy as np
 
 from aroa_bt.frames import mission_to_rover, rover_to_mission, wrap_deg
@@ -33,6 +36,11 @@ _TURN_STEP = 5.0
 
 
 # ---------------------------------------------------------------------------------- the rule
+def cell_side(m: LocalMap) -> float:
+    """The side of the square each of the map's cells counts as: its own (the rule above)."""
+    return m.resolution
+
+
 def in_rectangle(px: np.ndarray, py: np.ndarray, side: float, x: float, y: float, heading: float,
                  fwd_min: float, fwd_max: float, half_width: float) -> np.ndarray:
     """Which cells (centres px, py, squares of ``side`` along the mission axes) reach into the
@@ -58,7 +66,7 @@ def in_disc(px: np.ndarray, py: np.ndarray, side: float, x: float, y: float, rad
     h = side / 2.0
     dx = np.maximum(np.abs(px - x) - h, 0.0)
     dy = np.maximum(np.abs(py - y) - h, 0.0)
-    return dx * dx + dy * dy <= radius * radius + _EPS
+    return dx * dx + dy * dy <= (radius + _EPS) ** 2
 
 
 def near_segment(px: np.ndarray, py: np.ndarray, side: float, a: tuple[float, float],
@@ -69,16 +77,16 @@ def near_segment(px: np.ndarray, py: np.ndarray, side: float, a: tuple[float, fl
     h = side / 2.0
     d2 = _segment_d2(px, py, a, b)
     if h == 0.0 or px.size == 0:
-        return d2 <= radius * radius + _EPS
-    out = d2 <= radius * radius + _EPS  # the centre alone is near enough
-    maybe = ~out & (d2 <= (radius + h * math.sqrt(2.0)) ** 2 + _EPS)
+        return d2 <= (radius + _EPS) ** 2
+    out = d2 <= (radius + _EPS) ** 2  # the centre alone is near enough
+    maybe = ~out & (d2 <= (radius + h * math.sqrt(2.0) + _EPS) ** 2)
     if maybe.any():
         qx, qy = px[maybe], py[maybe]
         best = np.minimum(_square_d2(qx, qy, h, *a), _square_d2(qx, qy, h, *b))
         for sx in (-h, h):
             for sy in (-h, h):
                 best = np.minimum(best, _segment_d2(qx + sx, qy + sy, a, b))
-        out[maybe] = (best <= radius * radius + _EPS) | _crosses(qx, qy, h, a, b)
+        out[maybe] = (best <= (radius + _EPS) ** 2) | _crosses(qx, qy, h, a, b)
     return out
 
 
@@ -105,6 +113,21 @@ def _crosses(px: np.ndarray, py: np.ndarray, h: float, a: tuple[float, float], b
     return hit & (np.abs(nx * (px - a[0]) + ny * (py - a[1])) <= h * (abs(nx) + abs(ny)) + _EPS)
 
 
+def clearance_grid(solid: np.ndarray, resolution: float) -> np.ndarray:
+    """Distance (m) from each cell's centre to the nearest point of a solid cell's square; 0 in
+    a solid cell, inf when none is solid. Exact: the nearest point of a square to another cell's
+    centre is one of its corners or the middle of one of its sides, so the distance transform
+    runs on the grid of centres, corners and side middles (half a cell apart)."""
+    if not solid.any():
+        return np.full(solid.shape, np.inf, dtype=np.float32)
+    h, w = solid.shape
+    nodes = np.zeros((2 * h + 1, 2 * w + 1), dtype=np.uint8)
+    nodes[1::2, 1::2] = solid
+    nodes = cv2.dilate(nodes, np.ones((3, 3), np.uint8))  # each solid cell's corners and side middles
+    d = cv2.distanceTransform((nodes == 0).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    return np.ascontiguousarray(d[1::2, 1::2]) * np.float32(resolution / 2.0)
+
+
 # ---------------------------------------------------------------------------------- the footprint
 def footprint_hits(px: np.ndarray, py: np.ndarray, x: float, y: float, heading: float,
                    half_width: float, half_length: float, side: float = 0.0) -> np.ndarray:
@@ -118,7 +141,7 @@ def swept_clear(m: LocalMap, x: float, y: float, heading: float, target: float, 
     obstacles have depth the camera does not see)."""
     p = m.params
     px, py = m.solid_centres(p.obstacle_thickness)
-    side = 0.0
+    side = cell_side(m)
     hw, hl = p.robot_width / 2.0 + margin, p.robot_length / 2.0 + margin
     near = in_disc(px, py, side, x, y, math.hypot(hw, hl))
     if not near.any():
@@ -141,7 +164,7 @@ def corridor_nearest(m: LocalMap, pose: PoseLike, half_width: float, length: flo
     x, y = m.occupied_centres() if seen_only else m.solid_centres(m.params.obstacle_thickness)
     if x.size == 0:
         return None
-    inside = in_rectangle(x, y, 0.0, pose.x, pose.y, pose.heading, 0.0, length, half_width)
+    inside = in_rectangle(x, y, cell_side(m), pose.x, pose.y, pose.heading, 0.0, length, half_width)
     if not inside.any():
         return None
     fwd, lat = mission_to_rover(x[inside], y[inside], pose.x, pose.y, pose.heading)
@@ -150,20 +173,25 @@ def corridor_nearest(m: LocalMap, pose: PoseLike, half_width: float, length: flo
 
 
 def room_behind(m: LocalMap, pose: PoseLike, distance: float, margin: float) -> float:
-    """How far (m, up to ``distance``) the rover can back straight up before its footprint, grown
-    by ``margin``, meets what the map remembers behind it (nothing looks back there: after a
-    turn in place the way it came is no longer behind it)."""
+    """How far (m, up to ``distance``) the footprint grown by ``margin`` can back straight up
+    before it reaches a solid cell behind it (nothing looks back there: after a turn in place
+    the way the rover came is no longer behind it). Behind is from the footprint's rear on; a
+    cell counts by its square's near side along the heading."""
     p = m.params
     x, y = m.solid_centres(p.obstacle_thickness)
     if x.size == 0:
         return distance
-    fwd, lat = mission_to_rover(x, y, pose.x, pose.y, pose.heading)
-    grow = margin + m.resolution / 2.0  # cell centres: a cell's near side may be half a cell nearer
-    back = p.robot_length / 2.0 + grow
-    behind = (np.abs(lat) <= p.robot_width / 2.0 + grow) & (fwd < -p.robot_length / 2.0) & (fwd >= -back - distance)
+    rear = p.robot_length / 2.0
+    back = rear + margin
+    side = cell_side(m)
+    behind = in_rectangle(x, y, side, pose.x, pose.y, pose.heading, -back - distance, -rear,
+                          p.robot_width / 2.0 + margin)
     if not behind.any():
         return distance
-    return max(0.0, float(-fwd[behind].max()) - back)
+    fwd, _ = mission_to_rover(x[behind], y[behind], pose.x, pose.y, pose.heading)
+    r = math.radians(pose.heading)
+    reach = side / 2.0 * (abs(math.sin(r)) + abs(math.cos(r)))  # the square's near side
+    return min(distance, max(0.0, float(-(fwd.max() + reach)) - back))
 
 
 def seen_free(m: LocalMap, pose: PoseLike, half_width: float, length: float) -> float:

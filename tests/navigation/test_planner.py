@@ -144,12 +144,16 @@ def test_segment_clear():
     m = empty()
     occupy(m, [(0.3, 1.0)])
     (cx, cy), = [m.center_of(*c) for c in [m.cell_of(0.3, 1.0)]]
+    h = m.resolution / 2  # a cell counts by its square: its near side is half a cell nearer
     planner = Planner(m, P)
-    assert planner.segment_clear((0.0, 0.0), (0.0, 2.0), cx - 0.01)
-    assert not planner.segment_clear((0.0, 0.0), (0.0, 2.0), cx + 0.01)
+    assert planner.segment_clear((0.0, 0.0), (0.0, 2.0), cx - h - 0.01)
+    assert not planner.segment_clear((0.0, 0.0), (0.0, 2.0), cx - h + 0.01)
     # The segment's ends count: one that stops short of the cell is measured from its end.
-    assert planner.segment_clear((cx, 0.0), (cx, cy - 0.21), 0.2)
-    assert not planner.segment_clear((cx, 0.0), (cx, cy - 0.19), 0.2)
+    assert planner.segment_clear((cx, 0.0), (cx, cy - h - 0.21), 0.2)
+    assert not planner.segment_clear((cx, 0.0), (cx, cy - h - 0.19), 0.2)
+    # Beside the square's corner: the corner is what is nearest (0.15 m diagonally: 0.21 m).
+    assert planner.segment_clear((0.0, cy - h - 0.15), (cx - h - 0.15, cy - h - 0.15), 0.2)
+    assert not planner.segment_clear((0.0, cy - h - 0.15), (cx - h - 0.15, cy - h - 0.15), 0.22)
     # A point is a segment too.
     assert not planner.segment_clear((cx, cy - 0.1), (cx, cy - 0.1), 0.2)
     assert Planner(empty(), P).segment_clear((0.0, 0.0), (5.0, 5.0), 1.0)
@@ -161,7 +165,9 @@ def test_swept_clear():
     assert swept_clear(m, 0.0, 0.0, 0.0, 90.0, P.plan_margin / 2)
     occupy(m, [(0.22, 0.02)])  # clear of the footprint at 0 and 90 deg, not of its corner between
     assert not swept_clear(m, 0.0, 0.0, 0.0, 90.0, P.plan_margin / 2)
-    assert swept_clear(m, 0.0, 0.0, 0.0, 20.0, P.plan_margin / 2)
+    # Its square, not only its centre: a 16 deg turn already reaches the cell's corner, 10 deg does not.
+    assert swept_clear(m, 0.0, 0.0, 0.0, 10.0, P.plan_margin / 2)
+    assert not swept_clear(m, 0.0, 0.0, 0.0, 16.0, P.plan_margin / 2)
     assert not swept_clear(m, 0.0, 0.0, 0.0, 180.0, P.plan_margin / 2)
     # The short way round: from 170 to -170 deg is 20 deg, not 340.
     assert swept_clear(m, 0.0, 0.0, 170.0, -170.0, P.plan_margin / 2) == swept_clear(
