@@ -48,8 +48,6 @@ class PathBlocked(AroaBehaviour):
                     "obstacle_offset": port(float, "its lateral offset, m, + right", required=False)}
 
     def update(self) -> Status:
-        from aroa_bt.behaviours.avoidance import detecting
-
         if not detecting(self):
             self.feedback_message = "not driving"
             return Status.FAILURE
