@@ -26,7 +26,7 @@ from aroa_bt.behaviours.following import detect_half_width, reach
 from aroa_bt.behaviours.path import MAP_PORT, ROUTE_IN, ROUTE_OUT, TURN_INPUTS, Turn, distance
 from aroa_bt.drivers.rover import Command, Pose
 from aroa_bt.frames import bearing_deg, wrap_deg
-from aroa_bt.perception.footprint import corridor_nearest, swept_clear
+from aroa_bt.perception.footprint import clearance_grid, corridor_nearest, swept_clear
 from aroa_bt.perception.local_map import LocalMap
 from aroa_bt.perception.scan import ObstacleScan
 from aroa_bt.planner import Planner, inflation_radius
@@ -412,14 +412,18 @@ class SkipUnreachable(AroaBehaviour):
 
     def _room_near(self, m: LocalMap, goal: Waypoint) -> bool:
         """Some point within the waypoint radius of the goal keeps the rover's half width (plus
-        margin) from every occupied cell, as seen so far (unknown counts as room)."""
-        planner = Planner(m, self.ctx.params)
-        c = planner.clearance()
-        r = inflation_radius(self.ctx.params)
+        margin) from every occupied cell, as seen so far (unknown counts as room). The clearance
+        is worked out on the cells round the goal alone: nothing farther than the window's reach
+        plus the inflation can bring a cell of the window within the inflation."""
+        p = self.ctx.params
+        r = inflation_radius(p)
         res = m.resolution
-        k = int(self.ctx.params.waypoint_radius / res) + 1
-        cell = m.cell_of(goal.x, goal.y)
-        iy, ix = cell
-        y0, y1 = max(0, iy - k), min(c.shape[0], iy + k + 1)
-        x0, x1 = max(0, ix - k), min(c.shape[1], ix + k + 1)
-        return bool(np.any(c[y0:y1, x0:x1] > r))
+        k = int(p.waypoint_radius / res) + 1
+        pad = k + int(math.ceil(r / res)) + 2
+        iy, ix = m.cell_of(goal.x, goal.y)
+        solid = m.solid(p.obstacle_thickness)
+        y0, y1 = max(0, iy - pad), min(solid.shape[0], iy + pad + 1)
+        x0, x1 = max(0, ix - pad), min(solid.shape[1], ix + pad + 1)
+        c = clearance_grid(solid[y0:y1, x0:x1], res)
+        wy, wx = iy - y0, ix - x0
+        return bool(np.any(c[max(0, wy - k):wy + k + 1, max(0, wx - k):wx + k + 1] > r))

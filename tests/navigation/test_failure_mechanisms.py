@@ -40,8 +40,8 @@ def fly(folder: Path, tree: str, world: dict | worlds.WorldCase, waypoints=None,
     if watch is not None:
         tick = run.tick
 
-        def watched():
-            status = tick()
+        def watched(*args, **kwargs):
+            status = tick(*args, **kwargs)
             watch(run)
             return status
 

@@ -90,6 +90,7 @@ def robust(check, *variants) -> bool:
 @given(cx=coord, cy=coord, s=side, x=coord, y=coord, hdg=heading, f0=st.floats(-0.5, 0.3), extent=length,
        hw=st.floats(0.0, 0.4))
 def test_in_rectangle_is_polygon_overlap(cx, cy, s, x, y, hdg, f0, extent, hw):
+    assume(extent > 2e-6 and hw > 2e-6)  # a hair's shrinking must leave a rectangle
     f1 = f0 + extent
     got = bool(fp.in_rectangle(np.array([cx]), np.array([cy]), s, x, y, hdg, f0, f1, hw)[0])
     want = robust(lambda e: cell_in_rectangle(cx, cy, s, x, y, hdg, f0 - e, f1 + e, hw + e), -1e-6, 1e-6)

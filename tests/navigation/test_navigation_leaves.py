@@ -729,8 +729,10 @@ def test_room_to_turn_checks_the_swept_footprint(kit):
     assert run(b) == S.SUCCESS and b.feedback_message == "room to turn"
     occupy(m, [(0.22, 0.02)])  # clear of the footprint at 0 and at 90 deg: only the sweep meets it
     assert run(b) == S.FAILURE and b.feedback_message == "no room to turn to 90.0 deg"
-    blackboard_set("/goal", Waypoint(math.sin(math.radians(20)), math.cos(math.radians(20))))
-    assert run(b) == S.SUCCESS  # a 20 deg turn does not reach it
+    # A small turn does not reach it. The cell counts by its square (aroa_bt.perception.footprint):
+    # the footprint's corner reaches the square's from 9 deg on (its centre only from 25 deg).
+    blackboard_set("/goal", Waypoint(math.sin(math.radians(5)), math.cos(math.radians(5))))
+    assert run(b) == S.SUCCESS
 
 
 # ---------------------------------------------------------------------------------- the IR rangers' stop

@@ -3,13 +3,17 @@ has looked unreachable for ``unreachable_confirm`` for one reason."""
 
 from __future__ import annotations
 
+import numpy as np
+from hypothesis import given, settings, strategies as st
+
 from aroa_bt.behaviours import detours
 from aroa_bt.drivers.rover import Pose
 from aroa_bt.params import Params
+from aroa_bt.planner import Planner, inflation_radius
 from aroa_bt.route import Route
 from aroa_bt.testing import blackboard_set
 from aroa_bt.testing.kit import S, get, make_kit, node, run, sense, written
-from aroa_bt.testing.maps import clear, free_box, occupy_box
+from aroa_bt.testing.maps import clear, free_box, occupy, occupy_box
 from aroa_bt.waypoints import Waypoint
 
 GOAL = Waypoint(0.0, 1.5)
@@ -63,3 +67,21 @@ def test_the_watch_starts_again_after_the_waypoint_looked_reachable():
     for _ in range(6):  # 0 .. 2.5 s of it again
         assert tick(kit, b) == S.FAILURE
     assert tick(kit, b) == S.SUCCESS
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(0, 120), gx=st.floats(-1.6, 1.6), gy=st.floats(-1.6, 1.6))
+def test_room_near_the_goal_is_the_whole_maps_clearance_round_it(seed, n, gx, gy):
+    # Worked out on the cells round the goal, it answers as the clearance of the whole map does.
+    kit, m = setup()
+    rng = np.random.default_rng(seed)
+    # Most round the goal, where whether there is room turns on cells near and a little farther.
+    occupy(m, [tuple(p) for p in rng.uniform(-0.5, 0.5, size=(n, 2)) + (gx, gy)])
+    goal = Waypoint(gx, gy)
+    b = node(kit, detours.SkipUnreachable)
+    p = kit.ctx.params
+    c = Planner(m, p).clearance()
+    k = int(p.waypoint_radius / m.resolution) + 1
+    iy, ix = m.cell_of(gx, gy)
+    want = bool(np.any(c[max(0, iy - k):iy + k + 1, max(0, ix - k):ix + k + 1] > inflation_radius(p)))
+    assert b._room_near(m, goal) == want
