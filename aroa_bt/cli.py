@@ -8,9 +8,9 @@ import sys
 import traceback
 
 from aroa_bt import __version__
-from aroa_bt.errors import DeviceError, InputError
+from aroa_bt.core.errors import DeviceError, InputError
 
-#: Subcommands, each a module of ``aroa_bt.commands`` with ``register(subparsers)``.
+#: Subcommands, each a module of ``aroa_bt.app.commands`` with ``register(subparsers)``.
 COMMANDS = ("run", "check", "params", "tree", "detect", "calibrate", "replay", "service")
 
 #: Exit codes (``aroa run --help`` explains them). 70 is sysexits' EX_SOFTWARE: an exception that
@@ -26,7 +26,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
         if only in (None, name):
-            importlib.import_module(f"aroa_bt.commands.{name}").register(sub)
+            importlib.import_module(f"aroa_bt.app.commands.{name}").register(sub)
     return parser
 
 

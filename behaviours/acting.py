@@ -5,11 +5,10 @@ from __future__ import annotations
 from typing import Any
 
 import py_trees
-from py_trees.ports import PortsMixin
-
 from aroa_bt.behaviours.base import port
-from aroa_bt.context import Context
-from aroa_bt.link import CommandRequest
+from aroa_bt.behaviours.context import Context
+from aroa_bt.drivers.link import CommandRequest
+from py_trees.ports import PortsMixin
 
 Status = py_trees.common.Status
 

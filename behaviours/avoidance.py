@@ -10,11 +10,12 @@ from __future__ import annotations
 
 from aroa_bt.behaviours.base import COMMAND_PORT, AroaBehaviour, Status, port, tunable
 from aroa_bt.behaviours.path import ROUTE_IN, ROUTE_OUT, TURN_INPUTS, Turn, distance, heading_error
+from aroa_bt.drivers.link import SentCommand
 from aroa_bt.drivers.rover import Command, Pose, Telemetry
-from aroa_bt.frames import rover_to_mission
-from aroa_bt.link import SentCommand
+
+from aroa_bt.core.frames import rover_to_mission
+from aroa_bt.core.record import DYNAMIC, OBSTACLE_STOP, SIDE_CHOSEN, STATIC, WAYPOINT_INSERTED
 from aroa_bt.perception.scan import Assessment, ObstacleScan, Side
-from aroa_bt.record import DYNAMIC, OBSTACLE_STOP, SIDE_CHOSEN, STATIC, WAYPOINT_INSERTED
 
 _ROUTE = {
     "scan": port(ObstacleScan, "latest obstacle scan"),

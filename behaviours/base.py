@@ -6,11 +6,10 @@ import types
 from typing import Any, Union, get_args, get_origin
 
 import py_trees
+from aroa_bt.behaviours.context import Context
+from aroa_bt.drivers.link import CommandRequest
 from py_trees.blackboard import Blackboard
 from py_trees.ports import BehaviourWithPorts, NoDataAvailable, PortInformation
-
-from aroa_bt.context import Context
-from aroa_bt.link import CommandRequest
 
 Status = py_trees.common.Status
 

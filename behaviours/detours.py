@@ -19,20 +19,20 @@ import dataclasses
 import math
 
 import numpy as np
-
 from aroa_bt.behaviours.avoidance import detecting
 from aroa_bt.behaviours.base import COMMAND_PORT, AroaBehaviour, Status, port, tunable
 from aroa_bt.behaviours.following import detect_half_width, reach
 from aroa_bt.behaviours.path import MAP_PORT, ROUTE_IN, ROUTE_OUT, TURN_INPUTS, Turn, distance
 from aroa_bt.drivers.rover import Command, Pose
-from aroa_bt.frames import bearing_deg, wrap_deg
+
+from aroa_bt.core.frames import bearing_deg, wrap_deg
+from aroa_bt.core.record import DYNAMIC, SIDE_CHOSEN, STATIC, WAYPOINT_INSERTED, WAYPOINT_SKIPPED
+from aroa_bt.core.route import Route
+from aroa_bt.core.waypoints import Waypoint
 from aroa_bt.perception.footprint import clearance_grid, corridor_nearest, swept_clear
 from aroa_bt.perception.local_map import LocalMap
+from aroa_bt.perception.planner import Planner, inflation_radius
 from aroa_bt.perception.scan import ObstacleScan
-from aroa_bt.planner import Planner, inflation_radius
-from aroa_bt.record import DYNAMIC, SIDE_CHOSEN, STATIC, WAYPOINT_INSERTED, WAYPOINT_SKIPPED
-from aroa_bt.route import Route
-from aroa_bt.waypoints import Waypoint
 
 
 class PathBlocked(AroaBehaviour):

@@ -9,10 +9,11 @@ import math
 from aroa_bt.behaviours.base import AroaBehaviour, Status, port
 from aroa_bt.behaviours.path import MAP_PORT, ROUTE_IN, distance
 from aroa_bt.drivers.rover import Pose, Telemetry
+
+from aroa_bt.core.waypoints import Waypoint
 from aroa_bt.perception.footprint import corridor_nearest, seen_free
 from aroa_bt.perception.local_map import LocalMap
-from aroa_bt.planner import inflation_radius
-from aroa_bt.waypoints import Waypoint
+from aroa_bt.perception.planner import inflation_radius
 
 
 def detect_half_width(p) -> float:

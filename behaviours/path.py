@@ -5,14 +5,15 @@ from __future__ import annotations
 import math
 
 from aroa_bt.behaviours.base import COMMAND_PORT, AroaBehaviour, Status, port, tunable
+from aroa_bt.drivers.link import TURNS, SentCommand
 from aroa_bt.drivers.rover import Command, Pose, Telemetry
-from aroa_bt.frames import bearing_deg, wrap_deg
-from aroa_bt.link import TURNS, SentCommand
+
+from aroa_bt.core.frames import bearing_deg, wrap_deg
+from aroa_bt.core.record import WAYPOINT_REACHED
+from aroa_bt.core.route import Route
+from aroa_bt.core.waypoints import Waypoint
 from aroa_bt.perception.footprint import swept_clear
 from aroa_bt.perception.local_map import LocalMap
-from aroa_bt.record import WAYPOINT_REACHED
-from aroa_bt.route import Route
-from aroa_bt.waypoints import Waypoint
 
 #: The snapshot a turn reads.
 TURN_INPUTS = {

@@ -8,16 +8,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from aroa_bt.behaviours.base import COMMAND_PORT, AroaBehaviour, Status, port, tunable
 from aroa_bt.behaviours.following import forward_blocked
 from aroa_bt.behaviours.path import MAP_PORT, ROUTE_IN, ROUTE_OUT, TURN_INPUTS, distance, heading_error
 from aroa_bt.drivers.rover import Command, Pose, Telemetry
-from aroa_bt.frames import advance, bearing_deg, wrap_deg
+
+from aroa_bt.core.frames import advance, bearing_deg, wrap_deg
+from aroa_bt.core.record import RECOVERY, WAYPOINT_INSERTED, WAYPOINT_REACHED
+from aroa_bt.core.route import Route
+from aroa_bt.core.waypoints import Waypoint
 from aroa_bt.perception.footprint import corridor_nearest, room_behind, swept_clear
-from aroa_bt.record import RECOVERY, WAYPOINT_INSERTED, WAYPOINT_REACHED
-from aroa_bt.route import Route
-from aroa_bt.waypoints import Waypoint
 
 
 class Stuck(AroaBehaviour):

@@ -11,13 +11,13 @@ from __future__ import annotations
 import math
 
 from aroa_bt.behaviours.base import COMMAND_PORT, AroaBehaviour, Status, port, tunable
+from aroa_bt.drivers.link import SentCommand
 from aroa_bt.drivers.rover import Command, LinkHealth, Telemetry
-from aroa_bt.frames import wrap_deg
-from aroa_bt.link import SentCommand
+
+from aroa_bt.core.frames import wrap_deg
+from aroa_bt.core.record import SAFETY_CLEAR, SAFETY_STOP
 from aroa_bt.perception.depth_camera import CameraHealth
 from aroa_bt.perception.scan import ObstacleScan
-from aroa_bt.record import SAFETY_CLEAR, SAFETY_STOP
-
 
 #: Flags that are not a reason to hold the rover: the firmware has already stopped FORWARD for
 #: them (an obstacle or a drop ahead of the IR rangers), so backing up or turning away is how the

@@ -7,12 +7,12 @@ Only the snapshot's nodes read the drivers (through the context); every other le
 from __future__ import annotations
 
 import numpy as np
-
 from aroa_bt.behaviours.base import AroaBehaviour, Status, port
 from aroa_bt.behaviours.path import MAP_PORT
+from aroa_bt.drivers.link import SentCommand
 from aroa_bt.drivers.rover import LinkHealth, Pose, Telemetry
-from aroa_bt.frames import wrap_deg
-from aroa_bt.link import SentCommand
+
+from aroa_bt.core.frames import wrap_deg
 from aroa_bt.perception.depth_camera import CameraHealth, DepthFrame
 from aroa_bt.perception.local_map import LocalMap
 from aroa_bt.perception.scan import ObstacleScan

@@ -9,9 +9,8 @@ from __future__ import annotations
 from typing import Any
 
 import py_trees
+from aroa_bt.behaviours.context import Context
 from py_trees.ports import PortsMixin
-
-from aroa_bt.context import Context
 
 Status = py_trees.common.Status
 

@@ -82,11 +82,11 @@ def one_run(mission_path: Path, window: float, chromium: bool) -> dict:
     """One mission with browsers coming and going: tick times by window, the browsers' stats."""
     import io
 
-    from aroa_bt.console.auth import new_token
-    from aroa_bt.console.view import ConsoleView
-    from aroa_bt.mission import load_mission
-    from aroa_bt.rig import build_rig
-    from aroa_bt.runner import Run
+    from aroa_bt.app.console.auth import new_token
+    from aroa_bt.app.console.view import ConsoleView
+    from aroa_bt.app.mission import load_mission
+    from aroa_bt.app.rig import build_rig
+    from aroa_bt.app.runner import Run
 
     mission = load_mission(mission_path)
     run = Run(mission, build_rig(mission, fast=False))

@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests" / "perception"))
 sys.path.insert(0, str(ROOT / "bench"))
 
-from aroa_bt.params import Params  # noqa: E402
+from aroa_bt.core.params import Params  # noqa: E402
 from aroa_bt.perception.camera_model import KINECT2_IR  # noqa: E402
 from aroa_bt.perception.depth_correction import DepthCorrection  # noqa: E402
 from aroa_bt.perception.detector import Detector, pixel_rays  # noqa: E402

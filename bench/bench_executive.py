@@ -40,7 +40,7 @@ def median_us(fn, repeat: int) -> float:
 def bench_tick(repeat: int) -> None:
     from aroa_bt.drivers.rover import Command
     from aroa_bt.testing import ManualClock, MockRover, ScriptedObstacles, make_context, seed_route
-    from aroa_bt.tree import load_tree
+    from aroa_bt.app.tree import load_tree
 
     print("1. one tick of the AROA tree, scan precomputed")
     for state in ("driving", "confirming"):
@@ -116,9 +116,9 @@ class _Patches:
 
 
 def bench_sim(seeds: list[int]) -> None:
-    from aroa_bt.mission import load_mission
-    from aroa_bt.rig import build_rig
-    from aroa_bt.runner import Run
+    from aroa_bt.app.mission import load_mission
+    from aroa_bt.app.rig import build_rig
+    from aroa_bt.app.runner import Run
 
     print("2. simulator speed, box avoidance, full camera at 30 fps with detection, no view")
     print("   rendering off: the same run with every frame replayed from a recording of it (the bank frame, or")
@@ -163,9 +163,9 @@ def bench_reaction(seeds: list[int]) -> None:
     import math
 
     from aroa_bt.drivers.rover import Command
-    from aroa_bt.mission import load_mission
-    from aroa_bt.rig import build_rig
-    from aroa_bt.runner import Run
+    from aroa_bt.app.mission import load_mission
+    from aroa_bt.app.rig import build_rig
+    from aroa_bt.app.runner import Run
 
     print("3. reaction time, a box slides in front of the driving rover (obstacle_appears)")
     mission = load_mission(ROOT / "missions/obstacle_appears.yaml")

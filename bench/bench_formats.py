@@ -27,12 +27,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from aroa_bt.groot.btlog import BtlogView
-from aroa_bt.groot.publisher import Groot2View
-from aroa_bt.mission import load_mission
-from aroa_bt.recording.options import recorder_views
-from aroa_bt.rig import build_rig
-from aroa_bt.runner import Run
+from aroa_bt.app.groot.btlog import BtlogView
+from aroa_bt.app.groot.publisher import Groot2View
+from aroa_bt.app.mission import load_mission
+from aroa_bt.app.recording.options import recorder_views
+from aroa_bt.app.rig import build_rig
+from aroa_bt.app.runner import Run
 
 MISSION = Path(__file__).resolve().parents[1] / "missions" / "box_avoidance.yaml"
 KINDS = {"plain": (), "--record": ("record",), "--groot2 0 --btlog": ("groot2",),
@@ -68,7 +68,7 @@ def poll(port: int, hz: float, stop, answered) -> None:
     """Groot2's part, in a process of its own as Groot2 is."""
     import zmq
 
-    from aroa_bt.groot import protocol
+    from aroa_bt.app.groot import protocol
 
     ctx = zmq.Context()
     sock = ctx.socket(zmq.REQ)

@@ -20,10 +20,10 @@ from pathlib import Path
 import msgpack
 import py_trees
 
-from aroa_bt.groot.blackboard import Dumper
-from aroa_bt.mission import load_mission
-from aroa_bt.rig import build_rig
-from aroa_bt.runner import QuietView, Run
+from aroa_bt.app.groot.blackboard import Dumper
+from aroa_bt.app.mission import load_mission
+from aroa_bt.app.rig import build_rig
+from aroa_bt.app.runner import QuietView, Run
 
 MISSION = Path(__file__).resolve().parents[1] / "missions" / "box_avoidance.yaml"
 SPACES = ("/", "/Avoid", "/Follow")

@@ -22,9 +22,9 @@ from pathlib import Path
 
 import yaml
 
-from aroa_bt.errors import InputError
-from aroa_bt.inputs import Loader, PurePythonLoader, parse_yaml
-from aroa_bt.mission import load_mission
+from aroa_bt.core.errors import InputError
+from aroa_bt.core.inputs import Loader, PurePythonLoader, parse_yaml
+from aroa_bt.app.mission import load_mission
 
 
 def mission_text(n: int) -> str:

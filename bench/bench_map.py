@@ -26,8 +26,8 @@ import numpy as np
 from aroa_bt.drivers.rover import Pose
 from aroa_bt.drivers.sim.render import DepthRenderer, Speckle
 from aroa_bt.drivers.sim.world import Box, Cylinder
-from aroa_bt.frames import advance
-from aroa_bt.params import Params
+from aroa_bt.core.frames import advance
+from aroa_bt.core.params import Params
 from aroa_bt.perception.camera_model import KINECT2_IR
 from aroa_bt.perception.detector import Detector
 from aroa_bt.perception.geometry import Envelope, Mount

@@ -36,9 +36,9 @@ def run_one(args: tuple[str, int, str, str]) -> dict:
 
 
 def _run_one(kind: str, seed: int, tree: str, folder: str) -> dict:
-    from aroa_bt.mission import load_mission
-    from aroa_bt.rig import build_rig
-    from aroa_bt.runner import Run
+    from aroa_bt.app.mission import load_mission
+    from aroa_bt.app.rig import build_rig
+    from aroa_bt.app.runner import Run
 
     case = worlds.make(kind, seed)
     length = worlds.shortest_path(case)

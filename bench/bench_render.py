@@ -23,12 +23,12 @@ import time
 
 import numpy as np
 
-from aroa_bt.clock import ManualClock
+from aroa_bt.core.clock import ManualClock
 from aroa_bt.drivers.rover import Command, Pose
 from aroa_bt.drivers.sim.render import DROPOUT, NOISE_BASE, NOISE_QUAD, DepthRenderer
 from aroa_bt.drivers.sim.simulation import Simulation
 from aroa_bt.drivers.sim.world import World
-from aroa_bt.params import Params
+from aroa_bt.core.params import Params
 from aroa_bt.perception.geometry import Mount
 
 WORLD = World.from_mapping({"obstacles": [

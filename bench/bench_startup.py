@@ -37,8 +37,8 @@ CASES = {
     "aroa --help": AROA + ["--help"],
     "aroa service --print": AROA + ["service", "--print", "--mission", "/nonexistent/mission.yaml", "--user", "x"],
     # What `aroa run` imports for a simulated mission; the rest of its time to the first tick is building.
-    "imports of aroa run (simulated)": [PY, "-c", "import aroa_bt.commands.run, aroa_bt.mission, aroa_bt.rig, "
-                                        "aroa_bt.runner, aroa_bt.view, aroa_bt.drivers.sim"],
+    "imports of aroa run (simulated)": [PY, "-c", "import aroa_bt.app.commands.run, aroa_bt.app.mission, aroa_bt.app.rig, "
+                                        "aroa_bt.app.runner, aroa_bt.app.view, aroa_bt.drivers.sim"],
 }
 RUN = AROA + ["run", MISSION, "--fast", "--view", "log"]
 

@@ -31,9 +31,9 @@ from typing import Any, Callable, Iterable
 
 import serial
 
-from aroa_bt.clock import Clock, WallClock
-from aroa_bt.errors import DeviceError
-from aroa_bt.params import Params
+from aroa_bt.core.clock import Clock, WallClock
+from aroa_bt.core.errors import DeviceError
+from aroa_bt.core.params import Params
 
 from . import protocol as p
 from .arduino_outbox import Outbox, host_ms, unwrap_command_id, wire_command_id

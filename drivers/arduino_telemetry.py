@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from aroa_bt.frames import wrap_deg
+from aroa_bt.core.frames import wrap_deg
 
 from . import protocol as p
 from .arduino_outbox import unwrap_command_id

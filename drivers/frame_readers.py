@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from aroa_bt.errors import InputError
+from aroa_bt.core.errors import InputError
 
 FRAME_SUFFIXES = (".png", ".tif", ".tiff", ".npy", ".npz")
 #: libfreenect2 and PCL write depth in millimetres.

@@ -22,8 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from aroa_bt.clock import Clock
-from aroa_bt.errors import InputError
+from aroa_bt.core.clock import Clock
+from aroa_bt.core.errors import InputError
 from aroa_bt.perception.camera_model import KINECT2_IR_SIZE, CameraModel
 from aroa_bt.perception.depth_camera import CameraHealth, DepthFrame, judge_frame
 

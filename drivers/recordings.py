@@ -21,12 +21,11 @@ from pathlib import Path
 from typing import Any, Callable, Iterator
 
 import numpy as np
+from aroa_bt.drivers.frame_readers import decode_depth_image
 
-from aroa_bt.errors import InputError
+from aroa_bt.core.errors import InputError
 from aroa_bt.perception.camera_model import CameraModel
 from aroa_bt.perception.depth_correction import DepthCorrection
-
-from aroa_bt.drivers.frame_readers import decode_depth_image
 
 RECORDING_SUFFIXES = (".mcap", ".bag", ".db3")
 IMAGE_TYPES = ("foxglove.RawImage", "sensor_msgs/msg/Image", "sensor_msgs/Image")
@@ -247,9 +246,8 @@ class _McapSource:
         self.path = path
 
     def _messages(self, topics: list[str]) -> Iterator[tuple[Any, dict]]:
+        from aroa_bt.drivers.cdr_image import IMAGE_SCHEMA, read_image_cdr
         from mcap.reader import make_reader
-
-        from aroa_bt.recording.cdr_image import IMAGE_SCHEMA, read_image_cdr
 
         with self.path.open("rb") as f:
             for schema, channel, message in make_reader(f).iter_messages(topics=topics, log_time_order=False):

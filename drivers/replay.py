@@ -20,11 +20,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-
-from aroa_bt.clock import Clock
 from aroa_bt.drivers.frame_readers import FRAME_SUFFIXES, read_depth_file
-from aroa_bt.errors import InputError
 from aroa_bt.drivers.recordings import is_recording, open_depth_recording
+
+from aroa_bt.core.clock import Clock
+from aroa_bt.core.errors import InputError
 from aroa_bt.perception.camera_model import KINECT2_IR, CameraModel
 from aroa_bt.perception.depth_camera import CameraHealth, DepthFrame, judge_frame
 

@@ -1,7 +1,7 @@
 """The rover interface: send a command with its parameter; read the latest telemetry and health.
 
 Commands and states are the firmware's (SPEC 3). Every action ends in STOP. Poses are in the
-mission frame (``aroa_bt.frames``) with the heading in degrees.
+mission frame (``aroa_bt.core.frames``) with the heading in degrees.
 """
 
 from __future__ import annotations

@@ -51,9 +51,9 @@ MUTANTS = [
     ("behaviours/following.py", "if blind is None or blind:", "if blind is None:", NAV_TESTS),
     ("behaviours/recovery.py", "if self.attempts >= p.max_recoveries:", "if False:", NAV_TESTS),
     ("behaviours/acting.py", "self.reset_port(\"command\")", "pass", SAFETY_TESTS + PATH_TESTS),
-    ("aroa_bt/link.py", "if not math.isfinite(parameter):", "if False:", LINK_TESTS),
-    ("aroa_bt/link.py", "if want.command in TURNS and s.taken_by(self.driver.telemetry()):", "if False:", LINK_TESTS),
-    ("aroa_bt/link.py", "if self.clock.now() - s.at < self.resend_period:", "if False:", LINK_TESTS),
+    ("drivers/link.py", "if not math.isfinite(parameter):", "if False:", LINK_TESTS),
+    ("drivers/link.py", "if want.command in TURNS and s.taken_by(self.driver.telemetry()):", "if False:", LINK_TESTS),
+    ("drivers/link.py", "if self.clock.now() - s.at < self.resend_period:", "if False:", LINK_TESTS),
     ("drivers/protocol.py", "if len(payload) < MIN_PAYLOAD", "if len(payload) < 0", ["tests/drivers"]),
 ]
 

@@ -11,7 +11,7 @@ from typing import Sequence
 import cv2
 import numpy as np
 
-from aroa_bt.errors import InputError
+from aroa_bt.core.errors import InputError
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ import numpy as np
 
 from aroa_bt.calibration.depth_io import back_project, ray_grids
 from aroa_bt.calibration.planes import fit_plane
-from aroa_bt.errors import InputError
+from aroa_bt.core.errors import InputError
 from aroa_bt.perception.camera_model import CameraModel
 from aroa_bt.perception.depth_correction import DepthCorrection
 

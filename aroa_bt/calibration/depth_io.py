@@ -7,7 +7,7 @@ from typing import Sequence
 
 import numpy as np
 
-from aroa_bt.errors import InputError
+from aroa_bt.core.errors import InputError
 from aroa_bt.perception.camera_model import CameraModel
 
 

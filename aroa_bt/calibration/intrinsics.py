@@ -10,7 +10,7 @@ import cv2
 import numpy as np
 
 from aroa_bt.calibration.chessboard import Board, Detection, detect_files
-from aroa_bt.errors import InputError
+from aroa_bt.core.errors import InputError
 from aroa_bt.perception.camera_model import CameraModel
 
 #: Fewer views than this leave the focal length and the principal point poorly determined.

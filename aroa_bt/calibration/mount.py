@@ -18,8 +18,8 @@ import numpy as np
 
 from aroa_bt.calibration.depth_io import back_project, ray_grids
 from aroa_bt.calibration.planes import Plane, ransac_plane
-from aroa_bt.errors import InputError
-from aroa_bt.params import Params
+from aroa_bt.core.errors import InputError
+from aroa_bt.core.params import Params
 from aroa_bt.perception.camera_model import CameraModel
 
 #: Points farther than this from the floor plane are not floor (RANSAC threshold), m.

@@ -2,7 +2,7 @@
 
 Both cameras photograph the same chessboard at once; with their intrinsics held fixed
 (CALIB_FIX_INTRINSIC) cv2.stereoCalibrate finds R and T with ``x_right = R x_left + T``
-(metres, camera frames as in ``aroa_bt.frames``). kinect2_calibration calls it with the IR camera
+(metres, camera frames as in ``aroa_bt.core.frames``). kinect2_calibration calls it with the IR camera
 first and the colour camera second, so for kinect2_bridge's ``calib_pose.yaml`` give the IR camera
 as the left one.
 """
@@ -19,8 +19,8 @@ import yaml
 
 from aroa_bt.calibration.chessboard import Board, find_corners, read_image
 from aroa_bt.calibration.intrinsics import camera_matrix, dist_coeffs
-from aroa_bt.errors import InputError
-from aroa_bt.inputs import open_filestorage, parse_yaml, read_text
+from aroa_bt.core.errors import InputError
+from aroa_bt.core.inputs import open_filestorage, parse_yaml, read_text
 from aroa_bt.perception.camera_model import CameraModel
 
 MIN_PAIRS = 3

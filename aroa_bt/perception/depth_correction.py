@@ -34,8 +34,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from aroa_bt.errors import InputError
-from aroa_bt.inputs import known_keys, number, open_filestorage, read_calibration
+from aroa_bt.core.errors import InputError
+from aroa_bt.core.inputs import known_keys, number, open_filestorage, read_calibration
 
 MODEL_NAME = "linear_depth_bias"
 

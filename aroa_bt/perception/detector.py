@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
-from aroa_bt.params import Params
+from aroa_bt.core.params import Params
 from aroa_bt.perception.camera_model import CameraModel
 from aroa_bt.perception.geometry import Envelope, Mount
 from aroa_bt.perception.scan import ObstacleScan, WideScan

@@ -7,7 +7,7 @@ rule (``cell_side``): a cell that only reaches into the footprint is in the foot
 approximation is on the safe side: ``room_behind`` takes a cell's reach along the heading (the
 projection of its square), which may be a little nearer than its nearest corner.
 
-The shapes, each in the frame it is stated in (``aroa_bt.frames``):
+The shapes, each in the frame it is stated in (``aroa_bt.core.frames``):
 
 * a rectangle of the rover frame at a pose (the footprint, the corridor ahead, the room behind);
 * a disc (what a turn in place sweeps, a corner's turning circle);
@@ -26,7 +26,7 @@ import math
 import cv2
 import numpy as np
 
-from aroa_bt.frames import mission_to_rover, rover_to_mission, wrap_deg
+from aroa_bt.core.frames import mission_to_rover, rover_to_mission, wrap_deg
 from aroa_bt.perception.local_map import LocalMap, PoseLike
 
 #: What rounding may take from a distance that is exactly on a boundary, m: on it counts.

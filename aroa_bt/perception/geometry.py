@@ -1,4 +1,4 @@
-"""The camera mount and the obstacle envelope, both in the rover frame (``aroa_bt.frames``)."""
+"""The camera mount and the obstacle envelope, both in the rover frame (``aroa_bt.core.frames``)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from aroa_bt.params import Params
+from aroa_bt.core.params import Params
 
 #: The defaults of the mount and the envelope are the parameter schema's.
 _DEFAULT = Params()

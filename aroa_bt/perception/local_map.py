@@ -37,8 +37,8 @@ from typing import Protocol
 import cv2
 import numpy as np
 
-from aroa_bt.frames import rover_to_mission
-from aroa_bt.params import Params
+from aroa_bt.core.frames import rover_to_mission
+from aroa_bt.core.params import Params
 from aroa_bt.perception.scan import ObstacleScan, WideScan
 
 #: A cell's snapshot value where nothing is known.

@@ -13,7 +13,7 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 
-from aroa_bt.errors import InputError
+from aroa_bt.core.errors import InputError
 
 #: sensor_msgs/PointField datatypes.
 POINTFIELD_DTYPES = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "f4", 8: "f8"}

@@ -11,20 +11,11 @@ from __future__ import annotations
 
 import py_trees
 
-from aroa_bt.clock import ManualClock
-from aroa_bt.context import Context
-from aroa_bt.link import RoverLink
-from aroa_bt.params import Params
-from aroa_bt.record import MissionRecord
-from aroa_bt.testing.mocks import MockRover, ScriptedObstacles
+from aroa_bt.behaviours.context import make_context
+from aroa_bt.core.clock import ManualClock
+from aroa_bt.core.route import Route
+from aroa_bt.drivers.mock import MockRover, ScriptedObstacles
 from aroa_bt.testing.ticking import tick, tick_until
-from aroa_bt.route import Route
-
-
-def make_context(clock: ManualClock, rover, obstacles, params: Params | None = None) -> Context:
-    params = params or Params()
-    return Context(clock=clock, params=params, link=RoverLink(rover, clock, params.resend_period),
-                   obstacles=obstacles, record=MissionRecord(clock))
 
 
 def seed_route(points: list[tuple[float, float]]) -> Route:

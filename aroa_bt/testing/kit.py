@@ -13,17 +13,24 @@ from dataclasses import dataclass
 
 import py_trees
 
+from aroa_bt.app.tree import load_tree
 from aroa_bt.behaviours import safety, sensing
 from aroa_bt.behaviours.acting import Actuate
-from aroa_bt.context import Context
+from aroa_bt.behaviours.context import Context
+from aroa_bt.core.params import Params
+from aroa_bt.core.route import Route
 from aroa_bt.drivers.rover import Pose
-from aroa_bt.params import Params
 from aroa_bt.perception.local_map import LocalMap
-from aroa_bt.route import Route
-from aroa_bt.testing import ManualClock, MockRover, ScriptedObstacles, blackboard_get, blackboard_set, make_context
-from aroa_bt.testing import seed_route
+from aroa_bt.testing import (
+    ManualClock,
+    MockRover,
+    ScriptedObstacles,
+    blackboard_get,
+    blackboard_set,
+    make_context,
+    seed_route,
+)
 from aroa_bt.testing.maps import centred_map
-from aroa_bt.tree import load_tree
 
 S = py_trees.common.Status
 

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from aroa_bt.params import Params
+from aroa_bt.core.params import Params
 from aroa_bt.perception.local_map import LocalMap, PoseLike
 from aroa_bt.perception.scan import ObstacleScan, WideScan
 

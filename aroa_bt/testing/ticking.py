@@ -6,7 +6,7 @@ from typing import Callable
 
 import py_trees
 
-from aroa_bt.clock import ManualClock
+from aroa_bt.core.clock import ManualClock
 
 
 def tick(tree: py_trees.behaviour.Behaviour, clock: ManualClock | None = None, dt: float = 0.0) -> py_trees.common.Status:

@@ -22,10 +22,10 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
-
-from aroa_bt.clock import Clock
 from aroa_bt.drivers.rover import Pose
-from aroa_bt.params import Params
+
+from aroa_bt.core.clock import Clock
+from aroa_bt.core.params import Params
 from aroa_bt.perception.camera_model import KINECT2_IR, CameraModel
 from aroa_bt.perception.depth_camera import CameraHealth, DepthFrame, judge_frame
 from aroa_bt.perception.geometry import Mount

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from aroa_bt.frames import rover_to_mission
+from aroa_bt.core.frames import rover_to_mission
 
 
 def rect_corners(cx: float, cy: float, half_x: float, half_y: float, yaw_deg: float) -> list[tuple[float, float]]:

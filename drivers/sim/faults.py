@@ -35,9 +35,8 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from aroa_bt.errors import InputError
-
-from aroa_bt.inputs import join, known_keys, mapping, number
+from aroa_bt.core.errors import InputError
+from aroa_bt.core.inputs import join, known_keys, mapping, number
 
 #: s: the longest start or duration a fault window may be given (about 115 days of sim time).
 TIME_LIMIT = 1e7

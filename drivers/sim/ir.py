@@ -17,9 +17,9 @@ import math
 from typing import Callable, Sequence
 
 import numpy as np
-
 from aroa_bt.drivers.rover import Pose
-from aroa_bt.frames import rover_to_mission
+
+from aroa_bt.core.frames import rover_to_mission
 
 from .world import Box, Cylinder, Obstacle
 

@@ -38,9 +38,9 @@ from typing import Sequence
 
 import cv2
 import numpy as np
-
 from aroa_bt.drivers.rover import Pose
-from aroa_bt.params import Params
+
+from aroa_bt.core.params import Params
 from aroa_bt.perception.camera_model import KINECT2_IR, CameraModel
 from aroa_bt.perception.geometry import Mount
 
@@ -68,7 +68,7 @@ class Speckle:
 
 def world_from_heading(heading_deg: float) -> np.ndarray:
     """Rotation taking rover-frame vectors (x right, y forward, z up) of a rover with this
-    heading to the mission frame (``aroa_bt.frames.rover_to_mission``)."""
+    heading to the mission frame (``aroa_bt.core.frames.rover_to_mission``)."""
     h = math.radians(heading_deg)
     c, s = math.cos(h), math.sin(h)
     return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])

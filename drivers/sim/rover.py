@@ -86,10 +86,17 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+from aroa_bt.drivers.rover import (
+    DEFAULT_BACKWARD_SPEED,
+    DEFAULT_FORWARD_SPEED,
+    MAX_LINEAR_SPEED,
+    Command,
+    LinkHealth,
+    Pose,
+    Telemetry,
+)
 
-from aroa_bt.drivers.rover import (DEFAULT_BACKWARD_SPEED, DEFAULT_FORWARD_SPEED, MAX_LINEAR_SPEED, Command,
-                                   LinkHealth, Pose, Telemetry)
-from aroa_bt.frames import wrap_deg
+from aroa_bt.core.frames import wrap_deg
 
 from .faults import Faults
 from .settings import TURN_SLIP

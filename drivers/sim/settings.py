@@ -9,8 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from aroa_bt.errors import InputError
-from aroa_bt.inputs import join, known_keys, mapping, number
+from aroa_bt.core.errors import InputError
+from aroa_bt.core.inputs import join, known_keys, mapping, number
 
 #: Fraction of camera frames carrying a false-positive cluster (the thesis measured 1.2 %).
 FALSE_POSITIVE_RATE = 0.012

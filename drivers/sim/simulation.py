@@ -27,11 +27,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
-from aroa_bt.clock import ManualClock
 from aroa_bt.drivers.rover import Pose
-from aroa_bt.frames import wrap_deg
-from aroa_bt.params import Params
+
+from aroa_bt.core.clock import ManualClock
+from aroa_bt.core.frames import wrap_deg
+from aroa_bt.core.params import Params
 from aroa_bt.perception.geometry import Mount
 
 from .camera import FRAME_PERIOD, SimCamera

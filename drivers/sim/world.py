@@ -1,7 +1,7 @@
 """Simulated worlds read from YAML: obstacles on a flat floor, the faults to switch on, and how
 flawed the sensors and the platform are.
 
-Coordinates are in the mission frame (``aroa_bt.frames``: x right, y forward, metres; yaw in
+Coordinates are in the mission frame (``aroa_bt.core.frames``: x right, y forward, metres; yaw in
 degrees, clockwise like headings). A world file::
 
     description: a box on the way      # optional, free text
@@ -40,7 +40,7 @@ the real rover; ``aroa_bt.drivers.sim.settings``):
     still count); ``pass``: it drives through. Either way a contact counts as a collision.
 
 Numbers must be ones a simulation can use: coordinates and sizes within
-``aroa_bt.inputs.COORDINATE_LIMIT_M`` (1e4 m, as for waypoints), heights within ``HEIGHT_LIMIT`` m, speeds up to ``SPEED_LIMIT`` m/s, times up to ``TIME_LIMIT``
+``aroa_bt.core.inputs.COORDINATE_LIMIT_M`` (1e4 m, as for waypoints), heights within ``HEIGHT_LIMIT`` m, speeds up to ``SPEED_LIMIT`` m/s, times up to ``TIME_LIMIT``
 s; anything else is an error naming the file and the key.
 """
 
@@ -51,9 +51,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-from aroa_bt.errors import InputError
-
-from aroa_bt.inputs import COORDINATE_LIMIT_M, join, known_keys, mapping, number, pair, read_yaml, required
+from aroa_bt.core.errors import InputError
+from aroa_bt.core.inputs import COORDINATE_LIMIT_M, join, known_keys, mapping, number, pair, read_yaml, required
 
 from .faults import TIME_LIMIT, Faults
 from .settings import PlatformSettings, SensorSettings

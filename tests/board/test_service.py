@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from aroa_bt.cli import main
-from aroa_bt.commands.service import device_unit, packaged, unit
+from aroa_bt.app.commands.service import device_unit, packaged, unit
 
 REPO = Path(__file__).resolve().parents[2]
 BOX = REPO / "missions" / "box_avoidance.yaml"

@@ -16,8 +16,8 @@ def run(argv: list[str]) -> int:
     except ImportError as e:
         if "calibrate" in str(e):
             raise
-        from aroa_bt.commands import calibrate
-        from aroa_bt.errors import InputError
+        from aroa_bt.app.commands import calibrate
+        from aroa_bt.core.errors import InputError
 
         parser = argparse.ArgumentParser(prog="aroa")
         calibrate.register(parser.add_subparsers(dest="command", required=True))

@@ -10,7 +10,7 @@ import pytest
 
 import calib_synth as S
 from aroa_bt.calibration.depth_bias import FLAT_TOLERANCE, fit_depth_bias
-from aroa_bt.errors import InputError
+from aroa_bt.core.errors import InputError
 from aroa_bt.perception.camera_model import KINECT2_IR, save_camera_model
 from aroa_bt.perception.depth_correction import load_depth_correction
 from calib_cli import run

@@ -10,7 +10,7 @@ import pytest
 import calib_synth as S
 from aroa_bt.calibration.chessboard import Board, detect_files, find_corners
 from aroa_bt.calibration.intrinsics import calibrate_detections, calibrate_images
-from aroa_bt.errors import InputError
+from aroa_bt.core.errors import InputError
 from calib_data import BOARD
 
 # OpenCV samples/data/left_intrinsics.yml: 13 views, flags = CALIB_FIX_ASPECT_RATIO.

@@ -10,8 +10,8 @@ import yaml
 
 import calib_synth as S
 from aroa_bt.calibration.mount import fit_mount
-from aroa_bt.errors import InputError
-from aroa_bt.params import Params
+from aroa_bt.core.errors import InputError
+from aroa_bt.core.params import Params
 from aroa_bt.perception.camera_model import KINECT2_IR, CameraModel, save_camera_model
 from aroa_bt.perception.geometry import Mount
 from calib_cli import run

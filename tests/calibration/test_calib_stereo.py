@@ -11,7 +11,7 @@ import pytest
 import calib_synth as S
 from calib_cli import run as _run
 from aroa_bt.calibration.stereo import calibrate_pairs, load_stereo, save_stereo
-from aroa_bt.errors import InputError
+from aroa_bt.core.errors import InputError
 from aroa_bt.perception.camera_model import save_camera_model
 from calib_data import BOARD
 

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from aroa_bt.cli import main
-from aroa_bt.mission import load_mission
-from aroa_bt.preflight import FAIL, PASS, SKIP, WARN, failures, run_checks
-from aroa_bt.rig import build_rig
+from aroa_bt.app.mission import load_mission
+from aroa_bt.app.preflight import FAIL, PASS, SKIP, WARN, failures, run_checks
+from aroa_bt.app.rig import build_rig
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 
@@ -118,9 +118,9 @@ def test_a_camera_dropping_frames_fails(tmp_path):
 
 
 def test_a_heading_or_a_bias_that_moves_at_rest_fails(tmp_path):
-    from aroa_bt.clock import ManualClock
+    from aroa_bt.core.clock import ManualClock
     from aroa_bt.drivers.rover import LinkHealth, Pose
-    from aroa_bt.rig import Rig
+    from aroa_bt.app.rig import Rig
     from aroa_bt.testing import MockRover, ScriptedObstacles
 
     mission = load_mission(sim_mission(tmp_path, "obstacles: []\n"))
@@ -152,9 +152,9 @@ def test_a_heading_or_a_bias_that_moves_at_rest_fails(tmp_path):
 def test_a_rover_just_reset_is_judged_from_its_first_pose_on(tmp_path):
     """Opening the port resets an Arduino: its first report comes before its first encoder and
     ranger reads, with their flags and no pose. That is not a fault; encoders that never read are."""
-    from aroa_bt.clock import ManualClock
+    from aroa_bt.core.clock import ManualClock
     from aroa_bt.drivers.rover import LinkHealth, Pose
-    from aroa_bt.rig import Rig
+    from aroa_bt.app.rig import Rig
     from aroa_bt.testing import MockRover, ScriptedObstacles
 
     mission = load_mission(sim_mission(tmp_path, "obstacles: []\n"))

@@ -11,8 +11,8 @@ import pytest
 
 from aroa_bt import __version__
 from aroa_bt.cli import build_parser, main
-from aroa_bt.errors import InputError
-from aroa_bt.outputs import check_output_path
+from aroa_bt.core.errors import InputError
+from aroa_bt.core.outputs import check_output_path
 
 ROOT = Path(__file__).resolve().parents[2]
 MISSION = str(ROOT / "missions" / "nothing_in_front.yaml")
@@ -35,7 +35,7 @@ def no_drive(monkeypatch):
     def refuse(*args, **kwargs):
         raise AssertionError("a rig was built although an output path is bad")
 
-    monkeypatch.setattr("aroa_bt.rig.build_rig", refuse)  # `aroa run` imports it when it runs
+    monkeypatch.setattr("aroa_bt.app.rig.build_rig", refuse)  # `aroa run` imports it when it runs
 
 
 # -- output paths, checked first ------------------------------------------------------------------
@@ -176,7 +176,7 @@ def test_a_drawing_is_rendered_by_graphviz(tmp_path, capsys, suffix, magic):
 
 
 def test_without_graphviz_a_drawing_says_how_to_get_it(tmp_path, capsys, monkeypatch):
-    import aroa_bt.commands.tree as tree_cmd
+    import aroa_bt.app.commands.tree as tree_cmd
 
     monkeypatch.setattr(tree_cmd.shutil, "which", lambda name: None)
     (tmp_path / "t.xml").write_text(SIMPLE_TREE)

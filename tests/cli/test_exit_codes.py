@@ -39,12 +39,12 @@ def test_an_unexpected_error_in_a_behaviour_exits_70_after_stop(tmp_path, monkey
 
 
 def test_an_unexpected_error_outside_the_tick_exits_70(tmp_path, monkeypatch, capsys):
-    import aroa_bt.rig
+    import aroa_bt.app.rig
 
     def broken(*args, **kwargs):
         raise AttributeError("a bug before the run")
 
-    monkeypatch.setattr(aroa_bt.rig, "build_rig", broken)
+    monkeypatch.setattr(aroa_bt.app.rig, "build_rig", broken)
     assert main(["run", str(MISSION), "--fast", "--view", "quiet"]) == EXIT_SOFTWARE
     err = capsys.readouterr().err
     assert "AttributeError: a bug before the run" in err and "unexpected error" in err

@@ -8,11 +8,11 @@ import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from aroa_bt.console.auth import new_token
-from aroa_bt.console.view import ConsoleView
-from aroa_bt.mission import load_mission
-from aroa_bt.rig import build_rig
-from aroa_bt.runner import Result, Run
+from aroa_bt.app.console.auth import new_token
+from aroa_bt.app.console.view import ConsoleView
+from aroa_bt.app.mission import load_mission
+from aroa_bt.app.rig import build_rig
+from aroa_bt.app.runner import Result, Run
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 CHROMIUM = "/usr/bin/chromium"

@@ -187,12 +187,12 @@ def test_map_layer_draws_the_local_map(page):
     """The local map, when the tree keeps one, lies under the route where the mission frame says."""
     from dataclasses import replace
 
-    from aroa_bt.console.server import ConsoleServer
-    from aroa_bt.console.auth import new_token
+    from aroa_bt.app.console.server import ConsoleServer
+    from aroa_bt.app.console.auth import new_token
     from aroa_bt.perception.local_map import MapSnapshot
-    from aroa_bt.mission import load_mission
-    from aroa_bt.rig import build_rig
-    from aroa_bt.runner import Run
+    from aroa_bt.app.mission import load_mission
+    from aroa_bt.app.rig import build_rig
+    from aroa_bt.app.runner import Run
 
     mission = load_mission(MISSIONS / "u_circuit.yaml")
     run = Run(mission, build_rig(mission, fast=True))

@@ -13,7 +13,7 @@ import pytest
 from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed, InvalidStatus
 
-from aroa_bt.console.server import COMMAND_BURST, MAX_MESSAGE_BYTES
+from aroa_bt.app.console.server import COMMAND_BURST, MAX_MESSAGE_BYTES
 from console_kit import mission_file
 
 pytestmark = pytest.mark.slow

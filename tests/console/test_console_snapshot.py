@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from aroa_bt.console.server import ConsoleServer
+from aroa_bt.app.console.server import ConsoleServer
 from aroa_bt.drivers.rover import Pose
 from aroa_bt.perception.camera_model import KINECT2_IR
 from aroa_bt.perception.depth_camera import DepthFrame
-from aroa_bt.record import Event
-from aroa_bt.route import Route
-from aroa_bt.snapshot import Setup, TickSnapshot
+from aroa_bt.core.record import Event
+from aroa_bt.core.route import Route
+from aroa_bt.app.snapshot import Setup, TickSnapshot
 
 
 def snap(tick: int, events: tuple[Event, ...], depth: DepthFrame | None = None) -> TickSnapshot:

@@ -11,10 +11,10 @@ import cv2
 import numpy as np
 import pytest
 
-from aroa_bt.console import auth, wire
-from aroa_bt.console.options import address
-from aroa_bt.console.server import TokenBucket
-from aroa_bt.errors import InputError
+from aroa_bt.app.console import auth, wire
+from aroa_bt.app.console.options import address
+from aroa_bt.app.console.server import TokenBucket
+from aroa_bt.core.errors import InputError
 
 
 def decode(url: str, flags=cv2.IMREAD_UNCHANGED) -> np.ndarray:
@@ -104,7 +104,7 @@ def test_byte_budget_lets_images_wait_but_not_for_ever():
 
 
 def test_image_schedule_keeps_the_rate_at_most():
-    from aroa_bt.console.server import _next_due
+    from aroa_bt.app.console.server import _next_due
 
     due, sent, period, cycle = 0.0, 0, 1 / 6, 1 / 15
     for k in range(15 * 60):  # a minute of 15 Hz cycles, some of them late

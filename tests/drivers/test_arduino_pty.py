@@ -11,9 +11,9 @@ import tty
 import pytest
 import serial
 
-from aroa_bt.clock import ManualClock, WallClock
+from aroa_bt.core.clock import ManualClock, WallClock
 from aroa_bt.drivers import protocol as p
-from aroa_bt.errors import DeviceError
+from aroa_bt.core.errors import DeviceError
 from aroa_bt.drivers.arduino import ArduinoRover, unwrap_command_id, wire_command_id
 from aroa_bt.drivers.rover import Command
 

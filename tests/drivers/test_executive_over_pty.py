@@ -8,11 +8,11 @@ import time
 
 import py_trees
 
-from aroa_bt.clock import WallClock
+from aroa_bt.core.clock import WallClock
 from aroa_bt.drivers.arduino import ArduinoRover
 from aroa_bt.drivers.rover import Command
 from aroa_bt.testing import ScriptedObstacles, blackboard_get, make_context, seed_route
-from aroa_bt.tree import load_tree
+from aroa_bt.app.tree import load_tree
 
 from rover_peer import RoverPeer
 

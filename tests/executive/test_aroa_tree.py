@@ -6,7 +6,7 @@ import pytest
 import py_trees
 
 from aroa_bt.drivers.rover import Command, Pose
-from aroa_bt.params import Params
+from aroa_bt.core.params import Params
 from aroa_bt.testing import blackboard_get
 from aroa_bt.testing.kit import make_kit
 

@@ -13,9 +13,9 @@ from aroa_bt.behaviours.timing import Timeout
 from aroa_bt.drivers.rover import Command, Pose
 from aroa_bt.testing import blackboard_get, blackboard_set
 from aroa_bt.testing.maps import centred_map
-from aroa_bt.tree import aroa_nodes, groot_models
-from aroa_bt.route import Route
-from aroa_bt.waypoints import Waypoint
+from aroa_bt.app.tree import aroa_nodes, groot_models
+from aroa_bt.core.route import Route
+from aroa_bt.core.waypoints import Waypoint
 from aroa_bt.testing.kit import acting, make_kit, node, run, sense
 
 S = py_trees.common.Status

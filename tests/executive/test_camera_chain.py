@@ -8,13 +8,13 @@ import numpy as np
 from aroa_bt.drivers.replay import ReplayCamera
 from aroa_bt.drivers.rover import Command, Pose
 from aroa_bt.drivers.sim.render import DepthRenderer
-from aroa_bt.params import Params
+from aroa_bt.core.params import Params
 from aroa_bt.perception.camera_model import KINECT2_IR
 from aroa_bt.perception.detector import Detector
 from aroa_bt.perception.geometry import Mount
 from aroa_bt.perception.sensor import DepthObstacleSensor
 from aroa_bt.testing import ManualClock, MockRover, blackboard_get, make_context, seed_route
-from aroa_bt.tree import load_tree
+from aroa_bt.app.tree import load_tree
 
 
 def test_stall_drop_and_invalid_frame_stop_the_rover(tmp_path):

@@ -1,4 +1,4 @@
-"""The frames stated once (``aroa_bt.frames``): the rover frame and the mission frame both ways."""
+"""The frames stated once (``aroa_bt.core.frames``): the rover frame and the mission frame both ways."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 from hypothesis import given, strategies as st
 
-from aroa_bt.frames import mission_to_rover, rover_to_mission
+from aroa_bt.core.frames import mission_to_rover, rover_to_mission
 
 coord = st.floats(-20.0, 20.0)
 

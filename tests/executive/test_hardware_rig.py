@@ -34,10 +34,10 @@ def test_silent_rover_is_never_moved(tmp_path):
 
 
 def test_calibration_files_reach_the_detection(tmp_path):
-    from aroa_bt.mission import load_mission
+    from aroa_bt.app.mission import load_mission
     from aroa_bt.perception.camera_model import KINECT2_IR, save_camera_model
     from aroa_bt.perception.depth_correction import DepthCorrection
-    from aroa_bt.rig import build_rig
+    from aroa_bt.app.rig import build_rig
 
     frames = tmp_path / "frames"
     frames.mkdir()
@@ -61,9 +61,9 @@ def test_a_bad_depth_correction_is_found_before_the_kinect_opens(tmp_path, monke
     import pytest
 
     import aroa_bt.drivers.kinect2 as kinect2
-    from aroa_bt.errors import InputError
-    from aroa_bt.mission import load_mission
-    from aroa_bt.rig import build_rig
+    from aroa_bt.core.errors import InputError
+    from aroa_bt.app.mission import load_mission
+    from aroa_bt.app.rig import build_rig
 
     opened = []
     monkeypatch.setattr(kinect2, "Kinect2Camera", lambda *a, **k: opened.append(a) or pytest.fail("opened"))
@@ -80,8 +80,8 @@ def test_a_bad_depth_correction_is_found_before_the_kinect_opens(tmp_path, monke
 def test_a_replay_rate_that_is_not_positive_is_an_input_error(tmp_path):
     import pytest
 
-    from aroa_bt.errors import InputError
-    from aroa_bt.mission import load_mission
+    from aroa_bt.core.errors import InputError
+    from aroa_bt.app.mission import load_mission
 
     for rate in ("0", "-5", ".nan", "fast"):
         (tmp_path / "m.yaml").write_text(

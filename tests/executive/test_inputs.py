@@ -7,10 +7,10 @@ from pathlib import Path
 import pytest
 
 from aroa_bt.cli import main
-from aroa_bt.errors import InputError
-from aroa_bt.mission import load_mission
+from aroa_bt.core.errors import InputError
+from aroa_bt.app.mission import load_mission
 from aroa_bt.testing import ManualClock, MockRover, ScriptedObstacles, make_context
-from aroa_bt.tree import load_tree
+from aroa_bt.app.tree import load_tree
 
 ROOT = Path(__file__).resolve().parents[2]
 

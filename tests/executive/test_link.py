@@ -8,7 +8,7 @@ import math
 import pytest
 
 from aroa_bt.drivers.rover import Command, Pose
-from aroa_bt.link import CommandRequest, RoverLink
+from aroa_bt.drivers.link import CommandRequest, RoverLink
 from aroa_bt.testing import ManualClock, MockRover
 
 

@@ -1,7 +1,7 @@
 import pytest
 
-from aroa_bt.errors import InputError
-from aroa_bt.params import Params, describe
+from aroa_bt.core.errors import InputError
+from aroa_bt.core.params import Params, describe
 
 
 def test_defaults_are_the_thesis_numbers():

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 from aroa_bt.drivers.rover import Pose
-from aroa_bt.mission import load_mission
-from aroa_bt.plot import _BG, _ROVER, _START, _TOP, final_pose, footprint, plot_image, plot_run, tick_step
-from aroa_bt.rig import build_rig
-from aroa_bt.runner import QuietView, Result, Run
+from aroa_bt.app.mission import load_mission
+from aroa_bt.app.plot import _BG, _ROVER, _START, _TOP, final_pose, footprint, plot_image, plot_run, tick_step
+from aroa_bt.app.rig import build_rig
+from aroa_bt.app.runner import QuietView, Result, Run
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 

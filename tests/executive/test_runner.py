@@ -13,13 +13,13 @@ from pathlib import Path
 import pytest
 
 from aroa_bt.drivers.rover import Command, Pose
-from aroa_bt.mission import Mission
-from aroa_bt.params import Params
-from aroa_bt.rig import Rig
-from aroa_bt.runner import Run
+from aroa_bt.app.mission import Mission
+from aroa_bt.core.params import Params
+from aroa_bt.app.rig import Rig
+from aroa_bt.app.runner import Run
 from aroa_bt.testing import ManualClock, MockRover, ScriptedObstacles
-from aroa_bt.tree import resolve_tree
-from aroa_bt.waypoints import Waypoint
+from aroa_bt.app.tree import resolve_tree
+from aroa_bt.core.waypoints import Waypoint
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -176,7 +176,7 @@ class Watcher:
 
 
 def test_no_snapshot_is_taken_when_no_view_needs_one():
-    from aroa_bt.runner import QuietView
+    from aroa_bt.app.runner import QuietView
 
     run, _ = make_run()
     result = run.execute(QuietView())
@@ -209,13 +209,13 @@ def test_a_node_that_did_not_change_keeps_its_state_object():
     second = run.snapshot.nodes
     assert [n.uid for n in second] == [n.uid for n in first] == list(range(1, len(first) + 1))
     assert any(a is b for a, b in zip(first, second))
-    fresh = __import__("aroa_bt.snapshot", fromlist=["node_states"]).node_states(run.root)
+    fresh = __import__("aroa_bt.app.snapshot", fromlist=["node_states"]).node_states(run.root)
     assert second == fresh  # the same values as reading the whole tree again
 
 
 def test_the_tree_loader_does_not_import_the_runner():
-    code = ("import sys, aroa_bt.tree as t; keys = t.runner_keys(); "
-            "assert 'aroa_bt.runner' not in sys.modules, 'runner imported'; print(sorted(keys))")
+    code = ("import sys, aroa_bt.app.tree as t; keys = t.runner_keys(); "
+            "assert 'aroa_bt.app.runner' not in sys.modules, 'runner imported'; print(sorted(keys))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "['paused', 'route']"

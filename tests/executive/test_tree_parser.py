@@ -6,7 +6,7 @@ import py_trees
 
 from aroa_bt.behaviours.base import AroaBehaviour
 from aroa_bt.behaviours.path import NextWaypoint
-from aroa_bt.tree import load_tree
+from aroa_bt.app.tree import load_tree
 from aroa_bt.testing.kit import make_kit
 
 

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from aroa_bt.errors import InputError
-from aroa_bt.mission import load_mission
-from aroa_bt.tree import aroa_nodes, packaged_trees, pinned_parameters, resolve_tree, trees_dir, tunable_ports
+from aroa_bt.core.errors import InputError
+from aroa_bt.app.mission import load_mission
+from aroa_bt.app.tree import aroa_nodes, packaged_trees, pinned_parameters, resolve_tree, trees_dir, tunable_ports
 from aroa_bt.testing.kit import make_kit
 
 #: The pins the packaged trees keep on purpose, each with its reason in the XML beside it: the
@@ -85,7 +85,7 @@ def test_the_readmes_own_example_changes_the_default_tree(tmp_path):
     line = re.search(r"^params: (\{.*?\})", readme, re.M).group(1)
     (tmp_path / "m.yaml").write_text(f"waypoints: [[0, 2]]\nparams: {line}\n")
     mission = load_mission(tmp_path / "m.yaml")
-    from aroa_bt.params import Params
+    from aroa_bt.core.params import Params
 
     kit = make_kit(mission.params)
     nodes = {n.name.rsplit(".", 1)[-1]: n for n in kit.load(str(mission.tree)).iterate()}

@@ -13,9 +13,9 @@ import pytest
 from py_trees.ports import BehaviourWithPorts, PortInformation
 
 from aroa_bt.cli import main
-from aroa_bt.errors import InputError
-from aroa_bt.mission import load_mission
-from aroa_bt.tree import OUTSIDE_READS, aroa_nodes, packaged_trees, resolve_tree, runner_keys, trees_dir, validate
+from aroa_bt.core.errors import InputError
+from aroa_bt.app.mission import load_mission
+from aroa_bt.app.tree import OUTSIDE_READS, aroa_nodes, packaged_trees, resolve_tree, runner_keys, trees_dir, validate
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -94,7 +94,7 @@ def _misspell_in_packaged_tree(tmp_path: Path) -> tuple[Path, str]:
     """A copy of the packaged trees where a key a <SubTree> hands on to a node that requires it is
     misspelt (the first such key found, so the test follows the tree as it changes); and the
     misspelt key."""
-    from aroa_bt.tree import _read_tree_files, aroa_nodes
+    from aroa_bt.app.tree import _read_tree_files, aroa_nodes
 
     nodes = aroa_nodes()
     for f in trees_dir().glob("*.xml"):
@@ -158,10 +158,8 @@ def test_the_keys_the_views_read_are_known_to_the_check():
     import re
 
     found: set[str] = set()
-    for name in ("snapshot.py", "runner.py", "keys.py"):
-        f = ROOT / "aroa_bt" / name
-        if f.exists():
-            found |= set(re.findall(r'"/([a-z_]+)"', f.read_text()))
+    for name in ("app/snapshot.py", "app/runner.py", "core/keys.py"):
+        found |= set(re.findall(r'"/([a-z_]+)"', (ROOT / "aroa_bt" / name).read_text()))
     assert {"pose", "depth", "local_map"} <= found & OUTSIDE_READS  # the files were read
     assert found <= OUTSIDE_READS | runner_keys(), found - OUTSIDE_READS
 
@@ -199,9 +197,9 @@ def test_a_check_reads_each_file_once(tmp_path, monkeypatch):
 def test_a_run_checks_its_tree_once(monkeypatch):
     """load_mission checks the tree; the run builds it (py_trees reads it once more) without a
     second check."""
-    from aroa_bt.rig import build_rig
-    from aroa_bt.runner import Run
-    from aroa_bt.tree import _validated
+    from aroa_bt.app.rig import build_rig
+    from aroa_bt.app.runner import Run
+    from aroa_bt.app.tree import _validated
 
     _validated.clear()
     counts = _count_parses(monkeypatch)

@@ -13,12 +13,12 @@ import pytest
 from rich.console import Console
 
 from aroa_bt.drivers.rover import Command
-from aroa_bt.mission import load_mission
-from aroa_bt.rig import build_rig
-from aroa_bt.runner import Result, Run
-from aroa_bt.snapshot import NodeState
-from aroa_bt.tree import resolve_tree
-from aroa_bt.view import LiveView, LogView, make_view, summary_lines, tree_lines
+from aroa_bt.app.mission import load_mission
+from aroa_bt.app.rig import build_rig
+from aroa_bt.app.runner import Result, Run
+from aroa_bt.app.snapshot import NodeState
+from aroa_bt.app.tree import resolve_tree
+from aroa_bt.app.view import LiveView, LogView, make_view, summary_lines, tree_lines
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 S = py_trees.common.Status
@@ -187,7 +187,7 @@ def test_the_live_view_draws_only_from_the_snapshot():
     """The true pose and the events come from the snapshot, not from the simulator or the record
     (which the tick thread changes while the view draws on its own thread)."""
     from aroa_bt.drivers.rover import Pose
-    from aroa_bt.record import Event
+    from aroa_bt.core.record import Event
 
     run = box_run()
     view = LiveView(small_console())

@@ -8,10 +8,10 @@ import pytest
 import yaml
 
 from aroa_bt.cli import main
-from aroa_bt.errors import InputError
-from aroa_bt.inputs import COORDINATE_LIMIT_M, Loader, PurePythonLoader, number, pair, parse_yaml
-from aroa_bt.mission import load_mission
-from aroa_bt.waypoints import read_waypoints_file
+from aroa_bt.core.errors import InputError
+from aroa_bt.core.inputs import COORDINATE_LIMIT_M, Loader, PurePythonLoader, number, pair, parse_yaml
+from aroa_bt.app.mission import load_mission
+from aroa_bt.core.waypoints import read_waypoints_file
 
 LOADERS = [pytest.param(PurePythonLoader, id="pure-python"),
            pytest.param(Loader, id="libyaml" if Loader is not PurePythonLoader else "libyaml-absent")]

@@ -111,7 +111,7 @@ def write_foxglove_mcap(path: Path, mm_frames: list[np.ndarray], encoding: str =
     """Frames as foxglove.RawImage JSON messages, written with the mcap library."""
     from mcap.writer import Writer
 
-    from aroa_bt.recording.schemas import SCHEMAS
+    from aroa_bt.app.recording.schemas import SCHEMAS
 
     with path.open("wb") as f:
         w = Writer(f)

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from aroa_bt.cli import main as aroa
-from aroa_bt.clock import ManualClock
+from aroa_bt.core.clock import ManualClock
 from aroa_bt.drivers.recordings import open_depth_recording
 from aroa_bt.drivers.replay import ReplayCamera
-from aroa_bt.errors import InputError
-from aroa_bt.params import Params
+from aroa_bt.core.errors import InputError
+from aroa_bt.core.params import Params
 from aroa_bt.perception.camera_model import KINECT2_IR
 from aroa_bt.perception.detector import Detector
 from formats_bags import (CAMERA, DEPTH_TOPIC, INFO_TOPIC, as_metres, frames, write_foxglove_mcap,

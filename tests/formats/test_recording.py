@@ -18,16 +18,16 @@ import pytest
 from mcap.reader import make_reader
 
 from aroa_bt.cli import main as aroa
-from aroa_bt.mission import load_mission
+from aroa_bt.app.mission import load_mission
 from aroa_bt.perception.local_map import MapSnapshot
-from aroa_bt.recording import items as record_items
-from aroa_bt.recording import messages as record_messages
-from aroa_bt.recording.cdr_image import read_image_cdr
-from aroa_bt.recording.mcap_writer import McapRecorder
-from aroa_bt.recording.pipe import RING_SIZE
-from aroa_bt.recording.schemas import CHANNELS
-from aroa_bt.rig import build_rig
-from aroa_bt.runner import Run
+from aroa_bt.app.recording import items as record_items
+from aroa_bt.app.recording import messages as record_messages
+from aroa_bt.drivers.cdr_image import read_image_cdr
+from aroa_bt.app.recording.mcap_writer import McapRecorder
+from aroa_bt.app.recording.pipe import RING_SIZE
+from aroa_bt.app.recording.schemas import CHANNELS
+from aroa_bt.app.rig import build_rig
+from aroa_bt.app.runner import Run
 
 ROOT = Path(__file__).resolve().parents[2]
 MISSION = ROOT / "missions" / "box_avoidance.yaml"
@@ -156,7 +156,7 @@ def test_a_recorded_mission_replays_to_the_same_scans(recorded, tmp_path, capsys
 
 def test_the_replay_finds_a_scan_that_differs(recorded, tmp_path):
     """The comparison can fail: a replay with a different detection does not match."""
-    from aroa_bt.commands.replay import build_replay, compare_scans
+    from aroa_bt.app.commands.replay import build_replay, compare_scans
 
     path = recorded[0]
     run, collector, rec = build_replay(path)
@@ -281,8 +281,8 @@ def test_a_set_depth_rate_records_fewer_frames_and_still_replays(tmp_path, capsy
 def test_the_depth_rate_is_the_option_else_the_parameter_and_0_is_every_frame(tmp_path):
     import argparse
 
-    from aroa_bt.params import Params
-    from aroa_bt.recording.options import recorder_views
+    from aroa_bt.core.params import Params
+    from aroa_bt.app.recording.options import recorder_views
 
     def rate(option, params=Params()):
         args = argparse.Namespace(record=tmp_path / "r.mcap", record_depth_rate=option)
@@ -310,7 +310,7 @@ class NoDrivers:
 
 def test_the_recorder_reads_only_the_snapshots_and_what_is_fixed_at_the_start(tmp_path):
     from aroa_bt.perception.depth_correction import DepthCorrection
-    from aroa_bt.snapshot import Setup
+    from aroa_bt.app.snapshot import Setup
 
     mission = load_mission(MISSION)
     run = Run(mission, build_rig(mission, fast=True))

@@ -104,7 +104,7 @@ def btcpp_copy(file: Path) -> tuple[str, set[str], set[str]]:
     """
     import xml.etree.ElementTree as ET
 
-    from aroa_bt.groot.model import BTCPP_BUILTINS, behaviour_trees
+    from aroa_bt.app.groot.model import BTCPP_BUILTINS, behaviour_trees
 
     main = ET.parse(file).getroot().attrib["main_tree_to_execute"]
     out = ET.Element("root", BTCPP_format="4", main_tree_to_execute=main)

@@ -9,8 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from aroa_bt.groot import blackboard
-from aroa_bt.groot.blackboard import Dumper, dump
+from aroa_bt.app.groot import blackboard
+from aroa_bt.app.groot.blackboard import Dumper, dump
 
 
 @dataclass(frozen=True)

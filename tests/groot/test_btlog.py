@@ -10,9 +10,9 @@ from types import SimpleNamespace
 import py_trees
 import pytest
 
-from aroa_bt.clock import ManualClock
-from aroa_bt.errors import InputError
-from aroa_bt.groot.btlog import BtlogView
+from aroa_bt.core.clock import ManualClock
+from aroa_bt.core.errors import InputError
+from aroa_bt.app.groot.btlog import BtlogView
 
 from btlog_reader import read
 from shapes import btcpp_tree, py_trees_tree

@@ -21,12 +21,12 @@ msgpack = pytest.importorskip("msgpack", reason="msgpack is not installed (the g
 if not bt.GROOT2_AVAILABLE:
     pytest.skip("this behaviortreepy was built without Groot2Publisher", allow_module_level=True)
 
-from aroa_bt.clock import ManualClock  # noqa: E402
-from aroa_bt.groot import model, protocol  # noqa: E402
-from aroa_bt.groot.publisher import Groot2View  # noqa: E402
-from aroa_bt.groot.tracker import StatusTracker  # noqa: E402
+from aroa_bt.core.clock import ManualClock  # noqa: E402
+from aroa_bt.app.groot import model, protocol  # noqa: E402
+from aroa_bt.app.groot.publisher import Groot2View  # noqa: E402
+from aroa_bt.app.groot.tracker import StatusTracker  # noqa: E402
 from aroa_bt.testing import MockRover, ScriptedObstacles, make_context  # noqa: E402
-from aroa_bt.tree import load_tree, packaged_trees, resolve_tree  # noqa: E402
+from aroa_bt.app.tree import load_tree, packaged_trees, resolve_tree  # noqa: E402
 
 from shapes import NESTED, SHAPE, btcpp_tree, btcpp_tree_of, free_port_pair, py_trees_tree  # noqa: E402
 

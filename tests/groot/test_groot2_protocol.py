@@ -11,11 +11,11 @@ import numpy as np
 import py_trees
 import pytest
 
-from aroa_bt.clock import ManualClock
+from aroa_bt.core.clock import ManualClock
 from aroa_bt.drivers.rover import Pose
-from aroa_bt.groot import model, protocol
-from aroa_bt.groot.blackboard import dump, jsonable
-from aroa_bt.groot.tracker import StatusTracker
+from aroa_bt.app.groot import model, protocol
+from aroa_bt.app.groot.blackboard import dump, jsonable
+from aroa_bt.app.groot.tracker import StatusTracker
 from aroa_bt.testing import ScriptedObstacles
 
 from shapes import py_trees_tree
@@ -118,7 +118,7 @@ def test_the_tick_never_waits_on_a_busy_groot2(tmp_path: Path) -> None:
     zmq = pytest.importorskip("zmq", reason="pyzmq is not installed (the groot2 extra)")
     from types import SimpleNamespace
 
-    from aroa_bt.groot.publisher import Groot2View
+    from aroa_bt.app.groot.publisher import Groot2View
 
     root, file = py_trees_tree(tmp_path)
     run = SimpleNamespace(root=root, mission=SimpleNamespace(tree=file), clock=ManualClock())
@@ -158,7 +158,7 @@ def test_tree_nodes_model_declares_every_node_groot2_cannot_know_with_its_kind(t
     import xml.etree.ElementTree as ET
 
     from aroa_bt.testing import MockRover, make_context
-    from aroa_bt.tree import aroa_nodes, load_tree, resolve_tree
+    from aroa_bt.app.tree import aroa_nodes, load_tree, resolve_tree
 
     clock = ManualClock()
     file = resolve_tree("aroa")

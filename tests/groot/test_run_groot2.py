@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from aroa_bt.cli import main
-from aroa_bt.groot import protocol, tracker
+from aroa_bt.app.groot import protocol, tracker
 
 from btlog_reader import read
 

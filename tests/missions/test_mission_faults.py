@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 
 from aroa_bt.drivers.rover import Command
-from aroa_bt.mission import load_mission
-from aroa_bt.rig import build_rig
-from aroa_bt.runner import Run
+from aroa_bt.app.mission import load_mission
+from aroa_bt.app.rig import build_rig
+from aroa_bt.app.runner import Run
 
 pytestmark = pytest.mark.slow
 

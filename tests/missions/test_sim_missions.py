@@ -10,10 +10,10 @@ from pathlib import Path
 import pytest
 
 from aroa_bt.cli import main
-from aroa_bt.mission import load_mission
-from aroa_bt.rig import build_rig
-from aroa_bt.runner import Result, Run
-from aroa_bt.tree import resolve_tree
+from aroa_bt.app.mission import load_mission
+from aroa_bt.app.rig import build_rig
+from aroa_bt.app.runner import Result, Run
+from aroa_bt.app.tree import resolve_tree
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 SEEDS = (1, 2)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from aroa_bt.params import Params
+from aroa_bt.core.params import Params
 from aroa_bt.testing.kit import Kit, make_kit
 
 

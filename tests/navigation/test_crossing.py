@@ -17,12 +17,12 @@ import pytest
 from aroa_bt.drivers.rover import Pose
 from aroa_bt.drivers.sim.render import DepthRenderer
 from aroa_bt.drivers.sim.world import Cylinder
-from aroa_bt.params import Params
+from aroa_bt.core.params import Params
 from aroa_bt.perception.camera_model import KINECT2_IR
 from aroa_bt.perception.detector import Detector
 from aroa_bt.perception.geometry import Mount
 from aroa_bt.perception.local_map import LocalMap
-from aroa_bt.record import SIDE_CHOSEN, STATIC
+from aroa_bt.core.record import SIDE_CHOSEN, STATIC
 
 PARAMS = Params()
 FRAME = 1.0 / 30.0
@@ -116,9 +116,9 @@ def test_the_thesis_crossing_ends_with_no_static_verdict_and_no_avoidance(seed):
     """The crossing as a mission (--fast): the rover stops for the person, sees them gone and goes
     on; the trail they leave is never confirmed static, so no side is chosen and no avoidance
     detour is inserted (seed 1 confirmed the trail "static over 30 frames" and went round it)."""
-    from aroa_bt.mission import load_mission
-    from aroa_bt.rig import build_rig
-    from aroa_bt.runner import Run
+    from aroa_bt.app.mission import load_mission
+    from aroa_bt.app.rig import build_rig
+    from aroa_bt.app.runner import Run
 
     mission = load_mission(MISSIONS / "person_crossing_thesis.yaml")
     run = Run(mission, build_rig(mission, fast=True, seed=seed))

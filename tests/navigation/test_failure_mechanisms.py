@@ -10,11 +10,11 @@ from pathlib import Path
 import pytest
 import yaml
 
-from aroa_bt.frames import wrap_deg
-from aroa_bt.mission import load_mission
-from aroa_bt.record import DYNAMIC, RECOVERY
-from aroa_bt.rig import build_rig
-from aroa_bt.runner import Result, Run
+from aroa_bt.core.frames import wrap_deg
+from aroa_bt.app.mission import load_mission
+from aroa_bt.core.record import DYNAMIC, RECOVERY
+from aroa_bt.app.rig import build_rig
+from aroa_bt.app.runner import Result, Run
 from aroa_bt.testing import worlds
 
 pytestmark = pytest.mark.slow

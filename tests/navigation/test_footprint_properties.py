@@ -12,8 +12,8 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from aroa_bt.drivers.rover import Pose
-from aroa_bt.frames import mission_to_rover, rover_to_mission, wrap_deg
-from aroa_bt.params import Params
+from aroa_bt.core.frames import mission_to_rover, rover_to_mission, wrap_deg
+from aroa_bt.core.params import Params
 from aroa_bt.perception import footprint as fp
 from aroa_bt.testing.maps import centred_map, free_box, occupy
 

@@ -11,15 +11,15 @@ import pytest
 
 from aroa_bt.behaviours import detours, following, sensing
 from aroa_bt.drivers.rover import Command, LinkHealth, Pose
-from aroa_bt.mission import Mission
-from aroa_bt.params import Params
+from aroa_bt.app.mission import Mission
+from aroa_bt.core.params import Params
 from aroa_bt.perception.depth_camera import CameraHealth
-from aroa_bt.record import OBSTACLE_STOP, RECOVERY, SIDE_CHOSEN
-from aroa_bt.rig import Rig
-from aroa_bt.runner import Run
+from aroa_bt.core.record import OBSTACLE_STOP, RECOVERY, SIDE_CHOSEN
+from aroa_bt.app.rig import Rig
+from aroa_bt.app.runner import Run
 from aroa_bt.testing import ManualClock, MockRover, ScriptedObstacles, blackboard_get, make_context
-from aroa_bt.tree import resolve_tree
-from aroa_bt.waypoints import Waypoint
+from aroa_bt.app.tree import resolve_tree
+from aroa_bt.core.waypoints import Waypoint
 from aroa_bt.testing.kit import Kit, S, make_kit, node, run, sense, written
 
 STOP, FWD, BACK = Command.STOP, Command.FORWARD, Command.BACKWARD
@@ -253,7 +253,7 @@ def test_cruise_only_where_the_map_has_seen_the_way_free(kit):
     sense(kit)
     kit.map_at()  # nothing seen yet: every cell unknown
     from aroa_bt.testing import blackboard_set
-    from aroa_bt.route import Route
+    from aroa_bt.core.route import Route
 
     blackboard_set("/route", Route.of([(0.0, 3.0)]))
     b = node(kit, following.SpeedLimit)

@@ -12,15 +12,15 @@ import pytest
 
 from aroa_bt.behaviours import detours, following, recovery, safety, sensing
 from aroa_bt.drivers.rover import Command, Pose
-from aroa_bt.link import SentCommand
-from aroa_bt.params import Params
+from aroa_bt.drivers.link import SentCommand
+from aroa_bt.core.params import Params
 from aroa_bt.perception.footprint import corridor_nearest, footprint_hits
-from aroa_bt.planner import Planner, inflation_radius
-from aroa_bt.record import DYNAMIC, RECOVERY, SIDE_CHOSEN, STATIC, WAYPOINT_INSERTED, WAYPOINT_REACHED, WAYPOINT_SKIPPED
-from aroa_bt.route import Route
+from aroa_bt.perception.planner import Planner, inflation_radius
+from aroa_bt.core.record import DYNAMIC, RECOVERY, SIDE_CHOSEN, STATIC, WAYPOINT_INSERTED, WAYPOINT_REACHED, WAYPOINT_SKIPPED
+from aroa_bt.core.route import Route
 from aroa_bt.testing import blackboard_set
 from aroa_bt.testing.maps import free_box, clear, occupied_points, occupy, occupy_box, unseen_depth, wide_face, with_wide
-from aroa_bt.waypoints import Waypoint
+from aroa_bt.core.waypoints import Waypoint
 from aroa_bt.testing.kit import S, acting, get, make_kit, node, run, sense, written
 
 STOP, FWD, BACK = Command.STOP, Command.FORWARD, Command.BACKWARD

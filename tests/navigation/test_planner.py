@@ -8,9 +8,9 @@ import math
 import pytest
 
 from aroa_bt.drivers.rover import Pose
-from aroa_bt.params import Params
+from aroa_bt.core.params import Params
 from aroa_bt.perception.footprint import swept_clear
-from aroa_bt.planner import Planner, inflation_radius, turn_radius
+from aroa_bt.perception.planner import Planner, inflation_radius, turn_radius
 from aroa_bt.testing.maps import free_box, centred_map, occupy, occupy_box
 
 P = Params()

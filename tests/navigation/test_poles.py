@@ -16,13 +16,13 @@ import pytest
 
 from aroa_bt.behaviours import detours, path
 from aroa_bt.drivers.rover import Command, Pose
-from aroa_bt.params import Params
-from aroa_bt.record import DYNAMIC, STATIC
-from aroa_bt.route import Route
+from aroa_bt.core.params import Params
+from aroa_bt.core.record import DYNAMIC, STATIC
+from aroa_bt.core.route import Route
 from aroa_bt.testing import blackboard_set
 from aroa_bt.testing.kit import S, acting, get, node, run, sense, written
 from aroa_bt.testing.maps import clear, free_box, occupy, occupy_box
-from aroa_bt.waypoints import Waypoint
+from aroa_bt.core.waypoints import Waypoint
 
 P = Params()
 
@@ -174,9 +174,9 @@ POLE_SEEDS = (3, 7)
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", POLE_SEEDS)
 def test_pole_fields_are_crossed_without_touching_a_pole(seed):
-    from aroa_bt.mission import load_mission
-    from aroa_bt.rig import build_rig
-    from aroa_bt.runner import Run
+    from aroa_bt.app.mission import load_mission
+    from aroa_bt.app.rig import build_rig
+    from aroa_bt.app.runner import Run
     from aroa_bt.testing import worlds
 
     case = worlds.make("poles", seed)

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from aroa_bt.operator import RouteEdit, apply_edit
-from aroa_bt.route import Route
-from aroa_bt.waypoints import Waypoint
+from aroa_bt.app.operator import RouteEdit, apply_edit
+from aroa_bt.core.route import Route
+from aroa_bt.core.waypoints import Waypoint
 
 
 def pts(route):

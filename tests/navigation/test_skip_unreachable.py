@@ -8,13 +8,13 @@ from hypothesis import given, settings, strategies as st
 
 from aroa_bt.behaviours import detours
 from aroa_bt.drivers.rover import Pose
-from aroa_bt.params import Params
-from aroa_bt.planner import Planner, inflation_radius
-from aroa_bt.route import Route
+from aroa_bt.core.params import Params
+from aroa_bt.perception.planner import Planner, inflation_radius
+from aroa_bt.core.route import Route
 from aroa_bt.testing import blackboard_set
 from aroa_bt.testing.kit import S, get, make_kit, node, run, sense, written
 from aroa_bt.testing.maps import clear, free_box, occupy, occupy_box
-from aroa_bt.waypoints import Waypoint
+from aroa_bt.core.waypoints import Waypoint
 
 GOAL = Waypoint(0.0, 1.5)
 

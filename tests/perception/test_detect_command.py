@@ -9,9 +9,9 @@ import cv2
 import numpy as np
 import pytest
 
-from aroa_bt.commands import detect
-from aroa_bt.errors import InputError
-from aroa_bt.params import Params
+from aroa_bt.app.commands import detect
+from aroa_bt.core.errors import InputError
+from aroa_bt.core.params import Params
 from aroa_bt.perception.camera_model import KINECT2_IR
 from aroa_bt.perception.geometry import Mount
 from perception_synth import Box, render

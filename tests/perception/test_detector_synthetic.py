@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from aroa_bt.params import Params
+from aroa_bt.core.params import Params
 from aroa_bt.perception.camera_model import KINECT2_IR, CameraModel
 from aroa_bt.perception.depth_correction import DepthCorrection
 from aroa_bt.perception.detector import Detector, pixel_rays

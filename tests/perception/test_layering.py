@@ -1,29 +1,7 @@
-"""Perception depends on no driver: the drivers import the sensor descriptions from perception."""
+"""The camera's descriptions have one home, in perception, below the drivers that produce them
+(tests/board/test_layers.py holds that imports point down)."""
 
 from __future__ import annotations
-
-import ast
-from pathlib import Path
-
-import aroa_bt.perception
-
-PERCEPTION = Path(aroa_bt.perception.__file__).parent
-
-
-def _imports(path: Path) -> set[str]:
-    out = set()
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
-        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            out.add(node.module)
-        elif isinstance(node, ast.Import):
-            out.update(a.name for a in node.names)
-    return out
-
-
-def test_perception_imports_no_driver():
-    offenders = {p.name: sorted(m for m in _imports(p) if m.startswith("aroa_bt.drivers"))
-                 for p in PERCEPTION.glob("*.py")}
-    assert {k: v for k, v in offenders.items() if v} == {}
 
 
 def test_camera_descriptions_have_one_home():

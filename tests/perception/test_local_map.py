@@ -10,8 +10,8 @@ import pytest
 from aroa_bt.drivers.rover import Pose
 from aroa_bt.drivers.sim.render import DepthRenderer, Speckle
 from aroa_bt.drivers.sim.world import Box, Cylinder
-from aroa_bt.frames import advance, mission_to_rover
-from aroa_bt.params import Params
+from aroa_bt.core.frames import advance, mission_to_rover
+from aroa_bt.core.params import Params
 from aroa_bt.perception.camera_model import KINECT2_IR
 from aroa_bt.perception.detector import Detector
 from aroa_bt.perception.footprint import corridor_nearest

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from aroa_bt.errors import InputError
-from aroa_bt.params import Params
+from aroa_bt.core.errors import InputError
+from aroa_bt.core.params import Params
 
 
 @pytest.mark.parametrize("values,key", [

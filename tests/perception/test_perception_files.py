@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from aroa_bt.errors import InputError
+from aroa_bt.core.errors import InputError
 from aroa_bt.perception.camera_model import (KINECT2_IR, CameraModel, load_camera_model,
                                              save_camera_model)
 from aroa_bt.perception.depth_correction import DepthCorrection, load_depth_correction

@@ -11,7 +11,7 @@ import cv2
 import numpy as np
 import pytest
 
-from aroa_bt.clock import ManualClock
+from aroa_bt.core.clock import ManualClock
 from aroa_bt.drivers.kinect2 import (Kinect2Camera, Kinect2Unavailable, camera_model_from_ir_params,
                                      depth_from_frame, import_pylibfreenect2)
 
@@ -202,7 +202,7 @@ def test_no_device():
 
 
 def test_unavailable_camera_is_an_input_error(monkeypatch):
-    from aroa_bt.errors import InputError
+    from aroa_bt.core.errors import InputError
 
     monkeypatch.setitem(sys.modules, "pylibfreenect2", None)
     with pytest.raises(InputError, match="camera.driver"):
@@ -226,7 +226,7 @@ def test_pipeline_choice():
 
 
 def test_a_calibration_of_another_size_is_refused_before_the_device_opens():
-    from aroa_bt.errors import InputError
+    from aroa_bt.core.errors import InputError
     from aroa_bt.perception.camera_model import CameraModel
 
     lib = FakeLib([])

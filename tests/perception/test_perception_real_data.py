@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from aroa_bt.drivers.frame_readers import read_depth_file
-from aroa_bt.params import Params
+from aroa_bt.core.params import Params
 from aroa_bt.perception.camera_model import CameraModel, load_camera_model
 from aroa_bt.perception.depth_correction import load_depth_correction
 from aroa_bt.perception.detector import Detector, pixel_rays

@@ -6,10 +6,10 @@ import cv2
 import numpy as np
 import pytest
 
-from aroa_bt.clock import ManualClock
+from aroa_bt.core.clock import ManualClock
 from aroa_bt.drivers.frame_readers import read_depth_file
 from aroa_bt.drivers.replay import ReplayCamera
-from aroa_bt.errors import InputError
+from aroa_bt.core.errors import InputError
 from aroa_bt.perception.camera_model import CameraModel
 
 CAM = CameraModel(8, 6, 5.0, 5.0, 3.5, 2.5)
@@ -140,7 +140,7 @@ def test_single_file_and_bad_sources(tmp_path):
 
 
 def test_obstacle_sensor_scans_each_new_frame_once(tmp_path):
-    from aroa_bt.params import Params
+    from aroa_bt.core.params import Params
     from aroa_bt.perception.camera_model import KINECT2_IR
     from aroa_bt.perception.detector import Detector
     from aroa_bt.perception.geometry import Mount

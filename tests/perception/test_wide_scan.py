@@ -10,8 +10,8 @@ import pytest
 from aroa_bt.drivers.rover import Pose
 from aroa_bt.drivers.sim.render import DepthRenderer
 from aroa_bt.drivers.sim.world import Box as SimBox, Cylinder
-from aroa_bt.frames import rover_to_mission
-from aroa_bt.params import Params
+from aroa_bt.core.frames import rover_to_mission
+from aroa_bt.core.params import Params
 from aroa_bt.perception.camera_model import KINECT2_IR
 from aroa_bt.perception.depth_correction import DepthCorrection
 from aroa_bt.perception.detector import Detector

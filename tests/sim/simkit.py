@@ -6,11 +6,11 @@ from typing import Callable
 
 import pytest
 
-from aroa_bt.clock import ManualClock
+from aroa_bt.core.clock import ManualClock
 from aroa_bt.drivers.rover import Pose
 from aroa_bt.drivers.sim.simulation import Simulation
 from aroa_bt.drivers.sim.world import World
-from aroa_bt.params import Params
+from aroa_bt.core.params import Params
 
 
 def make_sim(obstacles=(), faults=None, seed: int = 0, start: Pose = Pose(0.0, 0.0, 0.0),

@@ -12,7 +12,7 @@ from aroa_bt.drivers.sim import render as render_mod
 from aroa_bt.drivers.sim.render import DepthRenderer
 from aroa_bt.drivers.sim.settings import FALSE_POSITIVE_RATE
 from aroa_bt.drivers.sim.world import World
-from aroa_bt.params import Params
+from aroa_bt.core.params import Params
 from aroa_bt.perception.geometry import Mount
 
 from simkit import make_sim, run_for

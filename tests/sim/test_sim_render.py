@@ -11,7 +11,7 @@ from aroa_bt.drivers.rover import Pose
 from aroa_bt.drivers.sim import render as render_mod
 from aroa_bt.drivers.sim.render import DepthRenderer, Speckle
 from aroa_bt.drivers.sim.world import World
-from aroa_bt.params import Params
+from aroa_bt.core.params import Params
 from aroa_bt.perception.camera_model import KINECT2_IR as K
 from aroa_bt.perception.geometry import Mount
 

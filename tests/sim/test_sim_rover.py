@@ -8,11 +8,11 @@ import pytest
 
 import numpy as np
 
-from aroa_bt.clock import ManualClock
+from aroa_bt.core.clock import ManualClock
 from aroa_bt.drivers.rover import DEFAULT_BACKWARD_SPEED, MAX_LINEAR_SPEED, Command, Pose
 from aroa_bt.drivers.sim import rover as rover_mod
 from aroa_bt.drivers.sim.rover import SimRover
-from aroa_bt.frames import wrap_deg
+from aroa_bt.core.frames import wrap_deg
 
 from simkit import make_sim, run_for, run_until
 

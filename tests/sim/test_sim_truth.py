@@ -7,12 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from aroa_bt.clock import ManualClock
+from aroa_bt.core.clock import ManualClock
 from aroa_bt.drivers.rover import Command, Pose
 from aroa_bt.drivers.sim.contact import polygon_distance, rect_circle_distance, rect_corners, rect_distance
 from aroa_bt.drivers.sim.simulation import Simulation
 from aroa_bt.drivers.sim.world import World
-from aroa_bt.params import Params
+from aroa_bt.core.params import Params
 
 from simkit import make_sim, run_for
 

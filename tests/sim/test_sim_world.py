@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from aroa_bt.errors import InputError
+from aroa_bt.core.errors import InputError
 from aroa_bt.drivers.sim.faults import Faults
 from aroa_bt.drivers.sim.settings import PlatformSettings, SensorSettings
 from aroa_bt.drivers.sim.world import Box, Cylinder, World, load_world

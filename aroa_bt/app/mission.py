@@ -1,0 +1,162 @@
+"""Missions in YAML: which tree, which route, which rover and camera, which world, which parameters.
+
+    tree: aroa                     # a packaged tree by name, or a path to an XML file
+    waypoints: [[0, 2], [1, 2]]    # mission frame, m (or waypoints_file: route.txt, `x y` per line)
+    start: {x: 0, y: 0, heading: 0}
+    rover: {driver: sim}           # or {driver: arduino, port: /dev/ttyUSB0, baud: 57600}
+    camera: {driver: sim}          # or {driver: kinect2} / {driver: replay, source: frames/, ...};
+                                   # calibration: ir.yaml and depth_correction: depth.yaml from `aroa calibrate`
+    world: worlds/box.yaml         # for the simulator, relative to this file
+    params: {confirm_wait: 1.0}    # overrides of `aroa params`
+
+Everything is checked when the file is loaded; an error names the file, the key and what was
+expected, and nothing runs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+from aroa_bt.app.tree import Pin, packaged_trees, resolve_tree, validate
+from aroa_bt.core.errors import InputError
+from aroa_bt.core.inputs import known_keys, mapping, number, pair, read_yaml
+from aroa_bt.core.params import Params
+from aroa_bt.core.waypoints import Waypoint, read_waypoints_file
+from aroa_bt.drivers.rover import Pose
+
+MISSION_KEYS = ("name", "description", "tree", "waypoints", "waypoints_file", "start", "rover", "camera",
+                "world", "params")
+ROVER_DRIVERS = {"sim": (), "arduino": ("port", "baud")}
+CAMERA_DRIVERS = {"sim": (), "kinect2": ("serial", "calibration", "depth_correction"),
+                  "replay": ("source", "topic", "depth_scale", "rate", "loop", "calibration", "depth_correction")}
+
+
+@dataclass(frozen=True)
+class Mission:
+    file: Path
+    name: str
+    tree: Path
+    waypoints: tuple[Waypoint, ...]
+    start: Pose
+    rover: Mapping[str, Any]
+    camera: Mapping[str, Any]
+    world: Path | None
+    params: Params
+    description: str = ""
+    uses_sim: bool = field(default=False)
+
+
+def load_mission(path: str | Path) -> Mission:
+    file = Path(path)
+    data = read_yaml(file, "mission")
+    f = str(file)
+    data = mapping(data, f, "", "a mission: tree, waypoints, start, rover, camera, world, params")
+    known_keys(data, MISSION_KEYS, f, "")
+    base = file.resolve().parent
+
+    tree = _tree(data, f, base)
+    pins = validate(tree)
+    waypoints = _waypoints(data, f, base)
+    start = _start(data.get("start"), f)
+    rover = _driver(data.get("rover"), f, "rover", ROVER_DRIVERS)
+    camera = _driver(data.get("camera"), f, "camera", CAMERA_DRIVERS)
+    if camera["driver"] == "replay" and "source" not in camera:
+        raise InputError(f, "camera.source", "missing; expected the folder or file of recorded depth frames "
+                         "to replay, relative to the mission")
+    if rover["driver"] == "arduino" and "port" not in rover:
+        raise InputError(f, "rover.port", "missing; expected the serial port of the rover, e.g. /dev/ttyUSB0")
+    uses_sim = rover["driver"] == "sim" or camera["driver"] == "sim"
+    if uses_sim and rover["driver"] != camera["driver"]:
+        raise InputError(f, "camera.driver", "the simulated camera sees the simulated rover's world: "
+                         "use `sim` for both rover and camera, or neither")
+    world = None
+    if "world" in data:
+        world = (base / _text(data["world"], f, "world")).resolve()
+        if not world.is_file():
+            raise InputError(f, "world", f"world file not found: {world}")
+        if uses_sim:
+            from aroa_bt.drivers.sim.world import load_world
+            load_world(world)  # checked now, so a bad world stops the mission before anything moves
+    params = Params.from_mapping(data.get("params"), file=f)
+    _not_pinned(data.get("params") or {}, pins, f)
+    return Mission(file=file, name=_text(data.get("name", file.stem), f, "name"), tree=tree,
+                   waypoints=tuple(waypoints), start=start, rover=rover, camera=camera, world=world,
+                   params=params, description=str(data.get("description") or ""),
+                   uses_sim=uses_sim)
+
+
+def _not_pinned(overrides: Mapping[str, Any], pins: list[Pin], f: str) -> None:
+    """A parameter the tree pins (a constant on the node's port) would not reach that node: setting
+    it in the mission is a mistake, not a silent no-op."""
+    pins = [p for p in pins if p.param in overrides]
+    if pins:
+        name = pins[0].param
+        where = "; ".join(str(p) for p in pins if p.param == name)
+        raise InputError(f, f"params.{name}", f"the tree pins it ({where}), so the mission's value would not "
+                         "reach it; expected a parameter the tree reads (remove it here, or run a copy of the "
+                         "tree without the pin)")
+
+
+def _text(value: Any, f: str, key: str) -> str:
+    if not isinstance(value, str) or not value.strip():
+        raise InputError(f, key, f"expected text, got {value!r}")
+    return value
+
+
+def _tree(data: Mapping[str, Any], f: str, base: Path) -> Path:
+    name = _text(data.get("tree", "aroa"), f, "tree")
+    try:
+        return resolve_tree(name, relative_to=base)
+    except InputError as e:
+        raise InputError(f, "tree", f"no tree {name!r} ({e.file} not found); expected a packaged tree "
+                         f"({', '.join(packaged_trees())}) or the path of an XML file") from None
+
+
+def _waypoints(data: Mapping[str, Any], f: str, base: Path) -> list[Waypoint]:
+    if ("waypoints" in data) == ("waypoints_file" in data):
+        raise InputError(f, "waypoints", "expected exactly one of `waypoints` (a list of [x, y]) or `waypoints_file`")
+    if "waypoints_file" in data:
+        return read_waypoints_file(base / _text(data["waypoints_file"], f, "waypoints_file"))
+    raw = data["waypoints"]
+    if not isinstance(raw, list) or not raw:
+        raise InputError(f, "waypoints", f"expected a non-empty list of [x, y] in m, got {raw!r}")
+    return [Waypoint(*pair(p, f, f"waypoints[{i}]", "m")) for i, p in enumerate(raw)]
+
+
+def _start(raw: Any, f: str) -> Pose:
+    if raw is None:
+        return Pose(0.0, 0.0, 0.0)
+    raw = mapping(raw, f, "start", "x and y in m, heading in deg")
+    known_keys(raw, ("x", "y", "heading"), f, "start")
+    return Pose(number(raw.get("x", 0.0), f, "start.x", "m"), number(raw.get("y", 0.0), f, "start.y", "m"),
+                number(raw.get("heading", 0.0), f, "start.heading", "deg", low=-180.0, low_open=True, high=180.0))
+
+
+#: What each driver setting is: text (a port or a file, relative to the mission), a number, a flag.
+_TEXT = ("port", "serial", "source", "topic", "calibration", "depth_correction")
+_NUMBERS = {"baud": ("baud", 1200.0, False), "rate": ("Hz", 0.0, True), "depth_scale": ("m per unit", 0.0, True)}
+
+
+def _driver(raw: Any, f: str, key: str, drivers: Mapping[str, tuple[str, ...]]) -> dict[str, Any]:
+    if raw is None:
+        return {"driver": "sim"}
+    raw = mapping(raw, f, key, f"`driver:` one of {', '.join(drivers)}")
+    name = raw.get("driver", "sim")
+    if not isinstance(name, str) or name not in drivers:
+        raise InputError(f, f"{key}.driver", f"expected one of {', '.join(drivers)}, got {name!r}")
+    known_keys(raw, ("driver",) + drivers[name], f, key)
+    out = dict(raw)
+    out["driver"] = name
+    for k in _TEXT:
+        if k in out:
+            out[k] = _text(out[k], f, f"{key}.{k}")
+    for k, (unit, low, open_) in _NUMBERS.items():
+        if k in out:
+            out[k] = number(out[k], f, f"{key}.{k}", unit, low=low, low_open=open_)
+    if "baud" in out:
+        out["baud"] = int(out["baud"])
+    if "loop" in out and not isinstance(out["loop"], bool):
+        raise InputError(f, f"{key}.loop", f"expected true or false, got {out['loop']!r}")
+    return out

@@ -1,0 +1,163 @@
+"""``aroa run --record FILE``: the mission into one MCAP file, written by a process of its own.
+
+``McapRecorder`` is a view. Its ``update()`` takes from the tick's snapshot (an immutable value)
+what is new (``aroa_bt.app.recording.items``) and hands it to the writer process
+(``aroa_bt.app.recording.writer_process``) through a pipe and shared memory (``aroa_bt.app.recording.pipe``),
+a batch of ticks at a time, without waiting: what the writer cannot take yet waits in a bounded
+queue, and a snapshot that finds the queue full is counted as dropped. The
+tick never waits for the disk, nor for the encoding's share of an interpreter: the writer has its
+own. It writes each new depth frame (at the camera's rate, or no faster than ``depth_rate_hz``),
+each new telemetry with the pose and its transform, each command sent, the tree after every tick,
+each new obstacle scan and local map, and every event. The mission, the camera model and the depth
+correction are written once. ``stop()`` hands over what is queued and waits for the file to be
+finished (summary and index), so a run ended by Ctrl-C leaves a complete file; the drop count is
+in the file's ``aroa.recorder`` metadata.
+
+The depth frames are ROS 2 ``sensor_msgs/msg/Image`` in CDR (Foxglove reads it as it is), 32FC1
+metres as the detection saw them (NaN: no depth), so a replay computes the same scans; the other
+channels are JSON.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+from pathlib import Path
+from typing import Any
+
+from aroa_bt.app.recording import messages
+from aroa_bt.app.recording.items import TickItems
+from aroa_bt.app.recording.pipe import FrameSender, shared_ring, widen
+from aroa_bt.app.recording.schemas import CHANNELS
+from aroa_bt.app.recording.writer_process import ENDING
+from aroa_bt.perception.depth_correction import DepthCorrection
+
+#: Snapshots waiting for the writer: a few seconds of ticks at 30 Hz.
+QUEUE_SIZE = 256
+#: Snapshots handed over at a time: one system call and one wake-up of the writer for several ticks.
+BATCH = 8
+
+
+class McapRecorder:
+    """A view that records the mission into ``path`` (see the module's docstring)."""
+
+    def __init__(self, path: str | Path, depth_rate_hz: float | None = None, queue_size: int = QUEUE_SIZE) -> None:
+        self.path = Path(path)
+        self.depth_rate_hz = depth_rate_hz
+        self.dropped = 0
+        self.written: dict[str, int] = {topic: 0 for topic in CHANNELS}
+        self.error: str | None = None
+        self._queue_size = queue_size
+        self._items = TickItems(depth_rate_hz)
+        self._proc: subprocess.Popen | None = None
+        self._ack_fd: int | None = None
+        self._sender: FrameSender | None = None
+        self._lock = threading.Lock()  # one frame at a time on the pipe
+        self._stopping = False
+        self._events_done = 0
+
+    # ------------------------------------------------------------------------------- the view
+    def start(self, run) -> None:
+        t = run.clock.now()
+        correction = run.setup.depth_correction or DepthCorrection()  # none: zero
+        start = {"path": str(self.path), "t": t, "depth_rate_hz": self.depth_rate_hz,
+                 "mission": messages.mission(run, t, self.depth_rate_hz),
+                 "depth_correction": messages.depth_correction(correction, t)}
+        ring_fd, ring = shared_ring()
+        self._ack_fd, ack_w = os.pipe()
+        # Started deaf to Ctrl-C and the like, which it ignores once running: they are for the
+        # executive, which ends the recording. Here they wait, for this process, until it is started.
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, ENDING)
+        try:
+            self._proc = subprocess.Popen(
+                [sys.executable, "-m", "aroa_bt.app.recording.writer_process", str(ring_fd), str(ack_w)],
+                stdin=subprocess.PIPE, stdout=subprocess.PIPE, pass_fds=(ring_fd, ack_w))
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+            os.close(ring_fd)
+            os.close(ack_w)
+        widen(self._proc.stdin.fileno())
+        self._sender = FrameSender(self._proc.stdin.fileno(), self._ack_fd, ring, self._queue_size,
+                                   min(BATCH, self._queue_size))
+        self._sender.send(("start", start), force=True)
+        self._sender.flush()
+        reply = self._reply()
+        if not reply.get("ready"):
+            self._end()
+            raise OSError(f"recording {self.path}: {reply.get('error') or 'the writer process did not start'}")
+
+    def update(self, run) -> None:
+        snap = run.snapshot
+        self._events(snap)
+        item, marks = self._items.take(snap)
+        if self._put(("tick", item)):
+            self._items.sent(marks)
+
+    def stop(self, run, result) -> None:
+        if self._proc is None:
+            return
+        # The runner's STOP after the last tick is in the last snapshot only: it ends the commands topic.
+        snap = run.snapshot
+        last = None
+        if snap is not None:
+            self._events(snap)  # the end's
+            last = self._items.last_command(snap.sent, f"the run ended: {result.reason}")
+        if last is not None:
+            with self._lock:
+                self._sender.send(("command", last), force=True)
+        for _attempt in range(3):  # a second Ctrl-C while the file is finished must not lose it
+            try:
+                self._end()
+                break
+            except KeyboardInterrupt:
+                continue
+        if self.error:
+            print(f"aroa: recording {self.path}: {self.error}", file=sys.stderr)
+
+    # ------------------------------------------------------------------------------- tick thread
+    def _put(self, frame: tuple[str, dict[str, Any]]) -> bool:
+        with self._lock:
+            if self._sender.send(frame):
+                return True
+            self.dropped += 1
+            return False
+
+    def _events(self, snap) -> None:
+        """The events that came since the last snapshot this recorder saw, each a frame (the
+        snapshot holds them all: none is missed)."""
+        for event in snap.events[self._events_done:]:
+            self._put(("event", {"t": event.t, "kind": event.kind, "text": event.text}))
+        self._events_done = len(snap.events)
+
+    # ------------------------------------------------------------------------------- the writer process
+    def _reply(self) -> dict[str, Any]:
+        try:
+            return json.loads(self._proc.stdout.readline())
+        except ValueError:  # nothing (the writer died) or a line cut by a second Ctrl-C
+            return {}
+
+    def _end(self) -> None:
+        """The stop frame after everything queued, then the writer's account, once it has finished
+        the file. Interrupted, it can be called again and goes on where it was."""
+        proc = self._proc
+        if proc is None:
+            return
+        if not proc.stdin.closed:
+            with self._lock:
+                if not self._stopping:
+                    self._stopping = True
+                    self._sender.send(("stop", {"dropped": self.dropped}), force=True)
+                self._sender.flush()
+            proc.stdin.close()
+        final = self._reply()
+        proc.wait()
+        proc.stdout.close()
+        os.close(self._ack_fd)  # only now: the writer acknowledges until it ends
+        self._proc = None
+        self.written.update(final.get("written", {}))
+        self.error = self.error or final.get("error") or (
+            None if "written" in final else f"the writer process ended (exit code {proc.returncode})")

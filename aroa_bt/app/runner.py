@@ -1,0 +1,288 @@
+"""The runner: ticks the tree at the tick rate until the mission ends, and always ends in STOP.
+
+STOP is sent when the tree succeeds or fails, when the time limit passes, on Ctrl-C (and the
+signals and closed outputs that stand for it), on an operator's Stop and on any exception raised
+by a behaviour or a driver. After every tick that a view needs it, it takes the snapshot the
+views read (``View.needs_snapshot``; a view without that attribute gets one every tick).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any, Iterable, Protocol
+
+import py_trees
+
+from aroa_bt.app import snapshot
+from aroa_bt.app.mission import Mission
+from aroa_bt.app.operator import OperatorInbox, apply_edit
+from aroa_bt.app.tree import load_tree
+from aroa_bt.behaviours.context import Context
+from aroa_bt.core import keys
+from aroa_bt.core.clock import Clock
+from aroa_bt.core.record import MISSION_END, OBSTACLE_STOP, STATIC, MissionRecord
+from aroa_bt.core.route import Route
+from aroa_bt.drivers.link import RoverLink
+from aroa_bt.drivers.rover import Command
+
+Status = py_trees.common.Status
+
+@dataclass
+class Result:
+    arrived: bool
+    reason: str
+    sim_time_s: float
+    wall_time_s: float
+    ticks: int
+    path_length_m: float
+    final_error_est_m: float | None
+    final_error_true_m: float | None
+    collisions: int | None
+    min_clearance_m: float | None
+    inserted_waypoints: list[list[float]]
+    stops: int
+    static_confirmations: int
+    commands: dict[str, int]
+    #: The last command sent to the rover: STOP, always, when a mission ends.
+    last_command: str | None = None
+    interrupted: bool = False
+    error: bool = False
+    #: The route as finally run: the mission's waypoints reached, then those left (operator edits included).
+    route: list[list[float]] = field(default_factory=list)
+    #: Route waypoints given up as unreachable.
+    skipped_waypoints: list[list[float]] = field(default_factory=list)
+
+    def to_json(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @property
+    def exit_code(self) -> int:
+        if self.interrupted:
+            return 130
+        if self.error:  # an exception no behaviour handles: a bug (sysexits' EX_SOFTWARE), not a safe failure
+            return 70
+        return 0 if self.arrived else 1
+
+
+class View(Protocol):
+    """Shown or written from the run. ``needs_snapshot`` (optional, True when missing): False for
+    a view that never reads ``run.snapshot``, so the runner need not take one for it."""
+
+    def start(self, run: "Run") -> None: ...
+    def update(self, run: "Run") -> None: ...
+    def stop(self, run: "Run", result: Result) -> None: ...
+
+
+class QuietView:
+    needs_snapshot = False
+
+    def start(self, run: "Run") -> None:
+        pass
+
+    def update(self, run: "Run") -> None:
+        pass
+
+    def stop(self, run: "Run", result: Result) -> None:
+        pass
+
+
+class Run:
+    """One mission on one rig: the tree, its context and its route."""
+
+    def __init__(self, mission: Mission, rig, root: py_trees.behaviour.Behaviour | None = None) -> None:
+        self.mission, self.rig = mission, rig
+        self.clock: Clock = rig.clock
+        self.params = mission.params
+        self.record = MissionRecord(self.clock)
+        self.link = RoverLink(rig.rover, self.clock, self.params.resend_period)
+        self.ctx = Context(self.clock, self.params, self.link, rig.obstacles, self.record)
+        self.root = root or load_tree(mission.tree, self.ctx)
+        self.operator = OperatorInbox()
+        self._bb = py_trees.blackboard.Client(name="runner")
+        for key in keys.RUNNER_KEYS:
+            self._bb.register_key(key=f"/{key}", access=py_trees.common.Access.WRITE)
+        self._bb.set(keys.ROUTE, Route.of(mission.waypoints))
+        self._bb.set(keys.PAUSED, False)
+        self.ticks = 0
+        self.estimated_path: list[tuple[float, float, float]] = []
+        #: The latest snapshot (None until one is taken): what the views read.
+        self.snapshot: snapshot.TickSnapshot | None = None
+        #: What the views may know of the rig (the detection's correction and envelope), fixed now.
+        self.setup = snapshot.Setup.of(rig)
+        self._snapshots = snapshot.Snapshots(self.root)
+        self._events_seen = 0
+        self._avoidance = [n for n in self.root.iterate() if n.name.rsplit(".", 1)[-1] == keys.AVOIDANCE]
+
+    @property
+    def sim(self):
+        return self.rig.sim
+
+    @property
+    def route(self) -> Route:
+        return self._bb.get(keys.ROUTE)
+
+    @property
+    def avoiding(self) -> bool:
+        """An avoidance is under way: route edits wait until it is over."""
+        return any(n.status == Status.RUNNING for n in self._avoidance)
+
+    def tick(self, take_snapshot: bool = True) -> Status:
+        """One tick; then the snapshot, unless ``take_snapshot`` is False (no view needs it)."""
+        self._take_operator()
+        self.root.tick_once()
+        self.ticks += 1
+        if take_snapshot:
+            self.take_snapshot()
+        pose = py_trees.blackboard.Blackboard.storage.get(keys.POSE)
+        if pose is not None and (not self.estimated_path or self.estimated_path[-1][1:] != (pose.x, pose.y)):
+            self.estimated_path.append((self.clock.now(), pose.x, pose.y))
+        return self.root.status
+
+    def take_snapshot(self) -> snapshot.TickSnapshot:
+        """The snapshot of the tree and the blackboard now, made the latest."""
+        events = self.record.history()
+        new, self._events_seen = len(events) - self._events_seen, len(events)
+        sim = self.sim
+        self.snapshot = self._snapshots.take(self.clock.now(), self.ticks, events, new,
+                                             sim.true_pose if sim is not None else None)
+        return self.snapshot
+
+    def _take_operator(self) -> None:
+        self._bb.set(keys.PAUSED, self.operator.paused)
+        if self.avoiding:
+            return
+        for edit in self.operator.take_edits():
+            try:
+                self._bb.set(keys.ROUTE, apply_edit(self.route, edit))
+                self.record.event("route_edit", f"operator: {edit.op} waypoint"
+                                  + (f" ({edit.x:.2f}, {edit.y:.2f})" if edit.op != "delete" else f" {edit.index}"))
+            except IndexError as e:
+                self.record.event("route_edit", f"operator edit refused: {e}")
+
+    def execute(self, views: "View | Iterable[View] | None" = None) -> Result:
+        views = _views(views)
+        snapshots = any(getattr(view, "needs_snapshot", True) for view in views)
+        p = self.params
+        t0, wall0 = self.clock.now(), time.monotonic()
+        arrived, interrupted, error = False, False, False
+        reason = ""
+        try:
+            if snapshots and self.snapshot is None:
+                self.take_snapshot()  # tick 0: the views start from the run as it stands
+            for view in views:
+                view.start(self)
+            next_tick = t0
+            while True:
+                status = self.tick(snapshots)
+                for view in views:
+                    view.update(self)
+                if status == Status.SUCCESS:
+                    skipped = self.route.skipped
+                    if len(self.route):  # only an empty route is an arrival, whatever the tree says
+                        reason = f"failed safely: the tree ended with {len(self.route)} waypoint(s) left"
+                    elif skipped:
+                        reason = ("failed safely: the route is done but unreachable waypoints were skipped: "
+                                  + ", ".join(f"({w.x:.2f}, {w.y:.2f})" for w in skipped))
+                    else:
+                        arrived, reason = True, "arrived: every waypoint reached"
+                    break
+                if status == Status.FAILURE:
+                    reason = self._failure_reason()
+                    break
+                if self.operator.stop_reason:
+                    reason = f"failed safely: {self.operator.stop_reason}"
+                    break
+                if self.clock.now() - t0 >= p.time_limit:
+                    reason = f"time limit: not arrived after {p.time_limit:g} s"
+                    break
+                # A late tick starts the next period from now rather than ticking in a burst.
+                next_tick = max(next_tick + p.tick_period, self.clock.now())
+                self.clock.sleep(next_tick - self.clock.now())
+        except KeyboardInterrupt as e:
+            interrupted, reason = True, f"interrupted ({getattr(e, 'reason', 'Ctrl-C')})"
+        except Exception as e:  # a behaviour or a driver failed: stop, report, never move on
+            error, reason = True, f"error: {type(e).__name__}: {e}"
+        finally:
+            self._stop_everything()
+        self.record.event(MISSION_END, reason)
+        if snapshots and self.snapshot is not None:
+            # The last tick's snapshot with the end's events and the STOP sent after it: the node
+            # states as the last tick left them, not as stopping the tree reset them.
+            events = self.record.history()
+            self.snapshot = dataclasses.replace(
+                self.snapshot, events=events, sent=self.link.sent,
+                new_events=self.snapshot.new_events + len(events) - self._events_seen)
+            self._events_seen = len(events)
+        result = self._result(arrived, reason, t0, wall0, interrupted, error)
+        for view in views:
+            view.stop(self, result)
+        return result
+
+    def _stop_everything(self) -> None:
+        try:
+            self.root.stop(Status.INVALID)  # terminate() of running behaviours
+        except BaseException:  # even a second Ctrl-C here must not skip the STOP below
+            pass
+        for attempt in range(2):  # a second Ctrl-C while stopping must not leave the rover moving
+            try:
+                self.link.send(Command.STOP)
+                break
+            except KeyboardInterrupt:
+                continue
+            except Exception:
+                break
+        self.rig.close()
+
+    def _failure_reason(self) -> str:
+        abort = py_trees.blackboard.Blackboard.storage.get(keys.ABORT_REASON)
+        if abort:
+            return f"failed safely: {abort}"
+        tip = self.root.tip()
+        msg = tip.feedback_message if tip is not None else ""
+        name = tip.name.rsplit(".", 1)[-1] if tip is not None else self.root.name
+        return f"failed safely: {name} failed" + (f" ({msg})" if msg else "")
+
+    def _result(self, arrived: bool, reason: str, t0: float, wall0: float, interrupted: bool, error: bool) -> Result:
+        last = self.mission.waypoints[-1]
+        try:
+            tel = self.link.telemetry()
+        except BaseException:  # the driver that failed: report what is known
+            tel = None
+        est_err = math.hypot(tel.pose.x - last.x, tel.pose.y - last.y) if tel is not None else None
+        sim = self.sim
+        true_err = collisions = clearance = None
+        if sim is not None:
+            tp = sim.true_pose
+            true_err = math.hypot(tp.x - last.x, tp.y - last.y)
+            collisions, clearance = int(sim.collisions), float(sim.min_clearance)
+            length = float(sim.path_length)
+        else:
+            pts = self.estimated_path
+            length = sum(math.hypot(b[1] - a[1], b[2] - a[2]) for a, b in zip(pts, pts[1:]))
+        route = self.route
+        return Result(
+            arrived=arrived, reason=reason, sim_time_s=round(self.clock.now() - t0, 3),
+            wall_time_s=round(time.monotonic() - wall0, 3), ticks=self.ticks, path_length_m=round(length, 3),
+            final_error_est_m=_r(est_err), final_error_true_m=_r(true_err), collisions=collisions,
+            min_clearance_m=_r(clearance) if clearance is not None and math.isfinite(clearance) else None,
+            inserted_waypoints=[[round(w.x, 3), round(w.y, 3)] for w in route.inserted],
+            stops=self.record.counts[OBSTACLE_STOP], static_confirmations=self.record.counts[STATIC],
+            commands=dict(self.link.counts),
+            last_command=self.link.last_command.name if self.link.last_command is not None else None,
+            interrupted=interrupted, error=error, route=route.as_run(),
+            skipped_waypoints=[[round(w.x, 3), round(w.y, 3)] for w in route.skipped])
+
+
+def _views(views: "View | Iterable[View] | None") -> list:
+    if views is None:
+        return [QuietView()]
+    if hasattr(views, "update"):
+        return [views]
+    return list(views)
+
+
+def _r(v: float | None) -> float | None:
+    return None if v is None else round(float(v), 4)

@@ -1,0 +1,76 @@
+"""The route: where the rover still has to go, in order, in the mission frame.
+
+A ``Route`` is a value: a node that changes it reads it on one port and writes the new one on
+another (``route`` in, ``route_out`` out), so every change is visible in the tree's wiring.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Iterable
+
+from aroa_bt.core.waypoints import Waypoint
+
+
+@dataclass(frozen=True)
+class Route:
+    points: tuple[Waypoint, ...] = ()
+    #: Waypoints reached, in order.
+    reached: tuple[Waypoint, ...] = ()
+    #: Every waypoint the avoidance ever put before the route (for the result).
+    inserted: tuple[Waypoint, ...] = ()
+    #: Route waypoints given up as unreachable, in order.
+    skipped: tuple[Waypoint, ...] = ()
+
+    @classmethod
+    def of(cls, points: Iterable[tuple[float, float]] | Iterable[Waypoint]) -> "Route":
+        return cls(tuple(p if isinstance(p, Waypoint) else Waypoint(float(p[0]), float(p[1])) for p in points))
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+    def __iter__(self):
+        return iter(self.points)
+
+    @property
+    def front(self) -> Waypoint | None:
+        return self.points[0] if self.points else None
+
+    @property
+    def goal(self) -> Waypoint | None:
+        """The first waypoint of the mission's own route (not inserted) still ahead."""
+        return next((w for w in self.points if not w.inserted), None)
+
+    def popped(self) -> "Route":
+        """The front waypoint reached."""
+        return replace(self, points=self.points[1:], reached=self.reached + self.points[:1])
+
+    def with_front(self, x: float, y: float) -> "Route":
+        """A waypoint put before the route, in front of any put there before (the thesis's stack)."""
+        wp = Waypoint(x, y, inserted=True)
+        return replace(self, points=(wp,) + self.points, inserted=self.inserted + (wp,))
+
+    def with_detour(self, points: Iterable[tuple[float, float]]) -> "Route":
+        """The inserted waypoints at the front replaced by ``points``: a new plan replaces the old."""
+        new = tuple(Waypoint(float(x), float(y), inserted=True) for x, y in points)
+        rest = self.points
+        while rest and rest[0].inserted:
+            rest = rest[1:]
+        return replace(self, points=new + rest, inserted=self.inserted + new)
+
+    def without_detour(self) -> "Route":
+        rest = self.points
+        while rest and rest[0].inserted:
+            rest = rest[1:]
+        return replace(self, points=rest)
+
+    def skipping_goal(self) -> "Route":
+        """The detour and the next route waypoint given up."""
+        rest = self.without_detour()
+        if not rest.points:
+            return rest
+        return replace(rest, points=rest.points[1:], skipped=rest.skipped + rest.points[:1])
+
+    def as_run(self) -> list[list[float]]:
+        """The route as finally run (reached, then what is left), for the result."""
+        return [[round(w.x, 3), round(w.y, 3)] for w in self.reached + self.points if not w.inserted]

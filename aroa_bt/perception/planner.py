@@ -1,0 +1,215 @@
+"""Detours planned on the local obstacle map.
+
+The map's solid cells (occupied, or unknown just behind an occupied one) are inflated by the
+rover's half width plus a margin: the rover's reference point may go where its clearance (the
+distance to every solid cell) exceeds that, and the footprint then clears the obstacles sideways.
+The way is found breadth first over those cells (8-connected, by dilation: OpenCV does the work,
+which matters on the rover's 32-bit ARM) from the rover to the goal, and followed back from the
+goal through the cells with the most clearance (the middle of a passage). Cells outside the map
+are free: a goal outside is reached through the reached border cell nearest it counting the way
+there, plus the straight line from there. A way that keeps ``plan_keep_off`` from obstacles is
+taken unless it is much longer than the tightest one. The way is then cut into straight legs by
+line of sight, each keeping as far off as the cells it replaces (``plan_leg_clearance``), and
+the corners where the rover turns in place are kept where its whole turning circle is clear.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from aroa_bt.core.params import Params
+from aroa_bt.perception.footprint import cell_side, clearance_grid, in_disc, near_segment
+from aroa_bt.perception.local_map import LocalMap
+
+#: The 8 neighbours of a cell, (dy, dx).
+_NEIGHBOURS = ((-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1))
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Corner points (mission frame, m) from the rover to the goal, the goal last."""
+
+    points: tuple[tuple[float, float], ...]
+    length: float
+    #: True when the goal lies outside the map: the last point is where the plan leaves it.
+    leaves_map: bool
+
+
+def inflation_radius(p: Params) -> float:
+    """How far the rover's centre line keeps from any part of a solid cell, m: half its width
+    plus the margin."""
+    return p.robot_width / 2.0 + p.plan_margin
+
+
+def turn_radius(p: Params) -> float:
+    """Radius of the disc the footprint sweeps turning in place, m."""
+    return math.hypot(p.robot_width / 2.0, p.robot_length / 2.0)
+
+
+class Planner:
+    """Plans on one ``LocalMap`` (read at each call)."""
+
+    def __init__(self, local_map: LocalMap, params: Params) -> None:
+        self.map = local_map
+        self.p = params
+
+    def clearance(self) -> np.ndarray:
+        """Distance (m) from each cell's centre to the nearest point of a solid cell (occupied, or
+        unknown just behind an occupied one: what the legs keep off too), by the cell rule of
+        ``aroa_bt.perception.footprint``."""
+        return clearance_grid(self.map.solid(self.p.obstacle_thickness), self.map.resolution)
+
+    def occupied_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """Mission-frame centres of the cells a leg must keep off: the occupied ones and the unknown
+        ones just behind them (``obstacle_thickness``: a wall seen from the front goes on behind
+        its face, beside a rover in a doorway, where nothing sees it)."""
+        return self.map.solid_centres(self.p.obstacle_thickness)
+
+    def point_clear(self, x: float, y: float, radius: float, occ=None) -> bool:
+        """No solid cell reaches within ``radius`` of (x, y)."""
+        px, py = self.occupied_points() if occ is None else occ
+        return not bool(in_disc(px, py, cell_side(self.map), x, y, radius).any())
+
+    def segment_clear(self, a: tuple[float, float], b: tuple[float, float], radius: float, occ=None,
+                      beside_start: bool = True) -> bool:
+        """No solid cell reaches within ``radius`` of the segment a-b (the measure of the plan's
+        clearance). With ``beside_start`` False the cells within ``radius`` of ``a`` itself are
+        left out: where the rover stands now is for the checks of its footprint, not of the way
+        ahead."""
+        px, py = self.occupied_points() if occ is None else occ
+        side = cell_side(self.map)
+        if not beside_start and px.size:
+            keep = ~in_disc(px, py, side, a[0], a[1], radius)
+            px, py = px[keep], py[keep]
+        return not bool(near_segment(px, py, side, a, b, radius).any())
+
+    def plan(self, start: tuple[float, float], goal: tuple[float, float]) -> Plan | None:
+        """The plan from ``start`` to ``goal``, or None when the map shows no way. A way with
+        room to spare (``plan_keep_off`` from obstacles) is taken unless it is much longer than
+        the tightest one."""
+        c = self.clearance()
+        r_in = inflation_radius(self.p)
+        tight = self._plan(start, goal, c, r_in, r_in)
+        if tight is None or self.p.plan_keep_off <= r_in:
+            return tight
+        roomy = self._plan(start, goal, c, self.p.plan_keep_off, r_in)
+        if roomy is not None and roomy.length <= tight.length * 1.25 + 0.3:
+            return roomy
+        return tight
+
+    def _plan(self, start, goal, c: np.ndarray, radius: float, r_in: float) -> Plan | None:
+        m = self.map
+        res = m.resolution
+        h, w = c.shape
+        s = m.cell_of(*start)
+        if s is None:
+            return None
+        passable = c > radius
+        if not passable[s]:
+            # The rover stands where it stands: it may leave through the cells of its turning
+            # circle that are no nearer an obstacle than its own (it gets no nearer to anything).
+            yy, xx = np.ogrid[:h, :w]
+            k = turn_radius(self.p) / res
+            passable |= (c >= c[s]) & ((yy - s[0]) ** 2 + (xx - s[1]) ** 2 <= k * k)
+            passable[s] = True
+        g = m.cell_of(*goal)
+        if g is not None and not passable[g]:
+            return None
+        # Breadth first from the rover over the passable cells (8-connected), by dilation.
+        dist = np.full((h, w), -1, dtype=np.int32)
+        dist[s] = 0
+        reached = np.zeros((h, w), dtype=np.uint8)
+        reached[s] = 1
+        kernel = np.ones((3, 3), dtype=np.uint8)
+        pass8 = passable.astype(np.uint8)
+        for k in range(1, h * w):
+            grown = cv2.dilate(reached, kernel) & pass8 & (1 - reached)
+            if not grown.any():
+                break
+            dist[grown.astype(bool)] = k
+            reached |= grown
+            if g is not None and reached[g]:
+                break
+        ox, oy = m.origin
+        if g is not None:
+            if dist[g] < 0:
+                return None
+            end = g
+        else:
+            # The goal is beyond the map: leave it by the reached border cell that is nearest the
+            # goal counting the way there.
+            border = np.zeros((h, w), dtype=bool)
+            border[0, :] = border[-1, :] = border[:, 0] = border[:, -1] = True
+            iy, ix = np.nonzero(border & (dist >= 0))
+            if iy.size == 0:
+                return None
+            cx, cy = ox + (ix + 0.5) * res, oy + (iy + 0.5) * res
+            total = dist[iy, ix] * res + np.hypot(goal[0] - cx, goal[1] - cy)
+            best = int(np.argmin(total))
+            end = (int(iy[best]), int(ix[best]))
+        cells = self._descend(dist, c, end)
+        pts = [(ox + (ix + 0.5) * res, oy + (iy + 0.5) * res) for iy, ix in cells]
+        pts[0] = start
+        if g is not None:
+            pts[-1] = goal
+        corners = self._simplify(pts, [float(c[cell]) for cell in cells], r_in)
+        # A first corner where the rover already stands (within the waypoint radius) is no corner.
+        while len(corners) > 2 and math.hypot(corners[1][0] - start[0], corners[1][1] - start[1]) <= self.p.waypoint_radius:
+            del corners[1]
+        if g is None:
+            corners.append(goal)
+        length = sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(corners, corners[1:]))
+        return Plan(tuple(corners[1:]), length, g is None)
+
+    @staticmethod
+    def _descend(dist: np.ndarray, c: np.ndarray, end: tuple[int, int]) -> list[tuple[int, int]]:
+        """Cells from the rover to ``end``, stepping back one wave at a time to the neighbour with
+        the most clearance (the path keeps to the middle of a passage)."""
+        h, w = dist.shape
+        cells = [end]
+        iy, ix = end
+        while dist[iy, ix] > 0:
+            want = dist[iy, ix] - 1
+            best, best_c = None, -1.0
+            for dy, dx in _NEIGHBOURS:
+                ny, nx = iy + dy, ix + dx
+                if 0 <= ny < h and 0 <= nx < w and dist[ny, nx] == want and c[ny, nx] > best_c:
+                    best, best_c = (ny, nx), float(c[ny, nx])
+            iy, ix = best
+            cells.append(best)
+        cells.reverse()
+        return cells
+
+    def _simplify(self, pts: list[tuple[float, float]], clear: list[float], radius: float) -> list[tuple[float, float]]:
+        """Straight legs by line of sight: from each corner, on along the path while the leg stays
+        clear; the corner kept is the farthest of those whose turning circle is clear (the rover
+        turns in place there), or the farthest in sight when none is. The goal needs no circle.
+        A leg keeps as far from obstacles as the path it replaces did (``clear``: each point's
+        clearance), up to ``plan_leg_clearance`` more than ``radius``: cutting a corner close
+        where there is room leaves nothing for the drift of the pose."""
+        occ = self.occupied_points()
+        r_turn = turn_radius(self.p) + self.p.plan_margin
+        cap = radius + self.p.plan_leg_clearance
+        out = [pts[0]]
+        i, last = 0, len(pts) - 1
+        while i < last:
+            j = i + 1
+            keep = min(cap, clear[j])
+            while j < last:
+                keep = min(keep, clear[j + 1])
+                # Less a cell: a straight leg passes nearer than the cells of the staircase it replaces.
+                if not self.segment_clear(pts[i], pts[j + 1], max(radius, keep - self.map.resolution), occ):
+                    break
+                j += 1
+            k = j
+            while k > i and k != last and not self.point_clear(*pts[k], r_turn, occ):
+                k -= 1
+            if k == i:  # no room to turn anywhere in sight: the farthest point in sight
+                k = j
+            out.append(pts[k])
+            i = k
+        return out
