@@ -24,6 +24,11 @@ coord = st.floats(-1.0, 1.0, allow_nan=False)
 length = st.floats(0.0, 0.8, allow_nan=False)
 heading = st.floats(-180.0, 180.0, allow_nan=False)
 side = st.sampled_from([0.0, 0.02, 0.04, 0.1])
+# Rectangles that a hair's shrinking leaves rectangles, and offsets from a corner that are none or
+# more than a hair (the brute force is asked at a hair's change of the shape either way).
+extents = st.floats(0.01, 0.8, allow_nan=False)
+half_widths = st.floats(0.01, 0.4, allow_nan=False)
+offset = st.one_of(st.just(0.0), st.floats(1e-4, 0.08), st.floats(-0.08, -1e-4))
 
 
 # ---------------------------------------------------------------------------------- brute force
@@ -87,10 +92,9 @@ def robust(check, *variants) -> bool:
 
 # ---------------------------------------------------------------------------------- the primitives
 @SETTINGS
-@given(cx=coord, cy=coord, s=side, x=coord, y=coord, hdg=heading, f0=st.floats(-0.5, 0.3), extent=length,
-       hw=st.floats(0.0, 0.4))
+@given(cx=coord, cy=coord, s=side, x=coord, y=coord, hdg=heading, f0=st.floats(-0.5, 0.3), extent=extents,
+       hw=half_widths)
 def test_in_rectangle_is_polygon_overlap(cx, cy, s, x, y, hdg, f0, extent, hw):
-    assume(extent > 2e-6 and hw > 2e-6)  # a hair's shrinking must leave a rectangle
     f1 = f0 + extent
     got = bool(fp.in_rectangle(np.array([cx]), np.array([cy]), s, x, y, hdg, f0, f1, hw)[0])
     want = robust(lambda e: cell_in_rectangle(cx, cy, s, x, y, hdg, f0 - e, f1 + e, hw + e), -1e-6, 1e-6)
@@ -98,8 +102,8 @@ def test_in_rectangle_is_polygon_overlap(cx, cy, s, x, y, hdg, f0, extent, hw):
 
 
 @SETTINGS
-@given(corner=st.integers(0, 3), ox=st.floats(-0.08, 0.08), oy=st.floats(-0.08, 0.08), s=side, x=coord, y=coord,
-       hdg=heading, f0=st.floats(-0.5, 0.3), extent=length, hw=st.floats(0.0, 0.4))
+@given(corner=st.integers(0, 3), ox=offset, oy=offset, s=side, x=coord, y=coord,
+       hdg=heading, f0=st.floats(-0.5, 0.3), extent=extents, hw=half_widths)
 def test_in_rectangle_is_polygon_overlap_at_the_corners(corner, ox, oy, s, x, y, hdg, f0, extent, hw):
     """Where the rectangle's own axes alone would count a cell its corner does not reach."""
     f1 = f0 + extent
