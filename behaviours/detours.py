@@ -9,7 +9,8 @@
 * turn straight to that way (checking the footprint it sweeps) and check it with a fresh frame;
 * insert the plan's corners as the detour, replacing any earlier detour.
 
-A leg found blocked on the way is planned again; route waypoints that turn out to lie inside an
+A leg found blocked on the way is planned again once what blocks it has stayed put (a person
+crossing is waited for, not planned round); route waypoints that turn out to lie inside an
 obstacle are skipped (or end the mission, as the ``unreachable`` parameter says).
 """
 
@@ -29,7 +30,7 @@ from aroa_bt.core.frames import bearing_deg, wrap_deg
 from aroa_bt.core.record import DYNAMIC, SIDE_CHOSEN, STATIC, WAYPOINT_INSERTED, WAYPOINT_SKIPPED
 from aroa_bt.core.route import Route
 from aroa_bt.core.waypoints import Waypoint
-from aroa_bt.perception.footprint import clearance_grid, corridor_nearest, swept_clear
+from aroa_bt.perception.footprint import cell_side, clearance_grid, corridor_nearest, in_disc, near_segment, swept_clear
 from aroa_bt.perception.local_map import LocalMap
 from aroa_bt.perception.planner import Planner, inflation_radius
 from aroa_bt.perception.scan import ObstacleScan
@@ -299,8 +300,11 @@ class InsertDetour(AroaBehaviour):
 
 class ReplanIfBlocked(AroaBehaviour):
     """Before and while driving a leg: when the map shows the leg to the next waypoint blocked
-    (beyond what ``PathBlocked`` stops for), plans a new detour to the route's next waypoint and
-    replaces the old one (RUNNING for that tick). SUCCESS while the leg is clear or no plan helps."""
+    (beyond what ``PathBlocked`` stops for) by cells that have stayed solid for ``replan_period``
+    (static), plans a new detour to the route's next waypoint and replaces the old one (RUNNING
+    for that tick). SUCCESS while the leg is clear, what blocks it is not yet confirmed static
+    (a person crossing: each cell of them is solid for a fraction of a second; the rover drives
+    on, and stops for them where ``PathBlocked`` does), or no plan helps."""
 
     INPUT_PORTS = {**MAP_PORT, "pose": port(Pose, "estimated pose"), **ROUTE_IN}
     OUTPUT_PORTS = {**ROUTE_OUT, "no_way": port(Waypoint, "a route waypoint the map shows no way to", required=False)}
@@ -308,6 +312,7 @@ class ReplanIfBlocked(AroaBehaviour):
     def __init__(self, name: str, context, **kwargs) -> None:
         super().__init__(name, context, **kwargs)
         self._planned_at = -math.inf
+        self._solid = SolidSince()
 
     def update(self) -> Status:
         p = self.ctx.params
@@ -317,11 +322,21 @@ class ReplanIfBlocked(AroaBehaviour):
             return Status.SUCCESS
         m = self.get_input("local_map")
         planner = Planner(m, p)
-        if planner.segment_clear((pose.x, pose.y), (front.x, front.y), inflation_radius(p), beside_start=False):
+        now = self.ctx.clock.now()
+        px, py = planner.occupied_points()
+        since = self._solid.update(m, px, py, now)
+        a, r = (pose.x, pose.y), inflation_radius(p)
+        blocking = near_segment(px, py, cell_side(m), a, (front.x, front.y), r)
+        blocking &= ~in_disc(px, py, cell_side(m), a[0], a[1], r)  # where it stands is the footprint's
+        if not blocking.any():
             self.reset_port("no_way")  # the way on is clear now, whatever blocked it before
             self.feedback_message = "leg clear"
             return Status.SUCCESS
-        now = self.ctx.clock.now()
+        if now - since[blocking].min() < p.replan_period:
+            # Not yet static: what moves (a person crossing) is waited for, not planned around
+            # (the corners planned round them were driven after they had gone).
+            self.feedback_message = "leg blocked by something not yet static: watching"
+            return Status.SUCCESS
         if now - self._planned_at < p.replan_period:
             self.feedback_message = "leg blocked: waiting to plan again"
             return Status.SUCCESS
@@ -338,6 +353,32 @@ class ReplanIfBlocked(AroaBehaviour):
                               + (", ".join(f"({x:.2f}, {y:.2f})" for x, y in corners) or "none"))
         self.feedback_message = "replanned"
         return Status.RUNNING
+
+
+class SolidSince:
+    """When each solid cell of the map became solid and has stayed so since, as far as the
+    updates seen show (mission-frame cells, so the map may move under it). Updates further apart
+    than a few frames start again: what happened between them is not known."""
+
+    GAP = 0.2  # s
+
+    def __init__(self) -> None:
+        self._keys = np.zeros(0, dtype=np.int64)
+        self._since = np.zeros(0)
+        self._at = -math.inf
+
+    def update(self, m: LocalMap, px: np.ndarray, py: np.ndarray, now: float) -> np.ndarray:
+        """The time each cell (px, py) has been solid since (``now`` for a new one)."""
+        half = m.resolution / 2.0  # centres lie on a grid of half cells, whichever way it is offset
+        keys = np.round(px / half).astype(np.int64) * (1 << 32) + np.round(py / half).astype(np.int64)
+        since = np.full(keys.shape, now, dtype=float)
+        if now - self._at <= self.GAP and self._keys.size:
+            i = np.clip(np.searchsorted(self._keys, keys), 0, self._keys.size - 1)
+            known = self._keys[i] == keys
+            since[known] = self._since[i[known]]
+        order = np.argsort(keys)
+        self._keys, self._since, self._at = keys[order], since[order], now
+        return since
 
 
 class SkipUnreachable(AroaBehaviour):

@@ -22,7 +22,7 @@ from aroa_bt.perception.camera_model import KINECT2_IR
 from aroa_bt.perception.detector import Detector
 from aroa_bt.perception.geometry import Mount
 from aroa_bt.perception.local_map import LocalMap
-from aroa_bt.core.record import SIDE_CHOSEN, STATIC
+from aroa_bt.core.record import SIDE_CHOSEN, STATIC, WAYPOINT_INSERTED
 
 PARAMS = Params()
 FRAME = 1.0 / 30.0
@@ -127,3 +127,21 @@ def test_the_thesis_crossing_ends_with_no_static_verdict_and_no_avoidance(seed):
     assert result.stops >= 1  # it did stop for the person
     assert result.static_confirmations == 0, [e.text for e in run.record.events if e.kind == STATIC]
     assert not [e for e in run.record.events if e.kind == SIDE_CHOSEN]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", (1, 2, 3))
+def test_the_thesis_crossing_inserts_no_waypoint(seed):
+    """The thesis's criterion for a crossing person: no avoidance at all. Nothing the person
+    leaves on the way, while they approach or as they walk off after the "dynamic" verdict, is
+    planned round (every seed replanned "way ahead blocked" and drove corners round empty floor
+    after they had gone); the rover waits for them and arrives straight."""
+    from aroa_bt.app.mission import load_mission
+    from aroa_bt.app.rig import build_rig
+    from aroa_bt.app.runner import Run
+
+    mission = load_mission(MISSIONS / "person_crossing_thesis.yaml")
+    run = Run(mission, build_rig(mission, fast=True, seed=seed))
+    result = run.execute()
+    assert result.arrived and result.collisions == 0, result.reason
+    assert [e.text for e in run.record.events if e.kind == WAYPOINT_INSERTED] == []

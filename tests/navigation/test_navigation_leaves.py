@@ -438,20 +438,39 @@ def test_replan_if_blocked_leaves_a_clear_leg(kit):
     assert run(b) == S.SUCCESS and b.feedback_message == "leg clear" and not written("/route_out")
 
 
+def _watched_static(kit, b, seconds=P.replan_period, dt=1 / 30):
+    """Tick ``b`` frame by frame for ``seconds`` (the map unchanged): what blocks the leg is
+    watched, not planned around, until it has stayed that long."""
+    assert run(b) == S.SUCCESS and b.feedback_message == "leg blocked by something not yet static: watching"
+    for _ in range(round(seconds / dt) - 1):
+        kit.clock.advance(dt)
+        assert run(b) == S.SUCCESS and not written("/route_out")
+    kit.clock.advance(dt + 1e-6)
+
+
+def _frames(kit, b, seconds, dt=1 / 30):
+    """Advance ``seconds`` ticking ``b`` every frame (the map unchanged): the statuses."""
+    statuses = []
+    for _ in range(round(seconds / dt)):
+        kit.clock.advance(dt)
+        statuses.append(run(b))
+    return statuses
+
+
 def test_replan_if_blocked_replans_then_waits_a_period(kit):
     m = at(kit, route=[(0.0, 2.5)])
     occupy_box(m, -0.2, 1.5, 0.1, 1.6)  # on the leg, beyond detect_range
     b = node(kit, detours.ReplanIfBlocked)
+    _watched_static(kit, b)
     assert run(b) == S.RUNNING and b.feedback_message == "replanned"
     new = get("/route_out")
     assert new.front.inserted and new.goal == Waypoint(0.0, 2.5)
     assert all(w.inserted for w in new.points[:-1])
     assert Planner(m, P).segment_clear((0.0, 0.0), (new.front.x, new.front.y), inflation_radius(P))
     assert len(kit.events(WAYPOINT_INSERTED)) == 1
-    kit.clock.advance(0.5)  # within replan_period: no new plan, the leg still blocked
-    assert run(b) == S.SUCCESS and b.feedback_message == "leg blocked: waiting to plan again"
-    kit.clock.advance(0.6)
-    assert run(b) == S.RUNNING and len(kit.events(WAYPOINT_INSERTED)) == 2
+    # within replan_period: no new plan, the leg still blocked
+    assert set(_frames(kit, b, 0.5)) == {S.SUCCESS} and b.feedback_message == "leg blocked: waiting to plan again"
+    assert _frames(kit, b, 0.6).count(S.RUNNING) == 1 and len(kit.events(WAYPOINT_INSERTED)) == 2
     # The new route on the blackboard (route_out is wired to route in the tree): its leg is clear.
     blackboard_set("/route", get("/route_out"))
     assert run(b) == S.SUCCESS and b.feedback_message == "leg clear"
@@ -462,14 +481,44 @@ def test_replan_if_blocked_no_way_writes_the_waypoint(kit):
     for box in ((-0.6, 1.4, 0.6, 1.5), (-0.6, 2.5, 0.6, 2.6), (-0.6, 1.4, -0.5, 2.6), (0.5, 1.4, 0.6, 2.6)):
         occupy_box(m, *box)
     b = node(kit, detours.ReplanIfBlocked)
+    _watched_static(kit, b)
     assert run(b) == S.SUCCESS and b.feedback_message == "leg blocked, no way around"
     assert get("/no_way") == Waypoint(0.0, 2.0) and not written("/route_out")
     free_box(m, 0.5, 1.4, 0.6, 2.6)  # the room opens on the right
-    kit.clock.advance(P.replan_period)
+    assert set(_frames(kit, b, P.replan_period - 0.1)) == {S.SUCCESS}
+    kit.clock.advance(0.1 + 1e-6)
     assert run(b) == S.RUNNING and b.feedback_message == "replanned" and not written("/no_way")
     blackboard_set("/no_way", Waypoint(0.0, 2.0))
     free_box(m, -0.6, 1.4, 0.6, 1.5)  # and in front: the leg is clear, the old "no way" goes
     assert run(b) == S.SUCCESS and b.feedback_message == "leg clear" and not written("/no_way")
+
+
+def test_replan_if_blocked_waits_for_a_person_crossing_and_plans_round_one_who_stops(kit):
+    """A person (0.4 m across) walks over the leg 1.8 m ahead at 0.6 m/s, frame by frame: each
+    cell of them is solid for a fraction of a second, so the leg is watched, never planned round
+    (the corners planned round them were driven after they had gone). The same person stopping
+    on the leg is static once they have stood there ``replan_period``: then it plans."""
+    m = at(kit, route=[(0.0, 3.5)])
+    b = node(kit, detours.ReplanIfBlocked)
+    dt, x, blocked = 1 / 30, -1.2, 0
+    while x < 1.2:
+        free_box(m, -3.0, 1.55, 3.0, 2.05)
+        occupy_box(m, x - 0.2, 1.6, x + 0.2, 2.0)
+        status = run(b)
+        assert status == S.SUCCESS and not written("/route_out"), f"person at x={x:.2f}"
+        blocked += b.feedback_message.startswith("leg blocked")
+        kit.clock.advance(dt)
+        x += 0.6 * dt
+    assert blocked >= 30 and kit.events(WAYPOINT_INSERTED) == []
+    # The trail gone, the leg is clear again.
+    free_box(m, -3.0, 1.55, 3.0, 2.05)
+    assert run(b) == S.SUCCESS and b.feedback_message == "leg clear"
+    # A person who walks onto the leg and stops there.
+    kit.clock.advance(dt)
+    occupy_box(m, -0.2, 1.6, 0.2, 2.0)
+    _watched_static(kit, b)
+    assert run(b) == S.RUNNING and b.feedback_message == "replanned"
+    assert len(kit.events(WAYPOINT_INSERTED)) == 1
 
 
 def test_replan_if_blocked_without_a_route(kit):
