@@ -80,7 +80,7 @@ class Params:
     stop_distance: float = _p(0.45, "m", "never drive forward with an obstacle nearer than this ahead (the camera sees from 0.40 m)", 0.1, 5.0)
     static_tolerance: float = _p(0.10, "m", "a tracked obstacle that moves more than this while watched is dynamic", 0.01, 2.0)
     confirm_frames: float = _p(5, "frames", "an obstacle is static when tracked in at least this many frames of the wait", 1, 100)
-    replan_period: float = _p(1.0, "s", "a blocked leg is planned again at most this often", 0.0, 60.0)
+    replan_period: float = _p(1.0, "s", "a leg is planned round what blocks it once that has stayed solid this long (a person crossing is waited for), and again at most this often", 0.0, 60.0)
     plan_switch_margin: float = _p(0.25, "m", "a new detour replaces the clear one being driven only when it is this much shorter", 0.0, 10.0)
     obstacle_thickness: float = _p(0.12, "m", "unknown cells this far behind a surface seen (along the ray that saw it) count as solid", 0.0, 1.0)
     obstacle_depth: float = _p(0.35, "m", "a route waypoint this near behind a surface the camera sees is inside that obstacle", 0.0, 5.0)
