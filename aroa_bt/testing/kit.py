@@ -10,6 +10,7 @@ tick a packaged tree or to tick one behaviour alone with its ports on the blackb
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import py_trees
 
@@ -111,6 +112,26 @@ def sense(kit: Kit) -> None:
     if kit.judge is None:
         kit.judge = node(kit, safety.JudgeSafety)
     run(kit.judge)
+
+
+def watch(kit: Kit, b: py_trees.behaviour.Behaviour, frames: int, dt: float = 0.1,
+          move: Callable[[int], None] | None = None, new_scans: bool = True) -> list[py_trees.common.Status]:
+    """Tick ``b`` up to ``frames`` times ``dt`` apart, after the sense nodes, with fresh telemetry
+    and a new scan each time (unless told not to); ``move(i)`` may change the map before tick i.
+    Stops at the first tick that is not RUNNING; returns the statuses."""
+    statuses = []
+    for i in range(frames):
+        kit.clock.advance(dt)
+        if move is not None:
+            move(i)
+        if new_scans:
+            kit.obstacles.clear()
+        kit.rover.report()
+        sense(kit)
+        statuses.append(run(b))
+        if statuses[-1] != S.RUNNING:
+            break
+    return statuses
 
 
 def get(key: str):

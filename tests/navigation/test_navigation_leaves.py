@@ -12,7 +12,6 @@ import pytest
 
 from aroa_bt.behaviours import detours, following, recovery, safety, sensing
 from aroa_bt.drivers.rover import Command, Pose
-from aroa_bt.drivers.link import SentCommand
 from aroa_bt.core.params import Params
 from aroa_bt.perception.footprint import corridor_nearest, footprint_hits
 from aroa_bt.perception.planner import Planner, inflation_radius
@@ -21,7 +20,7 @@ from aroa_bt.core.route import Route
 from aroa_bt.testing import blackboard_set
 from aroa_bt.testing.maps import free_box, clear, occupied_points, occupy, occupy_box, unseen_depth, wide_face, with_wide
 from aroa_bt.core.waypoints import Waypoint
-from aroa_bt.testing.kit import S, acting, get, make_kit, node, run, sense, written
+from aroa_bt.testing.kit import S, acting, get, make_kit, node, run, sense, watch, written
 
 STOP, FWD, BACK = Command.STOP, Command.FORWARD, Command.BACKWARD
 P = Params()
@@ -152,29 +151,11 @@ def test_path_blocked_off_while_turning_or_not_facing(kit):
 
 
 # ---------------------------------------------------------------------------------- TrackStatic
-def watch(kit, b, m, frames, dt=0.1, move=None, new_scans=True):
-    """Tick ``frames`` times ``dt`` apart, a new scan each time (unless told not to); ``move(i)``
-    may change the map before tick i."""
-    statuses = []
-    for i in range(frames):
-        kit.clock.advance(dt)
-        if move is not None:
-            move(i)
-        if new_scans:
-            kit.obstacles.clear()
-        kit.rover.report()
-        sense(kit)
-        statuses.append(run(b))
-        if statuses[-1] != S.RUNNING:
-            break
-    return statuses
-
-
 def test_track_static_confirms_over_the_frames_of_the_wait(kit):
     m = at(kit)
     occupy_box(m, -0.1, 0.8, 0.1, 0.9)
     b = acting(kit, detours.TrackStatic)
-    statuses = watch(kit, b, m, 30)
+    statuses = watch(kit, b, 30)
     # confirm_wait (2 s) from the first tick, at 10 frames a second.
     assert set(statuses[:-1]) == {S.RUNNING} and statuses[-1] == S.SUCCESS and len(statuses) in (21, 22)
     assert get("/confirmed_distance") == pytest.approx(0.82, abs=0.03)
@@ -188,9 +169,9 @@ def test_track_static_waits_for_enough_frames(kit):
     b = acting(kit, detours.TrackStatic)
     assert run(b) == S.RUNNING  # the first frame
     # 3 s with no new frame: the wait is over but it has seen only one.
-    assert watch(kit, b, m, 30, new_scans=False) == [S.RUNNING] * 30
+    assert watch(kit, b, 30, new_scans=False) == [S.RUNNING] * 30
     assert b.decorated.feedback_message == "watching: 1 frames"
-    statuses = watch(kit, b, m, 10)
+    statuses = watch(kit, b, 10)
     assert statuses[-1] == S.SUCCESS and len(statuses) == 4  # four more frames make five
 
 
@@ -204,7 +185,7 @@ def test_track_static_calls_a_moving_obstacle_dynamic(kit):
             occupy_box(m, -0.1, 0.6, 0.1, 0.7)  # it came 0.2 m nearer
 
     b = acting(kit, detours.TrackStatic)
-    statuses = watch(kit, b, m, 30, move=approach)
+    statuses = watch(kit, b, 30, move=approach)
     assert statuses[-1] == S.FAILURE and len(statuses) == 6
     assert kit.events(DYNAMIC) == ["obstacle dynamic (it moved): resuming the route"]
     assert not written("/confirmed_distance")
@@ -219,7 +200,7 @@ def test_track_static_calls_an_obstacle_that_leaves_dynamic(kit):
             clear(m)
 
     b = acting(kit, detours.TrackStatic)
-    statuses = watch(kit, b, m, 30, move=leave)
+    statuses = watch(kit, b, 30, move=leave)
     assert statuses[-1] == S.FAILURE and len(statuses) == 7  # three frames without it
     assert kit.events(DYNAMIC) == ["obstacle dynamic (it left the way): resuming the route"]
 
@@ -231,7 +212,7 @@ def test_track_static_follows_what_the_camera_cannot_see_as_the_map_remembers_it
     occupy(m, [(0.30, 0.30)])  # the face, beside the corridor
     unseen_depth(m, [(0.18, 0.30), (0.22, 0.30), (0.26, 0.30)])  # its depth, in the corridor
     b = acting(kit, detours.TrackStatic)
-    statuses = watch(kit, b, m, 30)
+    statuses = watch(kit, b, 30)
     assert statuses[-1] == S.SUCCESS and get("/confirmed_distance") == pytest.approx(0.30, abs=0.03)
     assert not kit.events(DYNAMIC)
 
@@ -246,7 +227,7 @@ def test_track_static_an_edge_on_box_filling_in_is_static(kit):
         occupy(m, [(0.02 + 0.04 * (i + 1), 0.82 + 0.04 * (i + 1)), (0.02 - 0.04 * (i + 1), 0.82 + 0.04 * (i + 1))])
 
     b = acting(kit, detours.TrackStatic)
-    statuses = watch(kit, b, m, 30, move=lambda i: fill(min(i, 3)))
+    statuses = watch(kit, b, 30, move=lambda i: fill(min(i, 3)))
     assert statuses[-1] == S.SUCCESS and get("/confirmed_distance") == pytest.approx(0.78, abs=0.03)
 
 
@@ -255,7 +236,7 @@ def test_track_static_confirm_wait_port(kit):
     occupy_box(m, -0.1, 0.8, 0.1, 0.9)
     blackboard_set("/confirm_wait", 1.0)  # the XML's confirm_wait="1.0"
     b = acting(kit, detours.TrackStatic)
-    statuses = watch(kit, b, m, 30)
+    statuses = watch(kit, b, 30)
     assert statuses[-1] == S.SUCCESS and len(statuses) in (11, 12)  # 1 s, not the parameter's 2 s
 
 

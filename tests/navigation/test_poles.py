@@ -20,7 +20,7 @@ from aroa_bt.core.params import Params
 from aroa_bt.core.record import DYNAMIC, STATIC
 from aroa_bt.core.route import Route
 from aroa_bt.testing import blackboard_set
-from aroa_bt.testing.kit import S, acting, get, node, run, sense, written
+from aroa_bt.testing.kit import S, acting, get, node, run, sense, watch, written
 from aroa_bt.testing.maps import clear, free_box, occupy, occupy_box
 from aroa_bt.core.waypoints import Waypoint
 
@@ -55,18 +55,13 @@ def test_a_pole_nearer_than_the_camera_measures_is_not_called_gone(kit):
     pole(m, 0.0, 0.37 + 0.06)
     b = acting(kit, detours.TrackStatic)
     blackboard_set("/confirm_wait", 1.0)
-    statuses = []
-    for i in range(30):
-        kit.clock.advance(0.1)
+
+    def lost(i):
         if i == 2:
             clear(m)
             free_box(m, -3.0, -3.0, 3.0, 3.0)
-        kit.obstacles.clear()  # a new frame
-        kit.rover.report()
-        sense(kit)
-        statuses.append(run(b))
-        if statuses[-1] != S.RUNNING:
-            break
+
+    statuses = watch(kit, b, 30, move=lost)
     assert not kit.events(DYNAMIC)
     assert statuses[-1] == S.SUCCESS and kit.events(STATIC)
     assert get("/confirmed_distance") == pytest.approx(0.37, abs=0.03)
@@ -77,17 +72,7 @@ def test_an_obstacle_the_camera_can_see_leaving_is_still_called_dynamic(kit):
     m = at(kit)
     pole(m, 0.0, 0.9)
     b = acting(kit, detours.TrackStatic)
-    statuses = []
-    for i in range(30):
-        kit.clock.advance(0.1)
-        if i == 2:
-            clear(m)
-        kit.obstacles.clear()
-        kit.rover.report()
-        sense(kit)
-        statuses.append(run(b))
-        if statuses[-1] != S.RUNNING:
-            break
+    statuses = watch(kit, b, 30, move=lambda i: clear(m) if i == 2 else None)
     assert statuses[-1] == S.FAILURE
     assert kit.events(DYNAMIC) == ["obstacle dynamic (it left the way): resuming the route"]
 
