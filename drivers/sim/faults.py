@@ -27,6 +27,12 @@ Times are simulation seconds from the start of the run; ``start`` defaults to 0 
     The serial link is down: ``health()`` is not ok and no telemetry arrives in [s, s + d). With
     ``lose_commands: true`` commands sent meanwhile are lost as well (not taken, the rover keeps
     doing what it did); by default they still get through.
+``kidnap: {at: s, dx: m, dy: m, dheading: deg}``
+    The rover is lifted and put down elsewhere: at time ``at`` (required) the true pose moves by
+    (``dx``, ``dy``) in the mission frame and turns by ``dheading`` (clockwise; each 0 by
+    default), at once. Neither the encoders nor the gyro see it: the firmware's pose carries on
+    from where it was, so the odometry is off by the move from then on. The rover is put down
+    where asked, obstacles or not (a contact there counts as a collision).
 """
 
 from __future__ import annotations
@@ -69,6 +75,16 @@ class LinkFault:
 
 
 @dataclass(frozen=True)
+class Kidnap:
+    """The true pose's move at run time ``at`` (s): ``dx``, ``dy`` in m, ``dheading`` in deg clockwise."""
+
+    at: float
+    dx: float = 0.0
+    dy: float = 0.0
+    dheading: float = 0.0
+
+
+@dataclass(frozen=True)
 class Faults:
     encoder_glitch: RateFault | None = None
     pose_freeze_after_turn: int | None = None
@@ -76,6 +92,7 @@ class Faults:
     camera_drop: RateFault | None = None
     camera_blind: Window | None = None
     link_fault: LinkFault | None = None
+    kidnap: Kidnap | None = None
 
     @classmethod
     def from_mapping(cls, data: Any, file: str | None = None, key: str = "faults") -> "Faults":
@@ -134,6 +151,21 @@ def _freeze(value: Any, file: str | None, key: str) -> int:
     return turn
 
 
+#: m, deg: the largest move and turn a kidnap may be given.
+KIDNAP_MOVE_LIMIT, KIDNAP_TURN_LIMIT = 100.0, 180.0
+
+
+def _kidnap(value: Any, file: str | None, key: str) -> Kidnap:
+    d = mapping(value, file, key, "at (s), dx and dy (m), dheading (deg)")
+    known_keys(d, ("at", "dx", "dy", "dheading"), file, key)
+    if "at" not in d:
+        raise InputError(file, join(key, "at"), "missing; expected the time of the move in s")
+    at = number(d["at"], file, join(key, "at"), "s", low=0.0, high=TIME_LIMIT)
+    dx, dy = (number(d.get(k, 0.0), file, join(key, k), "m", limit=KIDNAP_MOVE_LIMIT) for k in ("dx", "dy"))
+    dh = number(d.get("dheading", 0.0), file, join(key, "dheading"), "deg", limit=KIDNAP_TURN_LIMIT)
+    return Kidnap(at, dx, dy, dh)
+
+
 _PARSERS = {
     "encoder_glitch": _rate,
     "pose_freeze_after_turn": _freeze,
@@ -141,5 +173,6 @@ _PARSERS = {
     "camera_drop": _rate,
     "camera_blind": _timed,
     "link_fault": _link,
+    "kidnap": _kidnap,
 }
 _NAMES = tuple(_PARSERS)

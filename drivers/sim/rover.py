@@ -75,8 +75,8 @@ The platform's flaws (the truth the estimate does not see)
 
 Telemetry at 20 Hz: pose (heading in degrees), state, the clock time, a sequence number, the
 seq of the last command taken, whether the pose is valid, ``faults`` (``front_obstacle``) and
-the IR ranges. Faults (``faults.py``) act on the encoders, the reported pose, the telemetry and
-the link. All randomness comes from the generators handed in (seeded by the simulation).
+the IR ranges. Faults (``faults.py``) act on the encoders, the reported pose, the telemetry,
+the link and (``kidnap``) the true pose. All randomness comes from the generators handed in (seeded by the simulation).
 """
 
 from __future__ import annotations
@@ -207,6 +207,7 @@ class SimRover:
         self._front_near = (False, False)
         self._ir_ranges: tuple[float, ...] = ()
         self.turns_done = 0
+        self._kidnap_due = self.faults.kidnap is not None
         rest = PRE_RUN_REST if rest_before is None else rest_before
         for _ in range(int(round(rest / GYRO_PERIOD))):
             self._learn_bias(self._gyro(0.0))
@@ -489,9 +490,19 @@ class SimRover:
 
     # ------------------------------------------------------------------ physics
     def _physics_tick(self) -> None:
+        if self._kidnap_due and self._run_time >= self.faults.kidnap.at - _EPS:
+            self._kidnap()
         if self.state in _DRIVING:
             self._drift += self._rng.normal(0.0, DRIFT_WALK * math.sqrt(PHYSICS_PERIOD))
         self._gyro_bias += self._rng.normal(0.0, GYRO_BIAS_WALK * math.sqrt(PHYSICS_PERIOD))
+
+    def _kidnap(self) -> None:
+        """Lifted and put down: the true pose moves, no encoder counts, the gyro feels nothing."""
+        k = self.faults.kidnap
+        self._kidnap_due = False
+        self.true_x += k.dx
+        self.true_y += k.dy
+        self.true_heading = wrap_deg(self.true_heading + k.dheading)
 
     def _move_to(self, t: float) -> None:
         dt = t - self._t
