@@ -98,7 +98,8 @@ class Turn:
         aim = self.aims[0]
         mine = sent.command == self.command and sent.parameter == aim
         if mine and sent.taken_by(tel) and tel.state == Command.STOP:
-            off = abs(wrap_deg(tel.pose.heading - aim))
+            # The rover turned to the target it was sent, in its odometry's frame.
+            off = abs(wrap_deg(tel.pose.heading - sent.rover_parameter))
             if off > p.heading_tolerance:
                 self.failure = (f"pose not updated after a turn: the rover reports the turn to {aim:.1f} deg "
                                 f"done at {tel.pose.heading:.1f} deg")

@@ -23,7 +23,8 @@ from aroa_bt.app.tree import load_tree
 from aroa_bt.behaviours.context import Context
 from aroa_bt.core import keys
 from aroa_bt.core.clock import Clock
-from aroa_bt.core.record import MISSION_END, OBSTACLE_STOP, STATIC, MissionRecord
+from aroa_bt.core.frames import wrap_deg
+from aroa_bt.core.record import MISSION_END, OBSTACLE_STOP, STATIC, WAYPOINT_REACHED, MissionRecord
 from aroa_bt.core.route import Route
 from aroa_bt.drivers.link import RoverLink
 from aroa_bt.drivers.rover import Command
@@ -54,6 +55,12 @@ class Result:
     route: list[list[float]] = field(default_factory=list)
     #: Route waypoints given up as unreachable.
     skipped_waypoints: list[list[float]] = field(default_factory=list)
+    #: One per mission waypoint reached, in order: the waypoint, the estimated pose's distance
+    #: from it then, the true pose's (simulation only) and the heading's error (estimated less
+    #: true, deg; simulation only).
+    waypoint_errors: list[dict[str, Any]] = field(default_factory=list)
+    #: The estimated heading less the true heading at the end, deg (simulation only).
+    final_heading_error_deg: float | None = None
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
@@ -115,6 +122,8 @@ class Run:
         self._snapshots = snapshot.Snapshots(self.root)
         self._events_seen = 0
         self._avoidance = [n for n in self.root.iterate() if n.name.rsplit(".", 1)[-1] == keys.AVOIDANCE]
+        self.waypoint_errors: list[dict[str, Any]] = []
+        self.record.subscribe(self._on_event)
 
     @property
     def sim(self):
@@ -149,6 +158,25 @@ class Run:
         self.snapshot = self._snapshots.take(self.clock.now(), self.ticks, events, new,
                                              sim.true_pose if sim is not None else None)
         return self.snapshot
+
+    def _on_event(self, event) -> None:
+        if event.kind != WAYPOINT_REACHED:
+            return
+        route: Route = self._bb.get(keys.ROUTE)
+        if not route.reached or route.reached[-1].inserted:
+            return  # a detour's corner: not one of the mission's waypoints
+        wp = route.reached[-1]
+        pose = py_trees.blackboard.Blackboard.storage.get(keys.POSE)
+        entry = {"waypoint": [round(wp.x, 3), round(wp.y, 3)],
+                 "error_est_m": _r(math.hypot(pose.x - wp.x, pose.y - wp.y)) if pose is not None else None,
+                 "error_true_m": None, "heading_error_deg": None}
+        sim = self.sim
+        if sim is not None:
+            tp = sim.true_pose
+            entry["error_true_m"] = _r(math.hypot(tp.x - wp.x, tp.y - wp.y))
+            if pose is not None:
+                entry["heading_error_deg"] = _r(wrap_deg(pose.heading - tp.heading))
+        self.waypoint_errors.append(entry)
 
     def _take_operator(self) -> None:
         self._bb.set(keys.PAUSED, self.operator.paused)
@@ -251,12 +279,18 @@ class Run:
             tel = self.link.telemetry()
         except BaseException:  # the driver that failed: report what is known
             tel = None
-        est_err = math.hypot(tel.pose.x - last.x, tel.pose.y - last.y) if tel is not None else None
+        # The pose the tree last worked with (the localisation's, when it corrects the odometry).
+        pose = py_trees.blackboard.Blackboard.storage.get(keys.POSE)
+        if pose is None and tel is not None:
+            pose = tel.pose
+        est_err = math.hypot(pose.x - last.x, pose.y - last.y) if pose is not None else None
         sim = self.sim
-        true_err = collisions = clearance = None
+        true_err = collisions = clearance = heading_err = None
         if sim is not None:
             tp = sim.true_pose
             true_err = math.hypot(tp.x - last.x, tp.y - last.y)
+            if pose is not None:
+                heading_err = wrap_deg(pose.heading - tp.heading)
             collisions, clearance = int(sim.collisions), float(sim.min_clearance)
             length = float(sim.path_length)
         else:
@@ -273,7 +307,8 @@ class Run:
             commands=dict(self.link.counts),
             last_command=self.link.last_command.name if self.link.last_command is not None else None,
             interrupted=interrupted, error=error, route=route.as_run(),
-            skipped_waypoints=[[round(w.x, 3), round(w.y, 3)] for w in route.skipped])
+            skipped_waypoints=[[round(w.x, 3), round(w.y, 3)] for w in route.skipped],
+            waypoint_errors=list(self.waypoint_errors), final_heading_error_deg=_r(heading_err))
 
 
 def _views(views: "View | Iterable[View] | None") -> list:

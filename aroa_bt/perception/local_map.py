@@ -16,7 +16,13 @@ it by whole cells, so a cell always stands for the same patch of floor. It is bu
 * time: evidence fades towards unknown at ``map_decay`` per second, so a person who walks away
   out of view leaves the map within ``(map_logodds_max - map_occupied) / map_decay`` seconds (in
   view, the free rays clear it within a few frames). That is 100 s by default: long enough that
-  a wall seen on the way in is still there when the rover turns or backs up beside it.
+  a wall seen on the way in is still there when the rover turns or backs up beside it. Where a
+  map was loaded (``load_prior``), evidence fades towards the loaded map instead.
+
+The window is the live part of the map that lasts the mission (``mission_map.py``): the cells it
+leaves as it moves are kept there, the cells it comes to are read back from there (what was
+seen of a room is known again when the rover returns; what is outside the window does not fade),
+and ``lasting`` reads any block of it, the window's newest evidence included.
 
 One frame never makes a cell occupied (``map_hit < map_occupied``), and two always do: a hit
 first forgets that the cell was seen free, so an obstacle that appears where the floor was seen
@@ -39,6 +45,7 @@ import numpy as np
 
 from aroa_bt.core.frames import rover_to_mission
 from aroa_bt.core.params import Params
+from aroa_bt.perception.mission_map import Layer, MissionMap
 from aroa_bt.perception.scan import ObstacleScan, WideScan
 
 #: A cell's snapshot value where nothing is known.
@@ -82,6 +89,10 @@ class LocalMap:
         # Cells the camera's last frame saw through (and did not hit): a second frame in a row
         # that sees through one clears what was hit there (_forget_hits).
         self._seen_free = np.zeros(self.shape, dtype=bool)
+        # Where nothing was seen, evidence fades towards this: 0 (unknown), or a loaded map's.
+        self._prior = np.zeros(self.shape, dtype=np.float32)
+        self._has_prior = False
+        self.lasting_map = MissionMap(self.resolution, _LASTING_LAYERS)
         self._cell0: tuple[int, int] | None = None  # integer cell of the corner (x, y)
         self._stamp: float | None = None
         self._seq: int | None = None
@@ -231,7 +242,9 @@ class LocalMap:
         self.changed()
         if self._stamp is not None and p.map_decay > 0:
             d = np.float32(p.map_decay * max(0.0, stamp - self._stamp))
-            if d > 0:
+            if d > 0 and self._has_prior:
+                self._l -= np.clip(self._l - self._prior, -d, d)
+            elif d > 0:
                 self._l -= np.clip(self._l, -d, d)
         self._stamp = float(stamp)
         self._recentre(pose)
@@ -280,21 +293,69 @@ class LocalMap:
         want = (int(math.floor(pose.x / res)) - n // 2, int(math.floor(pose.y / res)) - n // 2)
         if self._cell0 is None:
             self._cell0 = want
+            self._read_window()
             return
         cx, cy = self.center_of(n // 2, n // 2)
         if max(abs(pose.x - cx), abs(pose.y - cy)) <= self.params.map_recentre:
             return
-        sx, sy = want[0] - self._cell0[0], want[1] - self._cell0[1]
+        self._store_window()
         self._cell0 = want
-        if abs(sx) >= n or abs(sy) >= n:
-            self._l.fill(0.0)
-            self._behind.fill(False)
-            self._camera_solid.fill(False)
-            self._seen_free.fill(False)
-            return
-        for layer, unknown in ((self._l, 0.0), (self._behind, False), (self._camera_solid, False),
-                               (self._seen_free, False)):
-            _shift(layer, sx, sy, unknown)
+        self._read_window()
+
+    def _window_layers(self) -> dict[str, np.ndarray]:
+        return {"logodds": self._l, "behind": self._behind, "camera_solid": self._camera_solid}
+
+    def _store_window(self) -> None:
+        for name, layer in self._window_layers().items():
+            self.lasting_map.write(name, self._cell0, layer)
+
+    def _read_window(self) -> None:
+        """The window at ``_cell0`` from the map that lasts (unknown where nothing was seen)."""
+        for name, layer in self._window_layers().items():
+            self.lasting_map.read(name, self._cell0, self.shape, out=layer)
+        if self._has_prior:
+            self.lasting_map.read("prior", self._cell0, self.shape, out=self._prior)
+        self._seen_free.fill(False)  # of the last frame: the cells it saw are elsewhere now
+
+    # ------------------------------------------------------------------ the map that lasts
+    def lasting(self, cell0: tuple[int, int], shape: tuple[int, int]) -> np.ndarray:
+        """Log-odds of the block of the map that lasts with its corner at mission cell
+        ``cell0 = (ix, iy)`` (cell ``(ix, iy)`` spans ``[ix * res, (ix + 1) * res)``) and
+        ``shape = (rows, cols)``, the window's newest evidence included; float32 [iy, ix]."""
+        out = self.lasting_map.read("logodds", cell0, shape)
+        if self._cell0 is not None:
+            wx, wy = self._cell0[0] - cell0[0], self._cell0[1] - cell0[1]
+            n = self.shape[0]
+            y0, y1, x0, x1 = max(0, wy), min(shape[0], wy + n), max(0, wx), min(shape[1], wx + n)
+            if y0 < y1 and x0 < x1:
+                out[y0:y1, x0:x1] = self._l[y0 - wy:y1 - wy, x0 - wx:x1 - wx]
+        return out
+
+    def lasting_extent(self) -> tuple[tuple[int, int], tuple[int, int]] | None:
+        """``((ix0, iy0), (rows, cols))`` of a block holding all the map that lasts has seen,
+        the window included; None before the first update."""
+        ext = self.lasting_map.extent()
+        if self._cell0 is None:
+            return ext
+        n = self.shape[0]
+        if ext is None:
+            return self._cell0, self.shape
+        (ix0, iy0), (rows, cols) = ext
+        x0, y0 = min(ix0, self._cell0[0]), min(iy0, self._cell0[1])
+        x1, y1 = max(ix0 + cols, self._cell0[0] + n), max(iy0 + rows, self._cell0[1] + n)
+        return (x0, y0), (y1 - y0, x1 - x0)
+
+    def load_prior(self, logodds: np.ndarray, cell0: tuple[int, int]) -> None:
+        """Starts from a loaded map: ``logodds`` float [iy, ix] with its corner at mission cell
+        ``cell0``, at this map's resolution. It is both the evidence to start from and what
+        evidence fades back to."""
+        block = np.asarray(logodds, np.float32)
+        self.lasting_map.write("prior", cell0, block)
+        self.lasting_map.write("logodds", cell0, block)
+        self._has_prior = True
+        if self._cell0 is not None:
+            self._read_window()
+        self.changed()
 
     def _cells(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Flat cell index of mission points and which of them lie in the map."""
@@ -381,18 +442,9 @@ class LocalMap:
         return done
 
 
-def _shift(layer: np.ndarray, sx: int, sy: int, unknown) -> None:
-    """New cell [iy, ix] is old cell [iy + sy, ix + sx]; what comes in is ``unknown``."""
-    n = layer.shape[0]
-    layer[:] = np.roll(layer, (-sy, -sx), axis=(0, 1))
-    if sx > 0:
-        layer[:, n - sx:] = unknown
-    elif sx < 0:
-        layer[:, :-sx] = unknown
-    if sy > 0:
-        layer[n - sy:, :] = unknown
-    elif sy < 0:
-        layer[:-sy, :] = unknown
+#: What the map that lasts keeps of each cell (the last frame's seen-through cells are not kept).
+_LASTING_LAYERS = {"logodds": Layer(np.float32, 0.0), "behind": Layer(np.bool_, False),
+                   "camera_solid": Layer(np.bool_, False), "prior": Layer(np.float32, 0.0)}
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:

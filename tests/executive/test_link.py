@@ -63,3 +63,20 @@ def test_a_turn_is_resent_only_while_not_taken():
     clock.advance(0.6)
     link.flush(CommandRequest(Command.TURN_RIGHT, 30.0))
     assert rover.commands == [Command.TURN_RIGHT] * 2  # taken again, it would turn again
+
+
+def test_a_turn_goes_to_the_rover_in_its_odometrys_frame():
+    """The localisation's heading correction (mission less odometry) is taken off a new turn's
+    target; a resend repeats what the rover was sent though the correction has moved since."""
+    clock, rover, link = make()
+    link.flush(CommandRequest(Command.TURN_RIGHT, 30.0), heading_correction=2.5)
+    assert rover.last == (Command.TURN_RIGHT, 27.5)
+    assert link.sent.parameter == 30.0 and link.sent.rover_parameter == 27.5
+    clock.advance(0.6)
+    rover.report(take_commands=False)
+    link.flush(CommandRequest(Command.TURN_RIGHT, 30.0), heading_correction=3.0)
+    assert rover.last == (Command.TURN_RIGHT, 27.5)
+    link.flush(CommandRequest(Command.TURN_LEFT, -179.0), heading_correction=3.0)
+    assert rover.last == (Command.TURN_LEFT, 178.0)  # wrapped
+    link.flush(CommandRequest(Command.FORWARD, 0.1), heading_correction=3.0)
+    assert rover.last == (Command.FORWARD, 0.1)  # a speed is no heading
