@@ -60,19 +60,19 @@ def _plain(v):
     return v.item() if isinstance(v, np.generic) else v
 
 
-def _box(cx, cy, sx, sy, height=0.5, yaw=0.0, **extra) -> dict:
+def box(cx, cy, sx, sy, height=0.5, yaw=0.0, **extra) -> dict:
     return {"type": "box", "center": [float(cx), float(cy)], "size": [float(sx), float(sy)],
             "height": float(height), "yaw": float(yaw), **extra}
 
 
-def _wall(x0, y0, x1, y1, thickness=0.10) -> dict:
+def wall(x0, y0, x1, y1, thickness=0.10) -> dict:
     """A wall from (x0, y0) to (x1, y1) (axis-aligned or not), 0.6 m high."""
     length = math.hypot(x1 - x0, y1 - y0)
     yaw = -math.degrees(math.atan2(y1 - y0, x1 - x0))  # box x along the wall; yaw clockwise
-    return _box((x0 + x1) / 2, (y0 + y1) / 2, length, thickness, 0.6, yaw)
+    return box((x0 + x1) / 2, (y0 + y1) / 2, length, thickness, 0.6, yaw)
 
 
-def _cyl(cx, cy, r, height=0.8, motion=None) -> dict:
+def cyl(cx, cy, r, height=0.8, motion=None) -> dict:
     d = {"type": "cylinder", "center": [float(cx), float(cy)], "radius": float(r), "height": float(height)}
     if motion:
         d["motion"] = motion
@@ -83,7 +83,7 @@ def gap(rng) -> WorldCase:
     y = rng.uniform(1.0, 1.6)
     cx = rng.uniform(-0.4, 0.4)
     w = 0.45
-    obs = [_wall(-2.5, y, cx - w / 2, y), _wall(cx + w / 2, y, 2.5, y)]
+    obs = [wall(-2.5, y, cx - w / 2, y), wall(cx + w / 2, y, 2.5, y)]
     return WorldCase("gap_045", obs, [(rng.uniform(-0.5, 0.5), y + rng.uniform(1.0, 1.6))],
                      description=f"a wall with a 0.45 m gap at x={cx:.2f}")
 
@@ -93,8 +93,8 @@ def corridor_box(rng) -> WorldCase:
     length = 4.5
     by = rng.uniform(1.2, 2.2)
     bx = rng.uniform(-0.15, 0.15)
-    obs = [_wall(-half, -0.5, -half, length), _wall(half, -0.5, half, length),
-           _box(bx, by, rng.uniform(0.3, 0.4), rng.uniform(0.2, 0.3), 0.4)]
+    obs = [wall(-half, -0.5, -half, length), wall(half, -0.5, half, length),
+           box(bx, by, rng.uniform(0.3, 0.4), rng.uniform(0.2, 0.3), 0.4)]
     return WorldCase("corridor_box", obs, [(0.0, length - 0.8)], description="a corridor with a box in it")
 
 
@@ -102,7 +102,7 @@ def wall_door(rng) -> WorldCase:
     y = rng.uniform(1.2, 1.8)
     door = rng.uniform(0.7, 0.9)
     dx = rng.choice([-1, 1]) * rng.uniform(0.6, 1.2)
-    obs = [_wall(-3.0, y, dx - door / 2, y), _wall(dx + door / 2, y, 3.0, y)]
+    obs = [wall(-3.0, y, dx - door / 2, y), wall(dx + door / 2, y, 3.0, y)]
     return WorldCase("wall_door", obs, [(rng.uniform(-0.3, 0.3), y + rng.uniform(1.0, 1.5))],
                      description=f"a wall with a {door:.2f} m door at x={dx:.2f}")
 
@@ -112,10 +112,10 @@ def l_corridor(rng) -> WorldCase:
     turn_y = rng.uniform(2.0, 2.6)
     side = rng.choice([-1, 1])
     ox = side * 2.5
-    obs = [_wall(-half * side, -0.5, -half * side, turn_y + half),          # outer wall of the first leg
-           _wall(half * side, -0.5, half * side, turn_y - half),            # inner wall
-           _wall(-half * side, turn_y + half, ox, turn_y + half),          # outer wall of the second leg
-           _wall(half * side, turn_y - half, ox, turn_y - half)]           # inner wall of the second leg
+    obs = [wall(-half * side, -0.5, -half * side, turn_y + half),          # outer wall of the first leg
+           wall(half * side, -0.5, half * side, turn_y - half),            # inner wall
+           wall(-half * side, turn_y + half, ox, turn_y + half),          # outer wall of the second leg
+           wall(half * side, turn_y - half, ox, turn_y - half)]           # inner wall of the second leg
     return WorldCase("l_corridor", obs, [(0.0, turn_y), (side * 2.0, turn_y)],
                      description="an L-shaped corridor")
 
@@ -125,8 +125,8 @@ def u_trap(rng) -> WorldCase:
     w = rng.uniform(0.9, 1.2)
     depth = rng.uniform(0.5, 0.7)
     cx = rng.uniform(-0.15, 0.15)
-    obs = [_wall(cx - w / 2, y, cx + w / 2, y),
-           _wall(cx - w / 2, y - depth, cx - w / 2, y), _wall(cx + w / 2, y - depth, cx + w / 2, y)]
+    obs = [wall(cx - w / 2, y, cx + w / 2, y),
+           wall(cx - w / 2, y - depth, cx - w / 2, y), wall(cx + w / 2, y - depth, cx + w / 2, y)]
     return WorldCase("u_trap", obs, [(0.0, y + rng.uniform(0.8, 1.2))], description="a U trap open towards the rover")
 
 
@@ -137,7 +137,7 @@ def cylinders(rng) -> WorldCase:
             x, y = rng.uniform(-1.2, 1.2), rng.uniform(0.8, 3.2)
             r = rng.uniform(0.06, 0.15)
             if all(math.hypot(x - o["center"][0], y - o["center"][1]) > r + o["radius"] + 0.55 for o in obs):
-                obs.append(_cyl(x, y, r))
+                obs.append(cyl(x, y, r))
                 break
     return WorldCase("cylinders", obs, [(rng.uniform(-0.3, 0.3), 4.0)], description="a field of cylinders")
 
@@ -146,13 +146,13 @@ def box_past_turn(rng) -> WorldCase:
     side = rng.choice([-1, 1])
     corner = (0.0, rng.uniform(1.0, 1.4))
     bx = side * rng.uniform(0.7, 1.0)
-    obs = [_box(bx, corner[1] + rng.uniform(-0.05, 0.05), 0.25, 0.35, 0.4)]
+    obs = [box(bx, corner[1] + rng.uniform(-0.05, 0.05), 0.25, 0.35, 0.4)]
     return WorldCase("box_past_turn", obs, [corner, (side * 2.0, corner[1])], description="a box just past a turn")
 
 
 def waypoint_in_box(rng) -> WorldCase:
     by = rng.uniform(1.2, 1.6)
-    obs = [_box(0.0, by, rng.uniform(0.45, 0.6), rng.uniform(0.45, 0.6), 0.5)]
+    obs = [box(0.0, by, rng.uniform(0.45, 0.6), rng.uniform(0.45, 0.6), 0.5)]
     return WorldCase("waypoint_in_box", obs, [(0.0, by), (rng.uniform(-1.0, 1.0), by + 1.2)], unreachable=[0],
                      description="the first waypoint inside a box")
 
@@ -160,14 +160,14 @@ def waypoint_in_box(rng) -> WorldCase:
 def detour_into_box(rng) -> WorldCase:
     y = rng.uniform(1.0, 1.3)
     side = rng.choice([-1, 1])
-    obs = [_box(0.0, y, 0.4, 0.25, 0.4), _box(side * rng.uniform(0.55, 0.7), y + rng.uniform(0.3, 0.5), 0.35, 0.3, 0.4)]
+    obs = [box(0.0, y, 0.4, 0.25, 0.4), box(side * rng.uniform(0.55, 0.7), y + rng.uniform(0.3, 0.5), 0.35, 0.3, 0.4)]
     return WorldCase("detour_into_box", obs, [(0.0, y + 1.2)], description="a detour that lands in a second box")
 
 
 def person_stops(rng) -> WorldCase:
     y = rng.uniform(1.6, 2.2)
     side = rng.choice([-1, 1])
-    person = _cyl(side * 1.5, y, 0.2, 1.7, {"waypoints": [[rng.uniform(-0.05, 0.05), y]], "speed": 0.6,
+    person = cyl(side * 1.5, y, 0.2, 1.7, {"waypoints": [[rng.uniform(-0.05, 0.05), y]], "speed": 0.6,
                                              "start": float(rng.uniform(1.0, 3.0))})
     return WorldCase("person_stops", [person], [(0.0, y + 1.2)], description="a person walks into the way and stops")
 
@@ -176,26 +176,26 @@ def person_head_on(rng) -> WorldCase:
     side = rng.choice([-1, 1])
     start_y = rng.uniform(3.5, 4.0)
     aside = rng.uniform(1.4, 1.8)
-    person = _cyl(0.0, start_y, 0.2, 1.7, {"waypoints": [[0.0, aside], [side * 0.9, aside - 0.4], [side * 0.9, -1.0]],
+    person = cyl(0.0, start_y, 0.2, 1.7, {"waypoints": [[0.0, aside], [side * 0.9, aside - 0.4], [side * 0.9, -1.0]],
                                            "speed": 0.5, "start": 1.0})
     return WorldCase("person_head_on", [person], [(0.0, 3.0)], description="a person walks head on and steps aside")
 
 
 def narrow_corridor(rng) -> WorldCase:
     half = rng.uniform(0.30, 0.34)
-    obs = [_wall(-half - 0.05, 0.6, -half - 0.05, 3.0), _wall(half + 0.05, 0.6, half + 0.05, 3.0)]
+    obs = [wall(-half - 0.05, 0.6, -half - 0.05, 3.0), wall(half + 0.05, 0.6, half + 0.05, 3.0)]
     return WorldCase("narrow_corridor", obs, [(0.0, 3.5)], description=f"a corridor {2 * half:.2f} m wide")
 
 
 def slalom(rng) -> WorldCase:
     side = rng.choice([-1, 1])
-    obs = [_box(side * 0.15, rng.uniform(1.0, 1.2), 0.4, 0.25, 0.4),
-           _box(-side * 0.15, rng.uniform(2.2, 2.5), 0.4, 0.25, 0.4)]
+    obs = [box(side * 0.15, rng.uniform(1.0, 1.2), 0.4, 0.25, 0.4),
+           box(-side * 0.15, rng.uniform(2.2, 2.5), 0.4, 0.25, 0.4)]
     return WorldCase("slalom", obs, [(0.0, 3.4)], description="two boxes to slalom")
 
 
 def thesis_box(rng) -> WorldCase:
-    return WorldCase("thesis_box", [_box(0.0, 1.0, 0.3, 0.2, 0.4)], [(0.0, 2.0)], description="the thesis's box")
+    return WorldCase("thesis_box", [box(0.0, 1.0, 0.3, 0.2, 0.4)], [(0.0, 2.0)], description="the thesis's box")
 
 
 def empty_floor(rng) -> WorldCase:
@@ -224,8 +224,8 @@ def poles(rng) -> WorldCase:
         if all(math.hypot(x - a, y - b) >= spacing - 1e-9 for a, b in centres):
             centres.append((x, y))
     wall_x = half + 0.05  # the walls' centre lines: 0.10 m thick, faces at +-half
-    obs = [_wall(-wall_x, -0.6, -wall_x, POLE_GOAL_Y + 0.6), _wall(wall_x, -0.6, wall_x, POLE_GOAL_Y + 0.6)]
-    obs += [_cyl(x, y, POLE_RADIUS, 0.8) for x, y in centres]
+    obs = [wall(-wall_x, -0.6, -wall_x, POLE_GOAL_Y + 0.6), wall(wall_x, -0.6, wall_x, POLE_GOAL_Y + 0.6)]
+    obs += [cyl(x, y, POLE_RADIUS, 0.8) for x, y in centres]
     return WorldCase("poles", obs, [(0.0, POLE_GOAL_Y)],
                      description=f"{len(centres)} poles of {POLE_RADIUS:g} m radius, gaps of {POLE_MIN_GAP:g} m at least")
 
@@ -262,15 +262,15 @@ def _occupancy(obstacles: list[dict], x0: float, y0: float, nx: int, ny: int, re
     return occ
 
 
-def shortest_path(case: WorldCase, res: float = 0.03) -> float | None:
+def shortest_path(case: WorldCase, res: float = 0.03, inflate: float = ROVER_HALF_WIDTH) -> float | None:
     """Length (m) of the shortest free way along the route (unreachable waypoints left out),
-    obstacles inflated by half the rover's width; None if there is none."""
+    obstacles inflated by ``inflate`` (half the rover's width); None if there is none."""
     pts = [case.start[:2]] + [w for i, w in enumerate(case.route) if i not in case.unreachable]
     xs = [p[0] for p in pts] + [c for o in case.obstacles for c in (o["center"][0],)]
     ys = [p[1] for p in pts] + [o["center"][1] for o in case.obstacles]
     x0, y0 = min(xs) - 1.5, min(ys) - 1.5
     nx, ny = int((max(xs) + 1.5 - x0) / res) + 1, int((max(ys) + 1.5 - y0) / res) + 1
-    occ = _occupancy(case.obstacles, x0, y0, nx, ny, res, ROVER_HALF_WIDTH)
+    occ = _occupancy(case.obstacles, x0, y0, nx, ny, res, inflate)
     total = 0.0
     for a, b in zip(pts, pts[1:]):
         d = _dijkstra(occ, (int((a[1] - y0) / res), int((a[0] - x0) / res)), (int((b[1] - y0) / res), int((b[0] - x0) / res)))
