@@ -26,6 +26,7 @@ FLOOR_PATHS = (
     "tests/executive/test_plot.py",          # OpenCV: the plot
     "tests/executive/test_camera_chain.py",
     "tests/console/test_console_wire.py",    # OpenCV: the map image sent to the page
+    "tests/maps/",            # numpy, OpenCV and PyYAML: map files in the ROS map_server format
     "tests/missions/test_sim_missions.py::test_same_seed_same_run",  # one whole mission
 )
 

@@ -272,6 +272,8 @@ def _image_path(doc: dict, file: Path) -> Path:
         raise InputError(file, "image", f"expected the image's file name, got {v!r}")
     image = Path(v)
     image = image if image.is_absolute() else file.parent / image
+    if image.is_dir():
+        raise InputError(file, "image", f"the image {image} is a folder, expected an image file")
     if not image.is_file():
         raise InputError(file, "image", f"the image {image} does not exist")
     return image

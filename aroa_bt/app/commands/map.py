@@ -108,7 +108,7 @@ def plot_map(contents, path: Path, size: int = 800) -> Path:
     (ax0, ay1), (ax1, ay0) = frame.px(*lo), frame.px(*hi)
     img[ay0:ay1, ax0:ax1] = _BEYOND  # round the map: tinted, so that free floor (white) shows
     q = contents.occupancy
-    shade = np.where(q < 0, 205, 255 - np.rint(np.clip(q, 0, 100) * 2.55)).astype(np.uint8)[::-1]
+    shade = np.where(q < 0, 205, np.rint(254 - np.clip(q, 0, 100) * 2.54)).astype(np.uint8)[::-1]
     (x0, y1), (x1, y0) = frame.px(ox, oy), frame.px(ox + w, oy + h)
     drawn = cv2.resize(shade, (max(1, x1 - x0), max(1, y1 - y0)), interpolation=cv2.INTER_NEAREST)
     img[y0:y0 + drawn.shape[0], x0:x0 + drawn.shape[1]] = drawn[:, :, None]
@@ -136,10 +136,10 @@ def show_main(args: argparse.Namespace) -> int:
     params = Params()
     console = Console()
     for line in summary_lines(contents, params):
-        console.print(line, highlight=False, markup=False)
+        console.print(line, highlight=False, markup=False, soft_wrap=True)
     for line in terminal_lines(contents, params, min(MAX_COLS, max(8, console.width - 2))):
         console.print(line, highlight=False)
     if plot:
         plot_map(contents, plot)
-        console.print(f"wrote {plot}", highlight=False, markup=False)
+        console.print(f"wrote {plot}", highlight=False, markup=False, soft_wrap=True)
     return 0
