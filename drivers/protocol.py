@@ -1,5 +1,5 @@
 """The host side of the AROA link codec: COBS frames with CRC-32C and a schema byte per message
-(``firmware/PROTOCOL.md``, protocol version 2).
+(``firmware/PROTOCOL.md``, protocol version 3).
 
 Decoding never raises on bytes from the line: :class:`FrameReader` turns any byte stream into
 frames and counted rejects. Only :func:`decode_payload` and :func:`parse` raise
@@ -13,7 +13,7 @@ import struct
 from dataclasses import dataclass
 from typing import Union
 
-VERSION = 2
+VERSION = 3
 
 CRC_SIZE = 4
 MIN_PAYLOAD = 3 + CRC_SIZE  # type, seq (2), crc (4)
@@ -64,7 +64,8 @@ LAYOUTS: dict[int, tuple[str, tuple[tuple[str, str], ...]]] = {
                               ("heading", "f32"), ("state", "u8"), ("last_command_id", "u16"),
                               ("speed_right", "i16"), ("speed_left", "i16"), ("ir_fr", "u16"),
                               ("ir_fl", "u16"), ("ir_dr", "u16"), ("ir_dl", "u16"), ("flags", "u16"),
-                              ("rx_bad", "u8"), ("rx_gaps", "u8"), ("gyro_bias_mdps", "i16"))),
+                              ("rx_bad", "u8"), ("rx_gaps", "u8"), ("gyro_bias_mdps", "i16"),
+                              ("battery_dv", "u16"))),
 }
 
 
@@ -281,6 +282,7 @@ class TelemetryMsg:
     rx_bad: int
     rx_gaps: int
     gyro_bias_mdps: int = 0  # the learnt gyro bias, millidegrees/s
+    battery_dv: int = 0  # the RoboClaw's main battery voltage, tenths of a volt; 0: not read
 
     def flag_names(self) -> frozenset[str]:
         return frozenset(n for n, bit in FLAG.items() if self.flags & bit)

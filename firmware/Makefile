@@ -94,12 +94,17 @@ HOST_BIN := $(BUILD)/host/test_logic
 $(HOST_BIN): $(LOGIC) $(HEADERS) test/test_logic.cpp
 	@mkdir -p $(dir $@)
 	@echo '  HOST $(notdir $@)'; $(HOST_CXX) -std=gnu++11 -O1 -g -Wall -Wextra -I$(SKETCH) test/test_logic.cpp $(LOGIC) -o $@ -lm
-host-test: $(HOST_BIN) $(BUILD)/host/decode_stdin
+host-test: $(HOST_BIN) $(BUILD)/host/decode_stdin $(BUILD)/host/bias_stdin
 	@./$(HOST_BIN)
 # The firmware's decoder as a filter, for the cross-check against the Python codec
 $(BUILD)/host/decode_stdin: test/decode_stdin.cpp $(SKETCH)/link_codec.cpp $(SKETCH)/crc32c.cpp $(HEADERS)
 	@mkdir -p $(dir $@)
 	@echo '  HOST $(notdir $@)'; $(HOST_CXX) -std=gnu++11 -O1 -Wall -I$(SKETCH) $< $(SKETCH)/link_codec.cpp $(SKETCH)/crc32c.cpp -o $@
+
+# The firmware's gyro bias filter as a filter, for the check against the simulator's model
+$(BUILD)/host/bias_stdin: test/bias_stdin.cpp $(HEADERS)
+	@mkdir -p $(dir $@)
+	@echo '  HOST $(notdir $@)'; $(HOST_CXX) -std=gnu++11 -O1 -Wall -I$(SKETCH) $< -o $@
 
 # --- simavr harness ---------------------------------------------------------------------------
 SIM_BIN := $(BUILD)/simavr/aroa_sim

@@ -4,7 +4,7 @@
 
 #include <stdint.h>
 
-#define AROA_PROTOCOL_VERSION 2
+#define AROA_PROTOCOL_VERSION 3
 
 // Links
 #define HOST_BAUD 57600UL            // see PROTOCOL.md: safe beside the SoftwareSerial RoboClaw
@@ -29,9 +29,11 @@
 #define ENCODER_PERIOD_MS 40
 #define ROBOCLAW_REPLY_TIMEOUT_MS 10
 #define ROBOCLAW_MISSES_FOR_FAULT 3
+#define BATTERY_PERIOD_MS 500        // the main battery's voltage is read this often (2 Hz)
 #define GYRO_PERIOD_MS 40            // one gyro reading, always (the thesis's turn step)
 #define GYRO_BIAS_MIN_SAMPLES 25     // 1 s of still readings: the bias is known, turns need no pause
-#define GYRO_BIAS_WINDOW 250         // then an exponential mean over about 10 s of still readings
+#define GYRO_BIAS_WINDOW 250         // a rest's mean spans at most 10 s of still readings
+#define GYRO_BIAS_PRIOR 25           // after a motion the old bias counts as 1 s of still readings
 #define GYRO_RETRY_MS 1000
 #define GYRO_SETTLE_MS 300           // the motors were told to stop this long ago: readings may be still
 #define IR_PERIOD_MS 10              // one ranger per step, round robin

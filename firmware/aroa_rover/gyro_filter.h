@@ -4,8 +4,12 @@
 #include <stdint.h>
 #include "config.h"
 
-// Mean of the still readings (digits): the plain mean of the first GYRO_BIAS_WINDOW readings, then
-// an exponential mean with weight 1 / GYRO_BIAS_WINDOW (it follows a slow temperature drift).
+// A running mean of the still readings (digits) whose weight grows with the time stood still:
+// each still reading counts 1 / n, n the still readings so far, up to GYRO_BIAS_WINDOW (then an
+// exponential mean over that many). A motion may have moved the bias (warmth, drift), so the
+// next rest starts with the old mean counting as GYRO_BIAS_PRIOR readings only: a short rest
+// moves it a little, a long one replaces it with that rest's own mean.
+// drivers/sim/gyro_bias.py is the same filter for the simulator (tests/firmware check they agree).
 struct GyroBias {
   uint8_t n;
   float mean;
@@ -14,6 +18,10 @@ struct GyroBias {
     if (n < GYRO_BIAS_WINDOW) n++;
     mean += (z - mean) / (float)n;
   }
+  void moved() {
+    if (n > GYRO_BIAS_PRIOR) n = GYRO_BIAS_PRIOR;
+  }
+  // GYRO_BIAS_PRIOR >= GYRO_BIAS_MIN_SAMPLES: once known, a motion never makes it unknown again.
   bool known() const { return n >= GYRO_BIAS_MIN_SAMPLES; }
 };
 

@@ -6,7 +6,7 @@
 // the vectors hold them equal to drivers/protocol.py's.
 static const uint8_t kSchema[][3] = {
     {MSG_HELLO, 0x61, HELLO_BODY},         {MSG_COMMAND, 0x42, COMMAND_BODY}, {MSG_HEARTBEAT, 0x9c, HEARTBEAT_BODY},
-    {MSG_HELLO_ACK, 0x92, HELLO_ACK_BODY}, {MSG_ACK, 0xd9, ACK_BODY},         {MSG_TELEMETRY, 0x6a, TELEMETRY_BODY},
+    {MSG_HELLO_ACK, 0x92, HELLO_ACK_BODY}, {MSG_ACK, 0xd9, ACK_BODY},         {MSG_TELEMETRY, 0xbb, TELEMETRY_BODY},
 };
 
 bool link_schema(uint8_t type, uint8_t& schema, uint8_t& body_len) {

@@ -20,7 +20,7 @@ enum : uint8_t {
 #define HEARTBEAT_BODY 4
 #define HELLO_ACK_BODY 9
 #define ACK_BODY 3
-#define TELEMETRY_BODY 39
+#define TELEMETRY_BODY 41
 
 // A message type's schema byte (PROTOCOL.md: from its layout text) and body length; false for a
 // type this protocol does not have.

@@ -36,11 +36,21 @@ uint8_t rc_velocity_pid(uint8_t address, uint8_t command, uint32_t d, uint32_t p
   return with_crc(out, 18);
 }
 
+// The CRC of a reply of n data bytes (then the CRC, high byte first), over address, command, data.
+static bool reply_ok(uint8_t address, uint8_t command, const uint8_t* reply, uint8_t n) {
+  uint16_t crc = crc16(reply, n, crc16_update(crc16_update(0, address), command));
+  return crc == (((uint16_t)reply[n] << 8) | reply[n + 1]);
+}
+
 bool rc_parse_encoder(uint8_t address, uint8_t command, const uint8_t* reply, uint32_t& value) {
-  uint16_t crc = crc16_update(crc16_update(0, address), command);
-  crc = crc16(reply, 5, crc);
-  if (crc != (((uint16_t)reply[5] << 8) | reply[6])) return false;
+  if (!reply_ok(address, command, reply, 5)) return false;
   value = get_be32(reply);
+  return true;
+}
+
+bool rc_parse_battery(uint8_t address, const uint8_t* reply, uint16_t& decivolts) {
+  if (!reply_ok(address, RC_READ_MAIN_BATTERY, reply, 2)) return false;
+  decivolts = (uint16_t)(reply[0] << 8 | reply[1]);
   return true;
 }
 
@@ -54,11 +64,11 @@ void RoboClawLink::start_write(const uint8_t* packet, uint8_t n) {
   state_ = BUSY;
 }
 
-void RoboClawLink::start_read_encoder(uint8_t command) {
+void RoboClawLink::start_read(uint8_t command) {
   while (hw_.claw_read() >= 0) {}
   uint8_t req[2] = {ROBOCLAW_ADDRESS, command};
   command_ = command;
-  want_ = 7;
+  want_ = command == RC_READ_MAIN_BATTERY ? 4 : 7;
   got_ = 0;
   hw_.claw_write(req, 2);
   started_ = hw_.now_ms();
@@ -78,6 +88,12 @@ RoboClawLink::Status RoboClawLink::poll() {
   while (got_ < want_ && (b = hw_.claw_read()) >= 0) reply_[got_++] = (uint8_t)b;
   if (got_ == want_) {
     if (want_ == 1) return finish(reply_[0] == 0xFF);
+    if (want_ == 4) {
+      uint16_t dv = 0;
+      bool ok = rc_parse_battery(ROBOCLAW_ADDRESS, reply_, dv);
+      value_ = dv;
+      return finish(ok);
+    }
     return finish(rc_parse_encoder(ROBOCLAW_ADDRESS, command_, reply_, value_));
   }
   if ((uint32_t)(hw_.now_ms() - started_) > ROBOCLAW_REPLY_TIMEOUT_MS) return finish(false);

@@ -30,6 +30,7 @@ void Rover::begin(uint16_t boot_id, uint8_t reset_cause) {
   enc_phase_ = 0;
   enc1_ok_ = false;
   enc1_ = 0;
+  battery_dv_ = 0;
   no_host_ = true;
   host_silent_ = watchdog_stop_ = false;
   tx_seq_ = last_cmd_ = rx_seq_ = rx_cmd_ = 0;
@@ -39,6 +40,7 @@ void Rover::begin(uint16_t boot_id, uint8_t reset_cause) {
   rx_bad_ = rx_gaps_ = ir_next_ = 0;
   boot_ms_ = last_host_ms_ = last_speed_ms_ = last_enc_ms_ = now;
   last_gyro_ms_ = last_ir_ms_ = last_motion_ms_ = last_leak_ms_ = now;
+  last_battery_ms_ = now - BATTERY_PERIOD_MS;  // read once the RoboClaw is set up
   next_telemetry_ms_ = now;
   hello_ack_pending_ = false;
   acks_ = 0;
@@ -271,6 +273,7 @@ void Rover::service_gyro(uint32_t now) {
   // the heading is held (the true rate is zero); otherwise the corrected rate is integrated.
   bool still = still_mode && (uint32_t)(now - last_motion_ms_) >= GYRO_SETTLE_MS && !enc_moved_;
   if (still) bias_.add((float)raw);
+  else bias_.moved();
   // Trapezoids: the mean of this rate and the last one over the time between them. (The thesis's
   // Kalman filter on the rate only delayed it; an integral needs no smoothing.)
   float rate = (float)GYRO_SIGN * GYRO_SCALE * GYRO_DPS_PER_DIGIT * ((float)raw - bias_.mean);
@@ -315,13 +318,15 @@ void Rover::service_roboclaw(uint32_t now) {
     }
     if (c == RC_READ_ENC_M1) {
       enc1_ok_ = ok;
-      enc1_ = claw_.encoder();
+      enc1_ = claw_.value();
       enc_phase_ = 1;
     } else if (c == RC_READ_ENC_M2) {
       int32_t d1, d2;
-      uint8_t valid = odo_.update(enc1_ok_, enc1_, ok, claw_.encoder(), heading_deg_ * kDegToRad, mode_ == TURNING, d1, d2);
+      uint8_t valid = odo_.update(enc1_ok_, enc1_, ok, claw_.value(), heading_deg_ * kDegToRad, mode_ == TURNING, d1, d2);
       on_encoders(valid, d1, d2);
       enc_phase_ = 0;
+    } else if (c == RC_READ_MAIN_BATTERY) {
+      battery_dv_ = ok ? (uint16_t)claw_.value() : 0;  // unanswered: unknown, not the last value
     }
     if (claw_.faulty()) claw_was_faulty_ = true;
     else if (claw_was_faulty_ && ok) {
@@ -338,7 +343,7 @@ void Rover::service_roboclaw(uint32_t now) {
     last_speed_ms_ = now;
     claw_.start_write(pkt, rc_speed_m1m2(ROBOCLAW_ADDRESS, m1_, m2_, pkt));
   } else if (enc_phase_ == 1) {
-    claw_.start_read_encoder(RC_READ_ENC_M2);
+    claw_.start_read(RC_READ_ENC_M2);
   } else if (setup_pending_ && !claw_.faulty()) {
     // The serial timeout first (it stops the motors if this AVR hangs or resets), then the PID
     // of M1 and M2; the flag clears when M2 is acknowledged.
@@ -350,7 +355,10 @@ void Rover::service_roboclaw(uint32_t now) {
     }
   } else if ((uint32_t)(now - last_enc_ms_) >= ENCODER_PERIOD_MS) {
     last_enc_ms_ = now;
-    claw_.start_read_encoder(RC_READ_ENC_M1);
+    claw_.start_read(RC_READ_ENC_M1);
+  } else if ((uint32_t)(now - last_battery_ms_) >= BATTERY_PERIOD_MS) {
+    last_battery_ms_ = now;
+    claw_.start_read(RC_READ_MAIN_BATTERY);
   }
 }
 
@@ -377,6 +385,7 @@ void Rover::telemetry_body(uint8_t* b) const {
   b[35] = rx_bad_;
   b[36] = rx_gaps_;
   put_u16(b + 37, (uint16_t)(int16_t)lroundf(bias_.mean * (GYRO_DPS_PER_DIGIT * 1000.0f)));
+  put_u16(b + 39, battery_dv_);
 }
 
 void Rover::service_output(uint32_t now) {

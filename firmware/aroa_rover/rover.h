@@ -44,6 +44,7 @@ class Rover {
   int32_t speed_left() const { return m2_; }
   float heading_deg() const { return heading_deg_; }
   const GyroBias& gyro_bias() const { return bias_; }
+  uint16_t battery_dv() const { return battery_dv_; }  // tenths of a volt; 0: the last read failed
   uint16_t last_command_id() const { return last_cmd_; }
   uint8_t rx_bad() const { return rx_bad_; }
   uint8_t rx_gaps() const { return rx_gaps_; }
@@ -88,6 +89,7 @@ class Rover {
   uint8_t enc_phase_, setup_step_;  // setup: 0 serial timeout, 1 PID M1, 2 PID M2
   bool enc1_ok_;
   uint32_t enc1_;
+  uint16_t battery_dv_;
 
   bool gyro_ok_, no_host_, host_silent_, watchdog_stop_;
   uint16_t boot_id_, tx_seq_, last_cmd_, rx_seq_;
@@ -97,7 +99,7 @@ class Rover {
   bool have_rx_seq_;
   uint8_t reset_cause_, rx_bad_, rx_gaps_, ir_next_;
   uint32_t boot_ms_, last_host_ms_, next_telemetry_ms_, last_speed_ms_, last_enc_ms_;
-  uint32_t last_gyro_ms_, last_gyro_try_ms_, last_ir_ms_, last_motion_ms_, last_leak_ms_;
+  uint32_t last_gyro_ms_, last_gyro_try_ms_, last_ir_ms_, last_motion_ms_, last_leak_ms_, last_battery_ms_;
 
   bool hello_ack_pending_;
   uint8_t acks_;

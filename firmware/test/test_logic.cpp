@@ -59,6 +59,8 @@ struct FakeHardware : Hardware {
   int32_t speed1 = 0, speed2 = 0;
   double enc1 = 0, enc2 = 0;
   uint32_t enc1_glitch = 0;
+  int battery_dv = 124;        // ReadMainBatteryVoltage's answer, tenths of a volt; < 0: no answer
+  bool battery_corrupt = false;  // its CRC is wrong
   // Gyro: the rate follows the motors (clockwise when M1 backs and M2 drives).
   bool gyro_present = true;
   int16_t gyro_bias = 12;
@@ -112,6 +114,16 @@ struct FakeHardware : Hardware {
       r[5] = crc >> 8;
       r[6] = (uint8_t)crc;
       claw_in.insert(claw_in.end(), r, r + 7);
+      return;
+    }
+    if (cmd == RC_READ_MAIN_BATTERY) {
+      if (battery_dv < 0) return;
+      uint8_t r[4] = {(uint8_t)(battery_dv >> 8), (uint8_t)battery_dv, 0, 0};
+      uint16_t crc = crc16(r, 2, crc16(d, 2));
+      if (battery_corrupt) crc ^= 0x100;
+      r[2] = crc >> 8;
+      r[3] = (uint8_t)crc;
+      claw_in.insert(claw_in.end(), r, r + 4);
       return;
     }
     uint16_t crc = crc16(d, n - 2);
@@ -277,6 +289,15 @@ static void test_crc_and_roboclaw_packets() {
   CHECK(!rc_parse_encoder(0x80, RC_READ_ENC_M2, r, v));  // CRC covers the command too
   r[2] ^= 0x10;
   CHECK(!rc_parse_encoder(0x80, RC_READ_ENC_M1, r, v));
+  // ReadMainBatteryVoltage (command 24): the request is [0x80, 0x18]; the reply is the voltage in
+  // tenths of a volt, high byte first, then CRC-16/XMODEM over 80 18 and the two data bytes
+  // (computed independently with drivers/protocol.py's crc16_xmodem).
+  uint16_t dv = 0;
+  CHECK(RC_READ_MAIN_BATTERY == 0x18);
+  CHECK(rc_parse_battery(0x80, hex("00 7c 88 e1").data(), dv) && dv == 124);   // 12.4 V
+  CHECK(rc_parse_battery(0x80, hex("00 a8 03 18").data(), dv) && dv == 168);   // 16.8 V
+  CHECK(!rc_parse_battery(0x80, hex("00 7d 88 e1").data(), dv));               // a data bit flipped
+  CHECK(!rc_parse_battery(0x81, hex("00 7c 88 e1").data(), dv));               // another address
 }
 
 static void test_frame_vectors() {
@@ -287,6 +308,8 @@ static void test_frame_vectors() {
   CHECK(bytes(w, frame_build(MSG_HEARTBEAT, 1, hb, HEARTBEAT_BODY, w)) == hex("03 03 01 03 e8 03 01 05 6a 94 05 3a 00"));
   uint8_t hello[HELLO_BODY] = {2, 0, 0, 0, 0};
   CHECK(bytes(w, frame_build(MSG_HELLO, 0, hello, HELLO_BODY, w)) == hex("02 01 01 02 02 01 01 01 05 a7 02 10 4d 00"));
+  hello[0] = 3;
+  CHECK(bytes(w, frame_build(MSG_HELLO, 0, hello, HELLO_BODY, w)) == hex("02 01 01 02 03 01 01 01 05 0b 6d 01 75 00"));
   uint8_t body[COMMAND_BODY];
   put_u16(body, 1);
   body[2] = CMD_FORWARD;
@@ -298,7 +321,7 @@ static void test_frame_vectors() {
   CHECK(bytes(w, frame_build(MSG_ACK, 2, ack, ACK_BODY, w)) == hex("03 82 02 02 01 01 05 ed 12 75 9c 00"));
   // The schema bytes of PROTOCOL.md
   uint8_t schema = 0, len = 0;
-  CHECK(link_schema(MSG_TELEMETRY, schema, len) && schema == 0x6a && len == TELEMETRY_BODY);
+  CHECK(link_schema(MSG_TELEMETRY, schema, len) && schema == 0xbb && len == TELEMETRY_BODY);
   CHECK(!link_schema(0x00, schema, len) && !link_schema(0x04, schema, len));
   // Leading zero bytes change the CRC (CRC-16/XMODEM's init of 0 did not see them)
   uint8_t a[] = {0x83, 0x01, 0x00}, b[] = {0x00, 0x00, 0x83, 0x01, 0x00};
@@ -434,6 +457,8 @@ static void test_gyro_bias() {
   for (float s : samples) c.add(s);
   CHECK_NEAR(c.mean, 12.0, 1e-5);
   CHECK(!c.known());
+  c.moved();  // a motion before the bias is known forgets nothing
+  CHECK(c.n == 8);
   for (int i = 0; i < GYRO_BIAS_MIN_SAMPLES; i++) c.add(12);
   CHECK(c.known());
   // Past the window the mean follows a new bias exponentially (weight 1 / GYRO_BIAS_WINDOW)
@@ -443,6 +468,32 @@ static void test_gyro_bias() {
   CHECK(d.n == GYRO_BIAS_WINDOW);
   for (int i = 0; i < GYRO_BIAS_WINDOW; i++) d.add(20);
   CHECK_NEAR(d.mean, 20 - 10 * pow(1 - 1.0 / GYRO_BIAS_WINDOW, GYRO_BIAS_WINDOW), 0.01);
+  // After a motion the old bias counts as GYRO_BIAS_PRIOR readings: a rest of k readings at a
+  // new bias moves it by k / (GYRO_BIAS_PRIOR + k), a plain mean of the old and the new.
+  GyroBias e;
+  e.reset();
+  for (int i = 0; i < 1000; i++) e.add(10);
+  e.moved();
+  CHECK(e.n == GYRO_BIAS_PRIOR && e.known() && e.mean == 10.0f);
+  for (int i = 0; i < 10; i++) e.add(20);  // a 0.4 s rest
+  CHECK_NEAR(e.mean, 10 + 10 * 10.0 / (GYRO_BIAS_PRIOR + 10), 1e-4);
+  // A long rest: the weight grows with the time stood still, the old bias is all but gone (the
+  // former fixed 1/250 weight kept 1 - 1/e of it after 10 s)
+  for (int i = 0; i < GYRO_BIAS_WINDOW - GYRO_BIAS_PRIOR - 10; i++) e.add(20);  // 9 s in all
+  CHECK(e.n == GYRO_BIAS_WINDOW);
+  CHECK_NEAR(e.mean, 20 - 10 * (double)GYRO_BIAS_PRIOR / GYRO_BIAS_WINDOW, 1e-3);
+  // The mean of a rest of noisy readings is the plain mean of that rest, weighted with the prior
+  GyroBias f;
+  f.reset();
+  for (int i = 0; i < 300; i++) f.add(0);
+  f.moved();
+  double sum = 0;
+  for (int i = 0; i < 100; i++) {
+    float z = (float)((i * 7) % 11) - 5.0f + 30.0f;  // mean 30 over each 11, spread +-5
+    sum += z;
+    f.add(z);
+  }
+  CHECK_NEAR(f.mean, sum / (GYRO_BIAS_PRIOR + 100), 1e-3);
 }
 
 static void test_ir_rangers() {
@@ -1024,6 +1075,93 @@ static void test_heading_error_does_not_grow_with_turns() {
   CHECK(e4 < 2.0 && e16 < 2.0);
 }
 
+static size_t claw_count(const Rig& rig, uint8_t command, size_t from = 0) {
+  size_t n = 0;
+  for (size_t i = from; i < rig.hw.claw_packets.size(); i++) n += rig.hw.claw_packets[i][1] == command;
+  return n;
+}
+static uint16_t tele_battery(Rig& rig) {
+  const Host::Msg* t = rig.host.last(MSG_TELEMETRY);
+  return t ? get_u16(&t->body[39]) : 0xFFFF;
+}
+
+static void test_battery_voltage() {
+  Rig rig;
+  rig.connect();
+  rig.run(1000, 100);
+  CHECK(tele_battery(rig) == 124);  // 12.4 V, in tenths of a volt as the RoboClaw gives it
+  CHECK(rig.rover.battery_dv() == 124);
+  // Read at 2 Hz, as a request [address, 24] and its CRC-less form (a read sends no CRC)
+  size_t from = rig.hw.claw_packets.size();
+  rig.run(2000, 100);
+  size_t reads = claw_count(rig, RC_READ_MAIN_BATTERY, from);
+  CHECK(reads >= 4 && reads <= 5);
+  for (size_t i = from; i < rig.hw.claw_packets.size(); i++)
+    if (rig.hw.claw_packets[i][1] == RC_READ_MAIN_BATTERY) CHECK(rig.hw.claw_packets[i] == hex("80 18"));
+  // ... beside the encoders, which keep their 25 Hz
+  size_t enc = claw_count(rig, RC_READ_ENC_M1, from);
+  CHECK(enc >= 48 && enc <= 51);
+  // A new voltage is in the telemetry within one read period
+  rig.hw.battery_dv = 148;
+  rig.run(BATTERY_PERIOD_MS + 60, 100);
+  CHECK(tele_battery(rig) == 148);
+  // No answer, or a bad CRC: unknown (0), not the last value; the RoboClaw is not a fault for it
+  rig.hw.battery_dv = -1;
+  rig.run(BATTERY_PERIOD_MS + 60, 100);
+  CHECK(tele_battery(rig) == 0 && !(rig.tele_flags() & F_ROBOCLAW_NO_ACK));
+  rig.hw.battery_dv = 150;
+  rig.run(BATTERY_PERIOD_MS + 60, 100);
+  CHECK(tele_battery(rig) == 150);
+  rig.hw.battery_corrupt = true;
+  rig.run(BATTERY_PERIOD_MS + 60, 100);
+  CHECK(tele_battery(rig) == 0);
+  rig.hw.battery_corrupt = false;
+  rig.run(BATTERY_PERIOD_MS + 60, 100);
+  CHECK(tele_battery(rig) == 150);
+  // Driving: still read, and the speeds still go out on time
+  rig.host.command(1, CMD_FORWARD);
+  from = rig.hw.claw_packets.size();
+  rig.rover.poll();
+  rig.run(1000, 100);
+  CHECK(rig.hw.speed1 == FORWARD_SPEED && claw_count(rig, RC_READ_MAIN_BATTERY, from) >= 2);
+  CHECK(claw_count(rig, RC_SPEED_M1M2, from) >= 5);
+  // No RoboClaw at all: unknown
+  Rig none(true, false);
+  none.connect();
+  none.run(1500, 100);
+  CHECK(tele_battery(none) == 0 && (none.tele_flags() & F_ROBOCLAW_NO_ACK));
+  none.hw.claw_present = true;
+  none.run(1000, 100);
+  CHECK(tele_battery(none) == 124);
+}
+
+static void test_gyro_bias_relearnt_after_motion() {
+  // The bias is learnt at boot (12 digits); it moves to 20 while the rover drives. Standing
+  // still afterwards the rest's readings weigh more the longer it stands.
+  Rig rig;
+  rig.connect();
+  rig.run(3000, 100);
+  CHECK(rig.rover.gyro_bias().n >= 60 && rig.rover.gyro_bias().known());
+  CHECK_NEAR(rig.rover.gyro_bias().mean, 12.0, 1e-4);
+  rig.host.command(1, CMD_FORWARD);
+  rig.run(1000, 100);
+  CHECK(rig.rover.gyro_bias().n == GYRO_BIAS_PRIOR);  // the old bias now counts as 1 s of rest
+  CHECK_NEAR(rig.rover.gyro_bias().mean, 12.0, 1e-4);  // nothing learnt while moving
+  rig.hw.gyro_bias = 20;
+  rig.host.command(2, CMD_STOP);
+  rig.run(GYRO_SETTLE_MS - 20, 100);
+  CHECK(rig.rover.gyro_bias().n == GYRO_BIAS_PRIOR);  // not yet settled
+  rig.run(2000, 100);
+  const GyroBias& b = rig.rover.gyro_bias();
+  int k = b.n - GYRO_BIAS_PRIOR;  // still readings of this rest
+  CHECK(k >= 48 && k <= 51);      // one every 40 ms from GYRO_SETTLE_MS after the stop (1.98 s)
+  CHECK_NEAR(b.mean, 12.0 + 8.0 * k / b.n, 1e-3);  // the plain mean of the prior and the rest
+  CHECK(b.mean > 17.0);  // the former fixed 1/250 weight had moved it by 1.5 digits, to 13.5
+  // Reported in mdps: round(mean x 8.75)
+  const Host::Msg* t = rig.host.last(MSG_TELEMETRY);
+  CHECK((int16_t)get_u16(&t->body[37]) == (int16_t)lroundf(b.mean * 8.75f));
+}
+
 int main() {
   test_crc_and_roboclaw_packets();
   test_frame_vectors();
@@ -1044,6 +1182,8 @@ int main() {
   test_commands_run_once_and_never_late();
   test_heading_fused_while_driving_straight();
   test_heading_error_does_not_grow_with_turns();
+  test_battery_voltage();
+  test_gyro_bias_relearnt_after_motion();
   printf("%d passed, %d failed\n", passed, failed);
   return failed ? 1 : 0;
 }

@@ -15,12 +15,13 @@ from aroa_bt.drivers import protocol as p
 VECTORS = {
     "heartbeat host_ms 1000 seq 1": (p.Heartbeat(1000), 1, "03 03 01 03 e8 03 01 05 6a 94 05 3a 00"),
     "hello version 2 host_ms 0 seq 0": (p.Hello(2, 0), 0, "02 01 01 02 02 01 01 01 05 a7 02 10 4d 00"),
+    "hello version 3 host_ms 0 seq 0": (p.Hello(3, 0), 0, "02 01 01 02 03 01 01 01 05 0b 6d 01 75 00"),
     "command 1 FORWARD 0.0 issued 1234 seq 7": (p.CommandMsg(1, 2, 0.0, 1234), 7,
                                                "03 02 07 02 01 02 02 01 01 01 03 d2 04 01 05 52 4e ef 7a 00"),
     "ack 1 TAKEN seq 2": (p.Ack(1, p.TAKEN), 2, "03 82 02 02 01 01 05 ed 12 75 9c 00"),
 }
 SCHEMA_BYTES = {p.HELLO: 0x61, p.COMMAND: 0x42, p.HEARTBEAT: 0x9C, p.HELLO_ACK: 0x92, p.ACK: 0xD9,
-                p.TELEMETRY: 0x6A}
+                p.TELEMETRY: 0xBB}
 
 
 def test_crc_check_values():
