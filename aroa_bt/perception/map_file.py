@@ -81,12 +81,13 @@ class MapFileContents:
         """The map as log-odds (float32, same cells): unknown 0; free and occupied at the clamps
         ``map_logodds_min`` and ``map_logodds_max``; a scale map's 1..99 as ``logit(value / 100)``
         within them, so whatever ``map_occupied`` and ``map_free`` make of it."""
-        q = self.occupancy.astype(np.float64) / 100.0
+        # A table of the 102 values a cell can hold (-1 .. 100), looked up: a map of millions of
+        # cells is converted in milliseconds.
+        q = np.arange(-1, 101) / 100.0
         with np.errstate(divide="ignore", invalid="ignore"):
-            l = np.log(q) - np.log1p(-q)
-        l = np.clip(l, params.map_logodds_min, params.map_logodds_max)
-        l[self.occupancy < 0] = 0.0
-        return l.astype(np.float32)
+            table = np.clip(np.log(q) - np.log1p(-q), params.map_logodds_min, params.map_logodds_max)
+        table[0] = 0.0  # -1: unknown
+        return table.astype(np.float32)[self.occupancy.astype(np.intp) + 1]
 
     def on_grid(self, params: Params = Params(), resolution: float | None = None) -> tuple[np.ndarray, tuple[int, int]]:
         """The log-odds on the mission frame's cell grid of ``resolution`` (``map_resolution`` by
@@ -101,6 +102,9 @@ class MapFileContents:
         rows, cols = src.shape
         eps = 1e-9  # an origin on the grid, as a float, must not slip into the cell before
         ix0, iy0 = math.floor(ox / r + eps), math.floor(oy / r + eps)
+        if (math.isclose(r, self.resolution, rel_tol=1e-9) and math.isclose(ox / r, ix0, abs_tol=1e-6)
+                and math.isclose(oy / r, iy0, abs_tol=1e-6)):
+            return src, (ix0, iy0)  # the file is on the grid already (a map the rover saved)
         ix1 = math.ceil((ox + cols * self.resolution) / r - eps)
         iy1 = math.ceil((oy + rows * self.resolution) / r - eps)
         block = np.full((iy1 - iy0, ix1 - ix0), np.nan, np.float32)

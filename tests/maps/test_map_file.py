@@ -233,3 +233,40 @@ def test_on_grid_finer_and_off_the_grid():
     # The default grid is map_resolution's.
     block, cell0 = contents(occ, origin=(0.0, 0.0), res=0.08).on_grid(P)
     assert cell0 == (0, 0) and block.shape == (2, 4)
+
+
+def brute_force_on_grid(m: MapFileContents, r: float) -> tuple[np.ndarray, tuple[int, int]]:
+    """``on_grid`` cell by cell, as its docstring says it."""
+    src = m.log_odds(P)
+    rows, cols = src.shape
+    ox, oy, res = m.origin[0], m.origin[1], m.resolution
+    ix0, iy0 = int(np.floor(ox / r + 1e-9)), int(np.floor(oy / r + 1e-9))
+    ix1, iy1 = int(np.ceil((ox + cols * res) / r - 1e-9)), int(np.ceil((oy + rows * res) / r - 1e-9))
+    cx, cy = ox + (np.arange(cols) + 0.5) * res, oy + (np.arange(rows) + 0.5) * res
+    out = np.zeros((iy1 - iy0, ix1 - ix0), np.float32)
+    for gy in range(iy1 - iy0):
+        for gx in range(ix1 - ix0):
+            x0, y0 = (ix0 + gx) * r, (iy0 + gy) * r
+            inx = np.flatnonzero((cx >= x0 - 1e-9 * r) & (cx < x0 + r - 1e-9 * r))
+            iny = np.flatnonzero((cy >= y0 - 1e-9 * r) & (cy < y0 + r - 1e-9 * r))
+            if len(inx) and len(iny):
+                out[gy, gx] = src[np.ix_(iny, inx)].max()
+                continue
+            # The centre of cell ix is at (ix + 0.5) r.
+            sx = int(np.floor(((ix0 + gx + 0.5) * r - ox) / res))
+            sy = int(np.floor(((iy0 + gy + 0.5) * r - oy) / res))
+            out[gy, gx] = src[sy, sx] if 0 <= sx < cols and 0 <= sy < rows else 0.0
+    return out, (ix0, iy0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(rows=st.integers(1, 12), cols=st.integers(1, 12), seed=st.integers(0, 2**32 - 1),
+       ox=st.floats(-3, 3), oy=st.floats(-3, 3), res=st.sampled_from([0.02, 0.025, 0.04, 0.05, 0.1]),
+       r=st.sampled_from([0.02, 0.03, 0.04, 0.05, 0.08]))
+def test_on_grid_against_brute_force(rows, cols, seed, ox, oy, res, r):
+    occ = np.random.default_rng(seed).choice(np.array([-1, 0, 30, 70, 100], np.int8), (rows, cols))
+    m = contents(occ, origin=(ox, oy), res=res)
+    block, cell0 = m.on_grid(P, r)
+    expected, cell0_expected = brute_force_on_grid(m, r)
+    assert cell0 == cell0_expected
+    np.testing.assert_array_equal(block, expected)
