@@ -44,6 +44,7 @@ import numpy as np
 
 from aroa_bt.core.errors import InputError
 from aroa_bt.core.inputs import read_yaml
+from aroa_bt.core.outputs import check_output_path
 from aroa_bt.core.params import Params
 
 MODES = ("trinary", "scale", "raw")
@@ -135,6 +136,19 @@ def image_path_for(yaml_path: str | Path) -> Path:
     return Path(yaml_path).with_suffix(".pgm")
 
 
+def check_map_path(path: str | Path, what: str = "map (--save-map)") -> Path:
+    """``path`` as a Path when a map can be written there: a name ending ``.yaml`` (or ``.yml``),
+    both it and its image writable (``check_output_path``); else an InputError naming the path.
+    For checking before the mission starts: a map that cannot be saved is found out before the
+    rover drives, not after."""
+    yaml_path = check_output_path(path, what)
+    if yaml_path.suffix.lower() not in (".yaml", ".yml"):
+        raise InputError(yaml_path, None, f"cannot write the {what} here: a map is a YAML file and an image beside "
+                         "it, expected a name ending .yaml (e.g. office.yaml)")
+    check_output_path(image_path_for(yaml_path), f"{what}'s image")
+    return yaml_path
+
+
 def trinary_shades(log_odds: np.ndarray, params: Params = Params()) -> np.ndarray:
     """The map_saver shade of each cell (uint8, same rows as ``log_odds``, not yet flipped):
     occupied at ``map_occupied`` or more, free at ``map_free`` or less, else (NaN too) unknown."""
@@ -161,10 +175,7 @@ def write_map(path: str | Path, log_odds: np.ndarray, origin: tuple[float, float
     corner of cell [0, 0], m) as a trinary map_server map: ``path`` (``.yaml`` or ``.yml``) and
     ``image_path_for(path)`` beside it. Returns the image's path. The image is written first and
     each file whole (through a temporary file), so the YAML never names an image not there."""
-    yaml_path = Path(path)
-    if yaml_path.suffix.lower() not in (".yaml", ".yml"):
-        raise InputError(yaml_path, None, "a map is written as a YAML file and an image beside it: "
-                         "expected a name ending .yaml (e.g. office.yaml)")
+    yaml_path = check_map_path(path, "map")
     l = np.asarray(log_odds)
     if l.ndim != 2 or l.size == 0:
         raise ValueError(f"expected a 2-D grid of log-odds with cells, got shape {l.shape}")

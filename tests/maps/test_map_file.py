@@ -111,11 +111,27 @@ def test_an_image_name_yaml_would_misread_is_quoted(tmp_path):
     assert (read_map(out).occupancy == 100).all()
 
 
+def test_the_save_path_is_checked_before_the_mission(tmp_path):
+    from aroa_bt.core.errors import InputError
+    from aroa_bt.perception.map_file import check_map_path
+
+    assert check_map_path(tmp_path / "office.yaml") == tmp_path / "office.yaml"
+    with pytest.raises(InputError, match="cannot write the map \\(--save-map\\) here: a map is a YAML file"):
+        check_map_path(tmp_path / "office")
+    (tmp_path / "taken.pgm").mkdir()  # the image's name is a folder
+    with pytest.raises(InputError, match="taken.pgm: cannot write the map \\(--save-map\\)'s image here: it is a folder"):
+        check_map_path(tmp_path / "taken.yaml")
+    assert not (tmp_path / "office.yaml").exists()  # checking writes nothing
+
+
 def test_writing_wants_a_yaml_name(tmp_path):
     from aroa_bt.core.errors import InputError
 
-    with pytest.raises(InputError, match="expected a name ending .yaml"):
+    with pytest.raises(InputError, match="cannot write the map here: a map is a YAML file and an image beside it, "
+                                         "expected a name ending .yaml"):
         write_map(tmp_path / "office.pgm", np.zeros((2, 2), np.float32), (0, 0), 0.05)
+    with pytest.raises(InputError, match="cannot write the map here: the folder .* does not exist"):
+        write_map(tmp_path / "no" / "office.yaml", np.zeros((2, 2), np.float32), (0, 0), 0.05)
     with pytest.raises(ValueError, match="finite origin"):
         write_map(tmp_path / "o.yaml", np.zeros((2, 2), np.float32), (np.nan, 0), 0.05)
     with pytest.raises(ValueError, match="resolution"):
