@@ -1,0 +1,375 @@
+"""Correlative scan-to-map matching (Olson, "Real-time correlative scan matching", ICRA 2009).
+
+The map becomes a likelihood field once (:class:`MatchField`): each cell holds
+``exp(-d^2 / (2 sigma^2))``, ``d`` the distance (m) from its centre to the nearest occupied cell's
+centre. A pose's score is the sum of the field at the cells of the scan's points placed at that
+pose; :meth:`ScanMatcher.match` finds the best pose on a discrete grid around a predicted pose:
+whole cells in x and y, ``angle_step`` in heading, within a window (half-widths) given by the
+odometry's uncertainty.
+
+Multi-resolution, exactly (Olson's two-level search; Cartographer's branch and bound): the field
+is max-pooled into blocks of ``b`` x ``b`` cells at full resolution (``cv2.dilate`` anchored at
+the corner), so a block's score bounds from above the score of every translation inside it. The
+coarsest blocks are scored for every heading; the best one is followed down to its cells for a
+first exact score; then level by level only the blocks whose bound is within ``prune`` of the
+best exact score are split. Every pose left out scores at most ``best - prune``: the best pose is
+the best of the whole grid (the tests check it against a brute-force search), and the poses left
+out carry at most ``exp(-prune / (temperature * n))`` of the best's weight in the covariance.
+
+The covariance is Olson's: the weighted second moments of the poses scored at full resolution,
+each weighted by ``exp((score - best) / (temperature * n))`` for ``n`` points, plus the grid's own
+quantisation (a uniform over one step). Along a direction where the scan fits equally well (a
+corridor along its axis) it spreads over the window: the window's own ``half^2 / 3``, which says
+"not constrained here". The best pose is refined below one step by a parabola through its two
+neighbours along each axis.
+
+No loop over points in Python: per heading the points are placed once (``frames.rover_to_mission``)
+as flat cell indices; every candidate translation adds one integer to them and sums a gather.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from aroa_bt.core.frames import rover_to_mission, wrap_deg
+from aroa_bt.core.params import Params
+from aroa_bt.perception.local_map import PoseLike
+from aroa_bt.perception.scan import WideScan
+
+#: A point whose field value at the best pose is at least this (within one sigma of an occupied
+#: cell) counts as matched.
+MATCHED_LEVEL = math.exp(-0.5)
+#: Field values below this are 0 (beyond ~3 sigma: no evidence either way).
+FIELD_FLOOR = 0.01
+#: Windows of fewer poses than this are scored exhaustively: there the bounds cost more than
+#: they save (measured in bench/bench_scan_match.py).
+EXHAUSTIVE_BELOW = 600
+
+
+@dataclass(frozen=True)
+class MatchWindow:
+    """Half-widths of the search around the predicted pose: x, y in m, heading in deg."""
+
+    x: float
+    y: float
+    heading: float
+
+
+@dataclass(frozen=True)
+class MatchResult:
+    """The best pose of a match (mission frame: m, m, deg clockwise from +y).
+
+    ``covariance`` is 3 x 3 over (x m, y m, heading deg). ``score`` is the mean field value of the
+    points at the best grid pose (0..1; 1: every point on an occupied cell); ``matched`` the points
+    within one sigma of an occupied cell there, of ``points``. ``offset`` is the best grid pose in
+    steps from the predicted one (cells x, cells y, heading steps); ``at_edge`` says it lies on the
+    window's border (the best may be outside). ``evaluated``: full-resolution poses scored, of
+    ``candidates`` in the window.
+    """
+
+    x: float
+    y: float
+    heading: float
+    covariance: np.ndarray
+    score: float
+    matched: int
+    points: int
+    offset: tuple[int, int, int]
+    at_edge: bool
+    evaluated: int
+    candidates: int
+
+
+def scan_points(wide: WideScan, max_range: float = math.inf) -> tuple[np.ndarray, np.ndarray]:
+    """The wide scan's hits as rover-frame points (offset + right, forward; m), those nearer than
+    ``max_range`` (from the camera's floor point)."""
+    off, fwd = wide.hit_points()
+    if math.isfinite(max_range):
+        keep = wide.hit_range[np.isfinite(wide.hit_range)] <= max_range
+        off, fwd = off[keep], fwd[keep]
+    return np.asarray(off, dtype=np.float64), np.asarray(fwd, dtype=np.float64)
+
+
+class MatchField:
+    """The likelihood field of an occupancy grid and its max-pooled levels.
+
+    ``grid[iy, ix]`` has its corner at ``origin + (ix, iy) * resolution`` (as ``LocalMap``). The
+    field carries a zero border wide enough for windows up to ``max_window`` (m, cells added on
+    every side), so no lookup is ever bounds-checked point by point.
+    """
+
+    def __init__(self, occupied: np.ndarray, origin: tuple[float, float], resolution: float,
+                 sigma: float, levels: int = 3, max_window: float = 0.6) -> None:
+        occ = np.asarray(occupied, dtype=bool)
+        if occ.ndim != 2:
+            raise ValueError("occupied must be a 2-D [iy, ix] grid")
+        if levels < 1:
+            raise ValueError("levels must be at least 1")
+        self.resolution = float(resolution)
+        self.sigma = float(sigma)
+        #: Block sizes, coarsest first, down to 1 (every level halves the one above).
+        self.blocks = tuple(2 ** k for k in range(levels - 1, -1, -1))
+        self.max_window_cells = _steps(max_window, self.resolution)
+        # The zero border: a window of w cells and a block of b reach w + b cells from a point,
+        # and a point that could reach past the array is sent to a cell w inside the corner,
+        # whose reach stays in the border.
+        self.border = 2 * self.max_window_cells + self.blocks[0] + 2
+        b = self.border
+        h, w = occ.shape
+        self.shape = (h + 2 * b, w + 2 * b)
+        self.origin = (float(origin[0]) - b * self.resolution, float(origin[1]) - b * self.resolution)
+        pad = np.zeros(self.shape, np.uint8)
+        pad[b:b + h, b:b + w] = occ
+        if pad.any():
+            dist = cv2.distanceTransform(np.where(pad > 0, 0, 1).astype(np.uint8), cv2.DIST_L2,
+                                         cv2.DIST_MASK_PRECISE)
+            d = dist * np.float32(self.resolution / self.sigma)
+            field = np.exp(np.float32(-0.5) * d * d)
+            field[field < FIELD_FLOOR] = 0.0
+        else:
+            field = np.zeros(self.shape, np.float32)
+        field = field.astype(np.float32)
+        field[:b, :] = field[-b:, :] = 0.0
+        field[:, :b] = field[:, -b:] = 0.0
+        #: Per block size, the field max-pooled over [iy, iy + b) x [ix, ix + b), flattened.
+        self.pooled: dict[int, np.ndarray] = {}
+        for blk in self.blocks:
+            if blk == 1:
+                grid = field
+            else:
+                grid = cv2.dilate(field, np.ones((blk, blk), np.uint8), anchor=(0, 0),
+                                  borderType=cv2.BORDER_CONSTANT, borderValue=0)
+            self.pooled[blk] = np.ascontiguousarray(grid).reshape(-1)
+
+    @classmethod
+    def from_logodds(cls, logodds: np.ndarray, origin: tuple[float, float], resolution: float,
+                     params: Params = Params()) -> "MatchField":
+        """The field of the cells at or above ``map_occupied``, with the localisation parameters."""
+        p = params
+        return cls(np.asarray(logodds) >= p.map_occupied, origin, resolution, p.loc_match_sigma,
+                   int(p.loc_match_levels), max(p.loc_reloc_window, p.loc_window_max))
+
+    @property
+    def field(self) -> np.ndarray:
+        """The full-resolution field, float32 [iy, ix] (border included), read-only view."""
+        v = self.pooled[1].reshape(self.shape).view()
+        v.flags.writeable = False
+        return v
+
+    def value_at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """The field at mission points (0 outside)."""
+        ix = np.floor((np.asarray(x) - self.origin[0]) / self.resolution).astype(np.intp)
+        iy = np.floor((np.asarray(y) - self.origin[1]) / self.resolution).astype(np.intp)
+        h, w = self.shape
+        inside = (ix >= 0) & (ix < w) & (iy >= 0) & (iy < h)
+        out = np.zeros(ix.shape, np.float32)
+        out[inside] = self.pooled[1][iy[inside] * w + ix[inside]]
+        return out
+
+
+class ScanMatcher:
+    """Matches rover-frame points against a :class:`MatchField` (parameters: ``loc_*``)."""
+
+    def __init__(self, params: Params = Params()) -> None:
+        self.angle_step = float(params.loc_match_angle_step)
+        self.temperature = float(params.loc_match_temperature)
+        self.prune_weight = float(params.loc_match_prune_weight)
+        #: Gauss-Newton iterations below the grid's steps (0: the best grid pose as it is).
+        self.refine_steps = 4
+
+    def match(self, field: MatchField, offset: np.ndarray, forward: np.ndarray, predicted: PoseLike,
+              window: MatchWindow, exhaustive: bool = False) -> MatchResult | None:
+        """The best pose of the points (rover frame, m) near ``predicted`` (mission frame), or None
+        with no point. ``exhaustive`` scores every pose of the grid at full resolution (the
+        baseline the multi-resolution search is measured against; windows of fewer than
+        ``EXHAUSTIVE_BELOW`` poses are always scored so)."""
+        off = np.asarray(offset, dtype=np.float64).ravel()
+        fwd = np.asarray(forward, dtype=np.float64).ravel()
+        n = off.size
+        if n == 0:
+            return None
+        res = field.resolution
+        # Whole steps covering the window (a half-width of 0.5 m at 0.04 m is 13 cells).
+        wx, wy = _steps(window.x, res), _steps(window.y, res)
+        wr = _steps(window.heading, self.angle_step)
+        if max(wx, wy) > field.max_window_cells:
+            raise ValueError(f"window {max(window.x, window.y):g} m is wider than the field's "
+                             f"{field.max_window_cells * res:g} m")
+        nx, ny, nr = 2 * wx + 1, 2 * wy + 1, 2 * wr + 1
+        base = self._place(field, off, fwd, predicted, wx, wy, wr)
+        temp = self.temperature * n
+        prune = temp * math.log(1.0 / self.prune_weight)
+        W = field.shape[1]
+        if exhaustive or nx * ny * nr < EXHAUSTIVE_BELOW:
+            r, ty, tx = (a.ravel() for a in np.meshgrid(np.arange(nr), np.arange(ny) - wy,
+                                                        np.arange(nx) - wx, indexing="ij"))
+            fine = (r, ty, tx, _scores(field.pooled[1], base, r, ty * W + tx))
+        else:
+            fine = self._search(field, base, wx, wy, nr, prune)
+        return self._result(field, off, fwd, predicted, fine, (wx, wy, wr), temp, n)
+
+    # ------------------------------------------------------------------ search
+    def _place(self, field: MatchField, off, fwd, pose: PoseLike, wx: int, wy: int,
+               wr: int) -> np.ndarray:
+        """(headings, points) flat cell indices of the points at the predicted position and every
+        heading of the window; a point that some translation would take off the array goes to
+        the zero corner."""
+        res = field.resolution
+        h, w = field.shape
+        ox, oy = field.origin
+        nr = 2 * wr + 1
+        mx = np.empty((nr, off.size))
+        my = np.empty((nr, off.size))
+        for k in range(nr):
+            mx[k], my[k] = rover_to_mission(pose.x, pose.y, pose.heading + (k - wr) * self.angle_step,
+                                            off, fwd)
+        ix = np.floor((mx - ox) / res).astype(np.intp)
+        iy = np.floor((my - oy) / res).astype(np.intp)
+        reach = field.blocks[0]
+        ok = (ix >= wx) & (ix < w - wx - reach) & (iy >= wy) & (iy < h - wy - reach)
+        corner = field.max_window_cells * (w + 1)
+        return np.where(ok, iy * w + ix, corner)
+
+    def _search(self, field: MatchField, base: np.ndarray, wx: int, wy: int, nr: int,
+                prune: float):
+        """Branch and bound, level by level: (heading index, ty, tx, score) of every pose scored
+        at full resolution."""
+        W = field.shape[1]
+        b0 = field.blocks[0]
+        # The coarsest blocks: every heading, every block of the window.
+        cy = np.arange(-wy, wy + 1, b0)
+        cx = np.arange(-wx, wx + 1, b0)
+        r, ty, tx = (a.ravel() for a in np.meshgrid(np.arange(nr), cy, cx, indexing="ij"))
+        ub = _scores(field.pooled[b0], base, r, ty * W + tx)
+        # A first exact score: the best block followed down to its cells.
+        i = int(np.argmax(ub))
+        dr, dty, dtx = _children(r[i:i + 1], ty[i:i + 1], tx[i:i + 1], b0, 1, wx, wy)
+        dive = (dr, dty, dtx, _scores(field.pooled[1], base, dr, dty * W + dtx))
+        best = float(dive[3].max())
+        # Everything else, level by level, outside the block already scored.
+        rest = np.ones(r.size, bool)
+        rest[i] = False
+        r, ty, tx, ub = r[rest], ty[rest], tx[rest], ub[rest]
+        blk = b0
+        for nxt in field.blocks[1:]:
+            keep = ub >= best - prune
+            r, ty, tx = _children(r[keep], ty[keep], tx[keep], blk, nxt, wx, wy)
+            ub = _scores(field.pooled[nxt], base, r, ty * W + tx)
+            blk = nxt
+        if blk != 1:  # one level only: the coarsest blocks were the cells' own bounds
+            keep = ub >= best - prune
+            r, ty, tx = _children(r[keep], ty[keep], tx[keep], blk, 1, wx, wy)
+            ub = _scores(field.pooled[1], base, r, ty * W + tx)
+        return (np.concatenate([dive[0], r]), np.concatenate([dive[1], ty]),
+                np.concatenate([dive[2], tx]), np.concatenate([dive[3], ub]))
+
+    # ------------------------------------------------------------------ result
+    def _result(self, field: MatchField, off, fwd, predicted: PoseLike, fine, half, temp: float,
+                n: int) -> MatchResult:
+        r, ty, tx, s = fine
+        wx, wy, wr = half
+        res, step = field.resolution, self.angle_step
+        k = int(np.argmax(s))
+        best = float(s[k])
+        br, bty, btx = int(r[k]), int(ty[k]), int(tx[k])
+        # Olson's covariance over the poses scored at full resolution.
+        wgt = np.exp((s - best) / temp)
+        pts = np.stack([tx * res, ty * res, (r - wr) * step], axis=1)
+        total = wgt.sum()
+        mean = wgt @ pts / total
+        d = pts - mean
+        cov = (d.T * wgt) @ d / total
+        cov += np.diag([res * res / 12.0, res * res / 12.0, step * step / 12.0])
+        gx, gy = predicted.x + btx * res, predicted.y + bty * res
+        gh = predicted.heading + (br - wr) * step
+        # The points at the best grid pose, for the count of matched ones.
+        mx, my = rover_to_mission(gx, gy, gh, off, fwd)
+        matched = int(np.count_nonzero(field.value_at(mx, my) >= MATCHED_LEVEL))
+        x, y, heading = _refine(field, off, fwd, (gx, gy, gh), (res, res, step), self.refine_steps)
+        heading = wrap_deg(heading)
+        edge = abs(btx) == wx and wx > 0 or abs(bty) == wy and wy > 0 or abs(br - wr) == wr and wr > 0
+        return MatchResult(x=float(x), y=float(y), heading=float(heading), covariance=cov,
+                           score=best / n, matched=matched, points=n, offset=(btx, bty, br - wr),
+                           at_edge=bool(edge), evaluated=int(s.size),
+                           candidates=(2 * wx + 1) * (2 * wy + 1) * (2 * wr + 1))
+
+
+def _steps(half: float, step: float) -> int:
+    return max(0, int(math.ceil(half / step - 1e-9)))
+
+
+def _scores(flat: np.ndarray, base: np.ndarray, r: np.ndarray, shift: np.ndarray) -> np.ndarray:
+    """Sum over the points of ``flat`` at the cells of heading ``r[k]`` shifted by ``shift[k]``."""
+    if r.size == 0:
+        return np.zeros(0)
+    idx = base[r]
+    idx += shift[:, None]
+    return flat.take(idx).sum(axis=1, dtype=np.float64)
+
+
+def _children(r, ty, tx, blk: int, sub: int, wx: int, wy: int):
+    """The blocks of side ``sub`` inside blocks of side ``blk`` (corners ty, tx) within the window."""
+    k = np.arange(0, blk, sub)
+    jy, jx = np.meshgrid(k, k, indexing="ij")
+    cty = (ty[:, None] + jy.ravel()[None, :]).ravel()
+    ctx = (tx[:, None] + jx.ravel()[None, :]).ravel()
+    cr = np.repeat(r, k.size * k.size)
+    inside = (cty <= wy) & (ctx <= wx)
+    return cr[inside], cty[inside], ctx[inside]
+
+
+def _interpolated(field: MatchField, x: np.ndarray, y: np.ndarray):
+    """The field bilinearly interpolated between cell centres at mission points, and its
+    gradient (per m): value, d/dx, d/dy (0 off the array)."""
+    res = field.resolution
+    h, w = field.shape
+    u = (x - field.origin[0]) / res - 0.5
+    v = (y - field.origin[1]) / res - 0.5
+    i0, j0 = np.floor(u).astype(np.intp), np.floor(v).astype(np.intp)
+    a, b = u - i0, v - j0
+    ok = (i0 >= 0) & (i0 < w - 1) & (j0 >= 0) & (j0 < h - 1)
+    k = np.where(ok, j0 * w + i0, 0)
+    f = field.pooled[1]
+    f00, f10, f01, f11 = f[k], f[k + 1], f[k + w], f[k + w + 1]
+    val = (1 - b) * ((1 - a) * f00 + a * f10) + b * ((1 - a) * f01 + a * f11)
+    dx = ((1 - b) * (f10 - f00) + b * (f11 - f01)) / res
+    dy = ((1 - a) * (f01 - f00) + a * (f11 - f10)) / res
+    return val * ok, dx * ok, dy * ok
+
+
+def _refine(field: MatchField, off, fwd, start: tuple[float, float, float],
+            steps: tuple[float, float, float], iterations: int) -> tuple[float, float, float]:
+    """Below the grid's steps: Gauss-Newton on the interpolated field from the best grid pose
+    (Hector SLAM's fit: minimise sum (1 - M(p))^2), damped, each move kept within two grid steps
+    of the start and kept only while the fit improves."""
+    pose = np.array(start, dtype=float)
+    cost = None
+    lim = 2.0 * np.array(steps)
+    for _ in range(iterations):
+        mx, my = rover_to_mission(pose[0], pose[1], pose[2], off, fwd)
+        val, gx, gy = _interpolated(field, mx, my)
+        c = float(np.sum((1.0 - val) ** 2))
+        if cost is not None and c >= cost:
+            pose = last  # noqa: F821 - the previous pose, set below before any second pass
+            break
+        cost, last = c, pose.copy()
+        # d p / d heading (deg) for a clockwise heading: (p_y - y, -(p_x - x)) * pi / 180.
+        gh = (gx * (my - pose[1]) - gy * (mx - pose[0])) * (math.pi / 180.0)
+        J = np.stack([gx, gy, gh], axis=1)
+        Hm = J.T @ J
+        Hm += np.diag(np.diag(Hm) * 0.1 + 1e-9)
+        delta = np.linalg.solve(Hm, J.T @ (1.0 - val))
+        new = np.clip(pose + delta, np.array(start) - lim, np.array(start) + lim)
+        if np.allclose(new, pose):
+            break
+        pose = new
+    else:
+        mx, my = rover_to_mission(pose[0], pose[1], pose[2], off, fwd)
+        val, _, _ = _interpolated(field, mx, my)
+        if cost is not None and float(np.sum((1.0 - val) ** 2)) >= cost:
+            pose = last
+    return float(pose[0]), float(pose[1]), float(pose[2])
