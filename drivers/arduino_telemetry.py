@@ -80,5 +80,6 @@ class TelemetryTracker:
             pose_valid="pose_invalid" not in flags,
             faults=flags,
             ir_ranges=tuple(mm / 1000.0 if mm else math.nan for mm in msg.ir_mm),
+            battery_voltage=msg.battery_dv / 10.0 if msg.battery_dv else math.nan,
         )
         return True

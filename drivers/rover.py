@@ -6,6 +6,7 @@ mission frame (``aroa_bt.core.frames``) with the heading in degrees.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from enum import IntEnum
 from typing import Protocol
@@ -56,6 +57,8 @@ class Telemetry:
     faults: frozenset[str] = frozenset()
     #: GP2D12 ranges, m: front-right, front-left, down-right, down-left; NaN = no valid reading.
     ir_ranges: tuple[float, ...] = ()
+    #: The main battery's voltage as the RoboClaw measures it, V (0.1 V steps); NaN = unknown.
+    battery_voltage: float = math.nan
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,7 @@ What the firmware does (and this model does)
       ``HEADING_THRESHOLD`` (1.1 deg) both sides go to 0 and the state to STOP. The wheels coast after that (motor
       time constant ``MOTOR_TAU``); the heading keeps integrating the gyro, so the coast is in
       the estimate. A turn starts at once when a gyro bias is known (``BIAS_MIN_SAMPLES`` still
-      samples); only before that does it first stop and wait, in the turn's state, until that
+      samples, 1 s); only before that does it first stop and wait, in the turn's state, until that
       many still samples are in (the firmware's ``calibrating`` flag; the model does not report
       it).
     * During a turn every command except STOP and STOPPED_BY_USER is ignored (not taken,
@@ -33,10 +33,11 @@ Heading (every ``GYRO_PERIOD`` = 10 ms, whatever the rover does)
     2. At rest, i.e. both sides commanded 0 and ``cl == cr == 0`` (no count on either side) in
        this sample and the ``REST_SAMPLES`` (5) before it (the wheels may still creep by less
        than a count per sample while they settle): the rover is not turning, so the sample
-       teaches the bias and the heading holds:
-       ``n = min(n + 1, BIAS_WINDOW)``; ``bias += (g - bias) / n`` (a running mean of the still
-       samples, over about the last ``BIAS_WINDOW`` of them once that many are in, so it
-       follows the bias's slow walk).
+       teaches the bias and the heading holds: the firmware's filter (``gyro_bias.py``),
+       ``n = min(n + 1, BIAS_WINDOW)``; ``bias += (g - bias) / n``, a running mean of the still
+       samples whose weight grows with the time stood still, over at most the last
+       ``BIAS_WINDOW`` (10 s) of them; any other sample lowers ``n`` to at most ``BIAS_PRIOR``
+       (1 s), so after a motion the old bias counts as 1 s of still samples.
     3. Otherwise ``gyro = GYRO_SCALE (g - bias) GYRO_PERIOD`` (deg) and
          * driving straight (state FORWARD or BACKWARD): a complementary blend with the
            encoders' differential yaw ``enc = degrees((dl - dr) / TRACK_WIDTH)``:
@@ -74,8 +75,9 @@ The platform's flaws (the truth the estimate does not see)
     spin (the encoders count), the true pose stays.
 
 Telemetry at 20 Hz: pose (heading in degrees), state, the clock time, a sequence number, the
-seq of the last command taken, whether the pose is valid, ``faults`` (``front_obstacle``) and
-the IR ranges. Faults (``faults.py``) act on the encoders, the reported pose, the telemetry,
+seq of the last command taken, whether the pose is valid, ``faults`` (``front_obstacle``), the
+IR ranges and the battery's voltage (read every ``battery.READ_PERIOD``, ``battery.py``; NaN
+without a battery model). Faults (``faults.py``) act on the encoders, the reported pose, the telemetry,
 the link and (``kidnap``) the true pose. All randomness comes from the generators handed in (seeded by the simulation).
 """
 
@@ -98,7 +100,10 @@ from aroa_bt.drivers.rover import (
 
 from aroa_bt.core.frames import wrap_deg
 
+from .battery import READ_PERIOD as BATTERY_READ_PERIOD
+from .battery import SimBattery
 from .faults import Faults
+from .gyro_bias import GyroBias
 from .settings import TURN_SLIP
 
 COUNTS_PER_M = 27700.0
@@ -115,8 +120,10 @@ HEADING_THRESHOLD = 1.1  # deg: a turn ends within this error
 GYRO_PERIOD = 0.010  # s: the gyro and the encoders are sampled for the heading this often
 GYRO_SCALE = 1.01  # the firmware's correction of the gyro's scale
 REST_SAMPLES = 5  # samples (50 ms) without a count before the rover is at rest
-BIAS_MIN_SAMPLES = 25  # still samples (0.25 s) before a turn may start
-BIAS_WINDOW = 100  # still samples (5 s) the bias's running mean spans at most
+_BIAS = GyroBias(GYRO_PERIOD)  # the firmware's filter at this sample period
+BIAS_MIN_SAMPLES = _BIAS.min_samples  # still samples (1 s) before a turn may start
+BIAS_WINDOW = _BIAS.window  # still samples (10 s) the bias's running mean spans at most
+BIAS_PRIOR = _BIAS.prior  # still samples (1 s) the old bias counts as after a motion
 ENCODER_WEIGHT = 0.05  # weight of the encoders' yaw in the heading while driving straight
 PRE_RUN_REST = 2.0  # s the firmware has stood still before the run starts
 TELEMETRY_PERIOD = 0.05  # s (20 Hz)
@@ -165,7 +172,7 @@ class SimRover:
     def __init__(self, start: Pose, t0: float, rng: np.random.Generator, fault_rng: np.random.Generator,
                  faults: Faults | None = None, turn_slip: float = TURN_SLIP,
                  contact: ContactCheck | None = None, ir: IrReader | None = None,
-                 rest_before: float | None = None) -> None:
+                 rest_before: float | None = None, battery: SimBattery | None = None) -> None:
         self._rng = rng
         self._fault_rng = fault_rng
         self.faults = faults or Faults()
@@ -194,8 +201,10 @@ class SimRover:
         self.state = Command.STOP
         self._turn: _Turn | None = None
         self.est_x, self.est_y, self.est_heading = self.true_x, self.true_y, self.true_heading
-        self.bias = 0.0  # the firmware's gyro bias, deg/s
-        self.bias_samples = 0
+        self._bias = GyroBias(GYRO_PERIOD)  # the firmware's gyro bias, deg/s
+        self.battery = battery
+        self._battery_voltage = math.nan
+        self._k_battery = 0  # battery reads so far (the next is due at _k_battery * its period)
         self._still = 0  # gyro samples in a row with both sides commanded 0 and no count
         self._gyro_counts = [0, 0]  # encoder counts at the last gyro sample
         self._read_counts = [0, 0]  # at the last good pose read, per encoder
@@ -210,7 +219,7 @@ class SimRover:
         self._kidnap_due = self.faults.kidnap is not None
         rest = PRE_RUN_REST if rest_before is None else rest_before
         for _ in range(int(round(rest / GYRO_PERIOD))):
-            self._learn_bias(self._gyro(0.0))
+            self._bias.add(self._gyro(0.0))
         self._still = REST_SAMPLES + 1 if rest > 0 else 0
         # Link.
         self._seq = 0
@@ -347,7 +356,7 @@ class SimRover:
             self._set_sides(0.0, 0.0)
             self.state = command
             self._turn = _Turn(target=wrap_deg(parameter - self.est_heading),
-                               calibrating=self.bias_samples < BIAS_MIN_SAMPLES,
+                               calibrating=not self._bias.known,
                                skid=1.0 + self._rng.normal(0.0, TURN_SKID_SIGMA))
             self._turn_yaw = float(np.clip(1.0 + self._rng.normal(0.0, self.turn_slip), 0.5, 1.5))
             if not self._turn.calibrating:
@@ -361,9 +370,14 @@ class SimRover:
         """One reading of the gyro's z rate, deg/s clockwise, bias included."""
         return self._gyro_gain * true_rate + self._gyro_bias + self._rng.normal(0.0, GYRO_NOISE)
 
-    def _learn_bias(self, reading: float) -> None:
-        self.bias_samples = min(self.bias_samples + 1, BIAS_WINDOW)
-        self.bias += (reading - self.bias) / self.bias_samples
+    @property
+    def bias(self) -> float:
+        """The firmware's gyro bias, deg/s."""
+        return self._bias.mean
+
+    @property
+    def bias_samples(self) -> int:
+        return self._bias.n
 
     def _counts(self) -> list[int]:
         return [math.floor(self._enc[0]), math.floor(self._enc[1])]
@@ -379,9 +393,10 @@ class SimRover:
         else:
             self._still = 0
         if self._still > REST_SAMPLES:
-            self._learn_bias(reading)
+            self._bias.add(reading)
             dh = 0.0
         else:
+            self._bias.moved()
             dh = GYRO_SCALE * (reading - self.bias) * GYRO_PERIOD
             if self.state in _DRIVING and self._turn is None:
                 enc = math.degrees((dl - dr) / COUNTS_PER_M / TRACK_WIDTH)
@@ -391,7 +406,7 @@ class SimRover:
         if tr is None:
             return
         if tr.calibrating:
-            if self.bias_samples >= BIAS_MIN_SAMPLES:
+            if self._bias.known:
                 tr.calibrating = False
                 self._steer(tr)
             return
@@ -467,12 +482,21 @@ class SimRover:
             self._set_sides(0.0, 0.0)
             self.state = Command.STOP
 
+    def _read_battery(self, run_time: float) -> None:
+        """The firmware's battery read, when one is due (its 2 Hz, from the start of the run)."""
+        if self.battery is None:
+            return
+        while run_time >= self._k_battery * BATTERY_READ_PERIOD - _EPS:
+            self._battery_voltage = self.battery.read(self._k_battery * BATTERY_READ_PERIOD)
+            self._k_battery += 1
+
     def _telemetry_tick(self, stamp: float, nominal: float | None = None) -> None:
         """A report at ``stamp``; fault windows are judged at the report's ``nominal`` time (its
         slot on the 20 Hz grid), which rounding of the clock does not move."""
         when = (stamp if nominal is None else nominal) - self._t0
         self._read_encoders()
         self._read_ir()
+        self._read_battery(when)
         self._tel_seq += 1
         blocked = self.faults.telemetry_dropout is not None and self.faults.telemetry_dropout.active(when)
         link = self.faults.link_fault
@@ -486,7 +510,8 @@ class SimRover:
         faults = frozenset(("front_obstacle",)) if self.front_obstacle else frozenset()
         self._telemetry = Telemetry(pose=pose, state=self.state, stamp=stamp, seq=self._tel_seq,
                                     command_seq=self._taken_seq, pose_valid=self._pose_valid,
-                                    faults=faults, ir_ranges=self._ir_ranges)
+                                    faults=faults, ir_ranges=self._ir_ranges,
+                                    battery_voltage=self._battery_voltage)
 
     # ------------------------------------------------------------------ physics
     def _physics_tick(self) -> None:

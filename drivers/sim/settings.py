@@ -1,4 +1,5 @@
-"""How hard a simulated world is: the sensors' flaws (``sensors:``) and the platform's (``platform:``).
+"""How hard a simulated world is: the sensors' flaws (``sensors:``), the platform's (``platform:``)
+and its battery (``battery:``).
 
 The defaults are no easier than the real rover was measured to be; a world may change each one
 (see ``world.py``). Unknown keys and values out of range are errors naming the file and the key.
@@ -18,6 +19,12 @@ FALSE_POSITIVE_RATE = 0.012
 #: (skid-steer wheels slip sideways by a different amount in every turn).
 TURN_SLIP = 0.04
 CONTACT_MODES = ("stop", "pass")
+#: The rover's pack (SPEC: 4550 mAh 14.8 V LiPo, 4S): charged and settled, V.
+BATTERY_START = 16.4
+#: V/min: 4S from 16.8 V to 14.0 V (3.5 V a cell) in its 2 h 12 min of running at 30.3 W.
+BATTERY_DRAIN = 0.02
+#: V, standard deviation of one reading (the pack sags and recovers with the motors' current).
+BATTERY_NOISE = 0.05
 
 
 @dataclass(frozen=True)
@@ -69,6 +76,33 @@ class PlatformSettings:
         return cls(turn_slip=number(d.get("turn_slip", TURN_SLIP), file, join(key, "turn_slip"),
                                     "relative spread 0..0.5", low=0.0, high=0.5),
                    contact=contact)
+
+
+@dataclass(frozen=True)
+class BatterySettings:
+    """The main battery the RoboClaw measures: ``start`` V at the start of the run, falling by
+    ``drain`` V a minute, each reading off by a normal error of ``noise`` V (then in the
+    RoboClaw's 0.1 V steps)."""
+
+    start: float = BATTERY_START
+    drain: float = BATTERY_DRAIN
+    noise: float = BATTERY_NOISE
+
+    @classmethod
+    def from_mapping(cls, data: Any, file: str | None, key: str) -> "BatterySettings":
+        if data is None:
+            return cls()
+        d = mapping(data, file, key, "start, drain, noise")
+        known_keys(d, ("start", "drain", "noise"), file, key)
+        return cls(
+            # The RoboClaw 2x15A runs on 6-34 V; below 6 V it reads what it can, to 0.
+            start=number(d.get("start", BATTERY_START), file, join(key, "start"), "V",
+                         low=0.0, high=34.0),
+            drain=number(d.get("drain", BATTERY_DRAIN), file, join(key, "drain"), "V a minute",
+                         low=0.0, high=10.0),
+            noise=number(d.get("noise", BATTERY_NOISE), file, join(key, "noise"), "V",
+                         low=0.0, high=5.0),
+        )
 
 
 def _flag(value: Any, file: str | None, key: str) -> bool:

@@ -34,6 +34,7 @@ from aroa_bt.core.frames import wrap_deg
 from aroa_bt.core.params import Params
 from aroa_bt.perception.geometry import Mount
 
+from .battery import SimBattery
 from .camera import FRAME_PERIOD, SimCamera
 from .contact import rect_circle_distance, rect_distance
 from .ir import IrRangers
@@ -63,8 +64,8 @@ class Simulation:
         self.clock = clock
         self.params = params or Params()
         self.seed = seed
-        seeds = np.random.SeedSequence(seed).spawn(5)
-        rover_rng, rover_faults, cam_rng, cam_faults, ir_rng = (np.random.default_rng(s) for s in seeds)
+        seeds = np.random.SeedSequence(seed).spawn(6)  # spawning more keeps the first ones the same
+        rover_rng, rover_faults, cam_rng, cam_faults, ir_rng, battery_rng = (np.random.default_rng(s) for s in seeds)
         self._t0 = self._t = clock.now()
         p = self.params
         self._half = (p.robot_width / 2.0, p.robot_length / 2.0)
@@ -74,7 +75,8 @@ class Simulation:
             ir = IrRangers(p.robot_length, p.robot_width, lambda: self._placed(self.rover.time), ir_rng).read
         contact = self._blocks if world.platform.contact == "stop" else None
         self.rover = SimRover(start, self._t0, rover_rng, rover_faults, world.faults,
-                              turn_slip=world.platform.turn_slip, contact=contact, ir=ir)
+                              turn_slip=world.platform.turn_slip, contact=contact, ir=ir,
+                              battery=SimBattery(world.battery, battery_rng))
         self.camera = SimCamera(Mount.from_params(p), cam_rng, cam_faults, world.faults, t0=self._t0,
                                 params=p, sensors=world.sensors, clock=clock)
         self.true_path: list[tuple[float, float, float]] = []

@@ -1,5 +1,5 @@
-"""Simulated worlds read from YAML: obstacles on a flat floor, the faults to switch on, and how
-flawed the sensors and the platform are.
+"""Simulated worlds read from YAML: obstacles on a flat floor, the faults to switch on, how
+flawed the sensors and the platform are, and the battery.
 
 Coordinates are in the mission frame (``aroa_bt.core.frames``: x right, y forward, metres; yaw in
 degrees, clockwise like headings). A world file::
@@ -13,13 +13,14 @@ degrees, clockwise like headings). A world file::
     faults: {camera_drop: {rate: 0.1}}   # see aroa_bt.drivers.sim.faults
     sensors: {false_positive_rate: 0.012, flying_pixels: true, depth_noise: 1.0, ir: true}
     platform: {turn_slip: 0.04, contact: stop}
+    battery: {start: 16.4, drain: 0.02, noise: 0.05}
 
 A box's ``size`` is [along its own x, along its own y] before the yaw turns it. Each obstacle
 occupies heights [base, base + height] (``base`` defaults to 0). ``motion``: the obstacle starts
 at ``center`` and from sim time ``start`` (s, default 0) moves at ``speed`` m/s through the
 waypoints in order and stops at the last.
 
-``sensors:`` and ``platform:`` (all keys optional; the defaults, shown above, are no easier than
+``sensors:``, ``platform:`` and ``battery:`` (all keys optional; the defaults, shown above, are no easier than
 the real rover; ``aroa_bt.drivers.sim.settings``):
 
 ``sensors.false_positive_rate``
@@ -38,6 +39,11 @@ the real rover; ``aroa_bt.drivers.sim.settings``):
 ``platform.contact``
     ``stop``: the true footprint cannot move into an obstacle (the wheels slip, the encoders may
     still count); ``pass``: it drives through. Either way a contact counts as a collision.
+``battery.start``, ``battery.drain``, ``battery.noise``
+    The main battery's voltage at the start of the run (V, 0..34; the default is the rover's
+    4S LiPo charged), how fast it falls (V a minute of run time, linearly; 0.02 is its 2 h 12 min
+    of running), and the standard deviation of each reading (V); the RoboClaw reads it in 0.1 V
+    steps, the firmware twice a second, into ``Telemetry.battery_voltage``.
 
 Numbers must be ones a simulation can use: coordinates and sizes within
 ``aroa_bt.core.inputs.COORDINATE_LIMIT_M`` (1e4 m, as for waypoints), heights within ``HEIGHT_LIMIT`` m, speeds up to ``SPEED_LIMIT`` m/s, times up to ``TIME_LIMIT``
@@ -55,7 +61,7 @@ from aroa_bt.core.errors import InputError
 from aroa_bt.core.inputs import COORDINATE_LIMIT_M, join, known_keys, mapping, number, pair, read_yaml, required
 
 from .faults import TIME_LIMIT, Faults
-from .settings import PlatformSettings, SensorSettings
+from .settings import BatterySettings, PlatformSettings, SensorSettings
 
 HEIGHT_LIMIT = 100.0  # m
 SPEED_LIMIT = 100.0  # m/s
@@ -144,6 +150,7 @@ class World:
     file: str | None = None
     sensors: SensorSettings = field(default_factory=SensorSettings)
     platform: PlatformSettings = field(default_factory=PlatformSettings)
+    battery: BatterySettings = field(default_factory=BatterySettings)
 
     @classmethod
     def from_mapping(cls, data: Any, file: str | Path | None = None, key_prefix: str = "") -> "World":
@@ -153,9 +160,9 @@ class World:
             data = {}
         if not isinstance(data, Mapping):
             raise InputError(f, key_prefix or None,
-                             f"expected a mapping with obstacles, faults, sensors, platform and an optional "
-                             f"description, got {data!r}")
-        known_keys(data, ("obstacles", "faults", "sensors", "platform", "description"), f, key_prefix)
+                             f"expected a mapping with obstacles, faults, sensors, platform, battery and an "
+                             f"optional description, got {data!r}")
+        known_keys(data, ("obstacles", "faults", "sensors", "platform", "battery", "description"), f, key_prefix)
         obstacles_key = join(key_prefix, "obstacles")
         raw = data.get("obstacles") or []
         if not isinstance(raw, list):
@@ -167,7 +174,8 @@ class World:
             raise InputError(f, join(key_prefix, "description"), f"expected text, got {description!r}")
         sensors = SensorSettings.from_mapping(data.get("sensors"), f, join(key_prefix, "sensors"))
         platform = PlatformSettings.from_mapping(data.get("platform"), f, join(key_prefix, "platform"))
-        return cls(obstacles, faults, description, f, sensors, platform)
+        battery = BatterySettings.from_mapping(data.get("battery"), f, join(key_prefix, "battery"))
+        return cls(obstacles, faults, description, f, sensors, platform, battery)
 
 
 def load_world(path: str | Path) -> World:

@@ -316,8 +316,13 @@ def test_at_rest_the_gyro_bias_is_learnt_and_the_heading_holds():
     h = rover.telemetry().pose.heading
     run_for(clock, 5.0)
     assert rover.telemetry().pose.heading == h
-    # A running mean of the still samples: within a few times the noise of one over the window.
-    assert abs(rover.bias - rover._gyro_bias) < 4 * rover_mod.GYRO_NOISE / math.sqrt(rover_mod.BIAS_WINDOW)
+    # A running mean of the still samples of this rest (the old bias counting as BIAS_PRIOR of
+    # them): within a few times the noise of its mean and the walk of the bias over the rest.
+    n = rover.bias_samples
+    assert rover_mod.BIAS_PRIOR + 500 <= n < rover_mod.BIAS_WINDOW
+    spread = math.hypot(rover_mod.GYRO_NOISE / math.sqrt(n),
+                        rover_mod.GYRO_BIAS_WALK * math.sqrt(n * rover_mod.GYRO_PERIOD / 3.0))
+    assert abs(rover.bias - rover._gyro_bias) < 4 * spread
 
 
 def test_driving_straight_the_heading_blends_in_the_encoders_yaw_with_its_weight(monkeypatch):
