@@ -247,9 +247,7 @@ def read_map(path: str | Path) -> MapFileContents:
     if mode not in MODES:
         raise InputError(yaml_path, "mode", f"expected one of {', '.join(MODES)}, got {mode!r}")
     image_path = _image_path(doc, yaml_path)
-    shade, alpha = _read_image(image_path, yaml_path, mode)
-    occ = shade if negate else 1.0 - shade
-    cells = _occupancy(mode, shade, occ, alpha, occupied, free)
+    cells = _occupancy(mode, _read_image(image_path, yaml_path, mode), negate, occupied, free)
     return MapFileContents(np.flipud(cells).copy(), origin, resolution, yaml_path, image_path, mode)
 
 
@@ -294,9 +292,20 @@ def _image_path(doc: dict, file: Path) -> Path:
     return image
 
 
-def _read_image(path: Path, yaml_path: Path, mode: str) -> tuple[np.ndarray, np.ndarray | None]:
-    """Each pixel's shade 0..1 as map_io works it out for ``mode``, and its alpha 0..1 (None for
-    an image without one). An image that cannot be used is an InputError on the YAML's ``image``."""
+@dataclass(frozen=True)
+class _Pixels:
+    """An image as map_io averages it: each pixel's sum of ``channels`` channels (0 black ..
+    ``channels * maxval`` white), and where it is opaque (None: no alpha channel)."""
+
+    total: np.ndarray  # int32 [row, col], row 0 the image's top
+    channels: int
+    maxval: int
+    opaque: np.ndarray | None
+
+
+def _read_image(path: Path, yaml_path: Path, mode: str) -> _Pixels:
+    """The image's pixels as map_io averages them for ``mode`` (alpha counted in trinary mode).
+    An image that cannot be used is an InputError on the YAML's ``image``."""
     try:
         with open(path, "rb") as f:
             magic = f.read(2)
@@ -311,30 +320,34 @@ def _read_image(path: Path, yaml_path: Path, mode: str) -> tuple[np.ndarray, np.
             maxval = 255 if img.dtype == np.uint8 else 65535
     except (OSError, ValueError) as e:
         raise InputError(yaml_path, "image", f"{path}: {getattr(e, 'strerror', None) or e}") from None
-    if img.ndim != 2 and not (img.ndim == 3 and img.shape[2] in (3, 4)):
+    if img.ndim == 2:
+        return _Pixels(img.astype(np.int32), 1, maxval, None)
+    if not (img.ndim == 3 and img.shape[2] in (3, 4)):
         raise InputError(yaml_path, "image", f"{path}: expected a grey or colour image, got pixels of shape {img.shape[2:]}")
-    px = img.astype(np.float64) / maxval
-    if px.ndim == 2:
-        return px, None
-    colour, alpha = px[:, :, :3], (px[:, :, 3] if px.shape[2] == 4 else None)
-    if mode == "trinary" and alpha is not None:  # map_io averages alpha in, in trinary mode
-        return px.mean(axis=2), alpha
-    return colour.mean(axis=2), alpha
+    alpha = img.shape[2] == 4
+    # map_io averages alpha in with the colours in trinary mode (opaque counting as white).
+    n = 4 if alpha and mode == "trinary" else 3
+    total = img[:, :, :n].sum(axis=2, dtype=np.int32)
+    return _Pixels(total, n, maxval, img[:, :, 3] == maxval if alpha else None)
 
 
-def _occupancy(mode: str, shade: np.ndarray, occ: np.ndarray, alpha: np.ndarray | None,
-               occupied: float, free: float) -> np.ndarray:
+def _occupancy(mode: str, px: _Pixels, negate: bool, occupied: float, free: float) -> np.ndarray:
+    """The OccupancyGrid value of each pixel, as map_io works it out: from a table of every sum of
+    channels a pixel can have (exact, as map_io's doubles are, and in int8 not float64 per pixel)."""
+    shade = np.arange(px.channels * px.maxval + 1) / (px.channels * px.maxval)
     if mode == "raw":
         value = np.round(shade * 255)
-        return np.where((value >= 0) & (value <= 100), value, UNKNOWN).astype(np.int8)
-    cells = np.full(occ.shape, UNKNOWN, np.int8)
-    if mode == "scale":
-        between = np.rint((occ - free) / (occupied - free) * 100.0)
-        cells[:] = np.clip(between, 0, 100).astype(np.int8)
-    cells[occ < free] = FREE
-    cells[occ > occupied] = OCCUPIED
-    if mode == "scale" and alpha is not None:
-        cells[alpha < 1.0] = UNKNOWN
+        table = np.where(value <= 100, value, UNKNOWN).astype(np.int8)
+    else:
+        occ = shade if negate else 1.0 - shade
+        table = np.full(occ.shape, UNKNOWN, np.int8)
+        if mode == "scale":
+            table[:] = np.clip(np.rint((occ - free) / (occupied - free) * 100.0), 0, 100)
+        table[occ < free] = FREE
+        table[occ > occupied] = OCCUPIED
+    cells = table[px.total]
+    if mode == "scale" and px.opaque is not None:
+        cells[~px.opaque] = UNKNOWN
     return cells
 
 
