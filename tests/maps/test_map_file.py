@@ -150,6 +150,14 @@ def test_a_hand_made_trinary_map_with_shades_between(tmp_path):
     assert read_map(tmp_path / "m.yaml").occupancy.tolist() == [[100, 100, -1, -1, 0, 0, 0]]
 
 
+def test_a_shade_exactly_on_a_threshold_is_unknown(tmp_path):
+    # map_io: occupied strictly above occupied_thresh, free strictly below free_thresh. With negate
+    # occ = v / 255, exactly 0.2 for 51 and 0.8 for 204.
+    write_pgm(tmp_path / "m.pgm", np.array([[50, 51, 204, 205]], np.uint8))
+    write_yaml(tmp_path / "m.yaml", negate=1, free_thresh=0.2, occupied_thresh=0.8)
+    assert read_map(tmp_path / "m.yaml").occupancy.tolist() == [[0, -1, -1, 100]]
+
+
 def test_negate_swaps_black_and_white(tmp_path):
     write_pgm(tmp_path / "m.pgm", np.array([[0, 205, 255]], np.uint8))
     write_yaml(tmp_path / "m.yaml", negate=1)
