@@ -14,13 +14,16 @@
  *     right side backs and the left drives at the turn speed), or none (--no-gyro);
  *   - a RoboClaw on the SoftwareSerial pins (D13 -> its S1, D12 <- its S2, 38400 baud): it checks
  *     each packet's CRC, acknowledges writes with 0xFF, keeps the commanded speeds and integrates
- *     them into encoder counts it returns to ReadEncM1/M2, and stops both motors when no valid
+ *     them into encoder counts it returns to ReadEncM1/M2, answers ReadMainBatteryVoltage (24)
+ *     with its battery (12.4 V unless told), and stops both motors when no valid
  *     packet has come for its serial timeout (command 14, 100 ms units; 0 = never), as the real
  *     one does; or none (--no-roboclaw).
  *
  * Commands on stdin, one per line: "reset" (an external reset of the AVR), "hang" (the AVR's main
  * program is stuck in an endless loop from now on, its interrupts still running, as a firmware
- * bug would leave it), "ir I MILLIVOLTS", "quit". State lines go to stdout: "SPEED m1 m2" whenever
+ * bug would leave it), "ir I MILLIVOLTS", "battery DECIVOLTS" (the main battery the RoboClaw
+ * reads; -1: it does not answer command 24), "gyro_bias DIGITS" (the gyro's z reading at rest),
+ * "quit". State lines go to stdout: "SPEED m1 m2" whenever
  * the RoboClaw's speeds change, "SERIAL_TIMEOUT n" when told its packet timeout, "TIMEOUT_STOP ms"
  * when that timeout stops the motors, "HANG ms" and "RESET" when done (ms: simulated time). A firmware built with
  * make AVR_WDT=1 restarts by the AVR's own watchdog (simavr's) after a hang, and says so in its
@@ -82,7 +85,8 @@ static struct {
   avr_cycle_count_t last_byte;
   avr_cycle_count_t last_packet; /* the last valid packet addressed to it */
   int timeout_ds;                /* its serial timeout, 100 ms units; 0: none */
-} claw;
+  int battery_dv;                /* main battery, tenths of a volt; < 0: no answer to command 24 */
+} claw = {.battery_dv = 124};
 
 
 
@@ -147,7 +151,7 @@ static int claw_packet(void) {
   if (p[0] != 0x80) return 1; /* not our address: drop */
   int need;
   switch (p[1]) {
-    case 16: case 17: need = 2; break;
+    case 16: case 17: case 24: need = 2; break;
     case 14: need = 5; break;
     case 20: need = 4; break;
     case 35: case 36: need = 8; break;
@@ -165,6 +169,14 @@ static int claw_packet(void) {
     uint16_t c = crc16(r, 5, crc16(p, 2, 0));
     r[5] = c >> 8; r[6] = c;
     claw_reply(r, 7);
+    return 1;
+  }
+  if (p[1] == 24) {
+    if (claw.battery_dv < 0) return 1;
+    uint8_t r[4] = {(uint8_t)(claw.battery_dv >> 8), (uint8_t)claw.battery_dv, 0, 0};
+    uint16_t c = crc16(r, 2, crc16(p, 2, 0));
+    r[2] = c >> 8; r[3] = c;
+    claw_reply(r, 4);
     return 1;
   }
   uint16_t c = crc16(p, need - 2, 0);
@@ -242,11 +254,13 @@ static struct {
   uint8_t regs[0x40];
 } gyro;
 
+static int gyro_bias_digits = 3;
+
 static int16_t gyro_rate_digits(void) {
   /* clockwise (GYRO_SIGN +1) when M1 (right) backs and M2 (left) drives */
   double turn = (claw.speed2 - claw.speed1) / 2.0 / 2500.0;
   double dps = 45.0 * turn;
-  return (int16_t)(dps / 0.00875 / 1.01) + 3; /* plus a small bias the calibration removes */
+  return (int16_t)((int)(dps / 0.00875 / 1.01) + gyro_bias_digits); /* plus a bias the firmware learns */
 }
 
 static void gyro_twi(avr_irq_t* irq, uint32_t value, void* param) {
@@ -337,6 +351,8 @@ static int handle_stdin(void) {
       ir_mv[i] = mv;
       ir_apply();
     }
+    if (sscanf(line, "battery %d", &i) == 1) claw.battery_dv = i;
+    if (sscanf(line, "gyro_bias %d", &i) == 1) gyro_bias_digits = i;
   }
   return 0;
 }

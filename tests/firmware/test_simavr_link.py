@@ -7,6 +7,7 @@ machine changes nothing.
 
 from __future__ import annotations
 
+import math
 import time
 
 import pytest
@@ -224,6 +225,7 @@ def test_missing_roboclaw_and_gyro_are_faults_not_hangs(built):
         assert c1["telemetry_frames"] - c0["telemetry_frames"] >= 23  # the loop never blocks
         t = rover.telemetry()  # still known missing, never taken for working
         assert {"gyro_missing", "roboclaw_no_ack", "pose_invalid"} <= t.faults and not rover.health().ok
+        assert math.isnan(t.battery_voltage)  # no RoboClaw, no voltage: unknown, never 0 V
     finally:
         rover.close()
         sim.close()
@@ -242,3 +244,61 @@ def test_ir_obstacle_stops_forward(rig):
     seq = rover.send(Command.FORWARD)
     assert wait_until(lambda: rover.result(seq) == p.REFUSED_FAULT, 2)
 
+
+
+def test_battery_voltage_reaches_the_executive(rig):
+    sim, rover = rig
+    assert wait_until(lambda: ready(rover), 5)
+    # The harness's RoboClaw reads 12.4 V; the firmware asks it twice a second (command 24)
+    assert wait_until(lambda: rover.telemetry().battery_voltage == pytest.approx(12.4), 10), rover.telemetry()
+    for dv in (118, 161):
+        up0 = rover.health().counters["rover_uptime_ms"]
+        sim.command(f"battery {dv}")
+        assert wait_until(lambda: rover.telemetry().battery_voltage == pytest.approx(dv / 10), 10)
+        # on the rover's clock within a second: read at 1 Hz or more (2 Hz, and the host's lag)
+        assert rover.health().counters["rover_uptime_ms"] - up0 <= 1000
+    # The RoboClaw stops answering command 24: unknown (NaN), not the last reading; the rest of
+    # the link is unharmed (its other replies reset the miss count)
+    sim.command("battery -1")
+    assert wait_until(lambda: math.isnan(rover.telemetry().battery_voltage), 10)
+    assert rover.health().ok and "roboclaw_no_ack" not in rover.telemetry().faults
+    sim.command("battery 150")
+    assert wait_until(lambda: rover.telemetry().battery_voltage == pytest.approx(15.0), 10)
+    # Read while driving too
+    rover.send(Command.FORWARD)
+    assert wait_until(lambda: rover.telemetry().state == Command.FORWARD, 10)
+    sim.command("battery 149")
+    assert wait_until(lambda: rover.telemetry().battery_voltage == pytest.approx(14.9), 10)
+    assert wait_until(lambda: rover.telemetry().pose.y > 0.02, 10)
+    rover.send(Command.STOP)
+    assert wait_until(lambda: sim.speeds[-1] == (0, 0), 10)
+
+
+def test_gyro_bias_is_learnt_again_after_a_move(rig):
+    # The bias moves (3 -> 23 digits: 26 -> 201 mdps) while the rover drives. In the rest after
+    # it, the old bias counts as 1 s of readings and each still reading as one more: after about
+    # 2 s still the bias has come most of the way (a fixed 1/250 weight had moved it a fifth).
+    sim, rover = rig
+    assert wait_until(lambda: ready(rover), 5)
+    # 2 s of still readings at boot (from 0.3 s on): the bias is known, n is past the prior
+    assert wait_until(lambda: rover.health().counters["rover_uptime_ms"] > 2300, 15)
+    assert rover.health().counters["gyro_bias_dps"] == pytest.approx(0.026, abs=0.001)
+    rover.send(Command.FORWARD)
+    assert wait_until(lambda: rover.telemetry().state == Command.FORWARD, 10)
+    sim.command("gyro_bias 23")
+    time.sleep(0.5)
+    assert rover.health().counters["gyro_bias_dps"] == pytest.approx(0.026, abs=0.001)  # not learnt moving
+    rover.send(Command.STOP)
+    assert wait_until(lambda: rover.telemetry().state == Command.STOP and sim.speeds[-1] == (0, 0), 10)
+    up0 = rover.health().counters["rover_uptime_ms"]
+    assert wait_until(lambda: rover.health().counters["rover_uptime_ms"] - up0 >= 2300, 10)
+    still_ms = rover.health().counters["rover_uptime_ms"] - up0 - 300  # GYRO_SETTLE_MS
+    k = still_ms / 40
+    expected = (3 + 20 * k / (25 + k)) * 8.75 / 1000
+    bias = rover.health().counters["gyro_bias_dps"]
+    assert bias == pytest.approx(expected, abs=0.012), (bias, expected, k)
+    assert bias > 0.12  # the fixed weight: 0.026 + 0.175 * (1 - (1 - 1/250) ** 50) = 0.058
+    # Standing, the heading holds with the bias learnt
+    h = rover.telemetry().pose.heading
+    time.sleep(0.5)
+    assert rover.telemetry().pose.heading == pytest.approx(h, abs=0.2)
