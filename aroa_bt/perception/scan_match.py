@@ -66,8 +66,9 @@ class MatchResult:
     ``covariance`` is 3 x 3 over (x m, y m, heading deg). ``score`` is the mean field value of the
     points at the best grid pose (0..1; 1: every point on an occupied cell); ``matched`` the points
     within one sigma of an occupied cell there, of ``points``. ``offset`` is the best grid pose in
-    steps from the predicted one (cells x, cells y, heading steps); ``at_edge`` says it lies on the
-    window's border (the best may be outside). ``evaluated``: full-resolution poses scored, of
+    steps from the predicted one (cells x, cells y, heading steps); ``edge`` says, per axis (x,
+    y, heading), that it lies on the window's border there (the best may be outside; along a
+    direction the scan does not constrain the border is as good as anywhere). ``evaluated``: full-resolution poses scored, of
     ``candidates`` in the window.
     """
 
@@ -79,9 +80,13 @@ class MatchResult:
     matched: int
     points: int
     offset: tuple[int, int, int]
-    at_edge: bool
+    edge: tuple[bool, bool, bool]
     evaluated: int
     candidates: int
+
+    @property
+    def at_edge(self) -> bool:
+        return any(self.edge)
 
 
 def scan_points(wide: WideScan, max_range: float = math.inf) -> tuple[np.ndarray, np.ndarray]:
@@ -291,10 +296,10 @@ class ScanMatcher:
         matched = int(np.count_nonzero(field.value_at(mx, my) >= MATCHED_LEVEL))
         x, y, heading = _refine(field, off, fwd, (gx, gy, gh), (res, res, step), self.refine_steps)
         heading = wrap_deg(heading)
-        edge = abs(btx) == wx and wx > 0 or abs(bty) == wy and wy > 0 or abs(br - wr) == wr and wr > 0
+        edge = (wx > 0 and abs(btx) == wx, wy > 0 and abs(bty) == wy, wr > 0 and abs(br - wr) == wr)
         return MatchResult(x=float(x), y=float(y), heading=float(heading), covariance=cov,
                            score=best / n, matched=matched, points=n, offset=(btx, bty, br - wr),
-                           at_edge=bool(edge), evaluated=int(s.size),
+                           edge=edge, evaluated=int(s.size),
                            candidates=(2 * wx + 1) * (2 * wy + 1) * (2 * wr + 1))
 
 

@@ -1,0 +1,297 @@
+"""The pose filter tick by tick: a rover driven on a manual clock through synthetic rooms, its
+odometry flawed, each scan ray-cast from the true pose and matched round the filter's pose."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from aroa_bt.core.clock import ManualClock
+from aroa_bt.core.frames import mission_to_rover, rover_to_mission, wrap_deg
+from aroa_bt.core.params import Params
+from aroa_bt.perception.pose_filter import DEGRADED, LOST, TRACKING, PoseFilter
+from aroa_bt.perception.scan_match import MatchField, MatchResult, ScanMatcher
+from localisation_synth import RES, Odometry, corridor, living_room
+
+PARAMS = Params()
+TICK = 1.0 / 30.0
+SCAN_EVERY = 6  # ticks: 5 Hz
+SPEED = 0.2  # m/s
+TURN_RATE = 45.0  # deg/s
+
+
+def pose(x, y, h):
+    return SimpleNamespace(x=x, y=y, heading=h)
+
+
+@dataclass
+class Run:
+    """A drive: the true pose, the odometry, the filter and what happened at every scan."""
+
+    room: object
+    field: MatchField
+    true: SimpleNamespace
+    odo: Odometry
+    filt: PoseFilter
+    clock: ManualClock = field(default_factory=ManualClock)
+    matcher: ScanMatcher = field(default_factory=lambda: ScanMatcher(PARAMS))
+    blind: bool = False
+    tick_n: int = 0
+    log: list = field(default_factory=list)  # (t, state, outcome kind, error xy, error heading)
+    odo_errors: list = field(default_factory=list)
+    rng: np.random.Generator = field(default_factory=lambda: np.random.default_rng(7))
+
+    def tick(self, forward: float = 0.0, turn: float = 0.0) -> None:
+        self.clock.advance(TICK)
+        t = self.true
+        x, y = rover_to_mission(t.x, t.y, t.heading, 0.0, forward)
+        self.true = pose(x, y, t.heading + turn)
+        self.odo.step(forward, turn)
+        self.filt.predict(self.odo.pose)
+        self.tick_n += 1
+        if self.tick_n % SCAN_EVERY == 0:
+            self.scan()
+
+    def scan(self) -> None:
+        m = None
+        if not self.blind:
+            off, fwd = self.room.cast(self.true.x, self.true.y, self.true.heading, noise=0.01, rng=self.rng)
+            m = self.matcher.match(self.field, off, fwd, self.filt.pose, self.filt.search_window())
+        out = self.filt.update(m)
+        self.log.append((self.clock.now(), self.filt.state, out.kind, self.error(), self.heading_error()))
+        self.odo_errors.append(math.hypot(self.odo.x - self.true.x, self.odo.y - self.true.y))
+
+    def error(self) -> float:
+        p = self.filt.pose
+        return math.hypot(p.x - self.true.x, p.y - self.true.y)
+
+    def heading_error(self) -> float:
+        return abs(wrap_deg(self.filt.pose.heading - self.true.heading))
+
+    def straight(self, distance: float) -> None:
+        n = int(round(abs(distance) / (SPEED * TICK)))
+        for _ in range(n):
+            self.tick(math.copysign(SPEED * TICK, distance), 0.0)
+
+    def turn(self, angle: float) -> None:
+        n = int(round(abs(angle) / (TURN_RATE * TICK)))
+        for _ in range(n):
+            self.tick(0.0, angle / n)
+
+    def still(self, seconds: float) -> None:
+        for _ in range(int(round(seconds / TICK))):
+            self.tick()
+
+    def states(self) -> list[str]:
+        return [s for _, s, _, _, _ in self.log]
+
+
+def room_field(room, origin, shape) -> MatchField:
+    return MatchField.from_logodds(np.where(room.grid(origin, shape), 3.0, 0.0), origin, RES, PARAMS)
+
+
+@pytest.fixture(scope="module")
+def living():
+    room = living_room()
+    origin = (-3.513, -2.527)
+    return room, room_field(room, origin, (150, 175))
+
+
+def start_run(room, fld, start, params=PARAMS, uncertain=False, estimate=None, **odo) -> Run:
+    est = estimate or start
+    odometry = Odometry(pose(start.x, start.y, start.heading), **odo)
+    # The odometry frame starts where the rover is believed to start.
+    odometry.x, odometry.y, odometry.heading = est.x, est.y, est.heading
+    filt = PoseFilter(est, params, uncertain=uncertain)
+    run = Run(room, fld, pose(start.x, start.y, start.heading), odometry, filt)
+    filt.predict(odometry.pose)
+    return run
+
+
+def lap(run: Run) -> None:
+    """Round the table: a 2.5 x 2.1 m rectangle, turning left at each corner."""
+    for _ in range(2):
+        run.straight(2.5)
+        run.turn(-90.0)
+        run.straight(2.1)
+        run.turn(-90.0)
+
+
+def test_laps_round_the_table_stay_within_a_few_centimetres(living):
+    room, fld = living
+    run = start_run(room, fld, pose(-0.4, -0.5, 90.0), scale=0.03, gain=0.01, drift=1.0)
+    for _ in range(2):
+        lap(run)
+    # The odometry alone was far off on the way (3 % scale, 1 % gyro gain, 1 deg/m drift) ...
+    assert max(run.odo_errors) > 0.25
+    # ... the filter is not.
+    errors = np.array([e for *_, e, _ in run.log])
+    headings = np.array([h for *_, h in run.log])
+    assert run.error() < 0.04 and run.heading_error() < 1.0
+    assert np.median(errors) < 0.03 and errors.max() < 0.08
+    assert np.median(headings) < 1.0
+    assert LOST not in run.states()
+    assert run.states().count(TRACKING) > 0.95 * len(run.log)
+    kinds = [k for _, _, k, _, _ in run.log]
+    assert kinds.count("accepted") + kinds.count("partial") > 0.8 * len(kinds)
+    # The map -> odometry correction takes the odometry's pose to the filter's.
+    c = run.filt.corrected(run.odo.pose)
+    assert c.x == pytest.approx(run.filt.pose.x, abs=1e-9) and c.y == pytest.approx(run.filt.pose.y, abs=1e-9)
+    assert wrap_deg(c.heading - run.filt.pose.heading) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_long_corridor_is_corrected_across_and_not_snapped_along():
+    room = corridor(24.0, 1.6)
+    origin = (-1.513, -12.527)
+    fld = room_field(room, origin, (626, 76))
+    run = start_run(room, fld, pose(0.1, -8.0, 0.0), scale=0.04, gain=0.0, drift=0.5)
+    run.straight(8.0)
+    true, est, o = run.true, run.filt.pose, run.odo
+    # Across the corridor the walls correct the drift; along it nothing can: the estimate keeps
+    # the odometry's distance (4 % short), it does not jump to some other place along the walls.
+    assert abs(est.x - true.x) < 0.04
+    assert abs(o.x - true.x) > 0.1  # the odometry's drift across, which was corrected
+    assert abs(est.y - o.y) < 0.03
+    assert abs(est.y - true.y) == pytest.approx(0.04 * 8.0, abs=0.04)
+    kinds = [k for _, _, k, _, _ in run.log]
+    assert kinds.count("partial") > 0.8 * len(kinds)
+    # It says so: degraded once the distance along is odometry's alone for long enough.
+    assert run.filt.state == DEGRADED and LOST not in run.states()
+    assert run.filt.covariance[1, 1] ** 0.5 == pytest.approx(0.04 * 8.0 * 0.75, rel=0.5)
+
+
+def test_degraded_after_misses_and_back_to_tracking(living):
+    room, fld = living
+    p = PARAMS
+    run = start_run(room, fld, pose(-0.4, -0.5, 90.0))
+    run.straight(0.5)
+    assert run.filt.state == TRACKING
+    run.blind = True
+    n_before = len(run.log)
+    while len(run.log) < n_before + p.loc_degraded_misses - 1:
+        run.tick()
+    assert run.filt.state == TRACKING  # one miss short
+    while len(run.log) < n_before + p.loc_degraded_misses:
+        run.tick()
+    assert run.filt.state == DEGRADED
+    run.blind = False
+    n_back = len(run.log)
+    while run.filt.state == DEGRADED:
+        run.tick()
+        assert len(run.log) <= n_back + p.loc_recover_matches
+    assert len(run.log) == n_back + p.loc_recover_matches
+    assert run.error() < 0.04
+
+
+def test_lost_when_odometry_alone_grows_too_uncertain_then_relocalised(living):
+    room, fld = living
+    run = start_run(room, fld, pose(-0.4, -0.5, 90.0), scale=0.03, gain=0.01)
+    run.blind = True
+    for _ in range(3):
+        lap(run)  # ~27 m blind: sigma 0.03 * 27 = 0.8 m
+        if run.filt.state == LOST:
+            break
+    assert run.filt.state == LOST
+    states = run.states()
+    assert states.index(DEGRADED) < states.index(LOST)  # degraded on the way
+    # It was lost once sigma passed loc_lost_sigma, and stays so however long it sees nothing.
+    assert run.filt.position_sigma > PARAMS.loc_lost_sigma
+    run.still(1.0)
+    assert run.filt.state == LOST
+    # The camera sees again, the rover stands (the tree stops on lost): the wide search finds it.
+    run.blind = False
+    err_blind = run.error()
+    run.still(3.0)
+    assert run.filt.state == TRACKING
+    assert run.error() < RES and run.heading_error() < 1.0
+    assert err_blind > 0.1 or run.heading_error() < 1.0
+
+
+def test_kidnap_is_noticed_and_relocalised(living):
+    room, fld = living
+    run = start_run(room, fld, pose(-0.4, -0.5, 90.0))
+    run.straight(1.0)
+    run.turn(-135.0)
+    run.still(1.0)
+    assert run.filt.state == TRACKING and run.error() < 0.03
+    # Lifted and put down 0.5 m away, facing the chair and the corner; the wheels report nothing.
+    run.true = pose(0.6 - 0.3, -0.7 + 0.4, -45.0 + 5.0)
+    n0 = len(run.log)
+    run.still(6.0)
+    log = run.log[n0:]
+    kinds = [k for _, _, k, _, _ in log]
+    states = [s for _, s, _, _, _ in log]
+    assert "kidnap" in kinds
+    first_lost = states.index(LOST)
+    assert first_lost <= PARAMS.loc_degraded_misses + PARAMS.loc_kidnap_matches + 2
+    # Relocalised: tracking again, where the rover truly is.
+    assert run.filt.state == TRACKING
+    assert run.error() < RES and run.heading_error() < 1.0
+
+
+def test_uncertain_start_searches_before_tracking(living):
+    room, fld = living
+    true = pose(0.6, -0.7, -45.0)  # facing the chair and the corner: a view that fixes x, y and heading
+    believed = pose(0.9, -0.5, -30.0)  # 0.36 m and 15 deg off
+    run = start_run(room, fld, true, uncertain=True, estimate=believed)
+    assert run.filt.state == LOST
+    w = run.filt.search_window()
+    assert (w.x, w.y, w.heading) == (PARAMS.loc_reloc_window, PARAMS.loc_reloc_window, PARAMS.loc_reloc_heading)
+    run.still(1.5)
+    states = run.states()
+    assert states[: int(PARAMS.loc_reloc_confirm) - 1] == [LOST] * (int(PARAMS.loc_reloc_confirm) - 1)
+    assert run.filt.state == TRACKING
+    assert run.error() < RES and run.heading_error() < 1.0
+
+
+def test_a_good_match_far_from_the_prediction_is_gated_not_taken():
+    filt = PoseFilter(pose(0.0, 0.0, 0.0))
+    filt.predict(pose(0.0, 0.0, 0.0))
+    cov = np.diag([0.01 ** 2, 0.01 ** 2, 0.2 ** 2])
+    wrong = MatchResult(x=0.25, y=0.0, heading=0.0, covariance=cov, score=0.95, matched=60, points=60,
+                        offset=(6, 0, 0), edge=(False, False, False), evaluated=100, candidates=1000)
+    out = filt.update(wrong)
+    assert out.kind == "rejected" and "gate" in out.reason
+    assert filt.pose.x == 0.0 and filt.state == TRACKING
+    near = MatchResult(x=0.01, y=-0.01, heading=0.3, covariance=cov, score=0.95, matched=60, points=60,
+                       offset=(0, 0, 0), edge=(False, False, False), evaluated=100, candidates=1000)
+    assert filt.update(near).kind == "accepted"
+    assert 0.0 < filt.pose.x < 0.01 and -0.01 < filt.pose.y < 0.0
+
+
+def test_a_weak_match_is_rejected_and_a_flat_one_corrects_only_across():
+    filt = PoseFilter(pose(0.0, 0.0, 0.0))
+    filt.predict(pose(0.0, 0.0, 0.0))
+    weak = MatchResult(x=0.01, y=0.0, heading=0.0, covariance=np.diag([1e-4, 1e-4, 0.04]), score=0.3,
+                       matched=5, points=60, offset=(0, 0, 0), edge=(False, False, False), evaluated=1, candidates=1)
+    assert filt.update(weak).kind == "rejected"
+    # Flat along y (a corridor along +y): only x is corrected.
+    flat = MatchResult(x=0.02, y=0.05, heading=0.0, covariance=np.diag([1e-4, 0.1 ** 2, 5.0 ** 2]), score=0.9,
+                       matched=50, points=60, offset=(0, 0, 0), edge=(False, False, False), evaluated=1, candidates=1)
+    out = filt.update(flat)
+    assert out.kind == "partial" and out.used == "across"
+    assert filt.pose.x > 0.005 and filt.pose.y == pytest.approx(0.0, abs=1e-9)
+    assert filt.pose.heading == pytest.approx(0.0, abs=1e-9)
+
+
+def test_odometry_uncertainty_grows_with_distance_and_turning():
+    p = PARAMS.with_overrides(loc_start_sigma=0.0, loc_start_heading_sigma=0.0, loc_odom_heading_drift=0.0)
+    filt = PoseFilter(pose(0.0, 0.0, 0.0), p)
+    x = 0.0
+    filt.predict(pose(0.0, 0.0, 0.0))
+    for _ in range(500):  # 5 m in 1 cm steps
+        x += 0.01
+        filt.predict(pose(0.0, x, 0.0))
+    assert math.sqrt(filt.covariance[0, 0]) == pytest.approx(p.loc_odom_distance_noise * 5.0, rel=1e-6)
+    assert filt.state == DEGRADED  # 0.15 m > loc_degraded_sigma
+    for k in range(1, 91):
+        filt.predict(pose(0.0, x, float(k)))
+    assert filt.heading_sigma == pytest.approx(p.loc_odom_turn_noise * 90.0, rel=1e-6)
+    for _ in range(600):
+        x += 0.01
+        filt.predict(pose(0.0, x, 90.0))
+    assert filt.state == LOST  # past loc_lost_sigma: 0.03 * 11 m, and the heading's share
