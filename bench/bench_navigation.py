@@ -36,19 +36,13 @@ def run_one(args: tuple[str, int, str, str]) -> dict:
 
 
 def _run_one(kind: str, seed: int, tree: str, folder: str) -> dict:
-    from aroa_bt.app.mission import load_mission
-    from aroa_bt.app.rig import build_rig
-    from aroa_bt.app.runner import Run
+    from aroa_bt.testing.missions import run_case
 
     case = worlds.make(kind, seed)
     length = worlds.shortest_path(case)
     t_opt = (length or 0.0) / SPEED
     limit = max(60.0, 10 * t_opt + 30)
-    mission = load_mission(case.write(Path(folder), tree, seed, {"time_limit": limit}))
-    run = Run(mission, build_rig(mission, fast=True, seed=seed))
-    wall = time.perf_counter()
-    r = run.execute()
-    wall = time.perf_counter() - wall
+    r, wall = run_case(case, tree, seed, folder, {"time_limit": limit})
     expected_skips = [list(map(lambda v: round(v, 3), case.route[i])) for i in case.unreachable]
     if case.unreachable:
         ok = not r.error and r.reason.startswith("failed safely: the route is done") and len(r.skipped_waypoints) == len(expected_skips)

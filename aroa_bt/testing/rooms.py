@@ -38,8 +38,12 @@ Point = tuple[float, float]
 
 _P = Params()
 #: m: a waypoint keeps this far from every obstacle: the disc the footprint sweeps turning in
-#: place, the envelope margin and the waypoint radius (the rover may turn anywhere within it).
-WAYPOINT_CLEARANCE = turn_radius(_P) + _P.envelope_margin + _P.waypoint_radius
+#: place, the envelope margin and the waypoint radius (the rover may turn anywhere within it);
+#: and, whichever way the rover faces there, its camera (``camera_offset_y`` ahead of the centre)
+#: 0.25 m farther from it than ``min_range``: nearer, a wall filling the view gives no depth,
+#: and a blind camera stops the rover.
+WAYPOINT_CLEARANCE = max(turn_radius(_P) + _P.envelope_margin + _P.waypoint_radius,
+                         _P.min_range + 0.25 + _P.camera_offset_y)
 #: m: a leg keeps this far from every obstacle: half the envelope's width and 5 cm.
 LEG_CLEARANCE = _P.envelope_half_width + 0.05
 #: m: furniture keeps this much more than ``LEG_CLEARANCE`` from the legs (the door and the
@@ -195,9 +199,9 @@ def _furnish(rng: np.random.Generator, floor: tuple[float, float, float, float],
 # ---------------------------------------------------------------------------------- kinds
 def table_laps(rng: np.random.Generator) -> WorldCase:
     tw, td = rng.uniform(1.2, 1.8), rng.uniform(0.8, 1.0)  # the table
-    d = rng.uniform(0.55, 0.75)  # the route's distance from the table's edges
+    d = rng.uniform(0.6, 0.8)  # the route's distance from the table's edges
     ax, ay = tw / 2 + d, td / 2 + d  # the loop's half sizes
-    gaps = rng.uniform(0.6, 1.0, 4)  # loop to wall: bottom, top, left, right (``_furnish``'s sides)
+    gaps = rng.uniform(0.7, 1.1, 4)  # loop to wall: bottom, top, left, right (``_furnish``'s sides)
     sofas = rng.choice(4, size=int(rng.integers(1, 3)), replace=False)
     sofa_depth = rng.uniform(0.8, 0.95)
     for s in sofas:  # room for a sofa beyond the loop on its side
@@ -237,10 +241,10 @@ def two_rooms(rng: np.random.Generator) -> WorldCase:
     yd = rng.uniform(0.7 + door / 2, h - 0.7 - door / 2)  # the door's middle
     xw = wa + WALL / 2  # the wall between the rooms, its centre line
     xb = wa + WALL  # room B's floor starts here
-    e = rng.uniform(0.6, 0.9, 2)  # the waypoints before and after the door, from its faces
-    s = (rng.uniform(0.6, 1.2), rng.uniform(0.6, h - 0.6))
+    e = rng.uniform(0.7, 1.0, 2)  # the waypoints before and after the door, from its faces
+    s = (rng.uniform(0.7, 1.2), rng.uniform(0.7, h - 0.7))
     da, db = (wa - e[0], yd), (xb + e[1], yd)
-    t = (xb + wb - rng.uniform(0.6, 1.2), rng.uniform(0.6, h - 0.6))
+    t = (xb + wb - rng.uniform(0.7, 1.2), rng.uniform(0.7, h - 0.7))
     trip = [da, db, t, db, da, s]
     one_way = math.dist(s, da) + math.dist(da, db) + math.dist(db, t)
     lo, hi = ROUTE_LENGTH["two_rooms"]
@@ -267,8 +271,8 @@ def _room_pieces(rng: np.random.Generator) -> list[tuple]:
 def corridor(rng: np.random.Generator) -> WorldCase:
     width, out = 1.6, 8.0
     half = width / 2
-    ends = rng.uniform(0.45, 0.7, 2)  # the end walls' faces beyond the two waypoints
-    xo = rng.uniform(-0.15, 0.15)  # the waypoints' line, off the middle
+    ends = rng.uniform(0.66, 0.9, 2)  # the end walls' faces beyond the two waypoints
+    xo = rng.uniform(-0.12, 0.12)  # the waypoints' line, off the middle
     s, o = (xo, 0.0), (xo, out)
     obs = _walls(-half, -ends[0], half, out + ends[1])
     route_legs = [(s, o)]
@@ -282,7 +286,7 @@ def corridor(rng: np.random.Generator) -> WorldCase:
 def serpentine(rng: np.random.Generator) -> WorldCase:
     lo, hi = ROUTE_LENGTH["serpentine"]
     while True:  # sizes whose serpentine, there and back, is in range for 3 or 4 aisles
-        passage, aisle = rng.uniform(1.0, 1.3), rng.uniform(1.3, 1.7)
+        passage, aisle = rng.uniform(1.32, 1.6), rng.uniform(1.32, 1.7)
         desk_depth, row = rng.uniform(0.7, 0.8), rng.uniform(3.5, 5.5)
         along = row + passage
         lengths = {k: 2 * (k * along + (k - 1) * (aisle + desk_depth)) for k in (3, 4)}
