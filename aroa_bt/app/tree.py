@@ -25,7 +25,7 @@ from py_trees.parsers import behaviour_tree_xml as bt_xml
 from py_trees.ports import PortsMixin
 from py_trees.ports_utils import convert_str_to_type
 
-from aroa_bt.behaviours import acting, avoidance, detours, following, path, recovery, safety, sensing, timing
+from aroa_bt.behaviours import acting, avoidance, detours, following, path, recovery, safety, sensing, ticking, timing
 from aroa_bt.behaviours.base import AroaBehaviour
 from aroa_bt.behaviours.context import Context
 from aroa_bt.core import keys
@@ -425,16 +425,18 @@ def _pins(index: dict[str, tuple[Path, ET.Element]], main: str, nodes: dict[str,
 
 
 def load_tree(name_or_path: str | Path, context: Context, relative_to: Path | None = None) -> py_trees.behaviour.Behaviour:
-    """Parse a tree into py_trees behaviours wired to ``context``."""
+    """Parse a tree into py_trees behaviours wired to ``context``, ticking as ``ticking.install`` makes them."""
     file = resolve_tree(name_or_path, relative_to)
     validate(file)
     py_trees.blackboard.Blackboard.clear()
     try:
-        return bt_xml.parse_behaviour_tree_xml(str(file), node_registry=registry(context))
+        root = bt_xml.parse_behaviour_tree_xml(str(file), node_registry=registry(context))
     except InputError:
         raise
     except Exception as e:  # the parser raises many kinds; all mean the file is wrong
         raise InputError(file, None, f"cannot build the tree: {e}") from None
+    ticking.install(root)  # the same ticks without py_trees' generators and debug strings
+    return root
 
 
 def groot_models(nodes: Iterable[tuple[str, type]] | None = None) -> str:
