@@ -45,8 +45,18 @@ class ManualClock:
 
     def __init__(self, start: float = 0.0, pace: float = 0.0) -> None:
         self._now = float(start)
-        self.pace = float(pace)
         self._listeners: list[Callable[[float, float], None]] = []
+        self.pace = pace
+
+    @property
+    def pace(self) -> float:
+        return self._pace
+
+    @pace.setter
+    def pace(self, pace: float) -> None:
+        """Set (or set again) the pace: it is kept from the next advance on, whatever came before (a
+        changed pace, or a listener that held the clock, is not caught up in a burst)."""
+        self._pace = float(pace)
         self._wall_origin: float | None = None
         self._sim_origin = self._now
 

@@ -20,6 +20,7 @@ def console_runs():
 
     yield start
     for handle in runs:
+        handle.release()
         handle.run.operator.stop("test over")
         handle.thread.join(30.0)
 

@@ -5,8 +5,10 @@ from __future__ import annotations
 import io
 import os
 import threading
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 from aroa_bt.app.console.auth import new_token
 from aroa_bt.app.console.view import ConsoleView
@@ -30,10 +32,26 @@ class ConsoleRun:
     result: Result | None = None
     error: BaseException | None = None
     out: io.StringIO = field(default_factory=io.StringIO)
+    #: While this says so, simulated time stands still (see ``held``); None: the mission runs on.
+    hold: Callable[[ConsoleRun], bool] | None = None
 
     @property
     def url(self) -> str:
         return self.view.url
+
+    def held(self, t0: float, t1: float) -> None:
+        """The clock's listener, on the mission's thread: while ``hold`` says so it waits there,
+        after the tick's snapshot went to the console, so the page shows that tick's state for as
+        long as the test needs it, however slowly the machine runs the browser."""
+        waited = False
+        while (hold := self.hold) is not None and hold(self):
+            time.sleep(0.005)
+            waited = True
+        if waited:
+            self.run.clock.pace = self.run.clock.pace  # at its pace from here, not caught up in a burst
+
+    def release(self) -> None:
+        self.hold = None
 
     def wait(self, timeout: float = 60.0) -> Result:
         self.thread.join(timeout)
@@ -50,9 +68,15 @@ def mission_file(tmp_path: Path, waypoints, world: str = "empty", time_limit: fl
     return path
 
 
+def unwatched(cr: ConsoleRun) -> bool:
+    """A hold until a browser has had the page open (the mission does not run off while it loads)."""
+    return not cr.view.server.stats
+
+
 def start_console_run(mission_path: Path, pace: float = 1.0, read_only: bool = False, paused: bool = False,
-                      token: str | None = None) -> ConsoleRun:
-    """The mission at ``pace`` wall seconds per simulated second (1.0: real time), console on a free port."""
+                      token: str | None = None, hold: Callable[[ConsoleRun], bool] | None = None) -> ConsoleRun:
+    """The mission at ``pace`` wall seconds per simulated second (1.0: real time, 0: as fast as it
+    goes), console on a free port; simulated time stands still while ``hold(run)`` is true."""
     mission = load_mission(mission_path)
     rig = build_rig(mission, fast=False)
     rig.clock.pace = pace
@@ -61,7 +85,8 @@ def start_console_run(mission_path: Path, pace: float = 1.0, read_only: bool = F
         run.operator.pause(True)
     out = io.StringIO()
     view = ConsoleView("127.0.0.1", 0, token or new_token(), read_only=read_only, params=mission.params, stream=out)
-    handle = ConsoleRun(run, view, threading.Thread(), out=out)
+    handle = ConsoleRun(run, view, threading.Thread(), out=out, hold=hold)
+    rig.clock.on_advance(handle.held)
 
     def fly() -> None:
         try:

@@ -14,13 +14,9 @@ import pytest
 expect = pytest.importorskip("playwright.sync_api", reason="Playwright is in the test extra").expect
 
 from aroa_bt.drivers.rover import Command
-from console_kit import MISSIONS, mission_file
+from console_kit import MISSIONS, mission_file, unwatched
 
 pytestmark = pytest.mark.slow
-
-
-def stat(page, name: str) -> int:
-    return page.evaluate(f"window.aroaConsole.stats.{name}")
 
 
 def wait_until(page, expression: str, timeout: float = 20.0) -> None:
@@ -32,7 +28,7 @@ def wait_until(page, expression: str, timeout: float = 20.0) -> None:
 
 
 def test_page_shows_the_map_and_the_tree_updating(console_runs, page, tmp_path):
-    cr = console_runs(mission_file(tmp_path, [[0, 1.5]]))
+    cr = console_runs(mission_file(tmp_path, [[0, 1.5]]), hold=unwatched)  # in real time once the page is open
     page.goto(cr.url)
     expect(page.get_by_role("button", name="Stop")).to_be_visible()
     expect(page.get_by_role("img", name="Map", exact=False)).to_be_visible()
@@ -41,29 +37,38 @@ def test_page_shows_the_map_and_the_tree_updating(console_runs, page, tmp_path):
     assert tree.locator("li").count() == len(cr.run.snapshot.nodes)
     # A node running now: the tree shows statuses as they are.
     expect(tree.locator('li[data-status="R"]').first).to_be_visible()
-    draws, t0 = int(page.get_by_role("img", name="Map", exact=False).get_attribute("data-draws")), time.monotonic()
-    page.wait_for_timeout(1500)
-    draws_after = int(page.get_by_role("img", name="Map", exact=False).get_attribute("data-draws"))
-    assert (draws_after - draws) / (time.monotonic() - t0) >= 8  # the map redraws with each state
+    # The map redraws with each state: at least 8 times a second of the mission's time (states come
+    # at 15 Hz of the wall's, at most one per tick), however fast the machine runs the mission.
+    draws = lambda: int(page.get_by_role("img", name="Map", exact=False).get_attribute("data-draws"))  # noqa: E731
+    mission_t = lambda: page.evaluate("window.aroaConsole.state.clock.t")  # noqa: E731
+    draws0, t0 = draws(), mission_t()
+    wait_until(page, f"window.aroaConsole.state.clock.t >= {t0 + 1.5}")
+    assert (draws() - draws0) / (mission_t() - t0) >= 8
     y0, tree_text = page.evaluate("window.aroaConsole.state.pose[1]"), tree.inner_text()
-    page.wait_for_timeout(1500)
-    assert page.evaluate("window.aroaConsole.state.pose[1]") > y0 + 0.05  # the rover drives on the page
-    assert tree.inner_text() != tree_text  # the nodes' feedback follows the ticks
-    assert page.evaluate("window.aroaConsole.path.length") >= 5  # the path driven, drawn as it grows
+    wait_until(page, f"window.aroaConsole.state.pose[1] > {y0 + 0.05}")  # the rover drives on the page
+    deadline = time.monotonic() + 20
+    while tree.inner_text() == tree_text:  # the nodes' feedback follows the ticks
+        assert time.monotonic() < deadline, "the tree's text did not change within 20 s"
+        page.wait_for_timeout(50)
+    wait_until(page, "window.aroaConsole.path.length >= 5")  # the path driven, drawn as it grows
     expect(page.get_by_text("pose", exact=True)).to_be_visible()
     expect(page.locator("#depth")).to_have_attribute("src", re.compile(r"^data:image/jpeg;base64,"))
-    assert stat(page, "depths") >= 3
+    wait_until(page, "window.aroaConsole.stats.depths >= 3")
 
 
 def test_adding_a_waypoint_in_the_form_drives_the_rover_there(console_runs, page, tmp_path):
-    cr = console_runs(mission_file(tmp_path, [[0, 0.8]]), pace=0.5)
+    # Held at the first tick until the edit is in, then at the tick that applied it until the page
+    # shows it: the rover cannot reach its one waypoint (and end the mission) first.
+    cr = console_runs(mission_file(tmp_path, [[0, 0.8]]), pace=0.0, hold=lambda cr: True)
     page.goto(cr.url)
     expect(page.get_by_role("list", name="Waypoints ahead").locator("li")).to_have_count(1)
     page.get_by_label("Waypoint x").fill("0.4")
     page.get_by_label("Waypoint y").fill("0.8")
     page.get_by_role("button", name="Add waypoint").click()
     expect(page.locator("#reply")).to_have_text("waypoint (0.4, 0.8) added")
+    cr.hold = lambda cr: len(cr.run.route) == 2  # on to the tick that applies the edit
     expect(page.get_by_role("list", name="Waypoints ahead").locator("li")).to_have_count(2)
+    cr.release()
     result = cr.wait(90)
     assert result.arrived, result.reason
     assert result.route == [[0.0, 0.8], [0.4, 0.8]]
@@ -73,13 +78,15 @@ def test_adding_a_waypoint_in_the_form_drives_the_rover_there(console_runs, page
 
 
 def test_an_edit_during_an_avoidance_applies_after_it(console_runs, page, tmp_path):
-    cr = console_runs(MISSIONS / "box_avoidance.yaml", pace=0.5)
+    # Held from the first tick of the avoidance until the edit is in: the page asks during it.
+    cr = console_runs(MISSIONS / "box_avoidance.yaml", pace=0.0, hold=lambda cr: cr.run.avoiding)
     page.goto(cr.url)
-    wait_until(page, "window.aroaConsole.state.flags && window.aroaConsole.state.flags.avoiding", timeout=30)
+    wait_until(page, "window.aroaConsole.state.flags && window.aroaConsole.state.flags.avoiding", timeout=60)
     page.get_by_label("Waypoint x").fill("0")
     page.get_by_label("Waypoint y").fill("2.3")
     page.get_by_role("button", name="Add waypoint").click()
     expect(page.locator("#reply")).to_have_text("waypoint (0, 2.3) added (applies after the avoidance under way)")
+    cr.release()
     result = cr.wait(90)
     assert result.arrived, result.reason
     assert result.route == [[0.0, 2.0], [0.0, 2.3]] and result.inserted_waypoints
@@ -127,7 +134,7 @@ def test_a_bad_waypoint_is_refused_with_a_message_and_nothing_moves(console_runs
 
 
 def test_stop_sends_stop_and_ends_the_mission(console_runs, page, tmp_path):
-    cr = console_runs(mission_file(tmp_path, [[0, 2.0]]))
+    cr = console_runs(mission_file(tmp_path, [[0, 2.0]]), hold=unwatched)
     page.goto(cr.url)
     wait_until(page, "window.aroaConsole.state.command && window.aroaConsole.state.command.sent.startsWith('FORWARD')")
     moving = len(cr.run.sim.rover.commands)
@@ -142,7 +149,7 @@ def test_stop_sends_stop_and_ends_the_mission(console_runs, page, tmp_path):
 
 
 def test_pause_and_resume(console_runs, page, tmp_path):
-    cr = console_runs(mission_file(tmp_path, [[0, 2.0]]))
+    cr = console_runs(mission_file(tmp_path, [[0, 2.0]]), hold=unwatched)
     page.goto(cr.url)
     page.get_by_role("button", name="Pause").click()
     expect(page.get_by_role("button", name="Resume")).to_be_visible()
@@ -162,7 +169,7 @@ def test_read_only_page_has_no_controls(console_runs, page, tmp_path):
 
 
 def test_a_browser_that_goes_away_changes_nothing(console_runs, browser, tmp_path):
-    cr = console_runs(mission_file(tmp_path, [[0, 0.6]]), pace=0.5)
+    cr = console_runs(mission_file(tmp_path, [[0, 0.6]]), pace=0.5, hold=unwatched)
     ctx = browser.new_context()
     p = ctx.new_page()
     p.goto(cr.url)
