@@ -47,7 +47,7 @@ MATCHED_LEVEL = math.exp(-0.5)
 FIELD_FLOOR = 0.01
 #: Windows of fewer poses than this are scored exhaustively: there the bounds cost more than
 #: they save (measured in bench/bench_scan_match.py).
-EXHAUSTIVE_BELOW = 600
+EXHAUSTIVE_BELOW = 2000
 
 
 @dataclass(frozen=True)
@@ -184,7 +184,7 @@ class ScanMatcher:
         self.temperature = float(params.loc_match_temperature)
         self.prune_weight = float(params.loc_match_prune_weight)
         #: Gauss-Newton iterations below the grid's steps (0: the best grid pose as it is).
-        self.refine_steps = 4
+        self.refine_steps = 2
 
     def match(self, field: MatchField, offset: np.ndarray, forward: np.ndarray, predicted: PoseLike,
               window: MatchWindow, exhaustive: bool = False) -> MatchResult | None:
@@ -350,31 +350,25 @@ def _refine(field: MatchField, off, fwd, start: tuple[float, float, float],
             steps: tuple[float, float, float], iterations: int) -> tuple[float, float, float]:
     """Below the grid's steps: Gauss-Newton on the interpolated field from the best grid pose
     (Hector SLAM's fit: minimise sum (1 - M(p))^2), damped, each move kept within two grid steps
-    of the start and kept only while the fit improves."""
-    pose = np.array(start, dtype=float)
-    cost = None
-    lim = 2.0 * np.array(steps)
-    for _ in range(iterations):
+    of the start; the pose of the lowest cost seen is kept."""
+    x0 = np.array(start, dtype=float)
+    lo, hi = x0 - 2.0 * np.array(steps), x0 + 2.0 * np.array(steps)
+    pose, best, best_cost = x0, x0, math.inf
+    for i in range(iterations + 1):
         mx, my = rover_to_mission(pose[0], pose[1], pose[2], off, fwd)
         val, gx, gy = _interpolated(field, mx, my)
-        c = float(np.sum((1.0 - val) ** 2))
-        if cost is not None and c >= cost:
-            pose = last  # noqa: F821 - the previous pose, set below before any second pass
+        res = 1.0 - val
+        cost = float(res @ res)
+        if cost >= best_cost:
             break
-        cost, last = c, pose.copy()
+        best, best_cost = pose, cost
+        if i == iterations:
+            break
         # d p / d heading (deg) for a clockwise heading: (p_y - y, -(p_x - x)) * pi / 180.
         gh = (gx * (my - pose[1]) - gy * (mx - pose[0])) * (math.pi / 180.0)
         J = np.stack([gx, gy, gh], axis=1)
         Hm = J.T @ J
-        Hm += np.diag(np.diag(Hm) * 0.1 + 1e-9)
-        delta = np.linalg.solve(Hm, J.T @ (1.0 - val))
-        new = np.clip(pose + delta, np.array(start) - lim, np.array(start) + lim)
-        if np.allclose(new, pose):
-            break
-        pose = new
-    else:
-        mx, my = rover_to_mission(pose[0], pose[1], pose[2], off, fwd)
-        val, _, _ = _interpolated(field, mx, my)
-        if cost is not None and float(np.sum((1.0 - val) ** 2)) >= cost:
-            pose = last
-    return float(pose[0]), float(pose[1]), float(pose[2])
+        Hm.flat[::4] *= 1.1  # Levenberg-Marquardt damping
+        Hm.flat[::4] += 1e-9
+        pose = np.minimum(np.maximum(pose + np.linalg.solve(Hm, J.T @ res), lo), hi)
+    return float(best[0]), float(best[1]), float(best[2])
