@@ -99,7 +99,7 @@ class PoseFilter:
         self.state = LOST if uncertain else TRACKING
         self._misses = 0
         self._run = 0  # accepted matches in a row
-        self._rejected: list[np.ndarray] = []  # good matches rejected by the gate in a row
+        self._rejected: list[tuple[np.ndarray, np.ndarray]] = []  # (H, innovation) gated in a row
         self._reloc: list[np.ndarray] = []  # confident relocalisation matches in a row
         self.last: Outcome = Outcome("absent", "no scan yet")
 
@@ -218,7 +218,7 @@ class PoseFilter:
         d2 = float(nu @ np.linalg.solve(S, nu))
         gate = _CHI2_99[len(rows)] * p.loc_gate / _CHI2_99[3]
         if d2 > gate:
-            return self._gated(nu_full, d2, full)
+            return self._gated(H, nu, d2)
         self._rejected.clear()
         R = H @ m.covariance @ H.T
         K = self._P @ H.T @ np.linalg.inv(S)
@@ -258,22 +258,28 @@ class PoseFilter:
             used.append("heading")
         return rows, "+".join(used)
 
-    def _gated(self, nu: np.ndarray, d2: float, full: bool) -> Outcome:
-        """A good match the gate rejects: a kidnap when several in a row agree."""
+    def _gated(self, H: np.ndarray, nu: np.ndarray, d2: float) -> Outcome:
+        """A good match the gate rejects: a kidnap when ``loc_kidnap_matches`` in a row agree on
+        one offset from the odometry's pose, along the directions each constrains (a view of one
+        wall says how far the rover is from it, not where along it)."""
         p = self.params
-        if full:
-            self._rejected.append(nu.copy())
-            n = int(p.loc_kidnap_matches)
-            if len(self._rejected) >= n and _agree(self._rejected[-n:], p.loc_kidnap_spread):
+        self._rejected.append((H, nu.copy()))
+        n = int(p.loc_kidnap_matches)
+        if len(self._rejected) >= n:
+            A = np.vstack([h for h, _ in self._rejected[-n:]])
+            b = np.concatenate([v for _, v in self._rejected[-n:]])
+            # The one offset that fits them all (least squares; nothing along what none constrains).
+            delta = np.linalg.lstsq(A, b, rcond=None)[0]
+            err = np.abs(A @ delta - b)
+            heading_row = A[:, 2] > 0.5
+            if np.all(err[~heading_row] <= p.loc_kidnap_spread) and np.all(err[heading_row] <= _AGREE_HEADING):
                 # Where the matches say the rover is: the relocalisation searches round it.
-                self._x = self._x + np.mean(self._rejected[-n:], axis=0)
+                self._x = self._x + delta
                 self._x[2] = wrap_deg(self._x[2])
                 self._rejected.clear()
                 self._lose()
                 return Outcome("kidnap", "good matches in a row at one offset the odometry cannot explain",
                                mahalanobis=d2)
-        else:
-            self._rejected.clear()
         return self._miss(Outcome("rejected", f"outside the gate ({d2:.1f})", mahalanobis=d2), keep_rejected=True)
 
     def _relocalise(self, m: MatchResult, z: np.ndarray, nu: np.ndarray, full: bool) -> Outcome:

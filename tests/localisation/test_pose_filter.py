@@ -295,3 +295,22 @@ def test_odometry_uncertainty_grows_with_distance_and_turning():
         x += 0.01
         filt.predict(pose(0.0, x, 90.0))
     assert filt.state == LOST  # past loc_lost_sigma: 0.03 * 11 m, and the heading's share
+
+
+def test_kidnap_into_a_view_of_one_wall_is_noticed_and_not_trusted(living):
+    """Put down where the camera sees one wall and the cupboard's side: the matches fix the distance
+    to the wall and the heading, not where along it. The offset along what they fix is enough to
+    notice; the rover stays lost (it stops) rather than take a pose the view cannot give."""
+    room, fld = living
+    run = start_run(room, fld, pose(-0.4, -0.5, 90.0))
+    run.straight(1.0)
+    run.still(1.0)
+    assert run.filt.state == TRACKING
+    run.true = pose(1.0, -0.8, 95.0)  # 0.5 m from (0.6, -0.5)
+    n0 = len(run.log)
+    run.still(6.0)
+    kinds = [k for _, _, k, _, _ in run.log[n0:]]
+    assert "kidnap" in kinds
+    assert kinds.index("kidnap") <= PARAMS.loc_degraded_misses + PARAMS.loc_kidnap_matches + 2
+    states = [s for _, s, _, _, _ in run.log[n0 + kinds.index("kidnap"):]]
+    assert set(states) == {LOST}
