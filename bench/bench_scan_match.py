@@ -69,6 +69,41 @@ def mapping_drive(n: int) -> list[Pose]:
     return out[:n]  # one lap: about 2400 frames
 
 
+def drive_filter(params: Params, field: MatchField, renderer, det, obstacles, drive: list[Pose]) -> None:
+    """The lap again with flawed odometry (2 % short, the gyro 1 % strong), the filter fed every
+    pose and every sixth frame's match: how far its pose is from the truth."""
+    from aroa_bt.core.frames import rover_to_mission, wrap_deg
+    from aroa_bt.perception.pose_filter import PoseFilter
+
+    matcher = ScanMatcher(params)
+    filt = PoseFilter(drive[0], params)
+    ox, oy, oh = drive[0].x, drive[0].y, drive[0].heading
+    errs, odo_errs, kinds, states, times = [], [], {}, {}, []
+    for i in range(1, len(drive)):
+        a, b = drive[i - 1], drive[i]
+        step = math.hypot(b.x - a.x, b.y - a.y) * 0.98
+        ox, oy = rover_to_mission(ox, oy, oh, 0.0, step)
+        oh += wrap_deg(b.heading - a.heading) * 1.01
+        filt.predict(Pose(ox, oy, oh))
+        if i % 6:
+            continue
+        wide = det.scan(renderer.render(b, obstacles, noise_index=2000 + i), 0.0, i).wide
+        off, fwd = scan_points(wide, params.max_range)
+        t0 = time.process_time()
+        m = matcher.match(field, off, fwd, filt.pose, filt.search_window()) if off.size else None
+        out = filt.update(m)
+        times.append(time.process_time() - t0)
+        kinds[out.kind] = kinds.get(out.kind, 0) + 1
+        states[filt.state] = states.get(filt.state, 0) + 1
+        errs.append(math.hypot(filt.pose.x - b.x, filt.pose.y - b.y))
+        odo_errs.append(math.hypot(ox - b.x, oy - b.y))
+    herr = abs(wrap_deg(filt.pose.heading - drive[-1].heading))
+    print(f"\nfilter on the lap ({len(errs)} scans, odometry 2 % short and the gyro 1 % strong): error median "
+          f"{100 * statistics.median(errs):.1f} cm, worst {100 * max(errs):.1f} cm, at the end {100 * errs[-1]:.1f} cm "
+          f"and {herr:.2f} deg (odometry alone: worst {100 * max(odo_errs):.1f} cm); match + update median "
+          f"{1e3 * statistics.median(times):.2f} ms; outcomes {kinds}; states {states}")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=40, help="match frames (poses) per window")
@@ -156,6 +191,7 @@ def main() -> int:
         print(f"{label:34} {cand:7d} {100 * statistics.median(scored):6.0f}% {fast:10.3f} {full:9.3f} {full / fast:9.2f} "
               f"{statistics.median(errs):7.1f} {statistics.median(herrs):8.2f} {len(good):4d} of {len(errs):3d} "
               f"{statistics.median(good) if good else math.nan:7.1f}")
+    drive_filter(params, field, renderer, det, obstacles, drive)
     print(f"\n(scored: full-resolution poses scored by the multi-resolution search (windows of fewer than "
           f"{EXHAUSTIVE_BELOW} poses are scored exhaustively: there the bounds cost more than they save); err: median "
           f"distance and heading error of the match from the true pose over all views, then over the views whose "

@@ -95,6 +95,8 @@ class Params:
     loc_recover_matches: float = _p(3, "matches", "accepted matches in a row that bring degraded back to tracking", 1, 1000)
     loc_kidnap_matches: float = _p(3, "matches", "good matches in a row rejected by the gate at one consistent offset: the rover was moved (kidnap), lost", 1, 1000)
     loc_kidnap_spread: float = _p(0.06, "m", "those matches agree within this (and within 3 deg)", 0.001, 2.0)
+    loc_kidnap_offset: float = _p(0.15, "m", "a kidnap moved the rover at least this far, or turned it loc_kidnap_turn (a smaller consistent offset is the map's bias: rejected, not lost)", 0.0, 10.0)
+    loc_kidnap_turn: float = _p(5.0, "deg", "a kidnap turned the rover at least this much, or moved it loc_kidnap_offset", 0.0, 180.0)
     loc_reloc_confirm: float = _p(3, "matches", "confident relocalisation matches in a row, agreeing within loc_kidnap_spread, that end lost", 1, 1000)
     loc_rate: float = _p(6.0, "Hz", "scans are matched at most this often (a scan is matched once)", 0.1, 60.0)
     loc_field_refresh: float = _p(0.25, "m", "the likelihood field is made again from the map once the rover has moved this far (or after 1 s)", 0.01, 5.0)

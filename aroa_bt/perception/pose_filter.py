@@ -28,9 +28,10 @@ The state, with hysteresis:
   standard deviation above ``loc_degraded_sigma``: odometry alone, said so. Back to tracking after
   ``loc_recover_matches`` accepted matches in a row with the deviation below it again. While
   degraded by misses the search widens to the relocalisation window;
-* ``lost``: the deviation above ``loc_lost_sigma``, or a kidnap: ``loc_kidnap_matches`` good,
-  fully constrained matches in a row rejected by the gate at one consistent offset (the rover was
-  moved without the wheels knowing). The rover should stop. Lost searches the relocalisation window
+* ``lost``: the deviation above ``loc_lost_sigma``, or a kidnap: ``loc_kidnap_matches`` good
+  matches in a row rejected by the gate at one consistent offset, along the directions each
+  constrains, of at least ``loc_kidnap_offset`` or ``loc_kidnap_turn`` (the rover was moved
+  without the wheels knowing). The rover should stop. Lost searches the relocalisation window
   (``loc_reloc_window``, ``loc_reloc_heading``) round the last estimate; ``loc_reloc_confirm``
   confident matches in a row that agree put the pose there and it is tracking again. An uncertain
   start begins lost.
@@ -272,7 +273,9 @@ class PoseFilter:
             delta = np.linalg.lstsq(A, b, rcond=None)[0]
             err = np.abs(A @ delta - b)
             heading_row = A[:, 2] > 0.5
-            if np.all(err[~heading_row] <= p.loc_kidnap_spread) and np.all(err[heading_row] <= _AGREE_HEADING):
+            agree = np.all(err[~heading_row] <= p.loc_kidnap_spread) and np.all(err[heading_row] <= _AGREE_HEADING)
+            far = math.hypot(delta[0], delta[1]) >= p.loc_kidnap_offset or abs(delta[2]) >= p.loc_kidnap_turn
+            if agree and far:
                 # Where the matches say the rover is: the relocalisation searches round it.
                 self._x = self._x + delta
                 self._x[2] = wrap_deg(self._x[2])

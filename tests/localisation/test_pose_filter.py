@@ -314,3 +314,21 @@ def test_kidnap_into_a_view_of_one_wall_is_noticed_and_not_trusted(living):
     assert kinds.index("kidnap") <= PARAMS.loc_degraded_misses + PARAMS.loc_kidnap_matches + 2
     states = [s for _, s, _, _, _ in run.log[n0 + kinds.index("kidnap"):]]
     assert set(states) == {LOST}
+
+
+def test_a_small_consistent_offset_is_a_bias_not_a_kidnap():
+    """Matches 6 cm off the prediction, again and again, with a certain pose: gated (the map
+    may be biased there) but not a kidnap; a 0.3 m one is."""
+    def result(dx):
+        return MatchResult(x=dx, y=0.0, heading=0.0, covariance=np.diag([1e-4, 1e-4, 0.04]), score=0.95,
+                           matched=60, points=60, offset=(0, 0, 0), edge=(False, False, False), evaluated=1,
+                           candidates=1)
+
+    for dx, lost in ((0.06, False), (0.3, True)):
+        filt = PoseFilter(pose(0.0, 0.0, 0.0))
+        filt.predict(pose(0.0, 0.0, 0.0))
+        kinds = [filt.update(result(dx)).kind for _ in range(int(PARAMS.loc_kidnap_matches) + 2)]
+        assert ("kidnap" in kinds) == lost
+        assert (filt.state == LOST) == lost
+        if lost:
+            assert filt.pose.x == pytest.approx(0.3, abs=1e-6)  # the search goes on round it
