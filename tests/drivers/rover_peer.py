@@ -7,8 +7,11 @@ USB serial adapter does when it is unplugged and plugged in again.
 
 from __future__ import annotations
 
+import fcntl
 import os
 import select
+import struct
+import termios
 import threading
 import time
 import tty
@@ -31,6 +34,7 @@ class RoverPeer:
         self.acks_to_drop = 0  # the next this many ACKs are lost on the way
         self.hellos = 0
         self.heartbeats = 0
+        self.heartbeat_ms: list[int] = []  # the host's ms clock in each heartbeat, when it was sent
         self.rejected: list[p.Rejected] = []
         self.host_seqs: list[int] = []
         self.send_telemetry = True
@@ -38,6 +42,7 @@ class RoverPeer:
         self.hello_version = p.VERSION
         self.seq_skip = 0  # frames to skip in the next telemetry (makes a gap)
         self.x = 0.0
+        self.loops = 0  # times round its loop: two more after a change, it has acted on it
         self.ir_mm = (150, 0, 80, 81)  # front right, front left (0: nothing in range), down right, down left
         self._seq = 0
         self._t0 = time.monotonic()
@@ -84,6 +89,19 @@ class RoverPeer:
             self._master = self._slave = None
         for fd in fds:
             os.close(fd)
+
+    def unread_by_driver(self) -> int:
+        """Bytes written to the driver that it has not read yet."""
+        return self._unread("_slave")
+
+    def unread_here(self) -> int:
+        """Bytes the driver wrote that this peer has not read yet."""
+        return self._unread("_master")
+
+    def _unread(self, side: str) -> int:
+        with self.lock:
+            fd = getattr(self, side)
+            return 0 if fd is None else struct.unpack("i", fcntl.ioctl(fd, termios.FIONREAD, b"\0" * 4))[0]
 
     def write_raw(self, data: bytes) -> None:
         with self.lock:
@@ -154,10 +172,12 @@ class RoverPeer:
                 self.send(p.Ack(msg.command_id, p.TAKEN if handshaken else p.NO_HANDSHAKE))
         elif isinstance(msg, p.Heartbeat):
             self.heartbeats += 1
+            self.heartbeat_ms.append(msg.host_ms)
 
     def _run(self) -> None:
         next_tx = time.monotonic()
         while not self._stop.is_set():
+            self.loops += 1
             with self.lock:
                 master = self._master
             if master is None:

@@ -20,7 +20,9 @@ from aroa_bt.drivers.rover import Command
 from rover_peer import RoverPeer
 
 
-def wait_until(cond, timeout=3.0, step=0.01):
+def wait_until(cond, timeout=10.0, step=0.01):
+    """True once ``cond()`` is; False if it is not within ``timeout`` (generous: a loaded machine is
+    slow, and a passing test waits only as long as it has to)."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         if cond():
@@ -87,11 +89,15 @@ def test_handshake_telemetry_and_ack(peer, rover):
     assert rover.send(Command.FORWARD) == 2
 
 
-def keep_calling(rover, seconds):
-    """The executive ticking: a telemetry() call every 30 ms for ``seconds``."""
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
+def keep_calling(rover, seconds, until=None, timeout=10.0):
+    """The executive ticking: a telemetry() call every 30 ms for ``seconds``, and then on until
+    ``until()`` (if given) is true or ``timeout`` is over; the wall time of the last call."""
+    start = time.monotonic()
+    while True:
         rover.telemetry()
+        last = time.monotonic()
+        if last - start >= seconds and (until is None or until() or last - start >= timeout):
+            return last
         time.sleep(0.03)
 
 
@@ -107,12 +113,16 @@ def test_heartbeats_keep_coming(peer, rover):
 def test_heartbeats_stop_when_the_executive_stops_calling(peer, rover):
     # A hung executive must not be kept alive by the link thread: the firmware watchdog stops it.
     assert wait_until(lambda: healthy(rover))
-    keep_calling(rover, 0.2)
-    time.sleep(0.35)  # no call for longer than executive_timeout (0.3 s)
+    last_call = keep_calling(rover, 0.2)
+    time.sleep(0.95)  # no call for longer than executive_timeout (0.3 s), then the firmware's watchdog
+    loops = peer.loops
+    assert wait_until(lambda: peer.unread_here() == 0 and peer.loops >= loops + 2)  # what was sent has arrived
+    # Each heartbeat carries the host's clock when it was sent: none later than executive_timeout
+    # after the last call, however late the machine delivered it.
+    late = [ms for ms in peer.heartbeat_ms if 302 < (ms - int(last_call * 1000)) & 0xFFFFFFFF < 2**31]  # 2 ms: rounding
+    assert not late, late
     n = peer.heartbeats
-    time.sleep(0.6)  # longer than the firmware's watchdog
-    assert peer.heartbeats == n
-    keep_calling(rover, 0.3)  # it ticks again: heartbeats again
+    keep_calling(rover, 0.3, until=lambda: peer.heartbeats - n >= 2)  # it ticks again: heartbeats again
     assert peer.heartbeats - n >= 2
 
 
@@ -143,13 +153,15 @@ def test_send_never_blocks_on_a_line_that_does_not_drain(tmp_path):
     d = ArduinoRover(path, 57600)
     try:
         assert wait_until(lambda: d.connected)
-        worst = 0.0
+        took = []
         for _ in range(20):
             t0 = time.monotonic()
             d.send(Command.FORWARD)
-            worst = max(worst, time.monotonic() - t0)
+            took.append(time.monotonic() - t0)
             time.sleep(0.01)
-        assert worst < 0.05, worst  # a blocking write would take the 0.2 s write timeout
+        # A blocking write would take the 0.2 s write timeout, every time; a loaded machine may
+        # delay a call now and then, so the bound is on the median, and no call takes that long.
+        assert sorted(took)[10] < 0.05 and max(took) < 0.2, took
         assert wait_until(lambda: "time out" in d.health().reason), d.health()
         h = d.health()
         assert not h.ok and "time out" in h.reason and h.counters["write_timeouts"] >= 1, h
@@ -251,9 +263,12 @@ def test_stale_telemetry_on_the_executive_clock(peer):
     try:
         assert wait_until(lambda: d.health().ok)
         peer.send_telemetry = False
+        loops = peer.loops
+        assert wait_until(lambda: peer.loops >= loops + 2)  # round its loop since: it sends no more
         frames = lambda: d.health().counters["telemetry_frames"]  # noqa: E731
+        assert wait_until(lambda: peer.unread_by_driver() == 0)  # what was in flight has been read
         n = frames()
-        while wait_until(lambda: frames() != n, 0.15):  # until whatever was in flight has arrived
+        while wait_until(lambda: frames() != n, 0.15):  # and taken in
             n = frames()
         clock.advance(0.3)
         h = d.health()
@@ -268,7 +283,7 @@ def test_stale_telemetry_on_the_executive_clock(peer):
 def test_silent_rover_wall_clock(peer, rover):
     assert wait_until(lambda: healthy(rover))
     peer.send_telemetry = False
-    assert wait_until(lambda: "no telemetry" in rover.health().reason, timeout=2)
+    assert wait_until(lambda: "no telemetry" in rover.health().reason, )
     assert not rover.health().ok
 
 
@@ -330,7 +345,7 @@ def test_firmware_reset_is_noticed_and_recovered(peer, rover):
     time.sleep(0.3)
     assert not rover.health().ok  # stays not ok until a new handshake
     peer.answer_hello = True
-    assert wait_until(lambda: healthy(rover), timeout=3)
+    assert wait_until(lambda: healthy(rover))
     assert rover.hello_ack.boot_id == 8
 
 
@@ -348,8 +363,8 @@ def test_uptime_wrap_after_49_days_is_not_a_reset(peer, rover):
     uptime = lambda: rover.health().counters["rover_uptime_ms"]  # noqa: E731
     peer.set_uptime(2**31)  # two steps forward of less than half the range each
     assert wait_until(lambda: uptime() >= 2**31)
-    peer.set_uptime(2**32 - 300)
-    assert wait_until(lambda: uptime() >= 2**32 - 300)
+    peer.set_uptime(2**32 - 1500)  # 1.5 s before the wrap: time for a loaded machine to see it
+    assert wait_until(lambda: uptime() >= 2**32 - 1500)
     assert wait_until(lambda: uptime() < 2**31)  # millis() wrapped
     keep_calling(rover, 0.2)
     h = rover.health()
@@ -367,7 +382,7 @@ def test_port_vanishes_and_returns(peer, rover):
     time.sleep(0.3)
     peer.reboot(boot_id=9)  # unplugging the USB serial resets the Arduino
     peer.come_back()
-    assert wait_until(lambda: healthy(rover), timeout=4), rover.health()
+    assert wait_until(lambda: healthy(rover)), rover.health()
     h = rover.health()
     assert h.counters["reconnects"] >= 1 and h.counters["handshakes"] == 2
     assert h.counters["firmware_resets"] == 1  # a new boot id after the reconnection

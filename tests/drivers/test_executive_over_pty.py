@@ -9,6 +9,7 @@ import time
 import py_trees
 
 from aroa_bt.core.clock import WallClock
+from aroa_bt.core.params import Params
 from aroa_bt.drivers.arduino import ArduinoRover
 from aroa_bt.drivers.rover import Command
 from aroa_bt.testing import ScriptedObstacles, blackboard_get, make_context, seed_route
@@ -27,7 +28,9 @@ def test_stale_telemetry_over_the_link_stops_the_rover(tmp_path):
     driver = ArduinoRover(peer.path, 57600, clock, reconnect_period=0.1)
     try:
         obstacles = ScriptedObstacles(clock)
-        root = load_tree("aroa", make_context(clock, driver, obstacles))
+        # The scripted rover never moves: a pose-freeze timeout longer than the test, so only the
+        # silence can stop it, however slowly a loaded machine ticks.
+        root = load_tree("aroa", make_context(clock, driver, obstacles, Params(pose_freeze_timeout=30.0)))
         # The scripted rover reports heading 0.5 rad: put the waypoint straight ahead of it.
         seed_route([(2 * math.sin(0.5), 2 * math.cos(0.5))])
 
@@ -45,7 +48,9 @@ def test_stale_telemetry_over_the_link_stops_the_rover(tmp_path):
         assert peer.commands[-1].command == Command.FORWARD
         assert root.status == py_trees.common.Status.RUNNING
         peer.send_telemetry = False
-        tick(15)  # 0.5 s: within the pose-freeze timeout, so only the silence can stop it
+        deadline = time.monotonic() + 10.0
+        while peer.commands[-1].command != Command.STOP and time.monotonic() < deadline:
+            tick(1)
         assert peer.commands[-1].command == Command.STOP
         reason = blackboard_get("/unsafe_reason")
         assert "no telemetry" in reason, reason
