@@ -29,16 +29,22 @@ from types import SimpleNamespace
 
 import cv2
 import numpy as np
-
-from aroa_bt.core.params import Params
 from aroa_bt.drivers.rover import Pose
 from aroa_bt.drivers.sim.render import DepthRenderer
 from aroa_bt.drivers.sim.world import Box
+
+from aroa_bt.core.params import Params
 from aroa_bt.perception.camera_model import KINECT2_IR
 from aroa_bt.perception.detector import Detector
 from aroa_bt.perception.geometry import Mount
 from aroa_bt.perception.local_map import LocalMap
-from aroa_bt.perception.scan_match import EXHAUSTIVE_BELOW, MatchField, MatchWindow, ScanMatcher, scan_points
+from aroa_bt.perception.scan_match import (
+    EXHAUSTIVE_BELOW,
+    MatchField,
+    MatchWindow,
+    ScanMatcher,
+    scan_points,
+)
 
 FRAME = 1.0 / 30.0
 

@@ -20,8 +20,8 @@ The covariance is Olson's: the weighted second moments of the poses scored at fu
 each weighted by ``exp((score - best) / (temperature * n))`` for ``n`` points, plus the grid's own
 quantisation (a uniform over one step). Along a direction where the scan fits equally well (a
 corridor along its axis) it spreads over the window: the window's own ``half^2 / 3``, which says
-"not constrained here". The best pose is refined below one step by a parabola through its two
-neighbours along each axis.
+"not constrained here". The best grid pose is then refined below one step by Gauss-Newton on the
+bilinearly interpolated field (Hector SLAM's fit), within two steps of it.
 
 No loop over points in Python: per heading the points are placed once (``frames.rover_to_mission``)
 as flat cell indices; every candidate translation adds one integer to them and sums a gather.
@@ -152,18 +152,21 @@ class MatchField:
 
     @classmethod
     def from_logodds(cls, logodds: np.ndarray, origin: tuple[float, float], resolution: float,
-                     params: Params = Params()) -> "MatchField":
+                     params: Params = Params()) -> MatchField:
         """The field of the cells at or above ``map_occupied``, with the localisation parameters."""
         p = params
         return cls(np.asarray(logodds) >= p.map_occupied, origin, resolution, p.loc_match_sigma,
                    int(p.loc_match_levels), max(p.loc_reloc_window, p.loc_window_max))
 
-    @property
-    def field(self) -> np.ndarray:
-        """The full-resolution field, float32 [iy, ix] (border included), read-only view."""
-        v = self.pooled[1].reshape(self.shape).view()
-        v.flags.writeable = False
-        return v
+    def inside(self, x: float, y: float, margin: float) -> bool:
+        """The mission point lies at least ``margin`` (m) inside the grid the field was built from
+        (a scan from there, out to ``margin``, falls on it): when not, build the field again
+        round the rover."""
+        b, res = self.border, self.resolution
+        x0, y0 = self.origin[0] + b * res, self.origin[1] + b * res
+        x1 = self.origin[0] + (self.shape[1] - b) * res
+        y1 = self.origin[1] + (self.shape[0] - b) * res
+        return x0 + margin <= x <= x1 - margin and y0 + margin <= y <= y1 - margin
 
     def value_at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """The field at mission points (0 outside)."""

@@ -22,11 +22,11 @@ class Room:
     def __init__(self) -> None:
         self.rects: list[tuple[float, float, float, float]] = []
 
-    def box(self, x0: float, y0: float, x1: float, y1: float) -> "Room":
+    def box(self, x0: float, y0: float, x1: float, y1: float) -> Room:
         self.rects.append((min(x0, x1), min(y0, y1), max(x0, x1), max(y0, y1)))
         return self
 
-    def walls(self, x0: float, y0: float, x1: float, y1: float, t: float = 0.1) -> "Room":
+    def walls(self, x0: float, y0: float, x1: float, y1: float, t: float = 0.1) -> Room:
         """Four walls of thickness ``t`` whose inner faces bound [x0, x1] x [y0, y1]."""
         return (self.box(x0 - t, y0 - t, x1 + t, y0).box(x0 - t, y1, x1 + t, y1 + t)
                 .box(x0 - t, y0, x0, y1).box(x1, y0, x1 + t, y1))

@@ -9,13 +9,13 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from localisation_synth import RES, Odometry, corridor, living_room
 
 from aroa_bt.core.clock import ManualClock
-from aroa_bt.core.frames import mission_to_rover, rover_to_mission, wrap_deg
+from aroa_bt.core.frames import rover_to_mission, wrap_deg
 from aroa_bt.core.params import Params
 from aroa_bt.perception.pose_filter import DEGRADED, LOST, TRACKING, PoseFilter
 from aroa_bt.perception.scan_match import MatchField, MatchResult, ScanMatcher
-from localisation_synth import RES, Odometry, corridor, living_room
 
 PARAMS = Params()
 TICK = 1.0 / 30.0

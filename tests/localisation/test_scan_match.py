@@ -8,13 +8,19 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from localisation_synth import RES, Room, corridor, living_room
 
 from aroa_bt.core.frames import rover_to_mission
 from aroa_bt.core.params import Params
 from aroa_bt.perception.scan import WideScan
-from aroa_bt.perception.scan_match import MatchField, MatchWindow, ScanMatcher, scan_points
-from localisation_synth import RES, Room, corridor, living_room
+from aroa_bt.perception.scan_match import (
+    MatchField,
+    MatchWindow,
+    ScanMatcher,
+    scan_points,
+)
 
 PARAMS = Params()
 ORIGIN = (-3.513, -2.527)  # faces inside cells, not on their borders
@@ -100,11 +106,18 @@ def test_corridor_is_constrained_across_not_along():
 
 
 def test_no_points_no_match_and_window_bounds(room_field):
-    room, field = room_field
+    _, field = room_field
     matcher = ScanMatcher(PARAMS)
     assert matcher.match(field, np.zeros(0), np.zeros(0), pose(0, 0, 0), MatchWindow(0.1, 0.1, 2)) is None
     with pytest.raises(ValueError, match="wider than the field"):
         matcher.match(field, np.ones(3), np.ones(3), pose(0, 0, 0), MatchWindow(2.0, 0.1, 2))
+
+
+def test_inside_says_whether_a_scan_from_there_falls_on_the_grid(room_field):
+    _, field = room_field  # the grid spans x -3.513 .. 3.487, y -2.527 .. 3.473
+    assert field.inside(0.0, 0.0, 2.5)
+    assert not field.inside(0.0, 0.0, 2.6)  # y: 0 - 2.527 is 2.527 from the bottom edge
+    assert field.inside(3.4, 3.4, 0.05) and not field.inside(3.5, 0.0, 0.0)
 
 
 def test_points_far_off_the_map_score_nothing(room_field):
