@@ -115,17 +115,40 @@ def _crosses(px: np.ndarray, py: np.ndarray, h: float, a: tuple[float, float], b
 
 def clearance_grid(solid: np.ndarray, resolution: float) -> np.ndarray:
     """Distance (m) from each cell's centre to the nearest point of a solid cell's square; 0 in
-    a solid cell, inf when none is solid. Exact: the nearest point of a square to another cell's
-    centre is one of its corners or the middle of one of its sides, so the distance transform
-    runs on the grid of centres, corners and side middles (half a cell apart)."""
-    if not solid.any():
-        return np.full(solid.shape, np.inf, dtype=np.float32)
+    a solid cell, inf when none is solid."""
+    return np.ascontiguousarray(clearance_nodes(solid, resolution)[1::2, 1::2])
+
+
+def clearance_nodes(solid: np.ndarray, resolution: float) -> np.ndarray:
+    """Distance (m) from each point of the grid of cell centres, corners and side middles (half
+    a cell apart, shape ``(2h + 1, 2w + 1)``: centre (iy, ix) is node (2 iy + 1, 2 ix + 1)) to the
+    nearest point of a solid cell's square; inf when none is solid. Exact at those points: the
+    nearest point of a square to one of them is one of its corners or side middles, so the
+    distance transform runs on that grid."""
     h, w = solid.shape
+    if not solid.any():
+        return np.full((2 * h + 1, 2 * w + 1), np.inf, dtype=np.float32)
     nodes = np.zeros((2 * h + 1, 2 * w + 1), dtype=np.uint8)
     nodes[1::2, 1::2] = solid
     nodes = cv2.dilate(nodes, np.ones((3, 3), np.uint8))  # each solid cell's corners and side middles
     d = cv2.distanceTransform((nodes == 0).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    return np.ascontiguousarray(d[1::2, 1::2]) * np.float32(resolution / 2.0)
+    return d * np.float32(resolution / 2.0)
+
+
+#: The nine points of a cell's square on the grid of ``clearance_nodes``, (dy, dx) in half cells
+#: from its centre: the centre first, so that it is the one taken where it is as clear as any.
+CELL_POINTS = ((0, 0), (-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1))
+
+
+def clearest_points(nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each cell, the clearance of the point of its square (centre, corners, side middles)
+    farthest from a solid cell, and which point that is (an index into ``CELL_POINTS``). A
+    passage an even number of cells wide has its middle on the cells' sides, where no centre is:
+    half a cell nearer the middle is what lets the rover's centre line through it."""
+    h, w = (nodes.shape[0] - 1) // 2, (nodes.shape[1] - 1) // 2
+    each = np.stack([nodes[1 + dy:2 * h + 1 + dy:2, 1 + dx:2 * w + 1 + dx:2] for dy, dx in CELL_POINTS])
+    which = np.argmax(each, axis=0)  # the first of equals: the centre where it is as clear
+    return np.take_along_axis(each, which[None], axis=0)[0], which
 
 
 # ---------------------------------------------------------------------------------- the footprint

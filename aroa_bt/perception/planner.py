@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 
 from aroa_bt.core.params import Params
-from aroa_bt.perception.footprint import cell_side, clearance_grid, in_disc, near_segment
+from aroa_bt.perception.footprint import CELL_POINTS, cell_side, clearance_grid, clearance_nodes, clearest_points, in_disc, near_segment
 from aroa_bt.perception.local_map import LocalMap
 
 #: The 8 neighbours of a cell, (dy, dx).
@@ -91,7 +91,8 @@ class Planner:
         """The plan from ``start`` to ``goal``, or None when the map shows no way. A way with
         room to spare (``plan_keep_off`` from obstacles) is taken unless it is much longer than
         the tightest one."""
-        c = self.clearance()
+        nodes = clearance_nodes(self.map.solid(self.p.obstacle_thickness), self.map.resolution)
+        c = (np.ascontiguousarray(nodes[1::2, 1::2]), *clearest_points(nodes))
         r_in = inflation_radius(self.p)
         tight = self._plan(start, goal, c, r_in, r_in)
         if tight is None or self.p.plan_keep_off <= r_in:
@@ -101,9 +102,18 @@ class Planner:
             return roomy
         return tight
 
-    def _plan(self, start, goal, c: np.ndarray, radius: float, r_in: float) -> Plan | None:
+    def _plan(self, start, goal, clearances: tuple[np.ndarray, np.ndarray, np.ndarray], radius: float,
+              r_in: float) -> Plan | None:
+        """``clearances``: each cell's centre's clearance, and the clearance and the index (into
+        ``CELL_POINTS``) of its square's clearest point."""
         m = self.map
         res = m.resolution
+        centre, best, which = clearances
+        # Each cell's point of the way: its centre, or where that is within ``radius`` of a solid
+        # cell, the clearest point of its square (the middle of a passage an even number of cells
+        # wide lies on the cells' sides: through centres alone it was shut by half a cell).
+        moved = centre <= radius
+        c = np.where(moved, best, centre)
         h, w = c.shape
         s = m.cell_of(*start)
         if s is None:
@@ -152,7 +162,10 @@ class Planner:
             best = int(np.argmin(total))
             end = (int(iy[best]), int(ix[best]))
         cells = self._descend(dist, c, end)
-        pts = [(ox + (ix + 0.5) * res, oy + (iy + 0.5) * res) for iy, ix in cells]
+        pts = []
+        for iy, ix in cells:
+            dy, dx = CELL_POINTS[int(which[iy, ix])] if moved[iy, ix] else (0, 0)
+            pts.append((ox + (ix + 0.5 + dx / 2) * res, oy + (iy + 0.5 + dy / 2) * res))
         pts[0] = start
         if g is not None:
             pts[-1] = goal

@@ -158,6 +158,38 @@ def test_clearance_grid_is_the_distance_to_the_nearest_square(cells, res):
     np.testing.assert_allclose(got, want, atol=1e-4)
 
 
+@settings(max_examples=60, deadline=None)
+@given(cells=st.lists(st.tuples(st.integers(0, 11), st.integers(0, 11)), max_size=12),
+       res=st.sampled_from([0.02, 0.04, 0.05]))
+def test_clearest_points_are_the_farthest_of_each_squares_nine(cells, res):
+    """Each cell's clearest point (its centre, a corner or a side middle) against the brute force
+    distance of those nine points to every solid square; the centre where it is as far as any."""
+    solid = np.zeros((12, 12), dtype=bool)
+    for iy, ix in cells:
+        solid[iy, ix] = True
+    nodes = fp.clearance_nodes(solid, res)
+    got, which = fp.clearest_points(nodes)
+    np.testing.assert_allclose(fp.clearance_grid(solid, res), nodes[1::2, 1::2], atol=1e-6)
+    if not solid.any():
+        assert np.isinf(got).all() and (which == 0).all()
+        return
+    sy, sx = np.nonzero(solid)
+
+    def far(y, x):  # cell units; distance to the nearest solid square
+        dx = np.maximum(np.abs(x - sx) - 0.5, 0.0)
+        dy = np.maximum(np.abs(y - sy) - 0.5, 0.0)
+        return float(np.min(np.hypot(dx, dy))) * res
+
+    for iy in range(12):
+        for ix in range(12):
+            each = [far(iy + dy / 2, ix + dx / 2) for dy, dx in fp.CELL_POINTS]
+            assert got[iy, ix] == pytest.approx(max(each), abs=1e-4)
+            k = int(which[iy, ix])
+            assert each[k] == pytest.approx(max(each), abs=1e-4)
+            if each[0] >= max(each) - 1e-6:
+                assert k == 0
+
+
 # ---------------------------------------------------------------------------------- on random maps
 def random_map(seed: int, n: int, spread: float = 0.6):
     """A map of the rover at the origin, the floor seen round it, ``n`` random occupied cells."""

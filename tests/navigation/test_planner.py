@@ -59,6 +59,42 @@ def test_through_a_045_m_gap():
     assert_clear(planner, plan, (0.3, 0.0))
 
 
+def free_across(m, y):
+    """Centres (x) of the cells not solid across the map's row at y, within 0.5 m of x = 0."""
+    row = m.solid(P.obstacle_thickness)[m.cell_of(0.0, y)[0]]
+    xs = [m.center_of(0, ix)[0] for ix in range(row.size)]
+    return [x for x, solid in zip(xs, row) if not solid and abs(x) < 0.5]
+
+
+def test_through_a_045_m_gap_whose_middle_lies_on_the_cells_sides():
+    """The wall's faces at -+0.225 m lie in the cells centred at -+0.22: 10 cells free between
+    them, a passage of 0.40 m between the solid squares, wide enough for the inflation
+    (2 x 0.1915 m); but its middle, x = 0, is on the cells' sides, and no cell centre lies within
+    the 0.0085 m about it that keep the inflation. Through centres alone the wall was shut: the
+    rover drove round its end (or found no way where the map showed none)."""
+    m = empty()
+    assert m.cell_of(-0.001, 1.0) != m.cell_of(0.001, 1.0)  # x = 0 is on the cells' sides
+    occupy_box(m, -2.4, 0.98, -0.215, 1.06)  # to the cell centred at -0.22
+    occupy_box(m, 0.215, 0.98, 2.4, 1.06)
+    free = free_across(m, 1.02)
+    assert len(free) == 10 and min(free) == pytest.approx(-0.18) and max(free) == pytest.approx(0.18)
+    planner = Planner(m, P)
+    plan = planner.plan((0.3, 0.0), (-0.4, 2.0))
+    assert plan is not None and plan.points[-1] == (-0.4, 2.0)
+    assert abs(crossing_x(plan, 1.02, (0.3, 0.0))) < 0.005  # through the very middle
+    assert_clear(planner, plan, (0.3, 0.0))
+
+
+def test_no_way_through_a_passage_of_free_cells_narrower_than_the_inflation():
+    """9 cells free (0.36 m between the solid squares) do not take 2 x 0.1915 m, whichever
+    point of a cell the way goes through."""
+    m = empty()
+    occupy_box(m, -2.4, 0.98, -0.175, 1.06)
+    occupy_box(m, 0.215, 0.98, 2.4, 1.06)
+    assert len(free_across(m, 1.02)) == 9
+    assert Planner(m, P).plan((0.0, 0.0), (0.0, 2.0)) is None
+
+
 def test_no_way_through_a_gap_narrower_than_the_rover():
     m = empty()
     occupy_box(m, -2.4, 0.98, -0.15, 1.06)
