@@ -9,6 +9,10 @@
    real detection, no view: simulated seconds per wall second (and per CPU second of this
    process: the machine may be shared) with rendering on; baseline: the same mission and seed
    with rendering off (its frames replayed from a recording of the run), measured in the same run.
+   Then where one tick's wall time goes, in one more run with rendering on (ms per tick: the
+   render, the detection and its wide scan, the map update, the rest of the tree, the simulator's
+   stepping, the runner), and the same mission ticked by py_trees' own generators instead of
+   ``behaviours/ticking.py`` (the same ticks), measured in the same run.
 3. Reaction time on the obstacle-appears mission: from the first frame that shows the obstacle in
    the envelope to STOP sent, in simulated time, over several seeds, with the wall time the
    detection and the tick take for that frame.
@@ -157,6 +161,72 @@ def bench_sim(seeds: list[int]) -> None:
     print(f"   median: rendering on {med['on']:.1f}x real time, off {med['off']:.1f}x, ratio on/off "
           f"{med['on'] / med['off']:.2f} (per CPU second: on {med['on cpu']:.1f}x, off {med['off cpu']:.1f}x)   "
           f"goal: on >= 30x")
+    _sim_parts(mission, seeds[0])
+
+
+def _sim_parts(mission, seed: int) -> None:
+    """Where a tick's wall time goes (rendering on), and the tree ticked by py_trees' generators."""
+    from aroa_bt.app.rig import build_rig
+    from aroa_bt.app.runner import Run
+
+    def run(generators: bool):
+        rig = build_rig(mission, fast=True, seed=seed)
+        r = Run(mission, rig)
+        if generators:  # py_trees' own tick and stop again, as before ticking.install
+            for node in r.root.iterate():
+                node.__dict__.pop("tick", None)
+                node.__dict__.pop("stop", None)
+        return rig, r
+
+    def timed(obj, name: str, part: str, acc: dict) -> None:
+        inner = getattr(obj, name)
+
+        def wrapper(*args, **kwargs):
+            t = time.perf_counter()
+            try:
+                return inner(*args, **kwargs)
+            finally:
+                acc[part] += time.perf_counter() - t
+        setattr(obj, name, wrapper)
+
+    acc = dict.fromkeys(("render", "detection", "wide scan", "map update", "tree", "simulator"), 0.0)
+    rig, r = run(False)
+    timed(rig.sim.camera.renderer, "render", "render", acc)
+    timed(rig.obstacles.detector, "scan", "detection", acc)
+    if rig.obstacles.detector.wide is not None:
+        timed(rig.obstacles.detector.wide, "scan", "wide scan", acc)
+    for node in r.root.iterate():
+        if type(node).__name__ == "UpdateMap":
+            timed(node.map, "update", "map update", acc)
+    timed(r.root, "tick_once", "tree", acc)
+    listeners = rig.clock._listeners
+    for i, listener in enumerate(listeners):  # the simulation's stepping on every advance
+        if getattr(listener, "__self__", None) is rig.sim:
+            def stepping(t0, t1, inner=listener):
+                t = time.perf_counter()
+                inner(t0, t1)
+                acc["simulator"] += time.perf_counter() - t
+            listeners[i] = stepping
+    t = time.perf_counter()
+    res = r.execute()
+    wall = time.perf_counter() - t
+    ms = {k: v / res.ticks * 1e3 for k, v in acc.items()}
+    total = wall / res.ticks * 1e3
+    own = ms["tree"] - ms["render"] - ms["detection"] - ms["map update"]
+    print(f"   seed {seed}, ms per tick ({res.ticks} ticks, {total:.2f} ms each, {res.sim_time_s / wall:.1f}x real time "
+          f"with the timers): render {ms['render']:.2f}, detection {ms['detection']:.2f} (wide scan "
+          f"{ms['wide scan']:.2f}), map update {ms['map update']:.2f}, the rest of the tree {own:.2f}, simulator "
+          f"stepping {ms['simulator']:.2f}, runner {total - ms['tree'] - ms['simulator']:.2f}")
+    cpu = {False: [], True: []}  # CPU time: on a shared machine the wall time is mostly the others
+    for _ in range(2):
+        for generators in (True, False):
+            _, r = run(generators)
+            t = time.process_time()
+            res = r.execute()
+            cpu[generators].append((time.process_time() - t) / res.ticks * 1e3)
+    gen, ours = statistics.median(cpu[True]), statistics.median(cpu[False])
+    print(f"   the same mission ticked by py_trees' generators: {gen:.2f} CPU ms per tick, by ticking.install "
+          f"{ours:.2f} ms (ratio {ours / gen:.2f})")
 
 
 def bench_reaction(seeds: list[int]) -> None:

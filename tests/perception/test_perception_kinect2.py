@@ -140,7 +140,7 @@ class FakeLib:
         self.CpuPacketPipeline = lambda: object()
 
 
-def _wait(pred, timeout=2.0):
+def _wait(pred, timeout=10.0):
     end = time.monotonic() + timeout
     while not pred():
         if time.monotonic() > end:
@@ -174,6 +174,7 @@ def test_thread_delivers_frames_and_health_follows():
         assert cam.health().ok
         clock.advance(0.6)
         assert "no new frame" in cam.health().reason
+        _wait(lambda: lib.released >= 4)  # the thread releases a frame just after it is the latest
         assert lib.released == 4
     finally:
         cam.close()
