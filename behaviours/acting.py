@@ -7,6 +7,7 @@ from typing import Any
 import py_trees
 from aroa_bt.behaviours.base import port
 from aroa_bt.behaviours.context import Context
+from aroa_bt.core.localisation import Localisation
 from aroa_bt.drivers.link import CommandRequest
 from py_trees.ports import PortsMixin
 
@@ -18,11 +19,13 @@ class Actuate(PortsMixin, py_trees.decorators.Decorator):
     none did) through the link, which resends on one period. Returns the child's status.
 
     The request is cleared before the child ticks, so an action that stops asking (it was
-    interrupted, it finished, its branch lost) stops the rover at once.
+    interrupted, it finished, its branch lost) stops the rover at once. A turn's target (mission
+    frame) goes to the rover in its odometry's frame, by the localisation's heading correction.
     """
 
     KIND = "Decorator"
-    INPUT_PORTS = {"command": port(CommandRequest, "the command the decision subtree asks for", required=False)}
+    INPUT_PORTS = {"command": port(CommandRequest, "the command the decision subtree asks for", required=False),
+                   "loc_state": port(Localisation, "the odometry's correction (turn targets)", required=False)}
     OUTPUT_PORTS: dict = {}
 
     def __init__(self, name: str, child: py_trees.behaviour.Behaviour, context: Context, **kwargs: Any) -> None:
@@ -41,6 +44,10 @@ class Actuate(PortsMixin, py_trees.decorators.Decorator):
         except py_trees.ports.NoDataAvailable:
             request = None
         self.requested = request
-        self.ctx.link.flush(request)
+        try:
+            loc = self.get_input("loc_state")
+        except py_trees.ports.NoDataAvailable:
+            loc = None
+        self.ctx.link.flush(request, loc.correction[2] if loc is not None else 0.0)
         self.feedback_message = (f"{request.command.name} {request.parameter:g}" if request else "STOP")
         return self.decorated.status

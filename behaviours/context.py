@@ -1,10 +1,13 @@
-"""What the behaviours are given: the clock, the parameters, the rover link, the obstacle sensor
-and the mission record. The tree loader injects one ``Context`` into every AROA behaviour; only
-the sense nodes and ``Actuate`` use the link and the sensor."""
+"""What the behaviours are given: the clock, the parameters, the rover link, the obstacle sensor,
+the mission record, and what the mission knows before it starts (a loaded map, how sure the start
+pose is). The tree loader injects one ``Context`` into every AROA behaviour; only the sense nodes
+and ``Actuate`` use the link and the sensor."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+import numpy as np
 
 from aroa_bt.drivers.link import RoverLink
 from aroa_bt.drivers.rover import RoverDriver
@@ -22,6 +25,11 @@ class Context:
     link: RoverLink
     obstacles: ObstacleSensor
     record: MissionRecord
+    #: A loaded map on the mission frame's cell grid: log-odds [iy, ix] and the integer cell
+    #: (ix, iy) of its corner (``MapFileContents.on_grid``); None without one.
+    prior_map: tuple[np.ndarray, tuple[int, int]] | None = None
+    #: The start pose is only roughly known: the localisation searches round it before moving.
+    start_uncertain: bool = False
 
 
 def make_context(clock: Clock, rover: RoverDriver, obstacles: ObstacleSensor, params: Params | None = None) -> Context:

@@ -15,6 +15,7 @@ from aroa_bt.drivers.link import SentCommand
 from aroa_bt.drivers.rover import Command, LinkHealth, Telemetry
 
 from aroa_bt.core.frames import wrap_deg
+from aroa_bt.core.localisation import LOST, Localisation
 from aroa_bt.core.record import SAFETY_CLEAR, SAFETY_STOP
 from aroa_bt.perception.depth_camera import CameraHealth
 from aroa_bt.perception.scan import ObstacleScan
@@ -50,6 +51,7 @@ class JudgeSafety(AroaBehaviour):
         "hold_clear_time": tunable("the time held adds up over holds with clears shorter than this between, s"),
         "blind_stops": port(bool, "a blind camera holds the rover (else the tree keeps it from driving on)",
                             required=False),
+        "loc_state": port(Localisation, "how well the rover knows where it is (lost holds it)", required=False),
     }
     OUTPUT_PORTS = {
         "abort_reason": port(str, "why the mission must end (localization lost)", required=False),
@@ -117,6 +119,9 @@ class JudgeSafety(AroaBehaviour):
         fatal = self._check_pose(tel, now)
         if fatal:
             return fatal, True
+        loc: Localisation | None = self.read("loc_state")
+        if loc is not None and loc.state == LOST:
+            return f"localisation lost: {loc.reason or 'the map and the odometry disagree'}", False
         cam: CameraHealth | None = self.read("camera")
         if cam is None or not cam.ok:
             return f"camera: {cam.reason if cam else 'unknown'}", False

@@ -6,6 +6,8 @@ Only the snapshot's nodes read the drivers (through the context); every other le
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from aroa_bt.behaviours.base import AroaBehaviour, Status, port
 from aroa_bt.behaviours.path import MAP_PORT
@@ -92,10 +94,13 @@ class UpdateMap(AroaBehaviour):
     def __init__(self, name: str, context, **kwargs) -> None:
         super().__init__(name, context, **kwargs)
         self.map = LocalMap(context.params)
+        if context.prior_map is not None:
+            self.map.load_prior(*context.prior_map)
 
     def update(self) -> Status:
         pose, tel = self.read("pose"), self.read("telemetry")
-        if pose is not None and tel is not None and tel.pose_valid:
+        finite = pose is not None and all(math.isfinite(v) for v in (pose.x, pose.y, pose.heading))
+        if finite and tel is not None and tel.pose_valid:  # a pose not a number: the safety judge stops
             self.map.update(pose, self.read("scan"), tel.ir_ranges, self.ctx.clock.now())
         self._set_output("local_map", self.map)
         self.feedback_message = f"{np.count_nonzero(self.map.occupied())} cells occupied"

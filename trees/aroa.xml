@@ -8,17 +8,21 @@
   <BehaviorTree ID="AROA">
     <Sequence name="AROA" memory="false">
       <!-- Sense: one snapshot of the rover, the camera and the map, judged, at the top of the tick. -->
-      <SenseRover name="SenseRover" pose="{pose}" telemetry="{telemetry}" link="{link}" sent="{sent}"
+      <SenseRover name="SenseRover" pose="{odom}" telemetry="{telemetry}" link="{link}" sent="{sent}"
                   winding="{winding}"/>
       <SenseObstacles name="SenseObstacles" scan="{scan}" camera="{camera}" depth="{depth}"/>
+      <!-- The odometry corrected against the map as the last tick left it; then the scan goes into
+           the map at the corrected pose: one map to navigate on and to localise against. -->
+      <Localise name="Localise" odom="{odom}" scan="{scan}" local_map="{local_map}" pose="{pose}"
+                loc_state="{localisation}"/>
       <UpdateMap name="UpdateMap" pose="{pose}" scan="{scan}" telemetry="{telemetry}" local_map="{local_map}"/>
       <!-- A blind camera does not hold the rover here: it only keeps it from driving forward,
            so an avoidance under way goes on (ForwardClear, BackUp). -->
       <JudgeSafety name="JudgeSafety" telemetry="{telemetry}" scan="{scan}" link="{link}" camera="{camera}"
-                   sent="{sent}" blind_stops="false" abort_reason="{abort_reason}" unsafe_reason="{unsafe_reason}"
-                   blind="{blind}"/>
+                   sent="{sent}" loc_state="{localisation}" blind_stops="false" abort_reason="{abort_reason}"
+                   unsafe_reason="{unsafe_reason}" blind="{blind}"/>
       <!-- Decide, then act: Actuate sends what the decision asked for (STOP when nothing did). -->
-      <Actuate name="Act" command="{command}">
+      <Actuate name="Act" command="{command}" loc_state="{localisation}">
         <Sequence name="Decide" memory="false">
           <MissionNotAborted name="NotAborted" abort_reason="{abort_reason}"/>
           <Selector name="Mission" memory="false">

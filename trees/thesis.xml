@@ -10,12 +10,18 @@
       <!-- Sense: one snapshot of the rover and the camera, judged, at the top of the tick. Pinned on
            purpose, as the thesis had it: the rover moves as soon as the camera sees again, and a hold
            lasts until it clears (a mission cannot set these for this tree). -->
-      <SenseRover name="SenseRover" pose="{pose}" telemetry="{telemetry}" link="{link}" sent="{sent}"/>
+      <SenseRover name="SenseRover" pose="{odom}" telemetry="{telemetry}" link="{link}" sent="{sent}"/>
       <SenseObstacles name="SenseObstacles" scan="{scan}" camera="{camera}" depth="{depth}"/>
+      <!-- Beyond the thesis: the odometry corrected against a map of what the camera saw (the
+           decisions below do not read the map; they get a pose that does not drift). -->
+      <Localise name="Localise" odom="{odom}" scan="{scan}" local_map="{local_map}" pose="{pose}"
+                loc_state="{localisation}"/>
+      <UpdateMap name="UpdateMap" pose="{pose}" scan="{scan}" telemetry="{telemetry}" local_map="{local_map}"/>
       <JudgeSafety name="JudgeSafety" telemetry="{telemetry}" scan="{scan}" link="{link}" camera="{camera}"
-                   sent="{sent}" blind_clear_time="0" hold_timeout="0" abort_reason="{abort_reason}" unsafe_reason="{unsafe_reason}"/>
+                   sent="{sent}" loc_state="{localisation}" blind_clear_time="0" hold_timeout="0"
+                   abort_reason="{abort_reason}" unsafe_reason="{unsafe_reason}"/>
       <!-- Decide, then act: Actuate sends what the decision asked for (STOP when nothing did). -->
-      <Actuate name="Act" command="{command}">
+      <Actuate name="Act" command="{command}" loc_state="{localisation}">
         <Sequence name="Decide" memory="false">
           <MissionNotAborted name="NotAborted" abort_reason="{abort_reason}"/>
           <Selector name="Mission" memory="false">

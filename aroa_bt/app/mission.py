@@ -2,12 +2,14 @@
 
     tree: aroa                     # a packaged tree by name, or a path to an XML file
     waypoints: [[0, 2], [1, 2]]    # mission frame, m (or waypoints_file: route.txt, `x y` per line)
-    start: {x: 0, y: 0, heading: 0}
+    start: {x: 0, y: 0, heading: 0}   # uncertain: true: searched for round there before moving
     rover: {driver: sim}           # or {driver: arduino, port: /dev/ttyUSB0, baud: 57600}
     camera: {driver: sim}          # or {driver: kinect2} / {driver: replay, source: frames/, ...};
                                    # calibration: ir.yaml and depth_correction: depth.yaml from `aroa calibrate`
     world: worlds/box.yaml         # for the simulator, relative to this file
+    map: office.yaml               # a ROS map_server map to start from and localise against
     params: {confirm_wait: 1.0}    # overrides of `aroa params`
+    ros2: {namespace: /rover1}     # on a ROS 2 graph over Zenoh (aroa_bt.app.ros2.config)
 
 Everything is checked when the file is loaded; an error names the file, the key and what was
 expected, and nothing runs.
@@ -19,15 +21,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
+from aroa_bt.app.ros2.config import Ros2Config
+from aroa_bt.app.ros2.config import from_mapping as ros2_config
 from aroa_bt.app.tree import Pin, packaged_trees, resolve_tree, validate
 from aroa_bt.core.errors import InputError
 from aroa_bt.core.inputs import known_keys, mapping, number, pair, read_yaml
 from aroa_bt.core.params import Params
 from aroa_bt.core.waypoints import Waypoint, read_waypoints_file
 from aroa_bt.drivers.rover import Pose
+from aroa_bt.perception.map_file import MapFileContents, read_map
 
 MISSION_KEYS = ("name", "description", "tree", "waypoints", "waypoints_file", "start", "rover", "camera",
-                "world", "params")
+                "world", "params", "ros2", "map")
 ROVER_DRIVERS = {"sim": (), "arduino": ("port", "baud")}
 CAMERA_DRIVERS = {"sim": (), "kinect2": ("serial", "calibration", "depth_correction"),
                   "replay": ("source", "topic", "depth_scale", "rate", "loop", "calibration", "depth_correction")}
@@ -46,6 +51,12 @@ class Mission:
     params: Params
     description: str = ""
     uses_sim: bool = field(default=False)
+    #: The ``ros2:`` block (None: no ROS 2 unless ``--ros2``).
+    ros2: Ros2Config | None = None
+    #: The ``map:`` loaded (None without one).
+    map: MapFileContents | None = None
+    #: ``start.uncertain``: the start pose is only roughly known (the localisation searches round it).
+    start_uncertain: bool = False
 
 
 def load_mission(path: str | Path) -> Mission:
@@ -59,7 +70,8 @@ def load_mission(path: str | Path) -> Mission:
     tree = _tree(data, f, base)
     pins = validate(tree)
     waypoints = _waypoints(data, f, base)
-    start = _start(data.get("start"), f)
+    start, start_uncertain = _start(data.get("start"), f)
+    prior = read_map(base / _text(data["map"], f, "map")) if "map" in data else None
     rover = _driver(data.get("rover"), f, "rover", ROVER_DRIVERS)
     camera = _driver(data.get("camera"), f, "camera", CAMERA_DRIVERS)
     if camera["driver"] == "replay" and "source" not in camera:
@@ -84,7 +96,8 @@ def load_mission(path: str | Path) -> Mission:
     return Mission(file=file, name=_text(data.get("name", file.stem), f, "name"), tree=tree,
                    waypoints=tuple(waypoints), start=start, rover=rover, camera=camera, world=world,
                    params=params, description=str(data.get("description") or ""),
-                   uses_sim=uses_sim)
+                   uses_sim=uses_sim, ros2=ros2_config(data["ros2"], f) if "ros2" in data else None,
+                   map=prior, start_uncertain=start_uncertain)
 
 
 def _not_pinned(overrides: Mapping[str, Any], pins: list[Pin], f: str) -> None:
@@ -125,13 +138,17 @@ def _waypoints(data: Mapping[str, Any], f: str, base: Path) -> list[Waypoint]:
     return [Waypoint(*pair(p, f, f"waypoints[{i}]", "m")) for i, p in enumerate(raw)]
 
 
-def _start(raw: Any, f: str) -> Pose:
+def _start(raw: Any, f: str) -> tuple[Pose, bool]:
     if raw is None:
-        return Pose(0.0, 0.0, 0.0)
-    raw = mapping(raw, f, "start", "x and y in m, heading in deg")
-    known_keys(raw, ("x", "y", "heading"), f, "start")
-    return Pose(number(raw.get("x", 0.0), f, "start.x", "m"), number(raw.get("y", 0.0), f, "start.y", "m"),
-                number(raw.get("heading", 0.0), f, "start.heading", "deg", low=-180.0, low_open=True, high=180.0))
+        return Pose(0.0, 0.0, 0.0), False
+    raw = mapping(raw, f, "start", "x and y in m, heading in deg, uncertain: true or false")
+    known_keys(raw, ("x", "y", "heading", "uncertain"), f, "start")
+    uncertain = raw.get("uncertain", False)
+    if not isinstance(uncertain, bool):
+        raise InputError(f, "start.uncertain", f"expected true or false, got {uncertain!r}")
+    return (Pose(number(raw.get("x", 0.0), f, "start.x", "m"), number(raw.get("y", 0.0), f, "start.y", "m"),
+                 number(raw.get("heading", 0.0), f, "start.heading", "deg", low=-180.0, low_open=True, high=180.0)),
+            uncertain)
 
 
 #: What each driver setting is: text (a port or a file, relative to the mission), a number, a flag.

@@ -14,6 +14,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from typing import Any, Iterable, Protocol
 
+import numpy as np
 import py_trees
 
 from aroa_bt.app import snapshot
@@ -21,6 +22,7 @@ from aroa_bt.app.mission import Mission
 from aroa_bt.app.operator import OperatorInbox, apply_edit
 from aroa_bt.app.tree import load_tree
 from aroa_bt.behaviours.context import Context
+from aroa_bt.behaviours.localising import Localise
 from aroa_bt.core import keys
 from aroa_bt.core.clock import Clock
 from aroa_bt.core.frames import wrap_deg
@@ -61,6 +63,9 @@ class Result:
     waypoint_errors: list[dict[str, Any]] = field(default_factory=list)
     #: The estimated heading less the true heading at the end, deg (simulation only).
     final_heading_error_deg: float | None = None
+    #: The localisation: its state at the end, the seconds spent in each state, the matches
+    #: taken and refused, and the median and slowest match times, ms (None: no localisation).
+    localisation: dict[str, Any] | None = None
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
@@ -105,7 +110,9 @@ class Run:
         self.params = mission.params
         self.record = MissionRecord(self.clock)
         self.link = RoverLink(rig.rover, self.clock, self.params.resend_period)
-        self.ctx = Context(self.clock, self.params, self.link, rig.obstacles, self.record)
+        self.ctx = Context(self.clock, self.params, self.link, rig.obstacles, self.record,
+                           prior_map=mission.map.on_grid(self.params) if mission.map is not None else None,
+                           start_uncertain=mission.start_uncertain)
         self.root = root or load_tree(mission.tree, self.ctx)
         self.operator = OperatorInbox()
         self._bb = py_trees.blackboard.Client(name="runner")
@@ -123,6 +130,8 @@ class Run:
         self._events_seen = 0
         self._avoidance = [n for n in self.root.iterate() if n.name.rsplit(".", 1)[-1] == keys.AVOIDANCE]
         self.waypoint_errors: list[dict[str, Any]] = []
+        self._localise = [n for n in self.root.iterate() if isinstance(n, Localise)]
+        self._localisation_time: dict[str, float] = {}
         self.record.subscribe(self._on_event)
 
     @property
@@ -145,6 +154,10 @@ class Run:
         self.ticks += 1
         if take_snapshot:
             self.take_snapshot()
+        loc = py_trees.blackboard.Blackboard.storage.get(keys.LOCALISATION)
+        if loc is not None:
+            times = self._localisation_time
+            times[loc.state] = times.get(loc.state, 0.0) + self.params.tick_period
         pose = py_trees.blackboard.Blackboard.storage.get(keys.POSE)
         if pose is not None and (not self.estimated_path or self.estimated_path[-1][1:] != (pose.x, pose.y)):
             self.estimated_path.append((self.clock.now(), pose.x, pose.y))
@@ -158,6 +171,17 @@ class Run:
         self.snapshot = self._snapshots.take(self.clock.now(), self.ticks, events, new,
                                              sim.true_pose if sim is not None else None)
         return self.snapshot
+
+    def lasting_map(self) -> tuple[np.ndarray, tuple[float, float], float] | None:
+        """The map that lasts the mission as it stands: log-odds [iy, ix], the mission x, y of its
+        corner (m) and its resolution (m); None before the tree has a map."""
+        local_map = py_trees.blackboard.Blackboard.storage.get(keys.LOCAL_MAP)
+        extent = local_map.lasting_extent() if local_map is not None else None
+        if extent is None:
+            return None
+        (ix0, iy0), shape = extent
+        res = local_map.resolution
+        return local_map.lasting((ix0, iy0), shape), (ix0 * res, iy0 * res), res
 
     def _on_event(self, event) -> None:
         if event.kind != WAYPOINT_REACHED:
@@ -308,7 +332,18 @@ class Run:
             last_command=self.link.last_command.name if self.link.last_command is not None else None,
             interrupted=interrupted, error=error, route=route.as_run(),
             skipped_waypoints=[[round(w.x, 3), round(w.y, 3)] for w in route.skipped],
-            waypoint_errors=list(self.waypoint_errors), final_heading_error_deg=_r(heading_err))
+            waypoint_errors=list(self.waypoint_errors), final_heading_error_deg=_r(heading_err),
+            localisation=self._localisation_result())
+
+    def _localisation_result(self) -> dict[str, Any] | None:
+        loc = py_trees.blackboard.Blackboard.storage.get(keys.LOCALISATION)
+        if loc is None:
+            return None
+        times = [t for n in self._localise for t in n.match_times]
+        return {"state": loc.state, "reason": loc.reason, "accepted": loc.accepted, "rejected": loc.rejected,
+                "seconds": {k: round(v, 2) for k, v in sorted(self._localisation_time.items())},
+                "match_ms_median": _r(float(np.median(times))) if times else None,
+                "match_ms_max": _r(max(times)) if times else None}
 
 
 def _views(views: "View | Iterable[View] | None") -> list:

@@ -15,6 +15,7 @@ from typing import Any, Callable
 import py_trees
 
 from aroa_bt.core import keys
+from aroa_bt.core.localisation import Localisation
 from aroa_bt.core.record import Event
 from aroa_bt.core.route import Route
 from aroa_bt.core.waypoints import Waypoint
@@ -67,6 +68,8 @@ class TickSnapshot:
     new_events: int = 0
     #: The simulator's true pose of the rover (None on the rover itself).
     true_pose: Pose | None = None
+    #: How well the rover knows where it is (None: the tree has no localisation).
+    localisation: Localisation | None = None
 
     @property
     def tick_events(self) -> tuple[Event, ...]:
@@ -150,6 +153,7 @@ class Snapshots:
             abort_reason=bb(keys.ABORT_REASON) or "", paused=bool(bb(keys.PAUSED)),
             local_map=local_map.snapshot() if local_map is not None else None,
             nodes=self.nodes(), depth=bb(keys.DEPTH), events=events, new_events=new_events,
+            localisation=bb(keys.LOCALISATION),
             true_pose=true_pose)
 
 

@@ -25,6 +25,7 @@ from aroa_bt.app.snapshot import NodeState, node_states
 from aroa_bt.behaviours.path import distance
 from aroa_bt.core.frames import advance, rover_to_mission
 from aroa_bt.core.record import Event
+from aroa_bt.core.localisation import DEGRADED, LOST
 from aroa_bt.drivers.rover import Command
 
 Status = py_trees.common.Status
@@ -394,8 +395,16 @@ class LiveView(QuietView):
         t.add_column(style="bold", no_wrap=True)
         t.add_column(no_wrap=True, overflow="ellipsis", max_width=max(10, width - 12))
         tel = snap.telemetry
+        pose = snap.pose if snap.pose is not None else (tel.pose if tel is not None else None)
+        if pose is not None:
+            # The localisation's state on the pose's row: the 80 x 24 panel has no row to spare.
+            loc = snap.localisation
+            row = Text(f"{pose.x:+.2f}, {pose.y:+.2f} m {pose.heading:+.1f} deg")
+            if loc is not None:
+                row.append(f" {loc.state}" + (f": {loc.reason}" if loc.reason else ""),
+                           style="red" if loc.state in (LOST, DEGRADED) else "green")
+            t.add_row("pose", row)
         if tel is not None:
-            t.add_row("pose", f"{tel.pose.x:+.2f}, {tel.pose.y:+.2f} m {tel.pose.heading:+.1f} deg")
             t.add_row("state", f"{tel.state.name}, {snap.t - tel.stamp:.2f} s old")
         else:
             t.add_row("pose", "no telemetry")
@@ -409,10 +418,10 @@ class LiveView(QuietView):
         if scan is not None:
             text = f"valid {scan.valid_fraction:.0%}" + (" BLIND" if scan.blind else "")
             front = route.front
-            if front is not None and tel is not None:
-                a = scan.assess(distance(tel.pose, front), run.params.near_threshold, run.params.side_split_offset)
+            if front is not None and pose is not None:
+                a = scan.assess(distance(pose, front), run.params.near_threshold, run.params.side_split_offset)
                 text += (f", obstacle at {a.nearest_m:.2f} m ({a.nearest_offset_m:+.2f} m)" if a.obstacle
-                         else f", clear to {distance(tel.pose, front):.2f} m")
+                         else f", clear to {distance(pose, front):.2f} m")
             t.add_row("scan", Text(text, style="red" if scan.blind else ""))
         else:
             t.add_row("scan", "no frame")

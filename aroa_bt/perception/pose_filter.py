@@ -28,9 +28,9 @@ The state, with hysteresis:
   standard deviation above ``loc_degraded_sigma``: odometry alone, said so. Back to tracking after
   ``loc_recover_matches`` accepted matches in a row with the deviation below it again. While
   degraded by misses the search widens to the relocalisation window;
-* ``lost``: the deviation above ``loc_lost_sigma``, or a kidnap: ``loc_kidnap_matches`` good
-  matches in a row rejected by the gate at one consistent offset, along the directions each
-  constrains, of at least ``loc_kidnap_offset`` or ``loc_kidnap_turn`` (the rover was moved
+* ``lost``: a kidnap: ``loc_kidnap_matches`` good
+  matches in a row (each with ``loc_kidnap_min_matched`` points) rejected by the gate at one
+  consistent offset, along the directions each constrains, of at least ``loc_kidnap_offset`` or ``loc_kidnap_turn`` (the rover was moved
   without the wheels knowing). The rover should stop. Lost searches the relocalisation window
   (``loc_reloc_window``, ``loc_reloc_heading``) round the last estimate; ``loc_reloc_confirm``
   confident matches in a row that agree put the pose there and it is tracking again. An uncertain
@@ -48,12 +48,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from aroa_bt.core.frames import mission_to_rover, rover_to_mission, wrap_deg
+from aroa_bt.core.localisation import DEGRADED, LOST, TRACKING
 from aroa_bt.core.params import Params
 from aroa_bt.perception.local_map import PoseLike
 from aroa_bt.perception.scan_match import MatchResult, MatchWindow
 
-TRACKING, DEGRADED, LOST = "tracking", "degraded", "lost"
-STATES = (TRACKING, DEGRADED, LOST)
 #: 99 % chi-square quantiles for 1, 2 and 3 degrees of freedom; ``loc_gate`` scales them.
 _CHI2_99 = {1: 6.63, 2: 9.21, 3: 11.34}
 _RAD = math.pi / 180.0
@@ -219,6 +218,9 @@ class PoseFilter:
         d2 = float(nu @ np.linalg.solve(S, nu))
         gate = _CHI2_99[len(rows)] * p.loc_gate / _CHI2_99[3]
         if d2 > gate:
+            if m.matched < p.loc_kidnap_min_matched:  # too little seen to say the rover was moved
+                return self._miss(Outcome("rejected", f"outside the gate ({d2:.1f}), {m.matched} points matched",
+                                          mahalanobis=d2))
             return self._gated(H, nu, d2)
         self._rejected.clear()
         R = H @ m.covariance @ H.T
@@ -330,9 +332,9 @@ class PoseFilter:
         sigma = self.position_sigma
         if self.state == LOST:
             return  # only a relocalisation ends it
-        if sigma > p.loc_lost_sigma:
-            self._lose()
-        elif self.state == TRACKING:
+        # However uncertain odometry alone grows, the rover is not lost: nothing says it is
+        # elsewhere, it drives on odometry and says so (degraded); the search widens.
+        if self.state == TRACKING:
             if self._misses >= p.loc_degraded_misses or sigma > p.loc_degraded_sigma:
                 self.state = DEGRADED
         elif self._run >= p.loc_recover_matches and sigma <= p.loc_degraded_sigma:

@@ -70,8 +70,10 @@ def test_at_80x24_the_running_branch_is_on_screen_while_driving():
         assert name in text, text
     assert "idle:" in text  # idle branches folded
     assert f"command FORWARD {run.snapshot.sent.parameter:.2f} m/s" in text  # 0.10, or 0.15 cruising
-    assert re.search(r"route   2 waypoints: \(-?\d\.\d\d, \d\.\d\d\)", text), text  # the detour first
-    assert "↗" in text and "#" in text and "*" in text  # the rover heading right of +y, the box, the detour
+    # The detour first (at 80 columns the goal after it may be cut off)
+    assert re.search(r"route   2 waypoints: \(-?\d\.\d\d, \d\.\d\d[)…]", text), text
+    # The rover heading off +y to the side it goes round (↖ or ↗), the box, the detour.
+    assert ("↗" in text or "↖" in text) and "#" in text and "*" in text
     run.link.stop()
 
 
@@ -90,7 +92,7 @@ def test_at_80x24_the_avoidance_shows_with_units():
 
 
 def test_at_80x24_a_tree_without_a_map_draws_the_scan():
-    run = box_run("thesis")
+    run = box_run("gauss")
     assert run.snapshot is None
     view = LiveView(small_console())
     tick_until(run, lambda s: s.t > 0.5)
@@ -98,7 +100,6 @@ def test_at_80x24_a_tree_without_a_map_draws_the_scan():
     text = "\n".join(lines := frame(view, run))
     fits(lines)
     assert "scan 0.15 m/char" in text and "#" in text
-    assert "* Thesis" in text
     run.link.stop()
 
 
@@ -162,7 +163,7 @@ def test_log_view_prints_events_and_the_summary():
     result = run.execute(LogView(out))
     lines = out.getvalue().splitlines()
     assert lines[0] == "mission Box avoidance: tree aroa.xml, 1 waypoint"
-    assert any("static: avoiding right" in line for line in lines)
+    assert any(re.search(r"static: avoiding (left|right)", line) for line in lines)
     assert any(line.startswith("[") and "new waypoint" in line for line in lines)
     assert lines[-4].startswith("ARRIVED") and result.arrived
     assert "None" not in "\n".join(lines[-4:])

@@ -106,3 +106,22 @@ class Odometry:
     def pose(self):
         from aroa_bt.drivers.rover import Pose
         return Pose(self.x, self.y, self.heading)
+
+
+def wide_scan(room: Room, x: float, y: float, heading: float, stamp: float, seq: int,
+              origin: tuple[float, float] = (-0.03, -0.10), bin_deg: float = 1.0, noise: float = 0.0,
+              rng: np.random.Generator | None = None):
+    """The :class:`WideScan` a camera at ``origin`` (rover frame) on the rover at (x, y, heading)
+    makes of the room: per 1 deg bin the range of the nearest rectangle (inf: none within
+    ``MAX_RANGE``), free up to it (or to ``MAX_RANGE``), nothing measured nearer than 0.5 m."""
+    from aroa_bt.perception.scan import WideScan
+
+    cx, cy = rover_to_mission(x, y, heading, origin[0], origin[1])
+    bearings = np.arange(-HALF_FOV + bin_deg / 2, HALF_FOV, bin_deg)
+    off, fwd = room.cast(cx, cy, heading, bin_deg=bin_deg, noise=noise, rng=rng)
+    hit = np.full(bearings.size, np.inf)
+    b = np.degrees(np.arctan2(off, fwd))
+    idx = np.clip(np.round((b - bearings[0]) / bin_deg).astype(int), 0, bearings.size - 1)
+    hit[idx] = np.hypot(off, fwd)
+    return WideScan(stamp=stamp, seq=seq, origin=origin, bearings=bearings, hit_range=hit,
+                    free_range=np.minimum(hit, MAX_RANGE), near_range=np.full(bearings.size, 0.5))

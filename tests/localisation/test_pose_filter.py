@@ -187,22 +187,18 @@ def test_degraded_after_misses_and_back_to_tracking(living):
     assert run.error() < 0.04
 
 
-def test_lost_when_odometry_alone_grows_too_uncertain_then_relocalised(living):
+def test_odometry_alone_however_uncertain_is_degraded_not_lost_then_found_again(living):
+    """Blind for ~27 m: odometry alone, said so (degraded), never lost: nothing says the rover is
+    elsewhere, so it may drive on. Seeing again, the wide search finds it."""
     room, fld = living
     run = start_run(room, fld, pose(-0.4, -0.5, 90.0), scale=0.03, gain=0.01)
     run.blind = True
     for _ in range(3):
-        lap(run)  # ~27 m blind: sigma 0.03 * 27 = 0.8 m
-        if run.filt.state == LOST:
-            break
-    assert run.filt.state == LOST
+        lap(run)  # sigma 0.03 * 27 = 0.8 m
     states = run.states()
-    assert states.index(DEGRADED) < states.index(LOST)  # degraded on the way
-    # It was lost once sigma passed loc_lost_sigma, and stays so however long it sees nothing.
-    assert run.filt.position_sigma > PARAMS.loc_lost_sigma
-    run.still(1.0)
-    assert run.filt.state == LOST
-    # The camera sees again, the rover stands (the tree stops on lost): the wide search finds it.
+    assert DEGRADED in states and LOST not in states
+    assert run.filt.state == DEGRADED and run.filt.position_sigma > 0.5
+    assert run.filt.search_window().x == PARAMS.loc_reloc_window
     run.blind = False
     err_blind = run.error()
     run.still(3.0)
@@ -294,7 +290,7 @@ def test_odometry_uncertainty_grows_with_distance_and_turning():
     for _ in range(600):
         x += 0.01
         filt.predict(pose(0.0, x, 90.0))
-    assert filt.state == LOST  # past loc_lost_sigma: 0.03 * 11 m, and the heading's share
+    assert filt.state == DEGRADED  # 0.03 * 11 m and the heading's share: uncertain, not lost
 
 
 def test_kidnap_into_a_view_of_one_wall_is_noticed_and_not_trusted(living):

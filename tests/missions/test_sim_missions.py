@@ -21,6 +21,14 @@ SEEDS = (1, 2)
 pytestmark = pytest.mark.slow
 
 
+def without_wall_times(result: Result) -> dict:
+    """The result's JSON without what the host's speed sets (wall time, match times)."""
+    out = result.to_json() | {"wall_time_s": 0}
+    if out.get("localisation"):
+        out["localisation"] = {k: v for k, v in out["localisation"].items() if not k.startswith("match_ms")}
+    return out
+
+
 def fly(name: str, seed: int, tree: str = "thesis") -> tuple[Result, Run]:
     mission = load_mission(MISSIONS / f"{name}.yaml")
     mission = dataclasses.replace(mission, tree=resolve_tree(tree))
@@ -140,7 +148,7 @@ def test_stop_only_baseline_waits_at_the_box():
 def test_same_seed_same_run():
     a, _ = fly("box_avoidance", 7)
     b, _ = fly("box_avoidance", 7)
-    assert a.to_json() | {"wall_time_s": 0} == b.to_json() | {"wall_time_s": 0}
+    assert without_wall_times(a) == without_wall_times(b)
 
 
 def test_result_file_has_every_field(tmp_path):

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any, TextIO
 from aroa_bt.app.console import options as console_options
 from aroa_bt.app.groot import options as groot_options
 from aroa_bt.app.recording import options as recording_options
+from aroa_bt.app.ros2 import options as ros2_options
 from aroa_bt.core.errors import Interrupted
 from aroa_bt.core.outputs import check_output_path
 
@@ -58,11 +59,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=seed, default=0, metavar="N", help="seed of the simulator (repeatable runs)")
     p.add_argument("--result", type=Path, metavar="JSON", help="write the result as JSON here")
     p.add_argument("--plot", type=Path, metavar="PNG", help="draw the run from above into this PNG")
+    p.add_argument("--save-map", type=Path, metavar="YAML",
+                   help="write the map the mission built as a ROS map_server map (this YAML and a PGM beside it)")
     p.add_argument("--skip-checks", action="store_true",
                    help="start a hardware mission without the pre-mission checks (aroa check)")
     groot_options.add_options(p)
     recording_options.add_options(p)
     console_options.add_options(p)
+    ros2_options.add_options(p)
     p.set_defaults(func=main)
 
 
@@ -154,6 +158,10 @@ def main(args: argparse.Namespace) -> int:
     mission = load_mission(args.mission)
     result_path = check_output_path(args.result, "result (--result)")
     plot_path = check_output_path(args.plot, "plot (--plot)")
+    if getattr(args, "save_map", None) is not None:
+        from aroa_bt.perception.map_file import check_map_path
+
+        check_map_path(args.save_map, "map (--save-map)")
     stdout = sys.stdout
     out = ClosablePipe(stdout)
 
@@ -186,6 +194,7 @@ def _run(mission: Mission, args: argparse.Namespace, out: ClosablePipe, result_p
     monitors = groot_options.monitor_views(args)  # a busy port or a bad .btlog name: nothing opened yet
     monitors += recording_options.recorder_views(args, mission.params)  # an unwritable --record FILE: nothing opened yet
     monitors += console_options.console_views(args, mission.params)
+    monitors += ros2_options.ros2_views(args, mission)  # no Zenoh router: said now, nothing opened yet
     rig = build_rig(mission, fast=args.fast, seed=args.seed)
     if not (args.skip_checks or mission.uses_sim):  # a real rover: `aroa check` first; nothing has been sent
         from aroa_bt.app.preflight import passes_before_run
@@ -212,6 +221,8 @@ def _run(mission: Mission, args: argparse.Namespace, out: ClosablePipe, result_p
     result = run.execute([make_view(args.view), *monitors])
     if result_path:
         result_path.write_text(json.dumps(result.to_json(), indent=2) + "\n")
+    if getattr(args, "save_map", None):
+        _save_map(run, args.save_map)
     if plot_path:
         from aroa_bt.app.plot import plot_run
 
@@ -219,3 +230,16 @@ def _run(mission: Mission, args: argparse.Namespace, out: ClosablePipe, result_p
     if result.error or result.interrupted:
         print(f"aroa: {result.reason}", file=sys.stderr)
     return result.exit_code
+
+
+def _save_map(run, path: Path) -> None:
+    from aroa_bt.perception.map_file import write_map
+
+    lasting = run.lasting_map()
+    if lasting is None:
+        print(f"aroa: no map to save to {path}: the mission ended before its first frame", file=sys.stderr)
+        return
+    log_odds, origin, resolution = lasting
+    image = write_map(path, log_odds, origin, resolution, run.params)
+    print(f"aroa: map saved to {path} ({image.name}, {log_odds.shape[1]} x {log_odds.shape[0]} cells "
+          f"of {resolution:g} m)", file=sys.stderr)

@@ -94,6 +94,10 @@ def state_parts(snap: TickSnapshot, speed: tuple[float, float] | None) -> dict[s
             "reached": [[_f(w.x), _f(w.y)] for w in route.reached if not w.inserted],
             "skipped": [[_f(w.x), _f(w.y)] for w in route.skipped],
             "goal": None if snap.goal is None else [_f(snap.goal.x), _f(snap.goal.y)]},
+        "localisation": None if snap.localisation is None else {
+            "state": snap.localisation.state, "reason": snap.localisation.reason,
+            "sigma": [_f(v) for v in snap.localisation.sigma[:2]] + [_f(snap.localisation.sigma[2], 1)],
+            "correction": [_f(v) for v in snap.localisation.correction[:2]] + [_f(snap.localisation.correction[2], 1)]},
         "flags": {"paused": bool(snap.paused), "avoiding": avoiding(snap), "unsafe": snap.unsafe_reason,
                   "abort": snap.abort_reason},
         "nodes": [[n.uid, STATUS_LETTER.get(n.status.name, "-"), n.feedback] for n in snap.nodes],

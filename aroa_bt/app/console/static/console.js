@@ -102,6 +102,10 @@
     rows.push(["time", s.clock ? `${fmt(s.clock.t, 1)} s, tick ${s.clock.tick}` : "\u2014"]);
     rows.push(["pose", s.pose ? `x ${fmt(s.pose[0])} m, y ${fmt(s.pose[1])} m, heading ${fmt(s.pose[2], 1)}\u00b0` +
                (t && !t.pose_valid ? " (NOT VALID)" : "") : "\u2014"]);
+    const loc = s.localisation;
+    if (loc) rows.push(["localisation", loc.state === "off" ? "off (odometry alone)" :
+      `${loc.state}, \u00b1${fmt(Math.max(loc.sigma[0], loc.sigma[1]))} m \u00b1${fmt(loc.sigma[2], 1)}\u00b0` +
+      (loc.reason ? `: ${loc.reason}` : ""), loc.state === "lost" || loc.state === "degraded"]);
     rows.push(["speed", s.speed ? `${fmt(s.speed[0])} m/s, turn ${fmt(s.speed[1], 1)}\u00b0/s` : "\u2014"]);
     if (s.command) {
       rows.push(["command sent", `${s.command.sent} (#${s.command.seq})`]);

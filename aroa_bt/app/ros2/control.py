@@ -1,0 +1,92 @@
+"""Control messages from the ROS 2 graph, checked as the console checks an operator's input.
+
+Only with ``--ros2-control``. Each sample is decoded with rosbags (a payload that is not the topic's
+message is refused whole: nothing of it applies), then checked: a goal is a waypoint as a mission
+file's must be, in the ``odom`` frame; a pause is a Bool. Goals and pauses are held to a rate (a
+burst of ``BURST``, refilled at ``RATE`` a second); a stop never is, and any sample on
+``aroa/stop``, even one that does not decode, stops the mission: stopping is always safe.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from aroa_bt.app.operator import check_waypoint
+from aroa_bt.core.errors import InputError
+
+RATE, BURST = 2.0, 5.0
+#: Bigger than any control message (a PoseWithCovarianceStamped with a long frame id).
+MAX_BYTES = 2048
+
+
+@dataclass(frozen=True)
+class Decision:
+    """``op``: stop, pause, resume, add or refused (then ``why``)."""
+
+    op: str
+    topic: str
+    x: float = 0.0
+    y: float = 0.0
+    why: str = ""
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"op": self.op, "topic": self.topic, "x": self.x, "y": self.y, "why": self.why}
+
+
+class Bucket:
+    """``capacity`` messages at most, refilled at ``rate`` a second (the console's rule)."""
+
+    def __init__(self, rate: float, capacity: float) -> None:
+        self.rate, self.capacity = rate, capacity
+        self.level, self._t = capacity, time.monotonic()
+
+    def take(self) -> bool:
+        now = time.monotonic()
+        self.level = min(self.capacity, self.level + (now - self._t) * self.rate)
+        self._t = now
+        if self.level >= 1.0:
+            self.level -= 1.0
+            return True
+        return False
+
+
+class ControlChecks:
+    def __init__(self, typestore: Any) -> None:
+        self.ts = typestore
+        self._buckets: dict[str, Bucket] = {}
+
+    def decide(self, topic: str, type_name: str, payload: bytes) -> Decision:
+        if topic == "aroa/stop":
+            return Decision("stop", topic)
+        if not self._buckets.setdefault(topic, Bucket(RATE, BURST)).take():
+            return Decision("refused", topic, why=f"too many messages: at most {RATE:g} a second")
+        if len(payload) > MAX_BYTES:
+            return Decision("refused", topic, why=f"{len(payload)} bytes: not a {type_name}")
+        try:
+            msg = self.ts.deserialize_cdr(payload, type_name)
+        except Exception as e:  # rosbags raises several kinds on a damaged payload
+            return Decision("refused", topic, why=f"not a {type_name} ({type(e).__name__})")
+        if topic == "aroa/pause":
+            return Decision("pause" if msg.data else "resume", topic)
+        if topic == "initialpose":
+            return Decision("refused", topic, why="the rover has no localisation yet: its pose is the odometry's")
+        if topic == "goal_pose":
+            return self._goal(topic, msg)
+        return Decision("refused", topic, why="not a control topic")
+
+    def _goal(self, topic: str, msg: Any) -> Decision:
+        frame = msg.header.frame_id
+        if frame != "odom":
+            return Decision("refused", topic, why=f"frame {frame!r}: expected odom (the mission frame; the rover "
+                            "has no map frame yet)")
+        p = msg.pose.position
+        if not all(math.isfinite(v) for v in (p.x, p.y, p.z)):
+            return Decision("refused", topic, why="the position is not finite")
+        try:
+            x, y = check_waypoint(p.x, p.y, "goal_pose")
+        except InputError as e:
+            return Decision("refused", topic, why=e.detail)
+        return Decision("add", topic, x=x, y=y)

@@ -1,0 +1,255 @@
+"""``aroa run --ros2``: the rover as a ROS 2 node on Zenoh, published by a process of its own.
+
+``Ros2View`` is a view, made the recorder's way (``aroa_bt.app.recording.mcap_writer``): its
+``update()`` takes from the tick's snapshot what is new (``aroa_bt.app.recording.items``, plus
+``extras``) and hands it to the bridge process (``aroa_bt.app.ros2.bridge_process``) through the
+recorder's pipe and shared ring, without waiting; a snapshot that finds the queue full is
+dropped and counted (``dropped``). The network never holds the tick: the bridge has its own
+interpreter, and a slow subscriber costs the bridge, not the run.
+
+``connect()`` starts the bridge and waits until it is on the graph, before any driver opens: no
+router at the endpoint is an error then, and nothing has moved. With control on, a thread reads the
+bridge's checked control decisions and gives them to the operator's inbox, as the console does;
+a stop always goes through, and if the bridge dies while control is on, the mission stops (its
+``aroa/stop`` is gone).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from typing import Any
+
+import py_trees
+
+from aroa_bt.app.operator import RouteEdit, check_waypoint
+from aroa_bt.app.recording.items import TickItems
+from aroa_bt.app.recording.pipe import FrameSender, shared_ring, widen
+from aroa_bt.app.recording.writer_process import ENDING
+from aroa_bt.app.ros2.config import Ros2Config
+from aroa_bt.core.errors import InputError
+
+#: The localisation's seam: the blackboard key where it puts (x m, y m, heading deg) of the mission
+#: frame in the map; while it is not there, ``tf`` has no map -> odom.
+MAP_TO_ODOM = "/map_to_odom"
+QUEUE_SIZE = 256
+BATCH = 4
+#: How long the bridge may take to join the graph, s.
+CONNECT_TIMEOUT = 20.0
+MOUNT = ("camera_offset_x", "camera_offset_y", "camera_height", "camera_pitch", "camera_roll")
+
+
+def extras(snap) -> dict[str, Any]:
+    """What the bridge needs beyond the recorder's items: the link's, camera's and IR rangers' health."""
+    out: dict[str, Any] = {}
+    if snap.link is not None:
+        out["link"] = {"ok": bool(snap.link.ok), "reason": snap.link.reason,
+                       "counters": {k: float(v) for k, v in snap.link.counters.items()}}
+    if snap.camera is not None:
+        out["camera"] = {"ok": bool(snap.camera.ok), "reason": snap.camera.reason, "dropped": int(snap.camera.dropped)}
+    if snap.telemetry is not None:
+        out["ir"] = {"ranges": [float(r) for r in snap.telemetry.ir_ranges], "faults": sorted(snap.telemetry.faults)}
+    return out
+
+
+class Ros2View:
+    """A view that puts the run on a ROS 2 graph (see the module's docstring)."""
+
+    def __init__(self, config: Ros2Config, params, checks: str, queue_size: int = QUEUE_SIZE) -> None:
+        self.config = config
+        self.dropped = 0
+        self.published: dict[str, int] = {}
+        self.error: str | None = None
+        #: Every control decision the bridge made (``control.Decision.as_dict``), in order.
+        self.controls: list[dict[str, Any]] = []
+        self.zid: str | None = None
+        self._params, self._checks, self._queue_size = params, checks, queue_size
+        self._items = TickItems(config.depth_rate or None)
+        self._proc: subprocess.Popen | None = None
+        self._sender: FrameSender | None = None
+        self._ack_fd: int | None = None
+        self._lock = threading.Lock()
+        self._reader: threading.Thread | None = None
+        self._final: dict[str, Any] = {}
+        self._run = None
+        self._events_done = 0
+        self._health: dict[str, Any] | None = None
+        self._health_t = -1.0
+        self._route = None
+        self._pose_sent = None
+        self._stopping = False
+
+    # ------------------------------------------------------------------------------- before the run
+    def connect(self) -> None:
+        """Start the bridge and wait until it is on the graph; InputError when it cannot be."""
+        p = self._params
+        start = {"config": self.config.__dict__, "mount": {k: float(getattr(p, k)) for k in MOUNT},
+                 "ranges": (float(p.min_range), float(p.max_range)), "checks": self._checks}
+        ring_fd, ring = shared_ring(4 << 20)
+        self._ack_fd, ack_w = os.pipe()
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, ENDING)  # Ctrl-C is for the executive
+        try:
+            self._proc = subprocess.Popen(
+                [sys.executable, "-m", "aroa_bt.app.ros2.bridge_process", str(ring_fd), str(ack_w)],
+                stdin=subprocess.PIPE, stdout=subprocess.PIPE, pass_fds=(ring_fd, ack_w))
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+            os.close(ring_fd)
+            os.close(ack_w)
+        widen(self._proc.stdin.fileno())
+        self._sender = FrameSender(self._proc.stdin.fileno(), self._ack_fd, ring, self._queue_size, BATCH)
+        self._sender.send(("start", start), force=True)
+        self._sender.flush()
+        reply = self._reply()
+        if "ready" not in reply:
+            self._end()
+            raise InputError(None, "--ros2", reply.get("error") or "the ROS 2 bridge did not start")
+        self.zid = reply["ready"]
+
+    # ------------------------------------------------------------------------------- the view
+    def start(self, run) -> None:
+        if self._proc is None:
+            self.connect()
+        self._run = run
+        t = run.clock.now()
+        with self._lock:
+            self._sender.send(("run", {"t": t, "epoch_offset": time.time() - t}), force=True)
+        self._reader = threading.Thread(target=self._read_controls, name="aroa-ros2-control", daemon=True)
+        self._reader.start()
+
+    def update(self, run) -> None:
+        snap = run.snapshot
+        for event in snap.events[self._events_done:]:
+            self._put(("event", {"t": event.t, "kind": event.kind, "text": event.text}))
+        self._events_done = len(snap.events)
+        item, marks = self._item(snap)
+        pose = self._pose(snap)
+        self._with_pose(item, snap, pose)
+        health = extras(snap)
+        if health != self._health or snap.t - self._health_t >= 1.0:
+            item["health"] = health
+        seam = py_trees.blackboard.Blackboard.storage.get(MAP_TO_ODOM)
+        if seam is not None:
+            item["map_to_odom"] = tuple(float(v) for v in seam)
+        if not (marks or pose or "health" in item or item["route"] != self._route):
+            return  # nothing new this tick
+        if self._put(("tick", item)):
+            self._items.sent(marks)
+            self._route = item["route"]
+            self._pose_sent = pose or self._pose_sent
+            if "health" in item:
+                self._health, self._health_t = health, snap.t
+
+    def stop(self, run, result) -> None:
+        if self._proc is None:
+            return
+        snap = run.snapshot
+        if snap is not None:
+            # What the queue refused last still goes: the graph ends with the run's last pose, scan and map.
+            item, marks = self._item(snap)
+            pose = self._pose(snap)
+            self._with_pose(item, snap, pose)
+            with self._lock:
+                if marks or pose:
+                    self._sender.send(("tick", item), force=True)
+                for event in snap.events[self._events_done:]:  # the end's
+                    self._sender.send(("event", {"t": event.t, "kind": event.kind, "text": event.text}), force=True)
+            self._events_done = len(snap.events)
+        for _attempt in range(3):  # a second Ctrl-C while the bridge finishes
+            try:
+                self._end()
+                break
+            except KeyboardInterrupt:
+                continue
+        if self.dropped:
+            print(f"aroa: ros2: {self.dropped} snapshot(s) dropped: the bridge could not keep up", file=sys.stderr)
+        if self.error:
+            print(f"aroa: ros2: {self.error}", file=sys.stderr)
+
+    # ------------------------------------------------------------------------------- tick thread
+    def _item(self, snap) -> tuple[dict[str, Any], dict[str, Any]]:
+        item, marks = self._items.take(snap)
+        del item["nodes"]  # the tree is for Groot2 and the recording
+        if not self.config.depth_rate:
+            item.pop("depth", None)
+        return item, marks
+
+    def _pose(self, snap) -> Any:
+        """The estimated pose (what the tree steers by, the result's), when new: odom's and tf's."""
+        pose = snap.pose
+        if pose is None or pose == self._pose_sent:
+            return None
+        return pose
+
+    def _with_pose(self, item: dict[str, Any], snap, pose) -> None:
+        if pose is not None:
+            stamp = snap.telemetry.stamp if snap.telemetry is not None else snap.t
+            item["pose"] = {"stamp": float(stamp), "x": float(pose.x), "y": float(pose.y),
+                            "heading": float(pose.heading)}
+
+    def _put(self, frame: tuple[str, dict[str, Any]]) -> bool:
+        with self._lock:
+            if self._sender.send(frame):
+                return True
+            self.dropped += 1
+            return False
+
+    # ------------------------------------------------------------------------------- control
+    def _read_controls(self) -> None:
+        while True:
+            reply = self._reply()
+            if "control" in reply:
+                self.controls.append(reply["control"])
+                self._apply(reply["control"])
+                continue
+            self._final = reply
+            if "published" not in reply and self.config.control and not self._stopping and self._run is not None:
+                # The bridge died: nobody can stop the rover over ROS 2 any more.
+                self._run.operator.stop("the ROS 2 bridge ended: its aroa/stop is gone")
+            return
+
+    def _apply(self, decision: dict[str, Any]) -> None:
+        operator, op = self._run.operator, decision["op"]
+        if op == "stop":
+            operator.stop("stopped over ROS 2 (aroa/stop)")
+        elif op in ("pause", "resume"):
+            operator.pause(op == "pause")
+        elif op == "add":
+            x, y = check_waypoint(decision["x"], decision["y"], "goal_pose")
+            operator.edit(RouteEdit(op="add", x=x, y=y))
+
+    # ------------------------------------------------------------------------------- the process
+    def _reply(self) -> dict[str, Any]:
+        try:
+            return json.loads(self._proc.stdout.readline())
+        except ValueError:
+            return {}
+
+    def _end(self) -> None:
+        proc = self._proc
+        if proc is None:
+            return
+        if not proc.stdin.closed:
+            with self._lock:
+                if not self._stopping:
+                    self._stopping = True
+                    self._sender.send(("stop", {"dropped": self.dropped}), force=True)
+                self._sender.flush()
+            proc.stdin.close()
+        if self._reader is not None:
+            self._reader.join()
+        else:
+            self._final = self._reply()
+        proc.wait()
+        proc.stdout.close()
+        os.close(self._ack_fd)
+        self._proc = None
+        self.published = self._final.get("published", {})
+        self.error = self.error or self._final.get("error") or (
+            None if "published" in self._final or self.zid is None else
+            f"the bridge process ended (exit code {proc.returncode})")
