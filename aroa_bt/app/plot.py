@@ -62,6 +62,25 @@ class PlotFrame:
     size: int
     step: float
 
+    @classmethod
+    def square(cls, lo: tuple[float, float], span: float, size: int) -> "PlotFrame":
+        """A square ``span`` m wide from ``lo`` (m), drawn in an image ``size`` px wide within the
+        margins, with grid steps to suit."""
+        scale = (size - max(_LEFT + _RIGHT, _TOP + _BOTTOM)) / span
+        return cls((float(lo[0]), float(lo[1])), (float(lo[0] + span), float(lo[1] + span)), scale, size,
+                   tick_step(span))
+
+    @property
+    def title_at(self) -> tuple[int, int]:
+        """Where a title goes, px: above the plot, at its left margin."""
+        return _LEFT, 28
+
+    def grid(self) -> tuple[np.ndarray, np.ndarray]:
+        """The grid lines' x and y (m), at the frame's steps within it."""
+        step, lo, hi = self.step, self.lo, self.hi
+        return (np.arange(math.ceil(lo[0] / step) * step, hi[0] + 1e-9, step),
+                np.arange(math.ceil(lo[1] / step) * step, hi[1] + 1e-9, step))
+
     def px(self, x: float, y: float) -> tuple[int, int]:
         return (int(round(_LEFT + (x - self.lo[0]) * self.scale)),
                 int(round(self.size - _BOTTOM - (y - self.lo[1]) * self.scale)))
@@ -97,19 +116,16 @@ def plot_image(run: Run, result: Result, size: int = 800) -> tuple[np.ndarray, P
     span = float(max(hi - lo))
     centre = (lo + hi) / 2
     lo, hi = centre - span / 2, centre + span / 2  # square, content centred
-    scale = (size - max(_LEFT + _RIGHT, _TOP + _BOTTOM)) / span
-    frame = PlotFrame((float(lo[0]), float(lo[1])), (float(hi[0]), float(hi[1])), scale, size, tick_step(span))
+    frame = PlotFrame.square((lo[0], lo[1]), span, size)
     px = frame.px
     img = np.full((size, size, 3), _BG, np.uint8)
 
-    step = frame.step
-    xs = np.arange(math.ceil(lo[0] / step) * step, hi[0] + 1e-9, step)
-    ys = np.arange(math.ceil(lo[1] / step) * step, hi[1] + 1e-9, step)
+    xs, ys = frame.grid()
     for gx in xs:
         cv2.line(img, px(gx, lo[1]), px(gx, hi[1]), _GRID, 1)
     for gy in ys:
         cv2.line(img, px(lo[0], gy), px(hi[0], gy), _GRID, 1)
-    _axes(img, frame, xs, ys)
+    draw_axes(img, frame, xs, ys)
     for poly in polys:
         cv2.fillPoly(img, [np.array([px(*q) for q in poly], np.int32)], _OBST)
     for series, colour in ((sim.true_path if sim is not None else [], _TRUE), (run.estimated_path, _EST)):
@@ -134,7 +150,7 @@ def plot_image(run: Run, result: Result, size: int = 800) -> tuple[np.ndarray, P
         cv2.line(img, px(end.x, end.y), px(*advance(end.x, end.y, end.heading, p.robot_length / 2)), _ROVER, 2,
                  cv2.LINE_AA)
     status = ("arrived" if result.arrived else "not arrived") + f" in {result.sim_time_s:.1f} s"
-    cv2.putText(img, f"{run.mission.name}: {status}", (_LEFT, 28), _FONT, 0.65, (0, 0, 0), 1, cv2.LINE_AA)
+    cv2.putText(img, f"{run.mission.name}: {status}", frame.title_at, _FONT, 0.65, (0, 0, 0), 1, cv2.LINE_AA)
     legend = [("waypoints", _WP), ("inserted", _INS), ("true path", _TRUE), ("estimated path", _EST),
               (f"collisions: {result.collisions}", _COLL), ("obstacles", _OBST), ("start, end", _START)]
     for i, (text, colour) in enumerate(legend):
@@ -142,7 +158,7 @@ def plot_image(run: Run, result: Result, size: int = 800) -> tuple[np.ndarray, P
     return img, frame
 
 
-def _axes(img: np.ndarray, frame: PlotFrame, xs: np.ndarray, ys: np.ndarray) -> None:
+def draw_axes(img: np.ndarray, frame: PlotFrame, xs: np.ndarray, ys: np.ndarray) -> None:
     """The plot's border, numbers in metres at every grid line, and the axis names."""
     px, lo, hi = frame.px, frame.lo, frame.hi
     cv2.rectangle(img, px(lo[0], hi[1]), px(hi[0], lo[1]), _AXIS, 1)

@@ -94,7 +94,7 @@ def plot_map(contents, path: Path, size: int = 800) -> Path:
     import numpy as np
 
     # The run plot's frame, margins and axes (numbers in metres at its grid's steps).
-    from aroa_bt.app.plot import _BOTTOM, _LEFT, _RIGHT, _TOP, PlotFrame, _axes, tick_step
+    from aroa_bt.app.plot import PlotFrame, draw_axes
 
     rows, cols = contents.shape
     res = contents.resolution
@@ -102,8 +102,8 @@ def plot_map(contents, path: Path, size: int = 800) -> Path:
     w, h = cols * res, rows * res
     span = max(w, h) * 1.04
     cx, cy = ox + w / 2, oy + h / 2
-    lo, hi = (cx - span / 2, cy - span / 2), (cx + span / 2, cy + span / 2)
-    frame = PlotFrame(lo, hi, (size - max(_LEFT + _RIGHT, _TOP + _BOTTOM)) / span, size, tick_step(span))
+    frame = PlotFrame.square((cx - span / 2, cy - span / 2), span, size)
+    lo, hi = frame.lo, frame.hi
     img = np.full((size, size, 3), 255, np.uint8)
     (ax0, ay1), (ax1, ay0) = frame.px(*lo), frame.px(*hi)
     img[ay0:ay1, ax0:ax1] = _BEYOND  # round the map: tinted, so that free floor (white) shows
@@ -112,14 +112,12 @@ def plot_map(contents, path: Path, size: int = 800) -> Path:
     (x0, y1), (x1, y0) = frame.px(ox, oy), frame.px(ox + w, oy + h)
     drawn = cv2.resize(shade, (max(1, x1 - x0), max(1, y1 - y0)), interpolation=cv2.INTER_NEAREST)
     img[y0:y0 + drawn.shape[0], x0:x0 + drawn.shape[1]] = drawn[:, :, None]
-    step = frame.step
-    xs = np.arange(math.ceil(lo[0] / step) * step, hi[0] + 1e-9, step)
-    ys = np.arange(math.ceil(lo[1] / step) * step, hi[1] + 1e-9, step)
+    xs, ys = frame.grid()
     cv2.rectangle(img, (x0 - 1, y0 - 1), (x0 + drawn.shape[1], y0 + drawn.shape[0]), _EDGE, 1)
-    _axes(img, frame, xs, ys)
+    draw_axes(img, frame, xs, ys)
     cv2.drawMarker(img, frame.px(0.0, 0.0), (0, 160, 0), cv2.MARKER_CROSS, 16, 2)
     title = f"{contents.path.name}: {cols} x {rows} cells of {res:g} m"
-    cv2.putText(img, title, (_LEFT, 28), cv2.FONT_HERSHEY_SIMPLEX, 0.65, (0, 0, 0), 1, cv2.LINE_AA)
+    cv2.putText(img, title, frame.title_at, cv2.FONT_HERSHEY_SIMPLEX, 0.65, (0, 0, 0), 1, cv2.LINE_AA)
     if not cv2.imwrite(str(path), img):
         raise OSError(f"cannot write the plot to {path}")
     return path
