@@ -61,7 +61,7 @@
 
 // Gyro L3GD20 (+-250 dps)
 #define GYRO_DPS_PER_DIGIT 0.00875f
-#define GYRO_SCALE 1.01f
+#include "gyro_scale.h"  // GYRO_SCALE: `aroa calibrate gyro --out gyro_scale.h` measures it
 // +1: the integrated z rate is clockwise positive, as mounted on the thesis's rover (its turn
 // code adds the integral to a clockwise heading). -1 if the board is mounted the other way up.
 #define GYRO_SIGN 1

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from aroa_bt.core.errors import InputError
@@ -66,6 +67,22 @@ def register(sub: argparse._SubParsersAction) -> None:
     _depth_args(m)
     m.add_argument("--out", metavar="FILE", help="write a YAML params: block for a mission")
     m.set_defaults(func=main_mount)
+
+    g = cal.add_parser("gyro", help="the gyro's scale: turns in place both ways, checked by the scan matcher",
+                       description="Turns the rover in place, TURNS full turns clockwise and as many back, "
+                                   "facing furniture or a room's corner, and checks each way against the view "
+                                   "before: the gyro's scale error apart from its bias. Writes the scale into "
+                                   "the firmware's gyro_scale.h (rebuild and upload the firmware after).")
+    g.add_argument("mission", type=Path, metavar="MISSION", help="a mission file: its rover and camera are used")
+    g.add_argument("--turns", type=int, default=2, metavar="N", help="full turns each way (default 2)")
+    g.add_argument("--out", type=Path, metavar="HEADER",
+                   help="write the scale here (the firmware's firmware/aroa_rover/gyro_scale.h)")
+    g.add_argument("--scale-before", type=float, metavar="S",
+                   help="the GYRO_SCALE the firmware runs with (default: read from --out, else 1.01)")
+    g.add_argument("--seed", type=int, default=0, metavar="N", help="the simulator's seed")
+    g.add_argument("--skip-checks", action="store_true", help="a real rover without the pre-mission checks")
+    g.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    g.set_defaults(func=main_gyro)
 
 
 def _board_args(p: argparse.ArgumentParser) -> None:
@@ -196,4 +213,45 @@ def main_mount(args: argparse.Namespace) -> int:
     if args.out:
         lines.append(f"wrote {args.out}")
     _print(result.to_dict(), args.json, "\n".join(lines))
+    return 0
+
+
+def main_gyro(args: argparse.Namespace) -> int:
+    from dataclasses import asdict
+
+    from aroa_bt.app.mission import load_mission
+    from aroa_bt.app.rig import build_rig
+    from aroa_bt.calibration.gyro import DEFAULT_SCALE, CalibrationError, GyroCalibrator, read_scale, write_scale
+    from aroa_bt.drivers.link import RoverLink
+
+    if args.turns < 1 or args.turns > 20:
+        raise InputError(None, "--turns", f"expected 1 to 20 full turns, got {args.turns}")
+    _check_out(str(args.out) if args.out else None)
+    try:
+        before = args.scale_before if args.scale_before is not None else (
+            read_scale(args.out) if args.out else DEFAULT_SCALE)
+    except CalibrationError as e:
+        raise InputError(str(args.out), "GYRO_SCALE", str(e)) from None
+    if not (0.5 < before < 2.0):
+        raise InputError(None, "--scale-before", f"expected a scale near 1, got {before}")
+    mission = load_mission(args.mission)
+    rig = build_rig(mission, fast=True, seed=args.seed)
+    try:
+        if not (args.skip_checks or mission.uses_sim):
+            from aroa_bt.app.preflight import passes_before_run
+
+            if not passes_before_run(mission, rig, None):
+                return 1
+        link = RoverLink(rig.rover, rig.clock, mission.params.resend_period)
+        try:
+            cal = GyroCalibrator(link, rig.obstacles, rig.clock, mission.params, before).measure(args.turns)
+        except CalibrationError as e:
+            print(f"aroa calibrate gyro: {e} (the rover was sent STOP; nothing written)", file=sys.stderr)
+            return 1
+    finally:
+        rig.close()
+    if args.out:
+        write_scale(args.out, cal)
+    lines = cal.lines() + ([f"wrote {args.out}: rebuild and upload the firmware"] if args.out else [])
+    _print(asdict(cal) | {"scale": cal.scale, "uncertainty": cal.uncertainty}, args.json, "\n".join(lines))
     return 0
