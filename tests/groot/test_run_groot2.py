@@ -84,6 +84,8 @@ def test_a_client_reads_fulltree_status_and_blackboard_while_the_mission_runs(tm
     assert replies >= 3, "the mission ended before the client read its status"
     assert 1 in seen_running  # the root ran
     assert blackboard["AROA"]["pose"]["__type"] == "Pose" and "goal" in blackboard["Follow"]
+    loc = blackboard["AROA"]["localisation"]  # how well the rover knows where it is, for Groot2 too
+    assert loc["__type"] == "Localisation" and loc["state"] in ("tracking", "degraded", "lost")
     log = read(btlog)
     assert log.xml == tree[1]
     times = [t for t, _, _ in log.transitions]
