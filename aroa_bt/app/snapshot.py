@@ -9,6 +9,7 @@ run anything.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -23,6 +24,10 @@ from aroa_bt.drivers.link import CommandRequest, SentCommand
 from aroa_bt.drivers.rover import LinkHealth, Pose, Telemetry
 from aroa_bt.perception.depth_camera import CameraHealth, DepthFrame
 from aroa_bt.perception.scan import ObstacleScan
+
+#: The map that lasts is copied into the snapshot at most this often, s of mission time (it
+#: changes slowly and is larger than the window).
+LASTING_PERIOD = 1.0
 
 Status = py_trees.common.Status
 
@@ -70,6 +75,9 @@ class TickSnapshot:
     true_pose: Pose | None = None
     #: How well the rover knows where it is (None: the tree has no localisation).
     localisation: Localisation | None = None
+    #: The map that lasts the mission as far as it has seen (a ``MapSnapshot``, coarser when
+    #: large), made again at most every ``LASTING_PERIOD``; None when the tree keeps no map.
+    lasting_map: Any = None
 
     @property
     def tick_events(self) -> tuple[Event, ...]:
@@ -125,6 +133,7 @@ class Snapshots:
         self._nodes = _pair(root, shape)
         self._states = shape
         self._actuate = next((n for n in root.iterate() if isinstance(n, Actuate)), None)
+        self._lasting: tuple[float, Any] = (-math.inf, None)
 
     def nodes(self) -> tuple[NodeState, ...]:
         prev = self._states
@@ -145,6 +154,8 @@ class Snapshots:
         """The snapshot of the blackboard (root namespace) and the tree after a tick."""
         bb = py_trees.blackboard.Blackboard.storage.get
         local_map = bb(keys.LOCAL_MAP)
+        if local_map is not None and t - self._lasting[0] >= LASTING_PERIOD:
+            self._lasting = (t, local_map.lasting_snapshot())
         return TickSnapshot(
             t=t, tick=tick, pose=bb(keys.POSE), telemetry=bb(keys.TELEMETRY), link=bb(keys.LINK),
             camera=bb(keys.CAMERA), scan=bb(keys.SCAN), sent=bb(keys.SENT),
@@ -153,7 +164,7 @@ class Snapshots:
             abort_reason=bb(keys.ABORT_REASON) or "", paused=bool(bb(keys.PAUSED)),
             local_map=local_map.snapshot() if local_map is not None else None,
             nodes=self.nodes(), depth=bb(keys.DEPTH), events=events, new_events=new_events,
-            localisation=bb(keys.LOCALISATION),
+            localisation=bb(keys.LOCALISATION), lasting_map=self._lasting[1] if local_map is not None else None,
             true_pose=true_pose)
 
 

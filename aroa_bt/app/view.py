@@ -230,8 +230,9 @@ def map_lines(snap, params, cols: int, rows: int, scale: float = 0.15) -> list[T
 
     chars = [[" "] * cols for _ in range(rows)]
     styles = [[""] * cols for _ in range(rows)]
-    m = snap.local_map
-    if m is not None:
+    # The map that lasts first (what the rover saw and left behind), the window's newest over it.
+    maps = [m for m in (snap.lasting_map, snap.local_map) if m is not None]
+    for m in maps:
         occ = 128 + params.map_occupied * 127 / params.map_logodds_max
         free = 128 - params.map_free * 128 / params.map_logodds_min
         g, res = m.grid, m.resolution
@@ -248,7 +249,7 @@ def map_lines(snap, params, cols: int, rows: int, scale: float = 0.15) -> list[T
                     chars[r][c], styles[r][c] = "#", "bold red"
                 elif block.min() <= free:
                     chars[r][c], styles[r][c] = ".", "dim"
-    elif snap.scan is not None:
+    if not maps and snap.scan is not None:
         scan = snap.scan
         if scan.wide is not None:
             off, fwd = scan.wide.hit_points()
@@ -287,7 +288,13 @@ def map_lines(snap, params, cols: int, rows: int, scale: float = 0.15) -> list[T
 # --------------------------------------------------------------------------- the summary
 
 
-def summary_lines(result: Result) -> list[str]:
+def laps_text(done: int, laps: int | None) -> str:
+    """``lap 2 of 3`` (the lap under way), or of a patrol until stopped ``lap 2 (forever)``."""
+    return f"lap {done + 1} of {laps}" if laps is not None else f"lap {done + 1} (forever)"
+
+
+def summary_lines(result: Result, repeat: int | None = 1) -> list[str]:
+    """The result in a few lines; ``repeat``: the mission's laps (None: forever), said when not 1."""
     lines = [("ARRIVED" if result.arrived else "NOT ARRIVED") + f": {result.reason}",
              f"sim time {result.sim_time_s:.1f} s, wall {result.wall_time_s:.1f} s, {result.ticks} ticks, "
              f"path {result.path_length_m:.2f} m"]
@@ -301,6 +308,8 @@ def summary_lines(result: Result) -> list[str]:
                  f"{len(result.inserted_waypoints)}{' ' + inserted if inserted else ''}, "
                  f"commands {sum(result.commands.values())}"
                  + (f" ({', '.join(f'{k} {v}' for k, v in result.commands.items())})" if result.commands else ""))
+    if repeat != 1:
+        lines.append(f"laps done {result.laps_done}" + (f" of {repeat}" if repeat is not None else " (forever)"))
     return lines
 
 
@@ -320,7 +329,7 @@ class LogView(QuietView):
         print(f"[{ev.t:8.2f} s] {ev.text}", file=self.stream, flush=True)
 
     def stop(self, run: Run, result: Result) -> None:
-        for line in summary_lines(result):
+        for line in summary_lines(result, run.mission.repeat):
             print(line, file=self.stream)
 
 
@@ -354,7 +363,7 @@ class LiveView(QuietView):
             self._result = result
             self.live.refresh()
             self.live.stop()
-        for line in summary_lines(result):
+        for line in summary_lines(result, run.mission.repeat):
             self.console.print(line)
 
     def _frame(self):
@@ -414,6 +423,8 @@ class LiveView(QuietView):
         route = snap.route
         names = [f"({w.x:.2f}, {w.y:.2f})" + ("*" if w.inserted else "") for w in route]
         t.add_row("route", (plural(len(names), "waypoint") + ": " + " → ".join(names)) if names else "done")
+        if route.patrol and route.laps != 1:
+            t.add_row("patrol", laps_text(route.lap, route.laps) if names else f"{route.lap} laps done")
         scan = snap.scan
         if scan is not None:
             text = f"valid {scan.valid_fraction:.0%}" + (" BLIND" if scan.blind else "")

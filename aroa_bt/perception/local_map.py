@@ -224,12 +224,34 @@ class LocalMap:
         return ox + (ix + 0.5) * self.resolution, oy + (iy + 0.5) * self.resolution
 
     def snapshot(self) -> MapSnapshot:
+        return MapSnapshot(self._grey(self._l), self.origin, self.resolution, float(self._stamp or 0.0))
+
+    def lasting_snapshot(self, max_cells: int = 512) -> MapSnapshot | None:
+        """The map that lasts as far as it has seen (the window included), for the views: at most
+        ``max_cells`` a side, in blocks of k x k cells where it is larger (a block shows its most
+        occupied cell where one is occupied, else its most free: a wall stays drawn); None before
+        the first update."""
+        extent = self.lasting_extent()
+        if extent is None:
+            return None
+        (ix0, iy0), (rows, cols) = extent
+        k = max(1, -(-max(rows, cols) // max_cells))
+        rows, cols = -(-rows // k) * k, -(-cols // k) * k
+        grid = self._grey(self.lasting((ix0, iy0), (rows, cols)))
+        if k > 1:
+            blocks = grid.reshape(rows // k, k, cols // k, k)
+            hi, lo = blocks.max(axis=(1, 3)), blocks.min(axis=(1, 3))
+            occ = UNKNOWN + self.params.map_occupied * 127.0 / self.params.map_logodds_max
+            grid = np.where(hi >= occ, hi, lo)
+        res = self.resolution
+        return MapSnapshot(grid, (ix0 * res, iy0 * res), res * k, float(self._stamp or 0.0))
+
+    def _grey(self, l: np.ndarray) -> np.ndarray:
+        """Log-odds as the views' grey: 0 free, 128 unknown, 255 occupied."""
         p = self.params
-        l = self._l
         grid = np.where(l >= 0, UNKNOWN + l * (127.0 / p.map_logodds_max),
                         UNKNOWN - l * (UNKNOWN / p.map_logodds_min))
-        return MapSnapshot(np.clip(grid, 0, 255).astype(np.uint8), self.origin, self.resolution,
-                           float(self._stamp or 0.0))
+        return np.clip(grid, 0, 255).astype(np.uint8)
 
     # ------------------------------------------------------------------ writing
     def update(self, pose: PoseLike, scan: ObstacleScan | None, ir_ranges: tuple[float, ...] = (),

@@ -200,3 +200,24 @@ def test_the_live_view_draws_only_from_the_snapshot():
     assert "true    +1.23, -0.45 m +67.0 deg" in text, text
     assert "only in the snapshot" in text and "does not hold" not in text
     run.link.stop()
+
+
+def test_the_terminal_map_draws_what_the_map_that_lasts_holds_beyond_the_window():
+    import numpy as np
+
+    from aroa_bt.app.view import map_lines
+    from aroa_bt.perception.local_map import MapSnapshot
+
+    run = box_run()
+    tick_until(run, lambda s: s.t > 0.5)
+    snap = run.snapshot
+    assert snap.lasting_map is not None  # the default tree keeps one
+    res = 0.04
+    grid = np.full((100, 100), 128, np.uint8)
+    grid[60:62, 40:60] = 255  # a wall 0.4-0.48 m beyond y = 2, across x = -0.4..0.4
+    grid[:60, 40:60] = 0
+    lasting = MapSnapshot(grid, (-2.0, 0.0), res, 0.0)
+    lines = [line.plain for line in map_lines(dataclasses.replace(snap, local_map=None, lasting_map=lasting),
+                                              run.params, 30, 12, 0.15)]
+    assert any("#" in line for line in lines) and any("." in line for line in lines), "\n".join(lines)
+    run.link.stop()

@@ -101,3 +101,43 @@ def test_a_large_mission_map_fits_its_memory_budget(side):
     m.write("camera_solid", (0, 0), np.ones((n, n), bool))
     m.write("prior", (0, 0), np.ones((n, n), np.float32))
     assert m.nbytes <= 50e6, f"{m.nbytes / 1e6:.1f} MB"
+
+
+def test_the_views_lasting_snapshot_keeps_what_the_window_left():
+    m = centred_map(PARAMS, Pose(0.0, 0.0, 0.0))
+    occupy(m, [(0.5, 1.0)])
+    for y in np.arange(0.0, 12.01, 0.1):
+        m.update(Pose(0.0, float(y), 0.0), None, (), 0.0)
+    assert m.cell_of(0.5, 1.0) is None  # the window has left it
+    snap = m.lasting_snapshot()
+    res = snap.resolution
+    assert res == PARAMS.map_resolution
+    ix, iy = int((0.5 - snap.origin[0]) / res), int((1.0 - snap.origin[1]) / res)
+    assert snap.grid[iy, ix] == 255 and np.count_nonzero(snap.grid == 255) == 1
+    assert snap.grid.shape[0] * res >= 12.0  # the whole way
+    # Coarser when large: a block shows its occupied cell (a wall stays drawn).
+    coarse = m.lasting_snapshot(max_cells=64)
+    assert coarse.resolution > res and max(coarse.grid.shape) <= 64
+    k = round(coarse.resolution / res)
+    cx, cy = int((0.5 - coarse.origin[0]) / (res * k)), int((1.0 - coarse.origin[1]) / (res * k))
+    assert coarse.grid[cy, cx] == 255 and np.count_nonzero(coarse.grid == 255) == 1
+
+
+def test_the_console_draws_the_window_over_the_map_that_lasts():
+    from aroa_bt.app.console.wire import shown_map
+
+    m = centred_map(PARAMS, Pose(0.0, 0.0, 0.0))
+    occupy(m, [(0.5, 1.0)])
+    for y in np.arange(0.0, 8.01, 0.1):
+        m.update(Pose(0.0, float(y), 0.0), None, (), 0.0)
+    lasting = m.lasting_snapshot()
+    occupy(m, [(0.3, 9.02)])  # new since: only in the window
+    window = m.snapshot()
+    shown = shown_map(window, lasting)
+    res = shown.resolution
+
+    def at(x, y):
+        return shown.grid[int((y - shown.origin[1]) / res), int((x - shown.origin[0]) / res)]
+
+    assert at(0.5, 1.0) == 255 and at(0.3, 9.02) == 255
+    assert shown_map(window, None) is window and shown_map(None, lasting) is lasting

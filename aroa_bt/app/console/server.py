@@ -390,7 +390,7 @@ class ConsoleServer:
             if started >= self._next_map and snap.local_map is not None \
                     and (frame.map is None or frame.map["stamp"] != snap.local_map.stamp):
                 self._next_map = _next_due(self._next_map, self.map_period, started)
-                frame.map = _map_message(snap.local_map)
+                frame.map = _map_message(wire.shown_map(snap.local_map, snap.lasting_map))
         if self._result is not None:
             self._frame.parts["end"] = wire.dumps(self._result)
         for browser in list(self._browsers):

@@ -131,6 +131,24 @@ def depth_image(depth: np.ndarray, hits: np.ndarray | None, max_range: float) ->
     return _data_url("jpeg", jpg), img.shape[1], img.shape[0]
 
 
+def shown_map(window: Any, lasting: Any) -> Any:
+    """The map the page draws: the map that lasts with the window's newest evidence over it (at
+    one resolution; the window alone when the map that lasts is coarser or absent)."""
+    if lasting is None or window is None or abs(lasting.resolution - window.resolution) > 1e-9:
+        return window if window is not None else lasting
+    res = window.resolution
+    (lx, ly), (wx, wy) = lasting.origin, window.origin
+    dx, dy = int(round((wx - lx) / res)), int(round((wy - ly) / res))
+    wh, ww = window.grid.shape
+    lh, lw = lasting.grid.shape
+    x0, y0 = min(0, dx), min(0, dy)
+    x1, y1 = max(lw, dx + ww), max(lh, dy + wh)
+    grid = np.full((y1 - y0, x1 - x0), 128, np.uint8)
+    grid[-y0:-y0 + lh, -x0:-x0 + lw] = lasting.grid
+    grid[dy - y0:dy - y0 + wh, dx - x0:dx - x0 + ww] = window.grid
+    return type(window)(grid, (lx + x0 * res, ly + y0 * res), res, window.stamp)
+
+
 def map_image(grid: np.ndarray) -> str:
     """The local map as a grey PNG data URL: free white, unknown grey, occupied black; the top row
     is the map's far edge (+y), as the page draws the mission frame."""
