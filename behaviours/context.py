@@ -6,6 +6,7 @@ and ``Actuate`` use the link and the sensor."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -30,6 +31,8 @@ class Context:
     prior_map: tuple[np.ndarray, tuple[int, int]] | None = None
     #: The start pose is only roughly known: the localisation searches round it before moving.
     start_uncertain: bool = False
+    #: Where the waypoints' snapshots go (beside the result); None: nowhere to save them.
+    snapshot_dir: Path | None = None
 
 
 def make_context(clock: Clock, rover: RoverDriver, obstacles: ObstacleSensor, params: Params | None = None) -> Context:

@@ -15,7 +15,6 @@ from aroa_bt.drivers.rover import Command, Pose, Telemetry
 
 from aroa_bt.core.frames import advance, bearing_deg, wrap_deg
 from aroa_bt.core.record import RECOVERY, WAYPOINT_INSERTED, WAYPOINT_REACHED
-from aroa_bt.core.route import Route
 from aroa_bt.core.waypoints import Waypoint
 from aroa_bt.perception.footprint import corridor_nearest, room_behind, swept_clear
 
@@ -104,9 +103,7 @@ class PullAhead(AroaBehaviour):
                 break
             target = bearing_deg(x, y, front.x, front.y)
             if swept_clear(m, x, y, pose.heading, target, p.plan_margin):
-                self._set_output("route_out", Route(points=(Waypoint(x, y, inserted=True),) + route.points,
-                                                    reached=route.reached, inserted=route.inserted + (Waypoint(x, y, True),),
-                                                    skipped=route.skipped))
+                self._set_output("route_out", route.with_front(x, y))
                 self.ctx.record.event(WAYPOINT_INSERTED, f"no room to turn: on {d:.2f} m to ({x:.2f}, {y:.2f}) first")
                 return Status.SUCCESS
         self.feedback_message = "no room ahead either"

@@ -66,7 +66,7 @@
             <SuccessIsRunning name="FollowThenGoOn">
               <SubTree ID="Follow" name="Follow" local_map="{local_map}" blind="{blind}" pose="{pose}"
                        route="{route}" telemetry="{telemetry}" sent="{sent}" winding="{winding}" command="{command}"
-                       no_way="{no_way}" abort_reason="{abort_reason}"/>
+                       no_way="{no_way}" abort_reason="{abort_reason}" depth="{depth}"/>
             </SuccessIsRunning>
             <!-- Nothing above can act this tick (it should not last): hold STOP, and give up safely
                  if it does last. -->
@@ -114,9 +114,15 @@
     <Sequence name="FollowPath" memory="false">
       <NextWaypoint name="NextWaypoint" route="{route}" goal="{goal}"/>
       <Selector name="ArriveOrSteer" memory="false">
+        <!-- What the waypoint asks for on arrival (each passes at once when it asks nothing):
+             face its heading, hold still, its actions; a tree adds an action by a node here. -->
         <Sequence name="Arrive" memory="true">
           <WaypointReached name="WaypointReached" pose="{pose}" goal="{goal}"/>
           <StopRover name="StopAtWaypoint" command="{command}"/>
+          <FaceWaypointHeading name="FaceHeading" pose="{pose}" telemetry="{telemetry}" sent="{sent}" goal="{goal}"
+                               local_map="{local_map}" command="{command}" abort_reason="{abort_reason}"/>
+          <WaitAtWaypoint name="WaitAtWaypoint" goal="{goal}" command="{command}"/>
+          <SnapshotAtWaypoint name="Snapshot" goal="{goal}" pose="{pose}" depth="{depth}" route="{route}"/>
           <PopWaypoint name="PopWaypoint" route="{route}" route_out="{route}"/>
         </Sequence>
         <Sequence name="Steer" memory="false">

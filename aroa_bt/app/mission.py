@@ -1,7 +1,9 @@
 """Missions in YAML: which tree, which route, which rover and camera, which world, which parameters.
 
     tree: aroa                     # a packaged tree by name, or a path to an XML file
-    waypoints: [[0, 2], [1, 2]]    # mission frame, m (or waypoints_file: route.txt, `x y` per line)
+    waypoints: [[0, 2], [1, 2]]    # mission frame, m (or waypoints_file: route.txt, `x y` per line);
+                                   # a waypoint may be {x, y, heading, wait, action: snapshot, name}
+    repeat: 3                      # laps of the waypoints (a patrol); `forever`: until stopped
     start: {x: 0, y: 0, heading: 0}   # uncertain: true: searched for round there before moving
     rover: {driver: sim}           # or {driver: arduino, port: /dev/ttyUSB0, baud: 57600}
     camera: {driver: sim}          # or {driver: kinect2} / {driver: replay, source: frames/, ...};
@@ -23,16 +25,19 @@ from typing import Any, Mapping
 
 from aroa_bt.app.ros2.config import Ros2Config
 from aroa_bt.app.ros2.config import from_mapping as ros2_config
-from aroa_bt.app.tree import Pin, packaged_trees, resolve_tree, validate
+from aroa_bt.app.tree import Pin, aroa_nodes, handlers, packaged_trees, resolve_tree, validate
 from aroa_bt.core.errors import InputError
-from aroa_bt.core.inputs import known_keys, mapping, number, pair, read_yaml
+from aroa_bt.core.inputs import known_keys, mapping, number, read_yaml
 from aroa_bt.core.params import Params
-from aroa_bt.core.waypoints import Waypoint, read_waypoints_file
+from aroa_bt.core.route import Route
+from aroa_bt.core.waypoints import Waypoint, read_waypoints_file, waypoint_from
 from aroa_bt.drivers.rover import Pose
 from aroa_bt.perception.map_file import MapFileContents, read_map
 
 MISSION_KEYS = ("name", "description", "tree", "waypoints", "waypoints_file", "start", "rover", "camera",
-                "world", "params", "ros2", "map")
+                "world", "params", "ros2", "map", "repeat")
+#: The most laps a patrol may be given by number (more is ``forever``).
+REPEAT_LIMIT = 100_000
 ROVER_DRIVERS = {"sim": (), "arduino": ("port", "baud")}
 CAMERA_DRIVERS = {"sim": (), "kinect2": ("serial", "calibration", "depth_correction"),
                   "replay": ("source", "topic", "depth_scale", "rate", "loop", "calibration", "depth_correction")}
@@ -57,6 +62,12 @@ class Mission:
     map: MapFileContents | None = None
     #: ``start.uncertain``: the start pose is only roughly known (the localisation searches round it).
     start_uncertain: bool = False
+    #: Laps of the waypoints (``repeat:``; None: until stopped).
+    repeat: int | None = 1
+
+    def route(self) -> Route:
+        """The route the mission starts with."""
+        return Route.patrolling(self.waypoints, self.repeat)
 
 
 def load_mission(path: str | Path) -> Mission:
@@ -70,6 +81,7 @@ def load_mission(path: str | Path) -> Mission:
     tree = _tree(data, f, base)
     pins = validate(tree)
     waypoints = _waypoints(data, f, base)
+    _asks_handled(waypoints, data, tree, f)
     start, start_uncertain = _start(data.get("start"), f)
     prior = read_map(base / _text(data["map"], f, "map")) if "map" in data else None
     rover = _driver(data.get("rover"), f, "rover", ROVER_DRIVERS)
@@ -97,7 +109,7 @@ def load_mission(path: str | Path) -> Mission:
                    waypoints=tuple(waypoints), start=start, rover=rover, camera=camera, world=world,
                    params=params, description=str(data.get("description") or ""),
                    uses_sim=uses_sim, ros2=ros2_config(data["ros2"], f) if "ros2" in data else None,
-                   map=prior, start_uncertain=start_uncertain)
+                   map=prior, start_uncertain=start_uncertain, repeat=_repeat(data.get("repeat", 1), f))
 
 
 def _not_pinned(overrides: Mapping[str, Any], pins: list[Pin], f: str) -> None:
@@ -129,13 +141,41 @@ def _tree(data: Mapping[str, Any], f: str, base: Path) -> Path:
 
 def _waypoints(data: Mapping[str, Any], f: str, base: Path) -> list[Waypoint]:
     if ("waypoints" in data) == ("waypoints_file" in data):
-        raise InputError(f, "waypoints", "expected exactly one of `waypoints` (a list of [x, y]) or `waypoints_file`")
+        raise InputError(f, "waypoints", "expected exactly one of `waypoints` (a list of [x, y] or {x, y, heading, wait, "
+                         "action}) or `waypoints_file`")
     if "waypoints_file" in data:
         return read_waypoints_file(base / _text(data["waypoints_file"], f, "waypoints_file"))
     raw = data["waypoints"]
     if not isinstance(raw, list) or not raw:
         raise InputError(f, "waypoints", f"expected a non-empty list of [x, y] in m, got {raw!r}")
-    return [Waypoint(*pair(p, f, f"waypoints[{i}]", "m")) for i, p in enumerate(raw)]
+    return [waypoint_from(p, f, f"waypoints[{i}]", i) for i, p in enumerate(raw)]
+
+
+def _asks_handled(waypoints: list[Waypoint], data: Mapping[str, Any], tree: Path, f: str) -> None:
+    """Every heading, wait and action a waypoint asks for has a node of the tree to do it."""
+    if not any(w.asks for w in waypoints):
+        return  # a plain route: the tree need not be read again
+    done_by = handlers(tree)
+    actions = sorted(a for a in {getattr(c, "HANDLES", None) for c in aroa_nodes().values()} - {None, "heading", "wait"})
+    for w in waypoints:
+        for ask in w.asks:
+            if ask in done_by:
+                continue
+            key = f"waypoints[{w.index}].{ask if ask in ('heading', 'wait') else 'action'}"
+            if ask not in actions and ask not in ("heading", "wait"):
+                raise InputError(f, key, f"unknown action {ask!r}; expected one of: {', '.join(actions)}")
+            raise InputError(f, key, f"the tree {data.get('tree', 'aroa')!r} ({tree.name}) has no node that does "
+                             f"{ask!r} at a waypoint; expected a tree with one (the aroa tree does "
+                             f"heading, wait and {', '.join(actions)})")
+
+
+def _repeat(raw: Any, f: str) -> int | None:
+    if raw == "forever":
+        return None
+    if isinstance(raw, bool) or not isinstance(raw, int) or not 1 <= raw <= REPEAT_LIMIT:
+        raise InputError(f, "repeat", f"expected a whole number of laps, 1 to {REPEAT_LIMIT}, or `forever`, "
+                         f"got {raw!r}")
+    return raw
 
 
 def _start(raw: Any, f: str) -> tuple[Pose, bool]:

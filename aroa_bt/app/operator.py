@@ -10,7 +10,7 @@ only when no avoidance is under way (an edit made during one applies after it).
 from __future__ import annotations
 
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 from aroa_bt.core.inputs import pair
@@ -45,11 +45,10 @@ def apply_edit(route: Route, edit: RouteEdit) -> Route:
     elif edit.op == "delete":
         del own[edit.index]
     else:
-        own[edit.index] = Waypoint(edit.x, edit.y)
+        own[edit.index] = replace(own[edit.index], x=edit.x, y=edit.y)  # its actions stay
     # A detour leads to the route's next waypoint: if that one changed, the detour is stale.
     keep_detour = bool(own) and bool(route.goal) and own[0] == route.goal
-    return Route(points=(detour if keep_detour else ()) + tuple(own), reached=route.reached,
-                 inserted=route.inserted, skipped=route.skipped)
+    return replace(route, points=(detour if keep_detour else ()) + tuple(own))
 
 
 class OperatorInbox:

@@ -12,6 +12,7 @@ import dataclasses
 import math
 import time
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import Any, Iterable, Protocol
 
 import numpy as np
@@ -23,6 +24,7 @@ from aroa_bt.app.operator import OperatorInbox, apply_edit
 from aroa_bt.app.tree import load_tree
 from aroa_bt.behaviours.context import Context
 from aroa_bt.behaviours.localising import Localise
+from aroa_bt.behaviours.waypoint_actions import SnapshotAtWaypoint
 from aroa_bt.core import keys
 from aroa_bt.core.clock import Clock
 from aroa_bt.core.frames import wrap_deg
@@ -66,6 +68,10 @@ class Result:
     #: The localisation: its state at the end, the seconds spent in each state, the matches
     #: taken and refused, and the median and slowest match times, ms (None: no localisation).
     localisation: dict[str, Any] | None = None
+    #: Laps of the waypoints done (a patrol's; 1 for a mission done once).
+    laps_done: int = 0
+    #: The files the waypoints' snapshots wrote, in order.
+    snapshots: list[str] = field(default_factory=list)
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
@@ -104,7 +110,10 @@ class QuietView:
 class Run:
     """One mission on one rig: the tree, its context and its route."""
 
-    def __init__(self, mission: Mission, rig, root: py_trees.behaviour.Behaviour | None = None) -> None:
+    def __init__(self, mission: Mission, rig, root: py_trees.behaviour.Behaviour | None = None,
+                 snapshot_dir: Path | None = None) -> None:
+        """``snapshot_dir``: where the waypoints' snapshots go (default: ``<mission>_snapshots``
+        beside the mission file)."""
         self.mission, self.rig = mission, rig
         self.clock: Clock = rig.clock
         self.params = mission.params
@@ -112,13 +121,14 @@ class Run:
         self.link = RoverLink(rig.rover, self.clock, self.params.resend_period)
         self.ctx = Context(self.clock, self.params, self.link, rig.obstacles, self.record,
                            prior_map=mission.map.on_grid(self.params) if mission.map is not None else None,
-                           start_uncertain=mission.start_uncertain)
+                           start_uncertain=mission.start_uncertain,
+                           snapshot_dir=snapshot_dir or mission.file.with_name(mission.file.stem + "_snapshots"))
         self.root = root or load_tree(mission.tree, self.ctx)
         self.operator = OperatorInbox()
         self._bb = py_trees.blackboard.Client(name="runner")
         for key in keys.RUNNER_KEYS:
             self._bb.register_key(key=f"/{key}", access=py_trees.common.Access.WRITE)
-        self._bb.set(keys.ROUTE, Route.of(mission.waypoints))
+        self._bb.set(keys.ROUTE, mission.route())
         self._bb.set(keys.PAUSED, False)
         self.ticks = 0
         self.estimated_path: list[tuple[float, float, float]] = []
@@ -131,6 +141,7 @@ class Run:
         self._avoidance = [n for n in self.root.iterate() if n.name.rsplit(".", 1)[-1] == keys.AVOIDANCE]
         self.waypoint_errors: list[dict[str, Any]] = []
         self._localise = [n for n in self.root.iterate() if isinstance(n, Localise)]
+        self._snapshot_nodes = [n for n in self.root.iterate() if isinstance(n, SnapshotAtWaypoint)]
         self._localisation_time: dict[str, float] = {}
         self.record.subscribe(self._on_event)
 
@@ -333,7 +344,8 @@ class Run:
             interrupted=interrupted, error=error, route=route.as_run(),
             skipped_waypoints=[[round(w.x, 3), round(w.y, 3)] for w in route.skipped],
             waypoint_errors=list(self.waypoint_errors), final_heading_error_deg=_r(heading_err),
-            localisation=self._localisation_result())
+            localisation=self._localisation_result(), laps_done=route.lap,
+            snapshots=[f for n in self._snapshot_nodes for f in n.saved])
 
     def _localisation_result(self) -> dict[str, Any] | None:
         loc = py_trees.blackboard.Blackboard.storage.get(keys.LOCALISATION)

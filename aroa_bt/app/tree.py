@@ -26,7 +26,7 @@ from py_trees.ports import PortsMixin
 from py_trees.ports_utils import convert_str_to_type
 
 from aroa_bt.behaviours import (acting, avoidance, detours, following, localising, path, recovery, safety, sensing,
-                                 ticking, timing)
+                                 ticking, timing, waypoint_actions)
 from aroa_bt.behaviours.base import AroaBehaviour
 from aroa_bt.behaviours.context import Context
 from aroa_bt.core import keys
@@ -40,12 +40,21 @@ _STRUCTURAL = {"behaviortree", "subtree", "subtreeplus", "root", "include", "imp
 def aroa_nodes() -> dict[str, type]:
     """Every node class the AROA trees can use, by XML tag."""
     nodes: dict[str, type] = {}
-    for module in (sensing, localising, safety, acting, path, avoidance, following, detours, recovery, timing):
+    for module in (sensing, localising, safety, acting, path, avoidance, following, detours, recovery, timing,
+                   waypoint_actions):
         for name, cls in inspect.getmembers(module, inspect.isclass):
             if (cls.__module__ == module.__name__ and issubclass(cls, PortsMixin)
                     and not name.startswith("_") and cls is not AroaBehaviour):
                 nodes[name] = cls
     return nodes
+
+
+def handlers(file: Path) -> dict[str, str]:
+    """What the nodes of tree ``file`` (and of the files it includes) do at a waypoint: each
+    ``HANDLES`` (a waypoint's key or action, ``aroa_bt.behaviours.waypoint_actions``) -> the tag."""
+    nodes = aroa_nodes()
+    tags = {e.tag for root in _read_tree_files(file).values() for e in root.iter()}
+    return {nodes[t].HANDLES: t for t in sorted(tags) if t in nodes and hasattr(nodes[t], "HANDLES")}
 
 
 def registry(context: Context) -> dict[str, functools.partial]:

@@ -2,6 +2,10 @@
 
 A ``Route`` is a value: a node that changes it reads it on one port and writes the new one on
 another (``route`` in, ``route_out`` out), so every change is visible in the tree's wiring.
+
+A patrol is a route that starts its waypoints again when a lap is done (reached or skipped), for
+``laps`` laps or, with ``laps`` None, until the mission is stopped: every tree that pops the
+route patrols, and ``lap`` counts the laps done.
 """
 
 from __future__ import annotations
@@ -21,10 +25,24 @@ class Route:
     inserted: tuple[Waypoint, ...] = ()
     #: Route waypoints given up as unreachable, in order.
     skipped: tuple[Waypoint, ...] = ()
+    #: The mission's waypoints of one lap (empty: no laps, the route ends where its points do).
+    patrol: tuple[Waypoint, ...] = ()
+    #: Laps in all (None: until stopped).
+    laps: int | None = 1
+    #: Laps done.
+    lap: int = 0
 
     @classmethod
     def of(cls, points: Iterable[tuple[float, float]] | Iterable[Waypoint]) -> "Route":
         return cls(tuple(p if isinstance(p, Waypoint) else Waypoint(float(p[0]), float(p[1])) for p in points))
+
+    @classmethod
+    def patrolling(cls, points: Iterable[Waypoint], laps: int | None = 1, lap: int = 0,
+                   first: int = 0) -> "Route":
+        """The mission's route: ``laps`` laps of ``points`` (None: until stopped), ``lap`` of them
+        done already and the lap under way at ``points[first]`` (a resumed mission)."""
+        patrol = tuple(points)
+        return cls(patrol[first:], patrol=patrol, laps=laps, lap=lap)
 
     def __len__(self) -> int:
         return len(self.points)
@@ -43,7 +61,16 @@ class Route:
 
     def popped(self) -> "Route":
         """The front waypoint reached."""
-        return replace(self, points=self.points[1:], reached=self.reached + self.points[:1])
+        return replace(self, points=self.points[1:], reached=self.reached + self.points[:1])._lap_done()
+
+    def _lap_done(self) -> "Route":
+        """When no mission waypoint is left of a patrol's lap: the lap counted, and the next begun
+        if there is one."""
+        if not self.patrol or any(not w.inserted for w in self.points):
+            return self
+        lap = self.lap + 1
+        more = self.laps is None or lap < self.laps
+        return replace(self, lap=lap, points=self.points + self.patrol if more else self.points)
 
     def with_front(self, x: float, y: float) -> "Route":
         """A waypoint put before the route, in front of any put there before (the thesis's stack)."""
@@ -69,7 +96,7 @@ class Route:
         rest = self.without_detour()
         if not rest.points:
             return rest
-        return replace(rest, points=rest.points[1:], skipped=rest.skipped + rest.points[:1])
+        return replace(rest, points=rest.points[1:], skipped=rest.skipped + rest.points[:1])._lap_done()
 
     def as_run(self) -> list[list[float]]:
         """The route as finally run (reached, then what is left), for the result."""

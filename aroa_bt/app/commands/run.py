@@ -208,7 +208,9 @@ def _run(mission: Mission, args: argparse.Namespace, out: ClosablePipe, result_p
             rig.close()
             return 1
     try:
-        run = Run(mission, rig)
+        # The waypoints' snapshots go beside the result, when there is one.
+        run = Run(mission, rig, snapshot_dir=result_path.with_name(result_path.stem + "_snapshots")
+                  if result_path else None)
     except BaseException:
         rig.close()  # the devices are open: release them (nothing has been sent yet)
         raise
