@@ -114,7 +114,10 @@ def _median(xs: list[float]) -> float | None:
 
 
 def _f(v: float | None, spec: str, width: int) -> str:
-    return f"{'-':>{width}}" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:{width}{spec}}"
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return f"{'-':>{width}}"
+    sign = spec[0] if spec[0] in "+- " else ""  # the sign goes before the width: "+6.2f"
+    return f"{v:{sign}{width}{spec[len(sign):]}}"
 
 
 def _line(row: dict) -> str:
