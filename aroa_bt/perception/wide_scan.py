@@ -112,22 +112,32 @@ class WideScanner:
         free = np.zeros(n)
         if self._idx.size:
             z = depth.ravel().take(self._idx)
-            r = z * self._kr
-            if self._corrected:
-                r += self._br
-            # Finite ranges > 0 (no depth, +inf, and a raw 0 with a negative correction become
-            # tiny or huge ones), so masking is arithmetic, several times cheaper than np.where:
-            # r / False is +inf, r * False is 0.
-            np.fmax(r, np.float32(1e-6), out=r)
-            np.fmin(r, np.float32(1e6), out=r)
             in_band = z >= self._band_lo
             in_band &= z <= self._band_hi
             below_top = z >= self._top_lo
             below_top &= z <= self._top_hi
-            with np.errstate(divide="ignore"):
-                hits = np.divide(r, in_band)
-            hit[self._bins] = np.minimum.reduceat(hits, self._starts)
-            free[self._bins] = np.maximum.reduceat(np.multiply(r, below_top), self._starts)
+            # The range only where it counts (no depth, NaN or inf, is outside both bounds);
+            # elsewhere +inf for the nearest hit and -inf for the farthest free, which no range
+            # beats. Ranges are clamped to [1e-6, 1e6] (a raw 0 with a negative correction is
+            # not a range): clamping is monotonic, so it is done on the bins' results.
+            f32 = np.float32
+            r_hit = np.full(z.shape, np.inf, dtype=f32)
+            np.multiply(z, self._kr, out=r_hit, where=in_band)
+            r_free = np.full(z.shape, -np.inf, dtype=f32)
+            np.multiply(z, self._kr, out=r_free, where=below_top)
+            if self._corrected:
+                np.add(r_hit, self._br, out=r_hit, where=in_band)
+                np.add(r_free, self._br, out=r_free, where=below_top)
+            near = np.minimum.reduceat(r_hit, self._starts)
+            far = np.maximum.reduceat(r_free, self._starts)
+            np.maximum(near, f32(1e-6), out=near)
+            np.minimum(near, f32(1e6), out=near, where=near < np.inf)
+            unseen = far == -np.inf
+            np.maximum(far, f32(1e-6), out=far)
+            np.minimum(far, f32(1e6), out=far)
+            far[unseen] = 0.0
+            hit[self._bins] = near
+            free[self._bins] = far
             np.minimum(free, hit, out=free)
         return WideScan(stamp=float(stamp), seq=int(seq), origin=self.origin, bearings=self.bearings,
                         hit_range=hit, free_range=free, near_range=self.near_range)
