@@ -16,6 +16,8 @@
       <Localise name="Localise" odom="{odom}" scan="{scan}" local_map="{local_map}" pose="{pose}"
                 loc_state="{localisation}"/>
       <UpdateMap name="UpdateMap" pose="{pose}" scan="{scan}" telemetry="{telemetry}" local_map="{local_map}"/>
+      <!-- Critical ends the mission (STOP); low sends the rover home. -->
+      <JudgeBattery name="JudgeBattery" telemetry="{telemetry}" battery="{battery}" abort_reason="{abort_reason}"/>
       <!-- A blind camera does not hold the rover here: it only keeps it from driving forward,
            so an avoidance under way goes on (ForwardClear, BackUp). -->
       <JudgeSafety name="JudgeSafety" telemetry="{telemetry}" scan="{scan}" link="{link}" camera="{camera}"

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from aroa_bt.app.mission import Mission
+from aroa_bt.core.battery import UNKNOWN, BatteryFilter
 from aroa_bt.core.frames import wrap_deg
 from aroa_bt.core.params import Params
 
@@ -87,6 +88,7 @@ def run_checks(mission: Mission, rig, record: Path | None = None) -> list[Check]
     checks.append(_gyro(rig, w, params))
     checks.append(_encoders(rig, w))
     checks.append(_ir_rangers(rig, w, params))
+    checks.append(_battery(w, params))
     checks += _camera_checks(mission, rig, w, params)
     checks.append(_disk(record, params))
     return checks
@@ -300,6 +302,30 @@ def _ir_rangers(rig, w: _Watch, params: Params) -> Check:
     if problems:
         return Check(name, FAIL, "; ".join(problems), "; ".join(dict.fromkeys(fixes)))
     return Check(name, PASS, text)
+
+
+def _battery(w: _Watch, params: Params) -> Check:
+    """The main battery, filtered over the watch as in flight: known, above ``battery_low`` (a
+    mission started below it would turn for home at once), and a margin above it."""
+    name = "battery"
+    if not w.telemetry:
+        return Check(name, SKIP, "no telemetry: see the link checks")
+    judge = BatteryFilter(params.battery_low, params.battery_critical, params.battery_filter, 0.0)
+    for t in w.telemetry:
+        judge.update(t.battery_voltage, t.stamp)
+    b = judge.state
+    if b.level == UNKNOWN:
+        return Check(name, FAIL, "the rover reports no battery voltage",
+                     "switch on the motor battery (the RoboClaw measures it); flash the firmware of this release "
+                     "(protocol version 3 reads it)")
+    low = params.battery_low
+    detail = f"{b.volts:.2f} V (low {low:g} V, critical {params.battery_critical:g} V)"
+    if b.volts < low:
+        return Check(name, FAIL, detail, "charge the battery (or swap it for a charged one)")
+    if b.volts < low + params.check_battery_margin:
+        return Check(name, WARN, f"{detail}: less than {params.check_battery_margin:g} V above low",
+                     "charge the battery before a long mission")
+    return Check(name, PASS, detail)
 
 
 def _m(r: float) -> str:

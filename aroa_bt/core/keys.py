@@ -24,6 +24,7 @@ UNSAFE_REASON = "/unsafe_reason"
 ABORT_REASON = "/abort_reason"
 LOCAL_MAP = "/local_map"
 LOCALISATION = "/localisation"
+BATTERY = "/battery"
 
 #: The subtree that avoids an obstacle: while it runs, the operator's route edits wait.
 AVOIDANCE = "Avoidance"

@@ -140,6 +140,11 @@ class Params:
     hold_timeout: float = _p(10.0, "s", "held stopped this long (stale pose, link, camera) without it clearing: the mission ends safely; 0 never", 0.0, 86400.0)
     hold_clear_time: float = _p(1.0, "s", "the time held (hold_timeout) adds up over holds with clears shorter than this between them: a reason that flickers is one hold", 0.0, 600.0)
     blind_clear_time: float = _p(0.5, "s", "a blind camera must see again for this long before the rover moves", 0.0, 10.0)
+    # --- the main battery (a 4S LiPo: 16.8 V full, 14.8 V nominal) ---
+    battery_low: float = _p(14.0, "V", "the filtered voltage below this for battery_hold: the rover goes home (3.5 V a cell)", 0.0, 34.0)
+    battery_critical: float = _p(13.2, "V", "the filtered voltage below this for battery_hold: STOP and the mission ends (3.3 V a cell, before the pack is harmed)", 0.0, 34.0)
+    battery_filter: float = _p(5.0, "s", "time constant of the low-pass filter on the RoboClaw's readings (0.1 V steps, sag under load)", 0.0, 600.0)
+    battery_hold: float = _p(5.0, "s", "the filtered voltage must stay below a threshold this long before it counts (a dip shorter does not)", 0.0, 600.0)
     # --- the serial link ---
     connect_timeout: float = _p(3.0, "s", "the rover's serial port must open within this at start, or the run fails naming it", 0.1, 600.0)
     command_resend_period: float = _p(0.08, "s", "an unacknowledged command is written again this often, while younger than the rover's command age limit (0.3 s)", 0.01, 1.0)
@@ -155,6 +160,7 @@ class Params:
     check_ir_floor: float = _p(0.12, "m", "what a down IR ranger reads of the floor under the standing rover", 0.0, 0.8)
     check_ir_floor_tolerance: float = _p(0.05, "m", "a down IR ranger must read the floor within this of check_ir_floor", 0.0, 0.5, True)
     check_camera_rate_fraction: float = _p(0.9, "1", "the camera must deliver at least this fraction of its frame rate", 0.0, 1.0, True)
+    check_battery_margin: float = _p(0.4, "V", "the pre-mission checks warn when the battery is less than this above battery_low", 0.0, 10.0)
     check_free_disk: float = _p(500.0, "MB", "free space needed beside a --record file", 0.0, 1.0e7)
     # --- the runner ---
     tick_rate: float = _p(30.0, "Hz", "behaviour tree ticks per second", 1.0, 1000.0)
@@ -253,5 +259,8 @@ def _consistent(p: Params, file: str | None) -> None:
         raise InputError(file, "params.map_occupied", f"expected <= map_logodds_max ({p.map_logodds_max:g}), got {p.map_occupied:g}")
     if p.map_free < p.map_logodds_min:
         raise InputError(file, "params.map_free", f"expected >= map_logodds_min ({p.map_logodds_min:g}), got {p.map_free:g}")
+    if p.battery_critical >= p.battery_low:
+        raise InputError(file, "params.battery_critical", f"expected below battery_low ({p.battery_low:g} V), "
+                         f"got {p.battery_critical:g}")
     if p.map_resolution * 4 > p.map_size:
         raise InputError(file, "params.map_resolution", f"expected at most a quarter of map_size ({p.map_size:g} m), got {p.map_resolution:g}")

@@ -244,10 +244,13 @@ def built():
     build_sim()
 
 
-def simavr(*flags):
+def simavr(*flags, battery_dv: int = 160):
+    """The firmware in simavr, its RoboClaw on a charged 4S pack (the harness's own is 12.4 V)."""
     from firmware_tools import Simulation
 
-    return Simulation(*flags)
+    sim = Simulation(*flags)
+    sim.command(f"battery {battery_dv}")
+    return sim
 
 
 def checks_on(sim, tmp_path, **kw):
@@ -273,7 +276,8 @@ def test_the_firmware_in_simavr_passes_and_nothing_moves(built, tmp_path):
     finally:
         sim.close()
     assert failures(list(checks.values())) == [], [c for c in checks.values() if c.failed]
-    assert checks["firmware version"].detail == "protocol version 2"
+    assert checks["firmware version"].detail == "protocol version 3"
+    assert checks["battery"].status == PASS and checks["battery"].detail.startswith("16.00 V")
     rate = float(checks["telemetry rate"].detail.split()[0])
     assert 23 <= rate <= 27 and "rover's clock" in checks["telemetry rate"].detail
     assert "bias +0.026 deg/s" in checks["gyro bias"].detail  # the harness's gyro at rest
@@ -281,6 +285,17 @@ def test_the_firmware_in_simavr_passes_and_nothing_moves(built, tmp_path):
     assert all(s == (0, 0) for s in sim.speeds)  # the RoboClaw was never told to move
     assert checks["camera calibration"].status == PASS and "fx 360.0" in checks["camera calibration"].detail
     assert checks["depth correction"].status == PASS and checks["depth correction"].detail == "depth.yaml loaded"
+
+
+@firmware
+def test_a_flat_battery_fails_the_checks(built, tmp_path):
+    sim = simavr(battery_dv=138)
+    try:
+        checks = checks_on(sim, tmp_path)
+    finally:
+        sim.close()
+    assert checks["battery"].status == FAIL and checks["battery"].detail.startswith("13.80 V (low 14 V")
+    assert "charge the battery" in checks["battery"].fix
 
 
 @firmware
