@@ -13,8 +13,16 @@ import pytest
 FLOOR_PATHS = (
     "tests/perception/",      # numpy and OpenCV: depth, point clouds, detection, the local map
     "tests/calibration/",     # OpenCV: chessboards, intrinsics, stereo, planes; PyYAML: calibration files
-    "tests/sim/",             # numpy and OpenCV: the renderer, the world, the rover model
-    "tests/drivers/",         # pyserial: the link over a pty
+    # numpy and OpenCV: the renderer, the camera; PyYAML: the world files. Not the rover model,
+    # the IR rangers, the contacts, the faults, the battery or the kidnap (plain arithmetic on
+    # numpy's random generator), nor the bench's furnished rooms.
+    "tests/sim/test_sim_render.py",
+    "tests/sim/test_sim_camera.py",
+    "tests/sim/test_sim_world.py",
+    # pyserial: the link over a pty. Not the codec (test_protocol.py: struct and bytes only).
+    "tests/drivers/test_arduino_pty.py",
+    "tests/drivers/test_battery_pty.py",
+    "tests/drivers/test_executive_over_pty.py",
     "tests/check/",           # pyserial and PyYAML: the pre-mission checks
     "tests/formats/",         # numpy arrays in CDR and MCAP
     "tests/navigation/test_planner.py",      # OpenCV: inflation and the way's clearance
