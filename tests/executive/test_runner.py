@@ -74,13 +74,21 @@ def test_time_limit_is_a_safe_failure_that_ends_in_stop():
 
 
 def test_ctrl_c_on_the_command_line_sends_stop_and_exits_130(tmp_path):
-    """A real `aroa run` in real time, interrupted with SIGINT while the rover drives."""
-    out = tmp_path / "r.json"
-    proc = subprocess.Popen([sys.executable, "-m", "aroa_bt.cli", "run", str(ROOT / "missions/nothing_in_front.yaml"),
+    """A real `aroa run` in real time, interrupted with SIGINT while the rover drives: once it has
+    reached a first waypoint 0.3 m ahead and drives on to the next (not after a fixed wait, which
+    a loaded machine may not have ticked through)."""
+    out, mission = tmp_path / "r.json", tmp_path / "m.yaml"
+    mission.write_text(f"name: Nothing in front\ntree: aroa\nwaypoints: [[0, 0.3], [0, 3]]\n"
+                       f"world: {ROOT / 'missions/worlds/empty.yaml'}\n")
+    proc = subprocess.Popen([sys.executable, "-m", "aroa_bt.cli", "run", str(mission),
                              "--view", "log", "--result", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     first = proc.stdout.readline().decode()  # printed when the mission starts ticking
     assert first.startswith("mission Nothing in front"), first
-    time.sleep(1.5)  # driving by now
+    for line in iter(proc.stdout.readline, b""):
+        if "waypoint (0.00, 0.30) reached" in line.decode():
+            break
+    else:
+        pytest.fail(f"the mission ended before its first waypoint: {proc.communicate()[1].decode()}")
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=30)
     assert proc.returncode == 130, stderr.decode()

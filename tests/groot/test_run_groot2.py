@@ -33,8 +33,11 @@ def uids(xml: bytes) -> list[int]:
 
 
 def test_a_client_reads_fulltree_status_and_blackboard_while_the_mission_runs(tmp_path: Path) -> None:
-    btlog = tmp_path / "run.btlog"
-    proc = subprocess.Popen([sys.executable, "-m", "aroa_bt.cli", "run", str(MISSION), "--fast", "--view", "quiet",
+    # In real time, a waypoint 0.3 m ahead: the mission lasts its two seconds however loaded the
+    # machine is (a fast one could end before a starved client had asked anything).
+    btlog, mission = tmp_path / "run.btlog", tmp_path / "m.yaml"
+    mission.write_text(f"name: Short\ntree: aroa\nwaypoints: [[0, 0.3]]\nworld: {ROOT / 'missions/worlds/empty.yaml'}\n")
+    proc = subprocess.Popen([sys.executable, "-m", "aroa_bt.cli", "run", str(mission), "--view", "quiet",
                              "--groot2", "0", "--btlog", str(btlog)], stderr=subprocess.PIPE, text=True)
     try:
         line = proc.stderr.readline()
