@@ -14,6 +14,7 @@ from aroa_bt.drivers.link import RoverLink
 from aroa_bt.drivers.rover import RoverDriver
 
 from aroa_bt.core.clock import Clock
+from aroa_bt.core.home import Home
 from aroa_bt.core.params import Params
 from aroa_bt.core.record import MissionRecord
 from aroa_bt.perception.sensor import ObstacleSensor
@@ -33,6 +34,8 @@ class Context:
     start_uncertain: bool = False
     #: Where the waypoints' snapshots go (beside the result); None: nowhere to save them.
     snapshot_dir: Path | None = None
+    #: Home and the way there (None: no home, the rover never turns for it).
+    home: Home | None = None
 
 
 def make_context(clock: Clock, rover: RoverDriver, obstacles: ObstacleSensor, params: Params | None = None) -> Context:

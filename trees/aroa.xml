@@ -15,6 +15,7 @@
            the map at the corrected pose: one map to navigate on and to localise against. -->
       <Localise name="Localise" odom="{odom}" scan="{scan}" local_map="{local_map}" pose="{pose}"
                 loc_state="{localisation}"/>
+      <RecordTrack name="RecordTrack" pose="{pose}" track="{track}"/>
       <UpdateMap name="UpdateMap" pose="{pose}" scan="{scan}" telemetry="{telemetry}" local_map="{local_map}"/>
       <!-- Critical ends the mission (STOP); low sends the rover home. -->
       <JudgeBattery name="JudgeBattery" telemetry="{telemetry}" battery="{battery}" abort_reason="{abort_reason}"/>
@@ -26,6 +27,10 @@
       <!-- Decide, then act: Actuate sends what the decision asked for (STOP when nothing did). -->
       <Actuate name="Act" command="{command}" loc_state="{localisation}">
         <Sequence name="Decide" memory="false">
+          <!-- A low battery, or a mission given up with on_failure: home, turns the route for home. -->
+          <GoHome name="GoHome" route="{route}" pose="{pose}" track="{track}" battery="{battery}"
+                  abort_reason="{abort_reason}" unsafe_reason="{unsafe_reason}" route_out="{route}"
+                  abort_reason_out="{abort_reason}" homing="{homing}"/>
           <MissionNotAborted name="NotAborted" abort_reason="{abort_reason}"/>
           <Selector name="Mission" memory="false">
             <SubTree ID="SafetyStop" name="Safety" unsafe_reason="{unsafe_reason}" command="{command}"/>

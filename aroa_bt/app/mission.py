@@ -4,6 +4,8 @@
     waypoints: [[0, 2], [1, 2]]    # mission frame, m (or waypoints_file: route.txt, `x y` per line);
                                    # a waypoint may be {x, y, heading, wait, action: snapshot, name}
     repeat: 3                      # laps of the waypoints (a patrol); `forever`: until stopped
+    home: {x: 0, y: 0, via: retrace}   # default: the start; via plan: straight, planned on the map
+    on_failure: stop               # or home: a mission given up turns for home (a low battery always does)
     start: {x: 0, y: 0, heading: 0}   # uncertain: true: searched for round there before moving
     rover: {driver: sim}           # or {driver: arduino, port: /dev/ttyUSB0, baud: 57600}
     camera: {driver: sim}          # or {driver: kinect2} / {driver: replay, source: frames/, ...};
@@ -27,7 +29,8 @@ from aroa_bt.app.ros2.config import Ros2Config
 from aroa_bt.app.ros2.config import from_mapping as ros2_config
 from aroa_bt.app.tree import Pin, aroa_nodes, handlers, packaged_trees, resolve_tree, validate
 from aroa_bt.core.errors import InputError
-from aroa_bt.core.inputs import known_keys, mapping, number, read_yaml
+from aroa_bt.core.home import HOME, PLAN, RETRACE, STOP, Home
+from aroa_bt.core.inputs import COORDINATE_LIMIT_M, known_keys, mapping, number, read_yaml
 from aroa_bt.core.params import Params
 from aroa_bt.core.route import Route
 from aroa_bt.core.waypoints import Waypoint, read_waypoints_file, waypoint_from
@@ -35,7 +38,7 @@ from aroa_bt.drivers.rover import Pose
 from aroa_bt.perception.map_file import MapFileContents, read_map
 
 MISSION_KEYS = ("name", "description", "tree", "waypoints", "waypoints_file", "start", "rover", "camera",
-                "world", "params", "ros2", "map", "repeat")
+                "world", "params", "ros2", "map", "repeat", "home", "on_failure")
 #: The most laps a patrol may be given by number (more is ``forever``).
 REPEAT_LIMIT = 100_000
 ROVER_DRIVERS = {"sim": (), "arduino": ("port", "baud")}
@@ -64,6 +67,8 @@ class Mission:
     start_uncertain: bool = False
     #: Laps of the waypoints (``repeat:``; None: until stopped).
     repeat: int | None = 1
+    #: Home (``home:``, the start unless given) and what a failed mission does (``on_failure:``).
+    home: Home | None = None
 
     def route(self) -> Route:
         """The route the mission starts with."""
@@ -109,7 +114,8 @@ def load_mission(path: str | Path) -> Mission:
                    waypoints=tuple(waypoints), start=start, rover=rover, camera=camera, world=world,
                    params=params, description=str(data.get("description") or ""),
                    uses_sim=uses_sim, ros2=ros2_config(data["ros2"], f) if "ros2" in data else None,
-                   map=prior, start_uncertain=start_uncertain, repeat=_repeat(data.get("repeat", 1), f))
+                   map=prior, start_uncertain=start_uncertain, repeat=_repeat(data.get("repeat", 1), f),
+                   home=_home(data, start, f))
 
 
 def _not_pinned(overrides: Mapping[str, Any], pins: list[Pin], f: str) -> None:
@@ -176,6 +182,21 @@ def _repeat(raw: Any, f: str) -> int | None:
         raise InputError(f, "repeat", f"expected a whole number of laps, 1 to {REPEAT_LIMIT}, or `forever`, "
                          f"got {raw!r}")
     return raw
+
+
+def _home(data: Mapping[str, Any], start: Pose, f: str) -> Home:
+    on_failure = data.get("on_failure", STOP)
+    if on_failure not in (STOP, HOME):
+        raise InputError(f, "on_failure", f"expected stop or home, got {on_failure!r}")
+    raw = mapping(data.get("home", {}), f, "home", "x and y in m (default: the start), via: retrace or plan")
+    known_keys(raw, ("x", "y", "via"), f, "home")
+    via = raw.get("via", RETRACE)
+    if via not in (RETRACE, PLAN):
+        raise InputError(f, "home.via", f"expected retrace (back along the track driven) or plan (straight, "
+                         f"planned round what the map holds), got {via!r}")
+    x = number(raw.get("x", start.x), f, "home.x", "m", limit=COORDINATE_LIMIT_M)
+    y = number(raw.get("y", start.y), f, "home.y", "m", limit=COORDINATE_LIMIT_M)
+    return Home(x, y, via, on_failure)
 
 
 def _start(raw: Any, f: str) -> tuple[Pose, bool]:

@@ -26,6 +26,7 @@ from aroa_bt.behaviours.context import Context
 from aroa_bt.behaviours.localising import Localise
 from aroa_bt.behaviours.waypoint_actions import SnapshotAtWaypoint
 from aroa_bt.core import keys
+from aroa_bt.core.battery import Battery
 from aroa_bt.core.clock import Clock
 from aroa_bt.core.frames import wrap_deg
 from aroa_bt.core.record import MISSION_END, OBSTACLE_STOP, STATIC, WAYPOINT_REACHED, MissionRecord
@@ -72,6 +73,10 @@ class Result:
     laps_done: int = 0
     #: The files the waypoints' snapshots wrote, in order.
     snapshots: list[str] = field(default_factory=list)
+    #: The way home, if the rover turned for it: why, and whether it got there (None: it did not).
+    home: dict[str, Any] | None = None
+    #: The battery at the end: level, filtered and last read voltage, V (None: not judged).
+    battery: dict[str, Any] | None = None
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
@@ -122,7 +127,8 @@ class Run:
         self.ctx = Context(self.clock, self.params, self.link, rig.obstacles, self.record,
                            prior_map=mission.map.on_grid(self.params) if mission.map is not None else None,
                            start_uncertain=mission.start_uncertain,
-                           snapshot_dir=snapshot_dir or mission.file.with_name(mission.file.stem + "_snapshots"))
+                           snapshot_dir=snapshot_dir or mission.file.with_name(mission.file.stem + "_snapshots"),
+                           home=mission.home)
         self.root = root or load_tree(mission.tree, self.ctx)
         self.operator = OperatorInbox()
         self._bb = py_trees.blackboard.Client(name="runner")
@@ -244,7 +250,9 @@ class Run:
                     view.update(self)
                 if status == Status.SUCCESS:
                     skipped = self.route.skipped
-                    if len(self.route):  # only an empty route is an arrival, whatever the tree says
+                    if self.homing:  # home after giving up: a safe failure, not an arrival
+                        reason = f"failed safely: {self.homing}; back home"
+                    elif len(self.route):  # only an empty route is an arrival, whatever the tree says
                         reason = f"failed safely: the tree ended with {len(self.route)} waypoint(s) left"
                     elif skipped:
                         reason = ("failed safely: the route is done but unreachable waypoints were skipped: "
@@ -299,10 +307,15 @@ class Run:
                 break
         self.rig.close()
 
+    @property
+    def homing(self) -> str:
+        """Why the rover turned for home ("" while it has not)."""
+        return py_trees.blackboard.Blackboard.storage.get(keys.HOMING) or ""
+
     def _failure_reason(self) -> str:
         abort = py_trees.blackboard.Blackboard.storage.get(keys.ABORT_REASON)
         if abort:
-            return f"failed safely: {abort}"
+            return f"failed safely: {abort}" + (f" (on the way home: {self.homing})" if self.homing else "")
         tip = self.root.tip()
         msg = tip.feedback_message if tip is not None else ""
         name = tip.name.rsplit(".", 1)[-1] if tip is not None else self.root.name
@@ -332,6 +345,7 @@ class Run:
             pts = self.estimated_path
             length = sum(math.hypot(b[1] - a[1], b[2] - a[2]) for a, b in zip(pts, pts[1:]))
         route = self.route
+        arrived_home = bool(self.homing) and not len(route) and reason.endswith("back home")
         return Result(
             arrived=arrived, reason=reason, sim_time_s=round(self.clock.now() - t0, 3),
             wall_time_s=round(time.monotonic() - wall0, 3), ticks=self.ticks, path_length_m=round(length, 3),
@@ -345,7 +359,9 @@ class Run:
             skipped_waypoints=[[round(w.x, 3), round(w.y, 3)] for w in route.skipped],
             waypoint_errors=list(self.waypoint_errors), final_heading_error_deg=_r(heading_err),
             localisation=self._localisation_result(), laps_done=route.lap,
-            snapshots=[f for n in self._snapshot_nodes for f in n.saved])
+            snapshots=[f for n in self._snapshot_nodes for f in n.saved],
+            home={"why": self.homing, "reached": arrived_home} if self.homing else None,
+            battery=_battery(py_trees.blackboard.Blackboard.storage.get(keys.BATTERY)))
 
     def _localisation_result(self) -> dict[str, Any] | None:
         loc = py_trees.blackboard.Blackboard.storage.get(keys.LOCALISATION)
@@ -364,6 +380,13 @@ def _views(views: "View | Iterable[View] | None") -> list:
     if hasattr(views, "update"):
         return [views]
     return list(views)
+
+
+def _battery(b: Battery | None) -> dict[str, Any] | None:
+    if b is None:
+        return None
+    return {"level": b.level, "volts": _r(b.volts) if math.isfinite(b.volts) else None,
+            "reading": _r(b.reading) if math.isfinite(b.reading) else None, "reason": b.reason}
 
 
 def _r(v: float | None) -> float | None:

@@ -25,6 +25,7 @@ ABORT_REASON = "/abort_reason"
 LOCAL_MAP = "/local_map"
 LOCALISATION = "/localisation"
 BATTERY = "/battery"
+HOMING = "/homing"
 
 #: The subtree that avoids an obstacle: while it runs, the operator's route edits wait.
 AVOIDANCE = "Avoidance"

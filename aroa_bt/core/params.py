@@ -145,6 +145,9 @@ class Params:
     battery_critical: float = _p(13.2, "V", "the filtered voltage below this for battery_hold: STOP and the mission ends (3.3 V a cell, before the pack is harmed)", 0.0, 34.0)
     battery_filter: float = _p(5.0, "s", "time constant of the low-pass filter on the RoboClaw's readings (0.1 V steps, sag under load)", 0.0, 600.0)
     battery_hold: float = _p(5.0, "s", "the filtered voltage must stay below a threshold this long before it counts (a dip shorter does not)", 0.0, 600.0)
+    # --- the way home ---
+    home_track_step: float = _p(0.20, "m", "the track a retrace follows home keeps a point this often (and drops a loop closed within it)", 0.01, 10.0)
+    home_retrace_tolerance: float = _p(0.05, "m", "the track is straightened into legs that stay within this of it", 0.0, 1.0)
     # --- the serial link ---
     connect_timeout: float = _p(3.0, "s", "the rover's serial port must open within this at start, or the run fails naming it", 0.1, 600.0)
     command_resend_period: float = _p(0.08, "s", "an unacknowledged command is written again this often, while younger than the rover's command age limit (0.3 s)", 0.01, 1.0)

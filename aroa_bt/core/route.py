@@ -72,6 +72,10 @@ class Route:
         more = self.laps is None or lap < self.laps
         return replace(self, lap=lap, points=self.points + self.patrol if more else self.points)
 
+    def heading_home(self, points: Iterable[Waypoint]) -> "Route":
+        """The route replaced by the way home: no more laps, nothing of the mission left."""
+        return replace(self, points=tuple(points), patrol=())
+
     def with_front(self, x: float, y: float) -> "Route":
         """A waypoint put before the route, in front of any put there before (the thesis's stack)."""
         wp = Waypoint(x, y, inserted=True)

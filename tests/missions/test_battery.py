@@ -106,14 +106,16 @@ def test_the_pre_mission_check_judges_the_voltage(missions, start, status):
 
 
 @pytest.mark.slow
-def test_a_battery_running_flat_mid_mission_stops_the_rover_with_the_reason(missions):
-    # Above critical (13.2 V) at the start; 1 V a minute: below it some 24 s in, beyond the hold then.
-    result, run = missions.run("waypoints: [[0, 3], [0, 0], [0, 3]]\n",
-                               world="obstacles: []\nbattery: {start: 13.6, drain: 1.0, noise: 0.05}\n")
+def test_a_battery_running_flat_on_the_way_home_stops_the_rover_with_the_reason(missions):
+    # 14.2 V at the start, 2 V a minute: low some 16 s in (home is 3 m behind the start, further
+    # than the rover gets before critical), critical some 40 s in.
+    result, run = missions.run("waypoints: [[0, 3]]\nhome: {x: 0, y: -3}\n",
+                               world="obstacles: []\nbattery: {start: 14.2, drain: 2.0, noise: 0.05}\n")
     assert not result.arrived and result.last_command == "STOP" and result.collisions == 0
     assert result.reason.startswith("failed safely: battery critical: "), result.reason
+    assert result.reason.endswith("(on the way home: " + result.home["why"] + ")") and not result.home["reached"]
     t_end = next(e.t for e in run.record.events if e.kind == "battery" and "critical" in e.text)
     true_at_end = run.rig.sim.rover.battery.true_voltage(t_end)
-    assert 12.9 < true_at_end < 13.2  # the filter's lag and the hold: some tenths below, no more
+    assert 12.7 < true_at_end < 13.2  # the filter's lag and the hold: some tenths below, no more
     # Nothing but STOP was sent once critical was said.
     assert {c for t, c, _ in run.rig.sim.rover.commands if t >= t_end} == {Command.STOP}
