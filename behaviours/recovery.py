@@ -53,8 +53,9 @@ class Stuck(AroaBehaviour):
 class PassCorner(AroaBehaviour):
     """Recovery, before backing up: when the next waypoint is a detour's corner (inserted, not the
     route's own) within ``corner_reach`` and the rover may not drive on to it (something too close
-    ahead, or the IR rangers' stop), takes it off the route (reported) and SUCCEEDS: a corner is
-    only a way point round an obstacle, and the next leg starts from where the rover stands.
+    ahead, or the IR rangers' stop) or has no room to turn to it, takes it off the route (reported)
+    and SUCCEEDS: a corner is only a way point round an obstacle, and the next leg starts from
+    where the rover stands.
     FAILURE otherwise. A blind camera is no reason: unknown is not a way on."""
 
     INPUT_PORTS = {**MAP_PORT, "pose": port(Pose, "estimated pose"), **ROUTE_IN,
@@ -69,9 +70,17 @@ class PassCorner(AroaBehaviour):
         if front is None or not front.inserted or distance(pose, front) > self.tunable("corner_reach"):
             return Status.FAILURE
         blind = self.read("blind")
-        if blind is None or blind or abs(heading_error(pose, front)) > self.ctx.params.heading_tolerance:
+        if blind is None or blind:
             return Status.FAILURE
-        why = forward_blocked(self.ctx.params, self.get_input("local_map"), pose, blind, front, self.read("telemetry"))
+        p, m = self.ctx.params, self.get_input("local_map")
+        err = heading_error(pose, front)
+        if abs(err) <= p.heading_tolerance:
+            why = forward_blocked(p, m, pose, blind, front, self.read("telemetry"))
+        elif not swept_clear(m, pose.x, pose.y, pose.heading, pose.heading + err, p.plan_margin):
+            # Beside the obstacle it leads round, with no room to turn to it: the next leg starts here.
+            why = "no room to turn to it"
+        else:
+            why = ""
         if not why:
             return Status.FAILURE
         self._set_output("route_out", route.popped())

@@ -12,8 +12,9 @@ import pytest
 
 from aroa_bt.behaviours import detours, following, recovery, safety, sensing
 from aroa_bt.drivers.rover import Command, Pose
+from aroa_bt.core.frames import bearing_deg
 from aroa_bt.core.params import Params
-from aroa_bt.perception.footprint import corridor_nearest, footprint_hits
+from aroa_bt.perception.footprint import corridor_nearest, footprint_hits, swept_clear
 from aroa_bt.perception.planner import Planner, inflation_radius
 from aroa_bt.core.record import DYNAMIC, RECOVERY, SIDE_CHOSEN, STATIC, WAYPOINT_INSERTED, WAYPOINT_REACHED, WAYPOINT_SKIPPED
 from aroa_bt.core.route import Route
@@ -822,6 +823,19 @@ def test_pass_corner_takes_off_a_near_corner_the_rover_may_not_drive_on_to(kit):
     assert get("/route_out").front == Waypoint(0.0, 3.0)  # on to the next leg, from here
     assert kit.events(WAYPOINT_REACHED) == [
         "corner (0.00, 0.18) passed 0.18 m short: the IR rangers see something just ahead: front_obstacle"]
+
+
+def test_pass_corner_takes_off_a_near_corner_the_rover_has_no_room_to_turn_to(kit):
+    """Beside the box it went round, the corner 0.18 m ahead and to the right: a turn towards it
+    would swing the footprint's rear into the box. The corner is passed; the next leg starts here."""
+    m = at(kit, route=corner_route(0.12, 0.14))
+    occupy_box(m, 0.20, -0.40, 0.40, -0.05)  # the box, beside the rover's rear right
+    sense(kit)
+    assert not swept_clear(m, 0.0, 0.0, 0.0, bearing_deg(0.0, 0.0, 0.12, 0.14), P.plan_margin)
+    b = node(kit, recovery.PassCorner)
+    assert run(b) == S.SUCCESS
+    assert get("/route_out").front == Waypoint(0.0, 3.0)
+    assert kit.events(WAYPOINT_REACHED) == ["corner (0.12, 0.14) passed 0.18 m short: no room to turn to it"]
 
 
 @pytest.mark.parametrize("case", ["the route's own", "too far", "not blocked", "blind", "not facing it"])
