@@ -4,6 +4,7 @@
 libraries whose lowest declared versions (tools/floors.txt, Debian bookworm's on the rover) differ
 from the newest. run-tests runs these again on the floors; the rest exercise the project's own
 logic, the same on any version of them. A test module is in when its path starts with one of these.
+``--floors-only`` collects no other module (the floors venv has only the test libraries these use).
 """
 
 from __future__ import annotations
@@ -37,6 +38,27 @@ FLOOR_PATHS = (
     "tests/maps/",            # numpy, OpenCV and PyYAML: map files in the ROS map_server format
     "tests/missions/test_sim_missions.py::test_same_seed_same_run",  # one whole mission
 )
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption("--floors-only", action="store_true",
+                     help="collect only the test modules FLOOR_PATHS names (run-tests' run on the floors, "
+                          "whose venv has only the test libraries those use)")
+
+
+def _in_floors(rel: str) -> bool:
+    """A test module or folder (path from the root) that is, or holds, one FLOOR_PATHS names."""
+    return any(rel.startswith(p.split("::")[0]) or p.startswith(rel + "/") for p in FLOOR_PATHS)
+
+
+def pytest_ignore_collect(collection_path, config: pytest.Config) -> bool | None:
+    if not config.getoption("floors_only"):
+        return None
+    try:
+        rel = collection_path.relative_to(config.rootpath).as_posix()
+    except ValueError:
+        return None
+    return None if _in_floors(rel) else True
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:

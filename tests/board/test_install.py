@@ -107,5 +107,9 @@ def test_install_rover_installs_the_debian_packages():
 def test_run_tests_runs_the_suite_on_the_floors_too():
     run_tests = (REPO / "run-tests").read_text()
     assert "-r tools/floors.txt" in run_tests and ".venv-floor/bin/python -m pytest" in run_tests
+    # The floors venv takes only the test libraries the floors tests use, as the test extra asks for them.
+    floors_test = re.findall(r'"([^"$]+)"', re.search(r"^floors_test=\(([^)]*)\)", run_tests, re.M).group(1))
+    assert floors_test and set(floors_test) <= set(PYPROJECT["project"]["optional-dependencies"]["test"])
+    assert '"${floors_test[@]}"' in run_tests and "--floors-only" in run_tests
     # CI runs run-tests, which runs both.
     assert re.search(r"^exec \./run-tests\b", (REPO / ".ci" / "run").read_text(), re.M)
