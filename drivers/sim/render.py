@@ -33,6 +33,8 @@ looked at; the uniform numbers come from a bank like the noise.
 from __future__ import annotations
 
 import math
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -108,6 +110,26 @@ class _ZBuffer:
         return self._buf[v0 - a0:v1 - a0, u0 - b0:u1 - b0]
 
 
+#: Noise banks already drawn, by all they are drawn from: the camera, the mount, the settings and
+#: the random generator's state before the draw. A simulation built again with the same seed (the
+#: tests and the benches build hundreds, a bank costs some 50 ms) takes the same read-only bank and
+#: leaves its generator where drawing it would have. The last ``BANKS_KEPT`` are kept (16-23 MB each).
+_BANKS: OrderedDict[tuple, tuple] = OrderedDict()
+_BANKS_LOCK = threading.Lock()
+BANKS_KEPT = 4
+
+
+def _bank_key(rng: np.random.Generator, *settings) -> tuple | None:
+    """The key of the bank drawn from ``rng`` now with these settings; None for a generator whose
+    state is not plain numbers (not looked up, drawn each time)."""
+    state = rng.bit_generator.state
+    if state.get("bit_generator") not in ("PCG64", "PCG64DXSM"):
+        return None
+    inner = state["state"]
+    return (*settings, state["bit_generator"], inner["state"], inner["inc"], state["has_uint32"],
+            state["uinteger"])
+
+
 class DepthRenderer:
     """Renders depth frames for one camera model and mount."""
 
@@ -143,13 +165,35 @@ class DepthRenderer:
         with np.errstate(divide="ignore"):
             floor = np.where(dz < -1e-9, -self.trans[2] / dz, np.inf)
         self.floor = floor.astype(np.float32)  # true depth, inf where the floor is not seen
+        key = _bank_key(rng, model, mount, bank_size, self.min_range, self.max_range, self.noise_base,
+                        self.noise_quad, flying_pixels)
+        with _BANKS_LOCK:
+            kept = _BANKS.get(key) if key is not None else None
+            if kept is not None:
+                _BANKS.move_to_end(key)
+        if kept is not None:
+            self.noise, self.drop, self.mix, self.noisy_floor, after = kept
+            rng.bit_generator.state = after  # where drawing the bank would have left it
+        else:
+            self._draw_bank(rng, key, bank_size, flying_pixels)
+
+    def _draw_bank(self, rng: np.random.Generator, key: tuple | None, bank_size: int, flying_pixels: bool) -> None:
+        """The noise bank drawn from ``rng``, kept under ``key`` (None: not kept)."""
+        h, w = self.floor.shape
         self.noise = rng.standard_normal((bank_size, h, w), dtype=np.float32)
         self.drop = rng.random((bank_size, h, w), dtype=np.float32) < DROPOUT
         self.mix = rng.random((bank_size, h, w), dtype=np.float32) if flying_pixels else None
         self.noisy_floor = np.stack([self._measure(self.floor, self.noise[k], self.drop[k])
                                      for k in range(bank_size)])
-        # Read-only: a frame with nothing drawn on the floor is handed out as the bank frame itself.
-        self.noisy_floor.flags.writeable = False
+        # Read-only: a frame with nothing drawn on the floor is handed out as the bank frame itself,
+        # and a bank may be shared by renderers built from the same generator state (_BANKS).
+        for a in (self.noise, self.drop, self.noisy_floor, *(() if self.mix is None else (self.mix,))):
+            a.flags.writeable = False
+        if key is not None:
+            with _BANKS_LOCK:
+                _BANKS[key] = (self.noise, self.drop, self.mix, self.noisy_floor, rng.bit_generator.state)
+                while len(_BANKS) > BANKS_KEPT:
+                    _BANKS.popitem(last=False)
 
     @property
     def bank_size(self) -> int:
