@@ -161,7 +161,12 @@ def test_an_edge_on_box_is_static_not_dynamic(tmp_path):
     result, run = fly(tmp_path / "aroa", "aroa", EDGE_ON, [(0.0, 2.5)])
     assert succeeded(result), result.reason
     assert not [e.text for e in run.record.events if e.kind == DYNAMIC]
-    thesis, trun = fly(tmp_path / "thesis", "thesis", EDGE_ON, [(0.0, 2.5)])
+
+    def enough(run):  # the thesis's tree, stopped once it has called the box dynamic three times
+        if len([e for e in run.record.events if e.kind == DYNAMIC]) >= 3:
+            run.operator.stop("three dynamic verdicts")
+
+    thesis, trun = fly(tmp_path / "thesis", "thesis", EDGE_ON, [(0.0, 2.5)], watch=enough)
     assert len([e for e in trun.record.events if e.kind == DYNAMIC]) >= 3
 
 
