@@ -28,7 +28,7 @@ class Params:
     heading_tolerance: float = _p(2.0, "deg", "drive forward when |bearing - heading| is within this", 0.0, 45.0, True)
     resend_period: float = _p(0.5, "s", "a moving command is sent again this often", 0.01, 10.0)
     unwind_turn: float = _p(160.0, "deg", "a turn to a waypoint of at least this goes the way that brings the net rotation back towards zero (the gyro's scale error then cancels); 180: never", 90.0, 180.0)
-    turn_rest: float = _p(0.4, "s", "a turn starts once the rover has stood still this long, so the firmware learns the gyro's bias again", 0.0, 10.0)
+    turn_rest: float = _p(1.0, "s", "a turn starts once the rover has stood still this long, so the firmware learns the gyro's bias again (it counts readings still only 300 ms after the motors stop and weighs a rest of k readings k / (25 + k): 1 s moves the bias some 40 % of the way to the rest's, 0.4 s only 7 %)", 0.0, 10.0)
     turn_timeout: float = _p(30.0, "s", "a turn the rover has not reported done by then fails", 0.5, 600.0)
     forward_speed: float = _p(0.10, "m/s", "speed of FORWARD (the thesis's 0.1 m/s)", 0.01, 0.30)
     # --- the rover (SPEC 1) ---
@@ -145,6 +145,9 @@ class Params:
     battery_critical: float = _p(13.2, "V", "the filtered voltage below this for battery_hold: STOP and the mission ends (3.3 V a cell, before the pack is harmed)", 0.0, 34.0)
     battery_filter: float = _p(5.0, "s", "time constant of the low-pass filter on the RoboClaw's readings (0.1 V steps, sag under load)", 0.0, 600.0)
     battery_hold: float = _p(5.0, "s", "the filtered voltage must stay below a threshold this long before it counts (a dip shorter does not)", 0.0, 600.0)
+    # --- zones (the mission's zones:) ---
+    zone_margin: float = _p(0.10, "m", "plans keep the footprint this much further from a keepout zone than from an obstacle", 0.0, 2.0)
+    slow_zone_lookahead: float = _p(0.20, "m", "the rover slows for a slow zone once its front is this near it", 0.0, 5.0)
     # --- the way home ---
     home_track_step: float = _p(0.20, "m", "the track a retrace follows home keeps a point this often (and drops a loop closed within it)", 0.01, 10.0)
     home_retrace_tolerance: float = _p(0.05, "m", "the track is straightened into legs that stay within this of it", 0.0, 1.0)
