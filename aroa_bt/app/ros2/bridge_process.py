@@ -32,12 +32,12 @@ from aroa_bt.app.recording.writer_process import ENDING
 from aroa_bt.app.ros2 import topics
 from aroa_bt.app.ros2.config import NODE_NAME, Ros2Config
 from aroa_bt.app.ros2.control import ControlChecks
-from aroa_bt.app.ros2.messages import ODOM, OPTICAL_FRAME, Messages
+from aroa_bt.app.ros2.messages import MAP, OPTICAL_FRAME, Messages
 from aroa_bt.app.ros2.node import Node, NoRouter, open_session
 
-#: At most this often: diagnostics, and the map for late joiners, s.
+#: At most this often: diagnostics, s (the map that lasts the mission is made again at most once
+#: a second, ``snapshot.LASTING_PERIOD``).
 DIAGNOSTICS_PERIOD = 1.0
-MAP_PERIOD = 1.0
 
 _out = threading.Lock()
 
@@ -71,7 +71,7 @@ class Bridge:
         self._camera: dict[str, Any] | None = None
         self._health: dict[str, Any] = {}
         self._route: list | None = None
-        self._diagnostics_t = self._map_t = -math.inf
+        self._diagnostics_t = -math.inf
         if self.config.control:
             self._control = ControlChecks(self.ts)
             for t in topics.CONTROL:
@@ -92,14 +92,12 @@ class Bridge:
     def tick(self, item: dict[str, Any]) -> None:
         t = item["t"]
         self._health.update(item.get("health", {}))
-        pose = item.get("pose")
-        if pose is not None and all(math.isfinite(pose[k]) for k in ("x", "y", "heading")):
+        pose = item.get("telemetry")  # the odometry's pose: odom -> base_link
+        if pose is not None and pose["pose_valid"] and all(math.isfinite(pose[k]) for k in ("x", "y", "heading")):
             speed, turn = self._motion(pose)
             self._put("odom", self.m.odometry(pose, speed, turn))
-            transforms = [self.m.odom_to_base(pose)]
-            if item.get("map_to_odom") is not None:
-                transforms.append(self.m.map_to_odom(pose["stamp"], *item["map_to_odom"]))
-            self._put("tf", self.m.tf(transforms))
+            self._put("tf", self.m.tf([self.m.odom_to_base(pose),
+                                       self.m.map_to_odom(pose["stamp"], *item["map_to_odom"])]))
             self._pose = pose
         scan = item.get("scan")
         if scan is not None:
@@ -113,12 +111,11 @@ class Bridge:
             if laser is not None:
                 self._put("scan", laser)
         grid = item.get("map")
-        if grid is not None:
-            # The local map is in the mission frame; the localisation's own map will be in ``map``.
-            self._put("local_map", self.m.occupancy_grid(grid, ODOM))
-            if grid["stamp"] - self._map_t >= MAP_PERIOD:
-                self._map_t = grid["stamp"]
-                self._put("map", self.m.occupancy_grid(grid, ODOM))
+        if grid is not None:  # both maps are in the mission frame, map
+            self._put("local_map", self.m.occupancy_grid(grid, MAP))
+        lasting = item.get("lasting")
+        if lasting is not None:
+            self._put("map", self.m.occupancy_grid(lasting, MAP))
         if item["route"] != self._route:
             self._route = item["route"]
             self._put("plan", self.m.path(t, None, item["route"]))

@@ -1,9 +1,9 @@
 """The run's values as ROS 2 messages (rosbags' classes; rosbags writes their CDR).
 
 From the plain values the tick hands over (``aroa_bt.app.recording.items``, plus ``view.extras``).
-The mission frame is ``odom`` as it is: x right, y forward, z up is right-handed, so a pose keeps
-its x and y and a heading h (deg clockwise from +y) is a yaw of 90 - h deg about z. The rover frame
-``base_link`` is REP 103's: x forward, y left.
+The mission frame is ``map`` and the odometry's ``odom`` (``topics``): x right, y forward, z up is
+right-handed, so a pose keeps its x and y and a heading h (deg clockwise from +y) is a yaw of
+90 - h deg about z. The rover frame ``base_link`` is REP 103's: x forward, y left.
 """
 
 from __future__ import annotations
@@ -156,8 +156,8 @@ class Messages:
             nx, ny = points[i + 1] if i + 1 < len(points) else (x, y)
             yaw = math.atan2(ny - y, nx - x) if (nx, ny) != (x, y) else (poses[-1][2] if poses else 0.0)
             poses.append((x, y, yaw))
-        return self.t["nav_msgs/msg/Path"](header=self.header(t, ODOM), poses=[
-            self.t["geometry_msgs/msg/PoseStamped"](header=self.header(t, ODOM), pose=self.pose(x, y, yaw))
+        return self.t["nav_msgs/msg/Path"](header=self.header(t, MAP), poses=[
+            self.t["geometry_msgs/msg/PoseStamped"](header=self.header(t, MAP), pose=self.pose(x, y, yaw))
             for x, y, yaw in poses])
 
     def diagnostics(self, t: float, health: dict[str, Any], checks: str) -> Any:

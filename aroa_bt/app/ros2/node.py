@@ -20,6 +20,8 @@ from aroa_bt.app.ros2.topics import Topic
 
 #: How long a peer waits for a router to show up before it says there is none, s.
 ROUTER_WAIT = 2.0
+#: How long a sample may wait for room on the link before Zenoh drops it, us.
+DROP_WAIT_US = 250_000
 
 
 class NoRouter(OSError):
@@ -36,6 +38,11 @@ def zenoh_config(config: Ros2Config) -> Any:
     c.insert_json5("mode", json.dumps(config.mode))
     c.insert_json5("connect/endpoints", json.dumps([config.endpoint]))
     c.insert_json5("scouting/multicast/enabled", "false")
+    # A sample that finds the link's queue full waits up to DROP_WAIT before Zenoh drops it, unseen
+    # and uncounted (its default is 1 ms). Waiting here holds only this process: the tick's queue
+    # to it fills instead, and drops there are counted.
+    c.insert_json5("transport/link/tx/queue/congestion_control/drop", json.dumps(
+        {"wait_before_drop": DROP_WAIT_US, "max_wait_before_drop_fragments": DROP_WAIT_US}))
     if config.mode == "peer":
         c.insert_json5("listen/endpoints", json.dumps(["tcp/127.0.0.1:0"]))
     return c

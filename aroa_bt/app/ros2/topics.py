@@ -1,13 +1,13 @@
 """The rover's ROS 2 topics: one table of names, message types and QoS.
 
 Names are relative: under the rover's namespace (``/aroa/odom``), ``tf`` and ``tf_static`` too, as
-Nav2 runs several robots, so two rovers on one router keep their frames apart. Frames:
-``odom`` is the mission frame (x right, y forward, z up, m; where the rover started), ``base_link``
-the rover (x forward, y left, z up, REP 103), ``kinect2_link`` the camera body and
-``kinect2_ir_optical_frame`` its optical frame (x right, y down, z forward), ``kinect2_scan`` where
-the whole-view scan's rays start (on the floor under the camera). ``map`` -> ``odom`` is on ``tf``
-once the localisation puts it on the blackboard (``view.MAP_TO_ODOM``); until then ``map`` and
-``local_map`` are in ``odom``.
+Nav2 runs several robots, so two rovers on one router keep their frames apart. Frames (REP 105):
+``map`` is the mission frame (x right, y forward, z up, m; where the rover started), ``odom`` the
+odometry's (the same until the localisation corrects it: map -> odom on ``tf`` is its correction,
+none while it is off), ``base_link`` the rover (x forward, y left, z up, REP 103), ``kinect2_link``
+the camera body and ``kinect2_ir_optical_frame`` its optical frame (x right, y down, z forward),
+``kinect2_scan`` where the whole-view scan's rays start (on the floor under the camera). The maps,
+the plan and the goals taken are in ``map``.
 """
 
 from __future__ import annotations
@@ -26,12 +26,13 @@ class Topic:
 
 
 PUBLISHED = (
-    Topic("odom", "nav_msgs/msg/Odometry", q.DEFAULT, "the rover's pose and speed in odom, each new telemetry"),
-    Topic("tf", "tf2_msgs/msg/TFMessage", q.TF, "odom -> base_link (and map -> odom once localised)"),
+    Topic("odom", "nav_msgs/msg/Odometry", q.DEFAULT, "the odometry's pose and speed in odom, each new telemetry"),
+    Topic("tf", "tf2_msgs/msg/TFMessage", q.TF, "odom -> base_link and map -> odom, each new telemetry"),
     Topic("tf_static", "tf2_msgs/msg/TFMessage", q.LATCHED, "base_link -> the camera, from the mount parameters"),
     Topic("scan", "sensor_msgs/msg/LaserScan", q.SENSOR, "the whole view of each depth frame as a 2D scan"),
     Topic("local_map", "nav_msgs/msg/OccupancyGrid", q.DEFAULT, "the rolling local map, each new one"),
-    Topic("map", "nav_msgs/msg/OccupancyGrid", q.LATCHED, "the map for late joiners (the local map, at most 1 Hz)"),
+    Topic("map", "nav_msgs/msg/OccupancyGrid", q.LATCHED,
+          "the map that lasts the mission, as far as it has seen (at most 1 Hz; late joiners get the last)"),
     Topic("plan", "nav_msgs/msg/Path", q.DEFAULT, "the route ahead, inserted waypoints included, when it changes"),
     Topic("diagnostics", "diagnostic_msgs/msg/DiagnosticArray", q.DEFAULT, "link, camera, IR rangers, once a second"),
     Topic("rosout", "rcl_interfaces/msg/Log", q.ROSOUT, "the run's events"),

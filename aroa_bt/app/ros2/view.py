@@ -4,8 +4,10 @@
 ``update()`` takes from the tick's snapshot what is new (``aroa_bt.app.recording.items``, plus
 ``extras``) and hands it to the bridge process (``aroa_bt.app.ros2.bridge_process``) through the
 recorder's pipe and shared ring, without waiting; a snapshot that finds the queue full is
-dropped and counted (``dropped``). The network never holds the tick: the bridge has its own
-interpreter, and a slow subscriber costs the bridge, not the run.
+dropped and counted (``dropped``): what it held goes with the next one. The run's events go apart
+from the snapshots and are never dropped (a few per run; rosout has every one). The network never
+holds the tick: the bridge has its own interpreter, and a slow subscriber costs the bridge, not
+the run.
 
 ``connect()`` starts the bridge and waits until it is on the graph, before any driver opens: no
 router at the endpoint is an error then, and nothing has moved. With control on, a thread reads the
@@ -25,23 +27,27 @@ import threading
 import time
 from typing import Any
 
-import py_trees
-
 from aroa_bt.app.operator import RouteEdit, check_waypoint
-from aroa_bt.app.recording.items import TickItems
+from aroa_bt.app.recording.items import TickItems, local_map
 from aroa_bt.app.recording.pipe import FrameSender, shared_ring, widen
 from aroa_bt.app.recording.writer_process import ENDING
 from aroa_bt.app.ros2.config import Ros2Config
 from aroa_bt.core.errors import InputError
+from aroa_bt.core.localisation import OFF
 
-#: The localisation's seam: the blackboard key where it puts (x m, y m, heading deg) of the mission
-#: frame in the map; while it is not there, ``tf`` has no map -> odom.
-MAP_TO_ODOM = "/map_to_odom"
 QUEUE_SIZE = 256
 BATCH = 4
 #: How long the bridge may take to join the graph, s.
 CONNECT_TIMEOUT = 20.0
 MOUNT = ("camera_offset_x", "camera_offset_y", "camera_height", "camera_pitch", "camera_roll")
+
+
+def map_to_odom(loc) -> tuple[float, float, float]:
+    """The odometry frame's pose in the mission frame (``map``): the localisation's correction,
+    none while it is off (then the mission frame is the odometry's)."""
+    if loc is None or loc.state == OFF:
+        return (0.0, 0.0, 0.0)
+    return tuple(float(v) for v in loc.correction)
 
 
 def extras(snap) -> dict[str, Any]:
@@ -81,7 +87,7 @@ class Ros2View:
         self._health: dict[str, Any] | None = None
         self._health_t = -1.0
         self._route = None
-        self._pose_sent = None
+        self._lasting_sent: float | None = None
         self._stopping = False
 
     # ------------------------------------------------------------------------------- before the run
@@ -124,24 +130,16 @@ class Ros2View:
 
     def update(self, run) -> None:
         snap = run.snapshot
-        for event in snap.events[self._events_done:]:
-            self._put(("event", {"t": event.t, "kind": event.kind, "text": event.text}))
-        self._events_done = len(snap.events)
+        self._events(snap)
         item, marks = self._item(snap)
-        pose = self._pose(snap)
-        self._with_pose(item, snap, pose)
         health = extras(snap)
         if health != self._health or snap.t - self._health_t >= 1.0:
             item["health"] = health
-        seam = py_trees.blackboard.Blackboard.storage.get(MAP_TO_ODOM)
-        if seam is not None:
-            item["map_to_odom"] = tuple(float(v) for v in seam)
-        if not (marks or pose or "health" in item or item["route"] != self._route):
+        if not (marks or "health" in item or item["route"] != self._route):
             return  # nothing new this tick
         if self._put(("tick", item)):
-            self._items.sent(marks)
+            self._sent(marks)
             self._route = item["route"]
-            self._pose_sent = pose or self._pose_sent
             if "health" in item:
                 self._health, self._health_t = health, snap.t
 
@@ -152,14 +150,10 @@ class Ros2View:
         if snap is not None:
             # What the queue refused last still goes: the graph ends with the run's last pose, scan and map.
             item, marks = self._item(snap)
-            pose = self._pose(snap)
-            self._with_pose(item, snap, pose)
             with self._lock:
-                if marks or pose:
+                if marks or item["route"] != self._route:
                     self._sender.send(("tick", item), force=True)
-                for event in snap.events[self._events_done:]:  # the end's
-                    self._sender.send(("event", {"t": event.t, "kind": event.kind, "text": event.text}), force=True)
-            self._events_done = len(snap.events)
+            self._events(snap)  # the end's
         for _attempt in range(3):  # a second Ctrl-C while the bridge finishes
             try:
                 self._end()
@@ -173,24 +167,32 @@ class Ros2View:
 
     # ------------------------------------------------------------------------------- tick thread
     def _item(self, snap) -> tuple[dict[str, Any], dict[str, Any]]:
+        """What is new since the last item sent: the recorder's (the telemetry carries the
+        odometry, odom and tf), the localisation's map -> odom with it, and the map that lasts
+        the mission when it was made again."""
         item, marks = self._items.take(snap)
         del item["nodes"]  # the tree is for Groot2 and the recording
         if not self.config.depth_rate:
             item.pop("depth", None)
+        item["map_to_odom"] = map_to_odom(snap.localisation)
+        lasting = snap.lasting_map
+        if lasting is not None and lasting.stamp != self._lasting_sent:
+            item["lasting"] = local_map(lasting)
+            marks["lasting"] = lasting.stamp
         return item, marks
 
-    def _pose(self, snap) -> Any:
-        """The estimated pose (what the tree steers by, the result's), when new: odom's and tf's."""
-        pose = snap.pose
-        if pose is None or pose == self._pose_sent:
-            return None
-        return pose
+    def _sent(self, marks: dict[str, Any]) -> None:
+        if "lasting" in marks:
+            self._lasting_sent = marks.pop("lasting")
+        self._items.sent(marks)
 
-    def _with_pose(self, item: dict[str, Any], snap, pose) -> None:
-        if pose is not None:
-            stamp = snap.telemetry.stamp if snap.telemetry is not None else snap.t
-            item["pose"] = {"stamp": float(stamp), "x": float(pose.x), "y": float(pose.y),
-                            "heading": float(pose.heading)}
+    def _events(self, snap) -> None:
+        """The events since the last snapshot, each a frame that is never dropped: a few per run,
+        small, and rosout must have every one (a snapshot dropped only delays the next pose)."""
+        with self._lock:
+            for event in snap.events[self._events_done:]:
+                self._sender.send(("event", {"t": event.t, "kind": event.kind, "text": event.text}), force=True)
+        self._events_done = len(snap.events)
 
     def _put(self, frame: tuple[str, dict[str, Any]]) -> bool:
         with self._lock:
