@@ -92,3 +92,14 @@ def listener(router):
     lst = Listener(router)
     yield lst
     lst.close()
+
+
+def put(session: Any, domain: int, topic: str, type_name: str, payload: bytes, sequence: int = 1) -> None:
+    """One sample as an rmw_zenoh publisher (``ros2 topic pub``, RViz2's tools) puts it: ``topic``
+    fully qualified, a jazzy type hash, the attachment."""
+    from rosbags.typesys import Stores, get_typestore
+
+    from aroa_bt.app.ros2 import names
+
+    key = names.data_key(domain, topic, type_name, get_typestore(Stores.ROS2_JAZZY).hash_rihs01(type_name))
+    session.put(key, payload, attachment=names.attachment(sequence, time.time_ns(), bytes(16)))

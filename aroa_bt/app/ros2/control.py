@@ -2,7 +2,7 @@
 
 Only with ``--ros2-control``. Each sample is decoded with rosbags (a payload that is not the topic's
 message is refused whole: nothing of it applies), then checked: a goal is a waypoint as a mission
-file's must be, in the ``odom`` frame; a pause is a Bool. Goals and pauses are held to a rate (a
+file's must be, in the ``map`` frame (the mission's); a pause is a Bool. Goals and pauses are held to a rate (a
 burst of ``BURST``, refilled at ``RATE`` a second); a stop never is, and any sample on
 ``aroa/stop``, even one that does not decode, stops the mission: stopping is always safe.
 """
@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from aroa_bt.app.operator import check_waypoint
+from aroa_bt.app.ros2.messages import MAP
 from aroa_bt.core.errors import InputError
 
 RATE, BURST = 2.0, 5.0
@@ -70,18 +71,21 @@ class ControlChecks:
         except Exception as e:  # rosbags raises several kinds on a damaged payload
             return Decision("refused", topic, why=f"not a {type_name} ({type(e).__name__})")
         if topic == "aroa/pause":
+            if payload[4:5] not in (b"\x00", b"\x01"):  # CDR's bool is one byte, 0 or 1: any other is damage
+                return Decision("refused", topic, why=f"not a {type_name} (its byte is {payload[4:5].hex() or 'missing'})")
             return Decision("pause" if msg.data else "resume", topic)
         if topic == "initialpose":
-            return Decision("refused", topic, why="the rover has no localisation yet: its pose is the odometry's")
+            return Decision("refused", topic, why="re-localising from a pose estimate is not taken: the rover "
+                            "localises itself against its map")
         if topic == "goal_pose":
             return self._goal(topic, msg)
         return Decision("refused", topic, why="not a control topic")
 
     def _goal(self, topic: str, msg: Any) -> Decision:
         frame = msg.header.frame_id
-        if frame != "odom":
-            return Decision("refused", topic, why=f"frame {frame!r}: expected odom (the mission frame; the rover "
-                            "has no map frame yet)")
+        if frame != MAP:
+            return Decision("refused", topic, why=f"frame {frame!r}: expected {MAP} (the mission frame, "
+                            "RViz2's usual fixed frame)")
         p = msg.pose.position
         if not all(math.isfinite(v) for v in (p.x, p.y, p.z)):
             return Decision("refused", topic, why="the position is not finite")
