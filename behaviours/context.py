@@ -11,10 +11,13 @@ from pathlib import Path
 import numpy as np
 
 from aroa_bt.drivers.link import RoverLink
-from aroa_bt.drivers.rover import RoverDriver
+from aroa_bt.drivers.rover import Pose, RoverDriver
 
 from aroa_bt.core.clock import Clock
 from aroa_bt.core.home import Home
+from aroa_bt.core.zones import Zone
+from aroa_bt.perception.keepout import Keepout
+from aroa_bt.perception.local_map import LocalMap
 from aroa_bt.core.params import Params
 from aroa_bt.core.record import MissionRecord
 from aroa_bt.perception.sensor import ObstacleSensor
@@ -36,6 +39,14 @@ class Context:
     snapshot_dir: Path | None = None
     #: Home and the way there (None: no home, the rover never turns for it).
     home: Home | None = None
+    #: The mission's zones, and its keepout zones against the rover (None: none).
+    zones: tuple[Zone, ...] = ()
+    keepout: Keepout | None = None
+
+    def keepout_mask(self, m: LocalMap, pose: Pose) -> np.ndarray | None:
+        """The keepout zones that count with the rover at ``pose``, on ``m``'s cells (the
+        planner's mask); None without any."""
+        return self.keepout.mask(m, pose.x, pose.y) if self.keepout is not None else None
 
 
 def make_context(clock: Clock, rover: RoverDriver, obstacles: ObstacleSensor, params: Params | None = None) -> Context:

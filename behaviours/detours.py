@@ -167,7 +167,8 @@ class PlanDetour(AroaBehaviour):
         goal = route.goal
         if goal is None:
             return Status.FAILURE
-        planner = Planner(self.get_input("local_map"), self.ctx.params)
+        m = self.get_input("local_map")
+        planner = Planner(m, self.ctx.params, self.ctx.keepout_mask(m, pose))
         plan = planner.plan((pose.x, pose.y), (goal.x, goal.y))
         if plan is None:
             self._set_output("no_way", goal)
@@ -321,7 +322,7 @@ class ReplanIfBlocked(AroaBehaviour):
         if front is None or goal is None:
             return Status.SUCCESS
         m = self.get_input("local_map")
-        planner = Planner(m, p)
+        planner = Planner(m, p, self.ctx.keepout_mask(m, pose))
         now = self.ctx.clock.now()
         px, py = planner.occupied_points()
         since = self._solid.update(m, px, py, now)

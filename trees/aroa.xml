@@ -38,6 +38,10 @@
               <Paused name="Paused" paused="{paused}"/>
               <HoldStop name="HoldWhilePaused" command="{command}"/>
             </Sequence>
+            <!-- In a keepout zone (it started there): out by the shortest way first. -->
+            <SuccessIsRunning name="LeaveThenGoOn">
+              <LeaveKeepout name="LeaveKeepout" pose="{pose}" route="{route}" route_out="{route}"/>
+            </SuccessIsRunning>
             <MissionComplete name="MissionComplete" route="{route}"/>
             <SuccessIsRunning name="AvoidThenGoOn">
               <SubTree ID="Avoidance" name="Avoid" local_map="{local_map}" scan="{scan}" pose="{pose}"
@@ -146,7 +150,9 @@
           </Selector>
           <ForwardClear name="ForwardClear" local_map="{local_map}" pose="{pose}" route="{route}" blind="{blind}"
                         telemetry="{telemetry}"/>
+          <KeepoutClear name="KeepoutClear" pose="{pose}" route="{route}"/>
           <SpeedLimit name="SpeedLimit" local_map="{local_map}" pose="{pose}" route="{route}" speed="{speed}"/>
+          <SlowZoneLimit name="SlowZone" pose="{pose}" speed="{speed}" speed_out="{speed}"/>
           <DriveForward name="DriveForward" speed="{speed}" command="{command}"/>
         </Sequence>
       </Selector>

@@ -6,6 +6,7 @@
     repeat: 3                      # laps of the waypoints (a patrol); `forever`: until stopped
     home: {x: 0, y: 0, via: retrace}   # default: the start; via plan: straight, planned on the map
     on_failure: stop               # or home: a mission given up turns for home (a low battery always does)
+    zones: [{type: keepout, polygon: [[1, 0], [2, 0], [2, 1]]}, {type: slow, polygon: [...], speed: 0.05}]
     start: {x: 0, y: 0, heading: 0}   # uncertain: true: searched for round there before moving
     rover: {driver: sim}           # or {driver: arduino, port: /dev/ttyUSB0, baud: 57600}
     camera: {driver: sim}          # or {driver: kinect2} / {driver: replay, source: frames/, ...};
@@ -21,7 +22,8 @@ expected, and nothing runs.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import json
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -30,15 +32,16 @@ from aroa_bt.app.ros2.config import from_mapping as ros2_config
 from aroa_bt.app.tree import Pin, aroa_nodes, handlers, packaged_trees, resolve_tree, validate
 from aroa_bt.core.errors import InputError
 from aroa_bt.core.home import HOME, PLAN, RETRACE, STOP, Home
-from aroa_bt.core.inputs import COORDINATE_LIMIT_M, known_keys, mapping, number, read_yaml
+from aroa_bt.core.inputs import COORDINATE_LIMIT_M, known_keys, mapping, number, read_text, read_yaml
 from aroa_bt.core.params import Params
 from aroa_bt.core.route import Route
+from aroa_bt.core.zones import KEEPOUT, Zone, zones_from
 from aroa_bt.core.waypoints import Waypoint, read_waypoints_file, waypoint_from
 from aroa_bt.drivers.rover import Pose
 from aroa_bt.perception.map_file import MapFileContents, read_map
 
 MISSION_KEYS = ("name", "description", "tree", "waypoints", "waypoints_file", "start", "rover", "camera",
-                "world", "params", "ros2", "map", "repeat", "home", "on_failure")
+                "world", "params", "ros2", "map", "repeat", "home", "on_failure", "zones")
 #: The most laps a patrol may be given by number (more is ``forever``).
 REPEAT_LIMIT = 100_000
 ROVER_DRIVERS = {"sim": (), "arduino": ("port", "baud")}
@@ -69,10 +72,49 @@ class Mission:
     repeat: int | None = 1
     #: Home (``home:``, the start unless given) and what a failed mission does (``on_failure:``).
     home: Home | None = None
+    #: Keepout and slow zones (``zones:``).
+    zones: tuple[Zone, ...] = ()
+    #: A resumed mission's laps done and the waypoint it carries on from (``resumed``).
+    resume_from: tuple[int, int] = (0, 0)
 
     def route(self) -> Route:
         """The route the mission starts with."""
-        return Route.patrolling(self.waypoints, self.repeat)
+        laps, first = self.resume_from
+        return Route.patrolling(self.waypoints, self.repeat, lap=laps, first=first)
+
+
+def resumed(mission: Mission, path: str | Path) -> Mission:
+    """``mission`` carried on from where the run that wrote the result ``path`` (``aroa run
+    --result``) left it: from the first of its waypoints not reached in the lap under way, the
+    laps done counted, from the pose it ended at. The checks name the file and the key."""
+    file = Path(path)
+    f = str(file)
+    try:
+        data = json.loads(read_text(file, "result"))
+    except json.JSONDecodeError as e:
+        raise InputError(f, f"line {e.lineno}", f"not a result file (JSON): {e.msg}") from None
+    data = mapping(data, f, "", "a result written by `aroa run --result`")
+    if data.get("mission", mission.name) != mission.name:
+        raise InputError(f, "mission", f"the result of mission {data['mission']!r}, not of {mission.name!r}; "
+                         "expected the result of this mission's run")
+    if data.get("arrived") is True:
+        raise InputError(f, "arrived", "that run arrived: nothing is left to resume")
+    n = len(mission.waypoints)
+    nxt = data.get("next_waypoint")
+    if isinstance(nxt, bool) or not isinstance(nxt, int) or not 0 <= nxt < n:
+        raise InputError(f, "next_waypoint", f"expected the index of one of the mission's {n} waypoints "
+                         f"(0 to {n - 1}), got {nxt!r}")
+    laps = data.get("laps_done", 0)
+    if isinstance(laps, bool) or not isinstance(laps, int) or laps < 0 or (
+            mission.repeat is not None and laps >= mission.repeat):
+        raise InputError(f, "laps_done", f"expected the laps done, 0 to {(mission.repeat or laps + 1) - 1}, "
+                         f"got {laps!r}")
+    pose = data.get("final_pose")
+    if not (isinstance(pose, list) and len(pose) == 3):
+        raise InputError(f, "final_pose", f"expected [x, y, heading], got {pose!r}")
+    x, y = (number(v, f, f"final_pose[{i}]", "m", limit=COORDINATE_LIMIT_M) for i, v in enumerate(pose[:2]))
+    heading = number(pose[2], f, "final_pose[2]", "deg", low=-180.0, high=180.0)
+    return replace(mission, start=Pose(x, y, heading), start_uncertain=False, resume_from=(laps, nxt))
 
 
 def load_mission(path: str | Path) -> Mission:
@@ -108,6 +150,10 @@ def load_mission(path: str | Path) -> Mission:
         if uses_sim:
             from aroa_bt.drivers.sim.world import load_world
             load_world(world)  # checked now, so a bad world stops the mission before anything moves
+    zones = zones_from(data["zones"], f) if "zones" in data else ()
+    home = _home(data, start, f)
+    # A home given; the start (home by default) may be in one: the rover leaves it first.
+    _outside_keepout(waypoints, home if "home" in data else None, zones, f)
     params = Params.from_mapping(data.get("params"), file=f)
     _not_pinned(data.get("params") or {}, pins, f)
     return Mission(file=file, name=_text(data.get("name", file.stem), f, "name"), tree=tree,
@@ -115,7 +161,7 @@ def load_mission(path: str | Path) -> Mission:
                    params=params, description=str(data.get("description") or ""),
                    uses_sim=uses_sim, ros2=ros2_config(data["ros2"], f) if "ros2" in data else None,
                    map=prior, start_uncertain=start_uncertain, repeat=_repeat(data.get("repeat", 1), f),
-                   home=_home(data, start, f))
+                   home=home, zones=zones)
 
 
 def _not_pinned(overrides: Mapping[str, Any], pins: list[Pin], f: str) -> None:
@@ -173,6 +219,20 @@ def _asks_handled(waypoints: list[Waypoint], data: Mapping[str, Any], tree: Path
             raise InputError(f, key, f"the tree {data.get('tree', 'aroa')!r} ({tree.name}) has no node that does "
                              f"{ask!r} at a waypoint; expected a tree with one (the aroa tree does "
                              f"heading, wait and {', '.join(actions)})")
+
+
+def _outside_keepout(waypoints: list[Waypoint], home: Home | None, zones: tuple[Zone, ...], f: str) -> None:
+    """No waypoint, nor ``home``, inside a keepout zone: the rover could never get there."""
+    for z in zones:
+        if z.type != KEEPOUT:
+            continue
+        for w in waypoints:
+            if z.contains(w.x, w.y):
+                raise InputError(f, f"waypoints[{w.index}]", f"({w.x:g}, {w.y:g}) is inside the keepout zone "
+                                 f"{z.label}; expected waypoints outside every keepout zone")
+        if home is not None and z.contains(home.x, home.y):
+            raise InputError(f, "home", f"({home.x:g}, {home.y:g}) is inside the keepout zone {z.label}; "
+                             "expected home outside every keepout zone (it is the start unless given)")
 
 
 def _repeat(raw: Any, f: str) -> int | None:

@@ -33,6 +33,7 @@ from aroa_bt.core.record import MISSION_END, OBSTACLE_STOP, STATIC, WAYPOINT_REA
 from aroa_bt.core.route import Route
 from aroa_bt.drivers.link import RoverLink
 from aroa_bt.drivers.rover import Command
+from aroa_bt.perception.keepout import Keepout
 
 Status = py_trees.common.Status
 
@@ -77,6 +78,13 @@ class Result:
     home: dict[str, Any] | None = None
     #: The battery at the end: level, filtered and last read voltage, V (None: not judged).
     battery: dict[str, Any] | None = None
+    #: Where a resumed mission carries on (``aroa run --resume``): the index of the first of the
+    #: mission's waypoints not reached in the lap under way (None: none left), and the
+    #: estimated pose at the end, [x, y, heading].
+    next_waypoint: int | None = None
+    final_pose: list[float] | None = None
+    #: The mission's name (a resumed run checks it is the same mission's).
+    mission: str = ""
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
@@ -128,7 +136,8 @@ class Run:
                            prior_map=mission.map.on_grid(self.params) if mission.map is not None else None,
                            start_uncertain=mission.start_uncertain,
                            snapshot_dir=snapshot_dir or mission.file.with_name(mission.file.stem + "_snapshots"),
-                           home=mission.home)
+                           home=mission.home, zones=mission.zones,
+                           keepout=Keepout(mission.zones, self.params) if mission.zones else None)
         self.root = root or load_tree(mission.tree, self.ctx)
         self.operator = OperatorInbox()
         self._bb = py_trees.blackboard.Client(name="runner")
@@ -361,7 +370,9 @@ class Run:
             localisation=self._localisation_result(), laps_done=route.lap,
             snapshots=[f for n in self._snapshot_nodes for f in n.saved],
             home={"why": self.homing, "reached": arrived_home} if self.homing else None,
-            battery=_battery(py_trees.blackboard.Blackboard.storage.get(keys.BATTERY)))
+            battery=_battery(py_trees.blackboard.Blackboard.storage.get(keys.BATTERY)),
+            next_waypoint=route.next_index, mission=self.mission.name,
+            final_pose=[_r(pose.x), _r(pose.y), _r(pose.heading)] if pose is not None else None)
 
     def _localisation_result(self) -> dict[str, Any] | None:
         loc = py_trees.blackboard.Blackboard.storage.get(keys.LOCALISATION)

@@ -31,6 +31,8 @@ class Route:
     laps: int | None = 1
     #: Laps done.
     lap: int = 0
+    #: The mission's waypoint the rover was going to when it turned for home (its index).
+    left_at: int | None = None
 
     @classmethod
     def of(cls, points: Iterable[tuple[float, float]] | Iterable[Waypoint]) -> "Route":
@@ -74,7 +76,15 @@ class Route:
 
     def heading_home(self, points: Iterable[Waypoint]) -> "Route":
         """The route replaced by the way home: no more laps, nothing of the mission left."""
-        return replace(self, points=tuple(points), patrol=())
+        return replace(self, points=tuple(points), patrol=(), left_at=self.next_index)
+
+    @property
+    def next_index(self) -> int | None:
+        """The index of the mission's next waypoint still ahead (None: none is: done, or on the
+        way home, then ``left_at``)."""
+        if self.left_at is not None:
+            return self.left_at
+        return next((w.index for w in self.points if not w.inserted and w.index >= 0), None)
 
     def with_front(self, x: float, y: float) -> "Route":
         """A waypoint put before the route, in front of any put there before (the thesis's stack)."""

@@ -51,23 +51,36 @@ def turn_radius(p: Params) -> float:
 
 
 class Planner:
-    """Plans on one ``LocalMap`` (read at each call)."""
+    """Plans on one ``LocalMap`` (read at each call). ``keepout``, a mask of the map's cells
+    (``aroa_bt.perception.keepout``), counts as solid: no plan goes into a keepout zone."""
 
-    def __init__(self, local_map: LocalMap, params: Params) -> None:
+    def __init__(self, local_map: LocalMap, params: Params, keepout: np.ndarray | None = None) -> None:
         self.map = local_map
         self.p = params
+        self.keepout = keepout
+
+    def solid(self) -> np.ndarray:
+        """The cells a way keeps off: the map's solid ones and the keepout mask's."""
+        solid = self.map.solid(self.p.obstacle_thickness)
+        return solid if self.keepout is None else solid | self.keepout
 
     def clearance(self) -> np.ndarray:
         """Distance (m) from each cell's centre to the nearest point of a solid cell (occupied, or
         unknown just behind an occupied one: what the legs keep off too), by the cell rule of
         ``aroa_bt.perception.footprint``."""
-        return clearance_grid(self.map.solid(self.p.obstacle_thickness), self.map.resolution)
+        return clearance_grid(self.solid(), self.map.resolution)
 
     def occupied_points(self) -> tuple[np.ndarray, np.ndarray]:
         """Mission-frame centres of the cells a leg must keep off: the occupied ones and the unknown
         ones just behind them (``obstacle_thickness``: a wall seen from the front goes on behind
-        its face, beside a rover in a doorway, where nothing sees it)."""
-        return self.map.solid_centres(self.p.obstacle_thickness)
+        its face, beside a rover in a doorway, where nothing sees it), and the keepout mask's."""
+        if self.keepout is None:
+            return self.map.solid_centres(self.p.obstacle_thickness)
+        solid = self.solid()
+        iy, ix = np.divmod(np.flatnonzero(solid), solid.shape[1])
+        ox, oy = self.map.origin
+        res = self.map.resolution
+        return ox + (ix + 0.5) * res, oy + (iy + 0.5) * res
 
     def point_clear(self, x: float, y: float, radius: float, occ=None) -> bool:
         """No solid cell reaches within ``radius`` of (x, y)."""
@@ -91,7 +104,7 @@ class Planner:
         """The plan from ``start`` to ``goal``, or None when the map shows no way. A way with
         room to spare (``plan_keep_off`` from obstacles) is taken unless it is much longer than
         the tightest one."""
-        nodes = clearance_nodes(self.map.solid(self.p.obstacle_thickness), self.map.resolution)
+        nodes = clearance_nodes(self.solid(), self.map.resolution)
         c = (np.ascontiguousarray(nodes[1::2, 1::2]), *clearest_points(nodes))
         r_in = inflation_radius(self.p)
         tight = self._plan(start, goal, c, r_in, r_in)

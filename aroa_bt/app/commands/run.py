@@ -61,6 +61,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--plot", type=Path, metavar="PNG", help="draw the run from above into this PNG")
     p.add_argument("--save-map", type=Path, metavar="YAML",
                    help="write the map the mission built as a ROS map_server map (this YAML and a PGM beside it)")
+    p.add_argument("--resume", type=Path, metavar="JSON",
+                   help="carry on from the first waypoint not reached in the run that wrote this result "
+                        "(--result), from where it ended; after the pre-mission checks")
     p.add_argument("--skip-checks", action="store_true",
                    help="start a hardware mission without the pre-mission checks (aroa check)")
     groot_options.add_options(p)
@@ -156,6 +159,10 @@ def main(args: argparse.Namespace) -> int:
 
     # Every input and every output is checked before any driver opens.
     mission = load_mission(args.mission)
+    if getattr(args, "resume", None) is not None:
+        from aroa_bt.app.mission import resumed
+
+        mission = resumed(mission, args.resume)
     result_path = check_output_path(args.result, "result (--result)")
     plot_path = check_output_path(args.plot, "plot (--plot)")
     if getattr(args, "save_map", None) is not None:
