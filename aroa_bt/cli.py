@@ -11,7 +11,7 @@ from aroa_bt import __version__
 from aroa_bt.core.errors import DeviceError, InputError
 
 #: Subcommands, each a module of ``aroa_bt.app.commands`` with ``register(subparsers)``.
-COMMANDS = ("run", "check", "params", "tree", "detect", "calibrate", "replay", "service", "map")
+COMMANDS = ("run", "check", "params", "tree", "detect", "calibrate", "replay", "service", "map", "mission")
 
 #: Exit codes (``aroa run --help`` explains them). 70 is sysexits' EX_SOFTWARE: an exception that
 #: nothing handles is a bug, and the service starts the mission again only after one (or a crash).

@@ -16,8 +16,9 @@
     params: {confirm_wait: 1.0}    # overrides of `aroa params`
     ros2: {namespace: /rover1}     # on a ROS 2 graph over Zenoh (aroa_bt.app.ros2.config)
 
-Everything is checked when the file is loaded; an error names the file, the key and what was
-expected, and nothing runs.
+Every key, what it takes and what it means: ``aroa_bt.app.mission_schema`` (``aroa mission
+schema``). Everything is checked when the file is loaded; an error names the file, the key and
+what was expected, and nothing runs.
 """
 
 from __future__ import annotations
