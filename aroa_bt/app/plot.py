@@ -13,12 +13,14 @@ import numpy as np
 
 from aroa_bt.app.runner import Result, Run
 from aroa_bt.core.frames import advance, rover_to_mission
+from aroa_bt.core.zones import KEEPOUT, SLOW
 from aroa_bt.drivers.rover import Pose
 
 _BG, _GRID, _AXIS = (255, 255, 255), (235, 235, 235), (90, 90, 90)
 _OBST, _WP, _INS = (90, 90, 90), (200, 80, 0), (200, 0, 200)
 _TRUE, _EST, _COLL = (0, 150, 0), (0, 140, 255), (0, 0, 230)
 _START, _ROVER = (0, 0, 0), (40, 40, 40)
+_KEEPOUT, _SLOW = (60, 60, 220), (0, 170, 240)
 _FONT = cv2.FONT_HERSHEY_SIMPLEX
 #: Margins, px: the title above, the axis numbers left and below.
 _TOP, _LEFT, _BOTTOM, _RIGHT = 44, 56, 44, 16
@@ -108,6 +110,8 @@ def plot_image(run: Run, result: Result, size: int = 800) -> tuple[np.ndarray, P
         polys = [_obstacle_outline(ob) for ob in sim.world.obstacles]
         for poly in polys:
             pts += [tuple(q) for q in poly]
+    zones = run.mission.zones
+    pts += [q for z in zones for q in z.polygon]
     rover = footprint(end, p.robot_length, p.robot_width) if end is not None else None
     if rover is not None:
         pts += [tuple(q) for q in rover]
@@ -126,6 +130,14 @@ def plot_image(run: Run, result: Result, size: int = 800) -> tuple[np.ndarray, P
     for gy in ys:
         cv2.line(img, px(lo[0], gy), px(hi[0], gy), _GRID, 1)
     draw_axes(img, frame, xs, ys)
+    if zones:  # under everything else, half shaded: keepout red, slow orange
+        shade = img.copy()
+        for z in zones:
+            cv2.fillPoly(shade, [np.array([px(*q) for q in z.polygon], np.int32)], _KEEPOUT if z.type == KEEPOUT else _SLOW)
+        img = cv2.addWeighted(shade, 0.35, img, 0.65, 0.0)
+        for z in zones:
+            cv2.polylines(img, [np.array([px(*q) for q in z.polygon], np.int32)], True,
+                          _KEEPOUT if z.type == KEEPOUT else _SLOW, 2, cv2.LINE_AA)
     for poly in polys:
         cv2.fillPoly(img, [np.array([px(*q) for q in poly], np.int32)], _OBST)
     for series, colour in ((sim.true_path if sim is not None else [], _TRUE), (run.estimated_path, _EST)):
@@ -153,6 +165,8 @@ def plot_image(run: Run, result: Result, size: int = 800) -> tuple[np.ndarray, P
     cv2.putText(img, f"{run.mission.name}: {status}", frame.title_at, _FONT, 0.65, (0, 0, 0), 1, cv2.LINE_AA)
     legend = [("waypoints", _WP), ("inserted", _INS), ("true path", _TRUE), ("estimated path", _EST),
               (f"collisions: {result.collisions}", _COLL), ("obstacles", _OBST), ("start, end", _START)]
+    legend += [(name, colour) for name, colour, kind in (("keepout", _KEEPOUT, KEEPOUT), ("slow", _SLOW, SLOW))
+               if any(z.type == kind for z in zones)]
     for i, (text, colour) in enumerate(legend):
         cv2.putText(img, text, (_LEFT + 8, _TOP + 18 + 18 * i), _FONT, 0.45, colour, 1, cv2.LINE_AA)
     return img, frame

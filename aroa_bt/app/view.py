@@ -26,6 +26,7 @@ from aroa_bt.behaviours.path import distance
 from aroa_bt.core.frames import advance, rover_to_mission
 from aroa_bt.core.record import Event
 from aroa_bt.core.localisation import DEGRADED, LOST
+from aroa_bt.core.zones import KEEPOUT
 from aroa_bt.drivers.rover import Command
 
 Status = py_trees.common.Status
@@ -210,11 +211,12 @@ def _block(lines: list[Text]) -> Text:
 # --------------------------------------------------------------------------- the map
 
 
-def map_lines(snap, params, cols: int, rows: int, scale: float = 0.15) -> list[Text]:
+def map_lines(snap, params, cols: int, rows: int, scale: float = 0.15, zones: tuple = ()) -> list[Text]:
     """A top-down map, ``cols`` x ``rows`` characters (``scale`` m per column, twice that per row:
     terminal cells are about twice as tall as wide), centred on the rover, +y up: obstacles ``#``
-    (from the local map, or from the scan when the tree keeps none), free floor ``.``, the route
-    (``o`` waypoints, ``*`` inserted ones, ``·`` the legs), the rover as an arrow along its heading."""
+    (from the local map, or from the scan when the tree keeps none), free floor ``.``, the
+    mission's ``zones`` under them (keepout ``x``, slow ``~``), the route (``o`` waypoints, ``*``
+    inserted ones, ``·`` the legs), the rover as an arrow along its heading."""
     pose = snap.pose if snap is not None else None
     if pose is None or cols < 3 or rows < 3:
         return [Text("no pose", style="dim")]
@@ -260,6 +262,15 @@ def map_lines(snap, params, cols: int, rows: int, scale: float = 0.15) -> list[T
             at = cell(*rover_to_mission(pose.x, pose.y, pose.heading, float(o), float(f)))
             if at is not None:
                 chars[at[0]][at[1]], styles[at[0]][at[1]] = "#", "bold red"
+    for z in zones:  # where the map shows nothing or free floor: the zone it lies in
+        mark = ("x", "red") if z.type == KEEPOUT else ("~", "yellow")
+        xs, ys = [q[0] for q in z.polygon], [q[1] for q in z.polygon]
+        rs = range(max(0, int((y0 - max(ys)) / sy)), min(rows, int((y0 - min(ys)) / sy) + 1))
+        cs = range(max(0, int((min(xs) - x0) / sx)), min(cols, int((max(xs) - x0) / sx) + 1))
+        for r in rs:
+            for c in cs:
+                if chars[r][c] in " ." and z.contains(x0 + (c + 0.5) * sx, y0 - (r + 0.5) * sy):
+                    chars[r][c], styles[r][c] = mark
     # The route: legs from the rover through every waypoint, then the waypoints over them.
     pts = [(pose.x, pose.y)] + [(w.x, w.y) for w in snap.route]
     for (ax, ay), (bx, by) in zip(pts, pts[1:]):
@@ -449,7 +460,7 @@ class LiveView(QuietView):
 
     def _map(self, run: Run, snap, cols: int, height: int) -> Panel:
         scale = 0.15
-        lines = map_lines(snap, run.params, cols, height - 2, scale)
+        lines = map_lines(snap, run.params, cols, height - 2, scale, run.mission.zones)
         src = "map" if snap.local_map is not None else "scan"
         return Panel(_block(lines), height=height, title_align="left", title=f"{src} {scale:g} m/char",
                      subtitle="# obstacle o waypoint", subtitle_align="right")

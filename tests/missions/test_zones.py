@@ -245,3 +245,23 @@ def test_the_true_speed_in_a_slow_zone_is_within_its_limit(missions):
     assert len(inside) > 300  # 1 m at 0.05 m/s: some 20 s of ticks
     assert max(inside) <= 0.05 * 1.05, max(inside)  # the simulator's wheel noise: a few per cent
     assert max(outside) > 0.12  # it cruised outside
+
+
+def test_the_terminal_map_and_the_plot_draw_the_zones(missions, tmp_path):
+    from aroa_bt.app.plot import plot_run
+    from aroa_bt.app.view import map_lines
+
+    poly = [[-0.4, 1.1], [0.4, 1.1], [0.4, 1.9], [-0.4, 1.9]]
+    slow = [[-1, 2.2], [1, 2.2], [1, 2.6], [-1, 2.6]]
+    result, run = missions.run(f"waypoints: [[0, 3]]\nzones: [{{type: keepout, polygon: {poly}}}, "
+                               f"{{type: slow, polygon: {slow}, speed: 0.1}}]\nparams: {{time_limit: 2}}\n")
+    snap = run.take_snapshot()
+    text = "\n".join(line.plain for line in map_lines(snap, run.params, 40, 20, 0.1, run.mission.zones))
+    assert text.count("x") >= 20 and text.count("~") >= 20
+    assert "x" not in "\n".join(line.plain for line in map_lines(snap, run.params, 40, 20, 0.1))
+    plot_run(run, result, tmp_path / "p.png")
+    import cv2
+
+    img = cv2.imread(str(tmp_path / "p.png"))
+    keepout = np.all(np.abs(img.astype(int) - (60, 60, 220)) < 20, axis=2)
+    assert keepout.sum() > 200  # its outline, in the keepout colour
