@@ -37,8 +37,9 @@ class RecordTrack(AroaBehaviour):
 
 
 class GoHome(AroaBehaviour):
-    """Turns the route for home, once: when the battery is low, or when the mission has been
-    given up (``abort_reason``) and the mission says ``on_failure: home``. Not when the battery
+    """Turns the route for home, once: when the battery is low, when the operator asks
+    (``asked``), or when the mission has been given up (``abort_reason``) and the mission says
+    ``on_failure: home``. Not when the battery
     is critical, nor while the rover is held (``unsafe_reason``: the pose, the link or the camera
     cannot be trusted, so driving home is no safer than stopping). The reason given up is cleared
     and kept in ``homing``; the way home is guarded as any leg, and a mission given up on the way
@@ -48,7 +49,8 @@ class GoHome(AroaBehaviour):
                    "track": port(tuple, "the track driven", required=False),
                    "battery": port(Battery, "the battery's level", required=False),
                    "abort_reason": port(str, "why the mission must end", required=False),
-                   "unsafe_reason": port(str, "why the rover is held stopped", required=False)}
+                   "unsafe_reason": port(str, "why the rover is held stopped", required=False),
+                   "asked": port(bool, "the operator asked the rover to go home", required=False)}
     OUTPUT_PORTS = {**ROUTE_OUT, "abort_reason_out": port(str, "the reason, cleared when the rover goes home",
                                                           required=False),
                     "homing": port(str, "why the rover is on its way home (empty: it is not)")}
@@ -71,6 +73,8 @@ class GoHome(AroaBehaviour):
             why = abort
         elif level == LOW and not abort:
             why = battery.reason
+        elif self.read("asked") and not abort:
+            why = "the operator asked"
         else:
             return Status.SUCCESS
         pose: Pose | None = self.read("pose")

@@ -30,7 +30,7 @@
           <!-- A low battery, or a mission given up with on_failure: home, turns the route for home. -->
           <GoHome name="GoHome" route="{route}" pose="{pose}" track="{track}" battery="{battery}"
                   abort_reason="{abort_reason}" unsafe_reason="{unsafe_reason}" route_out="{route}"
-                  abort_reason_out="{abort_reason}" homing="{homing}"/>
+                  abort_reason_out="{abort_reason}" homing="{homing}" asked="{go_home}"/>
           <MissionNotAborted name="NotAborted" abort_reason="{abort_reason}"/>
           <Selector name="Mission" memory="false">
             <SubTree ID="SafetyStop" name="Safety" unsafe_reason="{unsafe_reason}" command="{command}"/>

@@ -56,6 +56,7 @@ class OperatorInbox:
         self._lock = threading.Lock()
         self._stop: str | None = None
         self._paused = False
+        self._home = False
         self._edits: list[RouteEdit] = []
 
     def stop(self, reason: str = "stopped by the operator") -> None:
@@ -65,6 +66,16 @@ class OperatorInbox:
     def pause(self, paused: bool = True) -> None:
         with self._lock:
             self._paused = paused
+
+    def go_home(self) -> None:
+        """Ask the rover to turn for home (the tree does, once, when it is safe to)."""
+        with self._lock:
+            self._home = True
+
+    @property
+    def home_asked(self) -> bool:
+        with self._lock:
+            return self._home
 
     def edit(self, edit: RouteEdit) -> None:
         with self._lock:

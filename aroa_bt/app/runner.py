@@ -145,6 +145,7 @@ class Run:
             self._bb.register_key(key=f"/{key}", access=py_trees.common.Access.WRITE)
         self._bb.set(keys.ROUTE, mission.route())
         self._bb.set(keys.PAUSED, False)
+        self._bb.set(keys.GO_HOME, False)
         self.ticks = 0
         self.estimated_path: list[tuple[float, float, float]] = []
         #: The latest snapshot (None until one is taken): what the views read.
@@ -230,6 +231,7 @@ class Run:
 
     def _take_operator(self) -> None:
         self._bb.set(keys.PAUSED, self.operator.paused)
+        self._bb.set(keys.GO_HOME, self.operator.home_asked)
         if self.avoiding:
             return
         for edit in self.operator.take_edits():

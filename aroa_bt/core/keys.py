@@ -7,11 +7,13 @@ nothing of the application, so the tree loader, the runner and the views all imp
 
 from __future__ import annotations
 
-#: Blackboard keys the runner writes (the tree reads them): the route and the operator's pause.
-RUNNER_KEYS = ("route", "paused")
+#: Blackboard keys the runner writes (the tree reads them): the route, the operator's pause and
+#: the operator's "go home".
+RUNNER_KEYS = ("route", "paused", "go_home")
 
 ROUTE = "/route"
 PAUSED = "/paused"
+GO_HOME = "/go_home"
 POSE = "/pose"
 TELEMETRY = "/telemetry"
 LINK = "/link"

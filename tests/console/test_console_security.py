@@ -166,11 +166,19 @@ def test_stop_gets_through_a_flood(paused_run):
 
 def test_read_only_console_refuses_every_command(console_runs, tmp_path):
     handle = console_runs(mission_file(tmp_path, [[0, 1.0]]), paused=True, read_only=True)
-    msgs = [json.dumps(m) for m in ({"op": "stop"}, {"op": "resume"}, {"op": "add", "x": 0.5, "y": 0.5})]
+    msgs = [json.dumps(m) for m in ({"op": "stop"}, {"op": "resume"}, {"op": "add", "x": 0.5, "y": 0.5},
+                                    {"op": "home"})]
     replies, _ = run_session(handle, msgs)
-    assert len(replies) == 3 and all(not r["ok"] and "watch-only" in r["text"] for r in replies)
+    assert len(replies) == 4 and all(not r["ok"] and "watch-only" in r["text"] for r in replies)
     assert handle.run.operator.stop_reason is None and handle.run.operator.paused
+    assert not handle.run.operator.home_asked
     assert route_of(handle) == [(0.0, 1.0)]
+
+
+def test_go_home_over_the_socket_asks_the_operator_inbox(paused_run):
+    replies, _ = run_session(paused_run, [json.dumps({"op": "home", "id": 3})])
+    assert replies == [{"type": "reply", "id": 3, "ok": True, "text": "going home"}]
+    assert paused_run.run.operator.home_asked and paused_run.run.operator.stop_reason is None
 
 
 def test_a_good_edit_is_accepted_over_the_socket(paused_run):

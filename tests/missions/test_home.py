@@ -71,6 +71,17 @@ def test_a_low_battery_turns_the_route_for_home_once(kit):
     assert len(kit.events("homing")) == 1
 
 
+def test_the_operator_asking_turns_the_route_for_home(kit):
+    b = _go_home(kit, Home(0.0, 0.0), battery=Battery(OK, 15.0), asked=False)
+    b.setup_ports({"route": "/route", "pose": "/pose", "track": "/track", "battery": "/battery",
+                   "abort_reason": "/abort_reason", "unsafe_reason": "/unsafe_reason", "route_out": "/route",
+                   "abort_reason_out": "/abort_reason", "homing": "/homing", "asked": "/asked"})
+    assert run(b) == S.SUCCESS and blackboard_get("/homing") == ""
+    blackboard_set("/asked", True)
+    assert run(b) == S.SUCCESS and blackboard_get("/homing") == "the operator asked"
+    assert [(w.x, w.y) for w in blackboard_get("/route")] == [(0.0, 0.0)]
+
+
 def test_a_failure_goes_home_only_when_the_mission_says_so(kit):
     b = _go_home(kit, Home(0.0, 0.0, on_failure=STOP), abort_reason="no way", battery=Battery(OK, 15.0))
     assert run(b) == S.SUCCESS and blackboard_get("/abort_reason") == "no way" and blackboard_get("/homing") == ""
@@ -154,3 +165,15 @@ def test_on_failure_stop_stays_where_it_gave_up(missions):
                                world="obstacles:\n  - {type: box, center: [0.0, 3.0], size: [0.6, 0.6], height: 0.3}\n")
     assert not result.arrived and result.home is None and "unreachable" in result.reason
     assert _distance_home(run) > 1.0  # it gave up by (1, 1), 1.4 m from home
+
+
+@pytest.mark.slow
+def test_the_operators_go_home_brings_the_rover_back(missions):
+    def home_after_the_first_waypoint(run):
+        if len(run.route.reached) >= 1:
+            run.operator.go_home()
+
+    result, run = missions.run("waypoints: [[0, 2], [1, 2], [1, 0]]\nrepeat: forever\n",
+                               every_tick=home_after_the_first_waypoint)
+    assert result.reason == "failed safely: the operator asked; back home" and result.home["reached"]
+    assert _distance_home(run) < 0.3 and result.next_waypoint == 1 and result.collisions == 0

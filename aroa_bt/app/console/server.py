@@ -332,6 +332,9 @@ class ConsoleServer:
             if op == "stop":
                 run.operator.stop("stopped by the operator")
                 return _ok(mid, "stop sent")
+            if op == "home":
+                run.operator.go_home()
+                return _ok(mid, "going home")
             if op in ("pause", "resume"):
                 run.operator.pause(op == "pause")
                 return _ok(mid, "paused" if op == "pause" else "resumed")
@@ -341,7 +344,7 @@ class ConsoleServer:
             return _error(mid, str(e))
         except InputError as e:
             return _error(mid, e.detail)
-        return _error(mid, f"unknown op {op!r}; expected stop, pause, resume, add, move or delete")
+        return _error(mid, f"unknown op {op!r}; expected stop, home, pause, resume, add, move or delete")
 
     def _edit(self, mid: Any, op: str, msg: dict[str, Any]) -> dict[str, Any]:
         x = y = 0.0

@@ -326,6 +326,7 @@
   // ---------------------------------------------------------------- controls
   const number = (id) => { const v = $(id).value.trim(); return v === "" ? null : Number(v); };
   $("stop").addEventListener("click", () => send("stop"));
+  $("home").addEventListener("click", () => send("home"));
   $("pause").addEventListener("click", () => send(state.flags && state.flags.paused ? "resume" : "pause"));
   $("route-form").addEventListener("submit", (ev) => {
     ev.preventDefault();
