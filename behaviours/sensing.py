@@ -84,9 +84,12 @@ class SenseObstacles(AroaBehaviour):
 
 
 class UpdateMap(AroaBehaviour):
-    """Sense: folds the newest scan and the front IR rangers into the local map at the pose."""
+    """Sense: folds the newest scan and the front IR rangers into the local map at the pose (the
+    scan at ``scan_pose``, the pose at its frame's time, when wired; not at all while that is not
+    a number: the localisation is lost or suspects the rover was moved)."""
 
     INPUT_PORTS = {"pose": port(Pose, "estimated pose", required=False),
+                   "scan_pose": port(Pose, "estimated pose at the scan's time", required=False),
                    "scan": port(ObstacleScan, "latest obstacle scan", required=False),
                    "telemetry": port(Telemetry, "latest telemetry (IR rangers)", required=False)}
     OUTPUT_PORTS = dict(MAP_PORT)
@@ -101,7 +104,10 @@ class UpdateMap(AroaBehaviour):
         pose, tel = self.read("pose"), self.read("telemetry")
         finite = pose is not None and all(math.isfinite(v) for v in (pose.x, pose.y, pose.heading))
         if finite and tel is not None and tel.pose_valid:  # a pose not a number: the safety judge stops
-            self.map.update(pose, self.read("scan"), tel.ir_ranges, self.ctx.clock.now())
+            scan, scan_pose = self.read("scan"), self.read("scan_pose")
+            if scan_pose is not None and not all(math.isfinite(v) for v in (scan_pose.x, scan_pose.y, scan_pose.heading)):
+                scan = None  # the localisation does not vouch for where the scan was seen from
+            self.map.update(pose, scan, tel.ir_ranges, self.ctx.clock.now(), scan_pose)
         self._set_output("local_map", self.map)
         self.feedback_message = f"{np.count_nonzero(self.map.occupied())} cells occupied"
         return Status.SUCCESS

@@ -13,10 +13,11 @@
       <SenseObstacles name="SenseObstacles" scan="{scan}" camera="{camera}" depth="{depth}"/>
       <!-- The odometry corrected against the map as the last tick left it; then the scan goes into
            the map at the corrected pose: one map to navigate on and to localise against. -->
-      <Localise name="Localise" odom="{odom}" scan="{scan}" local_map="{local_map}" pose="{pose}"
-                loc_state="{localisation}"/>
+      <Localise name="Localise" odom="{odom}" scan="{scan}" local_map="{local_map}" telemetry="{telemetry}"
+                pose="{pose}" scan_pose="{scan_pose}" loc_state="{localisation}"/>
       <RecordTrack name="RecordTrack" pose="{pose}" track="{track}"/>
-      <UpdateMap name="UpdateMap" pose="{pose}" scan="{scan}" telemetry="{telemetry}" local_map="{local_map}"/>
+      <UpdateMap name="UpdateMap" pose="{pose}" scan_pose="{scan_pose}" scan="{scan}" telemetry="{telemetry}"
+                 local_map="{local_map}"/>
       <!-- Critical ends the mission (STOP); low sends the rover home. -->
       <JudgeBattery name="JudgeBattery" telemetry="{telemetry}" battery="{battery}" abort_reason="{abort_reason}"/>
       <!-- A blind camera does not hold the rover here: it only keeps it from driving forward,

@@ -14,9 +14,10 @@
       <SenseObstacles name="SenseObstacles" scan="{scan}" camera="{camera}" depth="{depth}"/>
       <!-- Beyond the thesis: the odometry corrected against a map of what the camera saw (the
            decisions below do not read the map; they get a pose that does not drift). -->
-      <Localise name="Localise" odom="{odom}" scan="{scan}" local_map="{local_map}" pose="{pose}"
-                loc_state="{localisation}"/>
-      <UpdateMap name="UpdateMap" pose="{pose}" scan="{scan}" telemetry="{telemetry}" local_map="{local_map}"/>
+      <Localise name="Localise" odom="{odom}" scan="{scan}" local_map="{local_map}" telemetry="{telemetry}"
+                pose="{pose}" scan_pose="{scan_pose}" loc_state="{localisation}"/>
+      <UpdateMap name="UpdateMap" pose="{pose}" scan_pose="{scan_pose}" scan="{scan}" telemetry="{telemetry}"
+                 local_map="{local_map}"/>
       <JudgeSafety name="JudgeSafety" telemetry="{telemetry}" scan="{scan}" link="{link}" camera="{camera}"
                    sent="{sent}" loc_state="{localisation}" blind_clear_time="0" hold_timeout="0"
                    abort_reason="{abort_reason}" unsafe_reason="{unsafe_reason}"/>

@@ -41,8 +41,10 @@ class Localisation:
     #: Matches taken into the pose, and refused, so far.
     accepted: int = 0
     rejected: int = 0
-    #: Time the last match took, ms (None before one).
+    #: Time the last match took, ms (None before one), and the last build of the field it was
+    #: scored on (made again only as the rover moves on).
     match_ms: float | None = None
+    field_ms: float | None = None
 
     @property
     def summary(self) -> str:

@@ -22,7 +22,13 @@ it by whole cells, so a cell always stands for the same patch of floor. It is bu
 The window is the live part of the map that lasts the mission (``mission_map.py``): the cells it
 leaves as it moves are kept there, the cells it comes to are read back from there (what was
 seen of a room is known again when the rover returns; what is outside the window does not fade),
-and ``lasting`` reads any block of it, the window's newest evidence included.
+and ``lasting`` reads any block of it, the window's newest evidence included. The camera sees
+farther (``max_range``) than the window reaches: a hit beyond the window goes straight into the
+map that lasts, as a hit (its free ray there is not kept), so a wall 4 m off is on the map.
+
+``standing`` (``lasting_standing``) marks the cells that were occupied and have not been seen
+free since, however their evidence has faded: what the localisation matches scans against. The
+fading is for what moves; a wall the rover has not looked at for two minutes is still there.
 
 One frame never makes a cell occupied (``map_hit < map_occupied``), and two always do: a hit
 first forgets that the cell was seen free, so an obstacle that appears where the floor was seen
@@ -86,6 +92,9 @@ class LocalMap:
         # Cells the camera hit or saw just behind a hit, until it sees them free: an IR ranger's
         # free beam does not clear them (below).
         self._camera_solid = np.zeros(self.shape, dtype=bool)
+        # Cells occupied once and not seen free since: what stands, for the localisation, which
+        # must not lose a wall that faded out of view (the evidence's decay is for what moves).
+        self._standing = np.zeros(self.shape, dtype=bool)
         # Cells the camera's last frame saw through (and did not hit): a second frame in a row
         # that sees through one clears what was hit there (_forget_hits).
         self._seen_free = np.zeros(self.shape, dtype=bool)
@@ -255,8 +264,9 @@ class LocalMap:
 
     # ------------------------------------------------------------------ writing
     def update(self, pose: PoseLike, scan: ObstacleScan | None, ir_ranges: tuple[float, ...] = (),
-               stamp: float = 0.0) -> None:
-        """Integrates a new scan (its wide scan; a scan already seen is skipped), the front IR
+               stamp: float = 0.0, scan_pose: PoseLike | None = None) -> None:
+        """Integrates a new scan (its wide scan; a scan already seen is skipped) seen from
+        ``scan_pose`` (the pose at the frame's time; ``pose`` when not given), the front IR
         rangers (front-right, front-left; NaN: nothing within ``ir_max_range``; integrated at
         every call, so call once per tick) and the decay up to ``stamp``; moves the map when the
         rover is off its centre."""
@@ -276,7 +286,7 @@ class LocalMap:
         seen_free = None
         if scan is not None and scan.seq != self._seq and scan.wide is not None:
             self._seq = scan.seq
-            touched |= self._rays_from_scan(pose, scan.wide, upd)
+            touched |= self._rays_from_scan(pose if scan_pose is None else scan_pose, scan.wide, upd)
             seen_free = upd < 0  # by the camera (the IR rangers' weaker beams come next)
         if ir_ranges:
             touched |= self._rays_from_ir(pose, ir_ranges, upd)
@@ -291,6 +301,8 @@ class LocalMap:
             flat += upd
             np.clip(flat, p.map_logodds_min, p.map_logodds_max, out=flat)
             self._camera_solid &= self._l > p.map_free
+            self._standing |= self._l >= p.map_occupied
+            self._standing &= self._l > p.map_free
 
     def _forget_hits(self, flat: np.ndarray, seen_free: np.ndarray, hit: np.ndarray) -> None:
         """The camera seeing through a cell in two frames in a row forgets that it was hit: where
@@ -325,7 +337,8 @@ class LocalMap:
         self._read_window()
 
     def _window_layers(self) -> dict[str, np.ndarray]:
-        return {"logodds": self._l, "behind": self._behind, "camera_solid": self._camera_solid}
+        return {"logodds": self._l, "behind": self._behind, "camera_solid": self._camera_solid,
+                "standing": self._standing}
 
     def _store_window(self) -> None:
         for name, layer in self._window_layers().items():
@@ -351,6 +364,21 @@ class LocalMap:
             y0, y1, x0, x1 = max(0, wy), min(shape[0], wy + n), max(0, wx), min(shape[1], wx + n)
             if y0 < y1 and x0 < x1:
                 out[y0:y1, x0:x1] = self._l[y0 - wy:y1 - wy, x0 - wx:x1 - wx]
+        return out
+
+    def lasting_standing(self, cell0: tuple[int, int], shape: tuple[int, int]) -> np.ndarray:
+        """bool block of the map that lasts, as ``lasting``: the cells that were occupied and have
+        not been seen free since, however their evidence has faded out of view (a loaded map's
+        occupied cells too). What the localisation matches scans against."""
+        out = self.lasting_map.read("standing", cell0, shape)
+        if self._cell0 is not None:
+            wx, wy = self._cell0[0] - cell0[0], self._cell0[1] - cell0[1]
+            n = self.shape[0]
+            y0, y1, x0, x1 = max(0, wy), min(shape[0], wy + n), max(0, wx), min(shape[1], wx + n)
+            if y0 < y1 and x0 < x1:
+                out[y0:y1, x0:x1] = self._standing[y0 - wy:y1 - wy, x0 - wx:x1 - wx]
+        if self._has_prior:
+            out |= self.lasting_map.read("prior", cell0, shape) >= self.params.map_occupied
         return out
 
     def lasting_extent(self) -> tuple[tuple[int, int], tuple[int, int]] | None:
@@ -412,9 +440,29 @@ class LocalMap:
                                     np.float32(y0) + (ct[hit] * r).astype(np.float32))
             upd[hidx[hin]] = p.map_hit
             self._camera_solid.reshape(-1)[hidx[hin]] = True
+            if not hin.all():
+                self._far_hits(np.float32(x0) + (st[hit][~hin] * r[~hin]).astype(np.float32),
+                               np.float32(y0) + (ct[hit][~hin] * r[~hin]).astype(np.float32))
             self._mark_behind(np.float32(x0), np.float32(y0), st[hit], ct[hit], r.astype(np.float32),
                               self._camera_solid)
         return True
+
+    def _far_hits(self, x: np.ndarray, y: np.ndarray) -> None:
+        """Hits beyond the window (the camera sees farther than the window reaches) go to the map
+        that lasts, as a hit in the window would: a wall 4 m off is there to match against when
+        the rover looks at it again. Only hits: the free rays beyond the window are not kept."""
+        p = self.params
+        cells = np.unique((np.floor(x / self.resolution).astype(np.int64) << 32)
+                          + np.floor(y / self.resolution).astype(np.int64) + (1 << 31))
+        ix, iy = cells >> 32, (cells & 0xFFFFFFFF) - (1 << 31)
+        hit, top = np.float32(p.map_hit), np.float32(p.map_logodds_max)
+
+        def gain(cells: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+            l = np.minimum(np.maximum(cells["logodds"], 0.0) + hit, top)
+            return {"logodds": l, "camera_solid": np.ones_like(cells["camera_solid"]),
+                    "standing": cells["standing"] | (l >= p.map_occupied)}
+
+        self.lasting_map.update_cells(ix, iy, gain)
 
     def _mark_behind(self, x0, y0, st: np.ndarray, ct: np.ndarray, r: np.ndarray,
                      also: np.ndarray | None = None) -> None:
@@ -466,7 +514,8 @@ class LocalMap:
 
 #: What the map that lasts keeps of each cell (the last frame's seen-through cells are not kept).
 _LASTING_LAYERS = {"logodds": Layer(np.float32, 0.0), "behind": Layer(np.bool_, False),
-                   "camera_solid": Layer(np.bool_, False), "prior": Layer(np.float32, 0.0)}
+                   "camera_solid": Layer(np.bool_, False), "prior": Layer(np.float32, 0.0),
+                   "standing": Layer(np.bool_, False)}
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:

@@ -16,6 +16,7 @@ mission at 0.04 m takes 1250^2 cells of 7 bytes: 11 MB.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -79,6 +80,22 @@ class MissionMap:
                     continue  # nothing known: no tile for it
                 tile = self._new_tile(key)
             tile[name][sl_tile] = block[sl_block]
+
+    def update_cells(self, ix: np.ndarray, iy: np.ndarray,
+                     fn: Callable[[dict[str, np.ndarray]], dict[str, np.ndarray]]) -> None:
+        """Updates the cells ``(ix[k], iy[k])`` (each once): ``fn`` gets their values, layer by
+        layer, and returns the layers' new values; tiles are made as needed. For evidence
+        beyond the rover's window (far hits)."""
+        ix, iy = np.asarray(ix, np.int64), np.asarray(iy, np.int64)
+        if ix.size == 0:
+            return
+        tx, ty = ix // TILE, iy // TILE
+        for ktx, kty in np.unique(np.stack([tx, ty], axis=1), axis=0).tolist():
+            sel = (tx == ktx) & (ty == kty)
+            tile = self._tiles.get((ktx, kty)) or self._new_tile((ktx, kty))
+            ly, lx = iy[sel] - kty * TILE, ix[sel] - ktx * TILE
+            for name, values in fn({n: a[ly, lx] for n, a in tile.items()}).items():
+                tile[name][ly, lx] = values
 
     def _new_tile(self, key: tuple[int, int]) -> dict[str, np.ndarray]:
         tile = {n: np.full((TILE, TILE), l.unknown, l.dtype) for n, l in self.layers.items()}

@@ -34,7 +34,13 @@ The state, with hysteresis:
   without the wheels knowing). The rover should stop. Lost searches the relocalisation window
   (``loc_reloc_window``, ``loc_reloc_heading``) round the last estimate; ``loc_reloc_confirm``
   confident matches in a row that agree put the pose there and it is tracking again. An uncertain
-  start begins lost.
+  start begins lost. A view that fitted and suddenly does not (a poor match right after accepted
+  ones) is searched in the relocalisation window for up to ``loc_kidnap_matches`` scans: a kidnap
+  beyond the tracking window is found there, as good matches the gate rejects.
+
+``suspect`` (lost, good matches being gated out, or that doubt) says the pose may be wrong: the
+scan is not folded into the map at it, nor the map read again for the matches; else the map would
+take the view from the wrong place and the next match would find it there.
 
 The map -> odometry correction (``correction``) is what the views and the lead's tree apply to
 an odometry pose (``corrected``).
@@ -56,6 +62,9 @@ from aroa_bt.perception.scan_match import MatchResult, MatchWindow
 #: 99 % chi-square quantiles for 1, 2 and 3 degrees of freedom; ``loc_gate`` scales them.
 _CHI2_99 = {1: 6.63, 2: 9.21, 3: 11.34}
 _RAD = math.pi / 180.0
+#: Directions of the gated matches' rows with a singular value below this fraction of the
+#: largest are left undetermined in a kidnap's offset.
+_KIDNAP_RCOND = 0.2
 #: Matches of a kidnap or a relocalisation agree in heading within this, deg.
 _AGREE_HEADING = 3.0
 
@@ -98,6 +107,7 @@ class PoseFilter:
         self._turned = 0.0  # deg turned since the last heading fix
         self.state = LOST if uncertain else TRACKING
         self._misses = 0
+        self._doubt = 0  # poor matches in a row right after accepted ones (the view no longer fits)
         self._run = 0  # accepted matches in a row
         self._rejected: list[tuple[np.ndarray, np.ndarray]] = []  # (H, innovation) gated in a row
         self._reloc: list[np.ndarray] = []  # confident relocalisation matches in a row
@@ -122,6 +132,14 @@ class PoseFilter:
     def heading_sigma(self) -> float:
         return float(math.sqrt(max(0.0, self._P[2, 2])))
 
+    @property
+    def suspect(self) -> bool:
+        """Lost, or good matches are being gated out at an offset (a kidnap may be under way):
+        what the camera sees now must not go into the map at this pose, nor the map be read
+        again for the matches (it would hold the view from the wrong place, and the next match
+        would find it there)."""
+        return self.state == LOST or bool(self._rejected) or self._doubt > 0
+
     def correction(self) -> Estimate:
         """The map -> odometry correction: the odometry frame's origin and rotation on the map,
         so that ``corrected(odom)`` is the map pose (identity before any odometry)."""
@@ -145,7 +163,7 @@ class PoseFilter:
         ``loc_window_sigmas`` within the window bounds, or the relocalisation window while lost
         or after ``loc_degraded_misses`` scans in a row without a match."""
         p = self.params
-        if self.state == LOST or self._misses >= p.loc_degraded_misses:
+        if self.state == LOST or self._misses >= p.loc_degraded_misses or self._doubt > 0:
             return MatchWindow(p.loc_reloc_window, p.loc_reloc_window, p.loc_reloc_heading)
         k = p.loc_window_sigmas
         sx, sy = math.sqrt(self._P[0, 0]), math.sqrt(self._P[1, 1])
@@ -201,7 +219,13 @@ class PoseFilter:
         if m is None:
             return self._miss(Outcome("absent", "no scan points"))
         if m.score < p.loc_min_score or m.matched < p.loc_min_matched:
-            return self._miss(Outcome("rejected", f"score {m.score:.2f}, {m.matched} of {m.points} points matched"))
+            # A view that fitted the map and suddenly does not: the rover may have been moved
+            # beyond the window. The next scans are searched in the wide window (where a kidnap
+            # of 0.5 m is found, and gated) and go into the map only once a match fits again.
+            if self.state == TRACKING and (self._run > 0 or self._doubt > 0):
+                self._doubt = self._doubt + 1 if self._doubt < p.loc_kidnap_matches else 0
+            return self._miss(Outcome("rejected", f"score {m.score:.2f}, {m.matched} of {m.points} points matched"),
+                              keep_doubt=True)
         rows, used = self._constrained(m.covariance, m.edge)
         z = np.array([m.x, m.y, m.heading])
         nu_full = z - self._x
@@ -235,6 +259,7 @@ class PoseFilter:
             self._since_heading = 0.0
             self._turned = 0.0
         self._misses = 0
+        self._doubt = 0
         self._run += 1
         return Outcome("accepted" if full else "partial", "", used, d2)
 
@@ -271,12 +296,19 @@ class PoseFilter:
         if len(self._rejected) >= n:
             A = np.vstack([h for h, _ in self._rejected[-n:]])
             b = np.concatenate([v for _, v in self._rejected[-n:]])
-            # The one offset that fits them all (least squares; nothing along what none constrains).
-            delta = np.linalg.lstsq(A, b, rcond=None)[0]
+            # The one offset that fits them all (least squares; nothing along what none constrains:
+            # rows that are nearly parallel, views of one wall from a little apart, leave the
+            # direction along it undetermined, not to be made up from their small differences).
+            delta = np.linalg.lstsq(A, b, rcond=_KIDNAP_RCOND)[0]
             err = np.abs(A @ delta - b)
             heading_row = A[:, 2] > 0.5
             agree = np.all(err[~heading_row] <= p.loc_kidnap_spread) and np.all(err[heading_row] <= _AGREE_HEADING)
             far = math.hypot(delta[0], delta[1]) >= p.loc_kidnap_offset or abs(delta[2]) >= p.loc_kidnap_turn
+            # Each match was searched within the window round the prediction: an offset beyond
+            # the widest window is no match's finding.
+            inside = (math.hypot(delta[0], delta[1]) <= math.sqrt(2.0) * max(p.loc_reloc_window, p.loc_window_max)
+                      and abs(delta[2]) <= max(p.loc_reloc_heading, p.loc_window_heading_max))
+            agree = agree and inside
             if agree and far:
                 # Where the matches say the rover is: the relocalisation searches round it.
                 self._x = self._x + delta
@@ -315,15 +347,18 @@ class PoseFilter:
         self.state = TRACKING
         return Outcome("relocalised", "", "x,y+heading")
 
-    def _miss(self, out: Outcome, keep_rejected: bool = False) -> Outcome:
+    def _miss(self, out: Outcome, keep_rejected: bool = False, keep_doubt: bool = False) -> Outcome:
         if not keep_rejected:
             self._rejected.clear()
+        if not keep_doubt and not keep_rejected:
+            self._doubt = 0
         self._misses += 1
         self._run = 0
         return out
 
     def _lose(self) -> None:
         self.state = LOST
+        self._doubt = 0
         self._reloc.clear()
         self._run = 0
 

@@ -23,6 +23,12 @@ corridor along its axis) it spreads over the window: the window's own ``half^2 /
 "not constrained here". The best grid pose is then refined below one step by Gauss-Newton on the
 bilinearly interpolated field (Hector SLAM's fit), within two steps of it.
 
+Given a mask of where the map knows something (``known``: seen free or occupied, within
+``loc_window_max``), only the scan's points that fall there at the predicted pose are matched: a
+point on floor nobody has seen is neither for nor against a pose, and scoring it as a miss made
+every view that turns into a room not yet seen a failed match (the score is the mean over the
+points matched, so it counted them all as misses).
+
 No loop over points in Python: per heading the points are placed once (``frames.rover_to_mission``)
 as flat cell indices; every candidate translation adds one integer to them and sums a gather.
 """
@@ -108,7 +114,8 @@ class MatchField:
     """
 
     def __init__(self, occupied: np.ndarray, origin: tuple[float, float], resolution: float,
-                 sigma: float, levels: int = 3, max_window: float = 0.6) -> None:
+                 sigma: float, levels: int = 3, max_window: float = 0.6,
+                 known: np.ndarray | None = None, known_reach: float = 0.0) -> None:
         occ = np.asarray(occupied, dtype=bool)
         if occ.ndim != 2:
             raise ValueError("occupied must be a 2-D [iy, ix] grid")
@@ -149,14 +156,33 @@ class MatchField:
                 grid = cv2.dilate(field, np.ones((blk, blk), np.uint8), anchor=(0, 0),
                                   borderType=cv2.BORDER_CONSTANT, borderValue=0)
             self.pooled[blk] = np.ascontiguousarray(grid).reshape(-1)
+        #: Flat: the cells within ``known_reach`` of one the map has evidence of (None: all).
+        self.known: np.ndarray | None = None
+        if known is not None:
+            kpad = np.zeros(self.shape, np.uint8)
+            kpad[b:b + h, b:b + w] = np.asarray(known, dtype=bool) | occ
+            k = _steps(known_reach, self.resolution)
+            if k > 0:
+                kpad = cv2.dilate(kpad, np.ones((2 * k + 1, 2 * k + 1), np.uint8))
+            self.known = kpad.reshape(-1).view(bool)
 
     @classmethod
     def from_logodds(cls, logodds: np.ndarray, origin: tuple[float, float], resolution: float,
-                     params: Params = Params()) -> MatchField:
-        """The field of the cells at or above ``map_occupied``, with the localisation parameters."""
+                     params: Params = Params(), standing: np.ndarray | None = None) -> MatchField:
+        """The field of the cells at or above ``map_occupied`` (and of ``standing``, the cells
+        once occupied and not seen free since, when given), with the localisation parameters.
+        Given ``standing``, a scan's points are matched only where the map knows something
+        within ``loc_window_max`` (:meth:`known_at`): a point on floor nobody has seen says
+        nothing of the pose."""
         p = params
-        return cls(np.asarray(logodds) >= p.map_occupied, origin, resolution, p.loc_match_sigma,
-                   int(p.loc_match_levels), max(p.loc_reloc_window, p.loc_window_max))
+        l = np.asarray(logodds)
+        occ = l >= p.map_occupied
+        known = None
+        if standing is not None:
+            occ |= standing
+            known = l != 0.0
+        return cls(occ, origin, resolution, p.loc_match_sigma, int(p.loc_match_levels),
+                   max(p.loc_reloc_window, p.loc_window_max), known, p.loc_window_max)
 
     def inside(self, x: float, y: float, margin: float) -> bool:
         """The mission point lies at least ``margin`` (m) inside the grid the field was built from
@@ -167,6 +193,19 @@ class MatchField:
         x1 = self.origin[0] + (self.shape[1] - b) * res
         y1 = self.origin[1] + (self.shape[0] - b) * res
         return x0 + margin <= x <= x1 - margin and y0 + margin <= y <= y1 - margin
+
+    def known_at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Whether the map knows something near each mission point (all True without a mask;
+        False off the array)."""
+        ix = np.floor((np.asarray(x) - self.origin[0]) / self.resolution).astype(np.intp)
+        iy = np.floor((np.asarray(y) - self.origin[1]) / self.resolution).astype(np.intp)
+        h, w = self.shape
+        inside = (ix >= 0) & (ix < w) & (iy >= 0) & (iy < h)
+        if self.known is None:
+            return inside
+        out = np.zeros(ix.shape, bool)
+        out[inside] = self.known[iy[inside] * w + ix[inside]]
+        return out
 
     def value_at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """The field at mission points (0 outside)."""
@@ -197,6 +236,12 @@ class ScanMatcher:
         ``EXHAUSTIVE_BELOW`` poses are always scored so)."""
         off = np.asarray(offset, dtype=np.float64).ravel()
         fwd = np.asarray(forward, dtype=np.float64).ravel()
+        if field.known is not None:
+            # Only the points that fall where the map knows something: those beyond it are new
+            # floor, neither for nor against the pose (a view turning into a room not yet seen
+            # still fixes the pose by the part it shares with the map).
+            keep = field.known_at(*rover_to_mission(predicted.x, predicted.y, predicted.heading, off, fwd))
+            off, fwd = off[keep], fwd[keep]
         n = off.size
         if n == 0:
             return None
