@@ -265,3 +265,24 @@ def test_the_terminal_map_and_the_plot_draw_the_zones(missions, tmp_path):
     img = cv2.imread(str(tmp_path / "p.png"))
     keepout = np.all(np.abs(img.astype(int) - (60, 60, 220)) < 20, axis=2)
     assert keepout.sum() > 200  # its outline, in the keepout colour
+
+
+@pytest.mark.slow
+def test_the_recording_holds_the_zones_and_home(missions, tmp_path):
+    import json as _json
+
+    from mcap.reader import make_reader
+
+    from aroa_bt.cli import main
+
+    poly = [[-0.4, 1.1], [0.4, 1.1], [0.4, 1.9]]
+    path = missions.write(f"waypoints: [[1, 1]]\nhome: {{x: 0.5, y: 0}}\nzones: [{{type: keepout, polygon: {poly}}}, "
+                          "{type: slow, polygon: [[2, 2], [3, 2], [3, 3]], speed: 0.1}]\nparams: {time_limit: 3}\n")
+    rec = tmp_path / "run.mcap"
+    main(["run", str(path), "--fast", "--view", "quiet", "--record", str(rec)])
+    with rec.open("rb") as f:
+        (_, _, message), = make_reader(f).iter_messages(topics=["/mission"])
+    mission = _json.loads(message.data)
+    assert mission["zones"] == [{"type": "keepout", "polygon": poly, "speed": None},
+                                {"type": "slow", "polygon": [[2, 2], [3, 2], [3, 3]], "speed": 0.1}]
+    assert mission["home"] == {"x": 0.5, "y": 0.0, "via": "retrace", "on_failure": "stop"}

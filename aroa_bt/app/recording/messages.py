@@ -70,7 +70,10 @@ def mission(run, t: float, depth_rate_hz: float | None) -> bytes:
                   "tree_xml": tree_xml, "waypoints": [[w.x, w.y] for w in m.waypoints],
                   "start": {"x": m.start.x, "y": m.start.y, "heading": m.start.heading},
                   "params": params, "camera": dict(m.camera), "rover": dict(m.rover),
-                  "depth_rate_hz": depth_rate_hz})
+                  "depth_rate_hz": depth_rate_hz,
+                  "zones": [{"type": z.type, "polygon": [list(q) for q in z.polygon], "speed": z.speed} for z in m.zones],
+                  "home": {"x": m.home.x, "y": m.home.y, "via": m.home.via, "on_failure": m.home.on_failure}
+                  if m.home is not None else None})
 
 
 def depth_correction(correction, t: float) -> bytes:

@@ -86,12 +86,17 @@ AROA = {
         "depth += shift_m + a + b x_norm + c y_norm (m)", timestamp=_TIME,
         shift_m=_NUM, a=_NUM, b=_NUM, c=_NUM),
     "aroa.Mission": _obj(
-        "aroa.Mission", "The mission as run: its file and text, tree, route, start, every parameter",
+        "aroa.Mission", "The mission as run: its file and text, tree, route, start, every parameter, its "
+        "zones (mission frame, m) and home",
         timestamp=_TIME, file=_STR, name=_STR, text=_STR, tree=_STR, tree_xml=_STR,
         waypoints={"type": "array", "items": {"type": "array", "items": _NUM}},
         start={"type": "object", "properties": {"x": _NUM, "y": _NUM, "heading": _NUM}},
         params={"type": "object"}, camera={"type": "object"}, rover={"type": "object"},
-        depth_rate_hz={"type": ["number", "null"]}),
+        depth_rate_hz={"type": ["number", "null"]},
+        zones={"type": "array", "items": {"type": "object", "properties": {
+            "type": _STR, "polygon": {"type": "array", "items": {"type": "array", "items": _NUM}},
+            "speed": {"type": ["number", "null"]}}}},
+        home={"type": ["object", "null"], "properties": {"x": _NUM, "y": _NUM, "via": _STR, "on_failure": _STR}}),
 }
 
 SCHEMAS = {**FOXGLOVE, **AROA}
