@@ -148,6 +148,19 @@ def test_stop_sends_stop_and_ends_the_mission(console_runs, page, tmp_path):
     expect(page.locator("#ended")).to_contain_text("stopped by the operator")
 
 
+def test_go_home_brings_the_rover_back_and_the_zones_are_drawn(console_runs, page, tmp_path):
+    path = mission_file(tmp_path, [[0, 2.0]])
+    path.write_text(path.read_text() + "zones: [{type: slow, polygon: [[1, 0], [2, 0], [2, 1]], speed: 0.05}]\n")
+    cr = console_runs(path, pace=0.0, hold=unwatched)
+    page.goto(cr.url)
+    wait_until(page, "document.getElementById('map').dataset.zones === '1'")
+    wait_until(page, "window.aroaConsole.state.pose && window.aroaConsole.state.pose[1] > 0.3")
+    page.get_by_role("button", name="Go home").click()
+    result = cr.wait(60)
+    assert result.reason == "failed safely: the operator asked; back home" and result.home["reached"]
+    assert result.last_command == "STOP" and math.hypot(cr.run.sim.true_pose.x, cr.run.sim.true_pose.y) < 0.3
+
+
 def test_pause_and_resume(console_runs, page, tmp_path):
     cr = console_runs(mission_file(tmp_path, [[0, 2.0]]), hold=unwatched)
     page.goto(cr.url)

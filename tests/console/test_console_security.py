@@ -181,6 +181,16 @@ def test_go_home_over_the_socket_asks_the_operator_inbox(paused_run):
     assert paused_run.run.operator.home_asked and paused_run.run.operator.stop_reason is None
 
 
+def test_the_hello_carries_the_mission_zones(console_runs, tmp_path):
+    path = mission_file(tmp_path, [[0, 1.0]])
+    path.write_text(path.read_text() + "zones: [{type: keepout, polygon: [[1, 1], [2, 1], [2, 2]]}, "
+                    "{type: slow, polygon: [[-2, 1], [-1, 1], [-1, 2]], speed: 0.05}]\n")
+    handle = console_runs(path, paused=True)
+    assert handle.view.server._hello()["zones"] == [
+        {"type": "keepout", "polygon": [[1.0, 1.0], [2.0, 1.0], [2.0, 2.0]], "speed": None},
+        {"type": "slow", "polygon": [[-2.0, 1.0], [-1.0, 1.0], [-1.0, 2.0]], "speed": 0.05}]
+
+
 def test_a_good_edit_is_accepted_over_the_socket(paused_run):
     replies, _ = run_session(paused_run, [json.dumps({"op": "add", "x": 0.5, "y": 1.5, "id": 7})])
     assert replies == [{"type": "reply", "id": 7, "ok": True, "text": "waypoint (0.5, 1.5) added"}]

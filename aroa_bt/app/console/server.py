@@ -296,6 +296,8 @@ class ConsoleServer:
         return {"type": "hello", "read_only": self.read_only,
                 "mission": getattr(getattr(run, "mission", None), "name", ""),
                 "footprint": [self.params.robot_length, self.params.robot_width],
+                "zones": [{"type": z.type, "polygon": [list(q) for q in z.polygon], "speed": z.speed}
+                          for z in getattr(getattr(run, "mission", None), "zones", ())],
                 "tree": wire.tree_shape(snap) if snap is not None else [],
                 "rates": {"update": 1.0 / self.update_period, "depth": 1.0 / self.depth_period}}
 

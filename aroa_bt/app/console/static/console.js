@@ -7,7 +7,7 @@
   const state = {};            // the parts the server has sent (deltas merged)
   const path = [];             // the path driven, [x, y]
   let tree = [];               // [uid, name, kind, depth]
-  let footprint = [0.305, 0.343];
+  let footprint = [0.305, 0.343], zones = [];
   let readOnly = true, ended = false, ws = null, nextId = 1, retry = 500;
   let mapImg = null, mapMeta = null, pending = null;
   const view = { x0: Infinity, x1: -Infinity, y0: Infinity, y1: -Infinity };
@@ -27,7 +27,7 @@
 
   function receive(msg) {
     if (msg.type === "hello") {
-      readOnly = msg.read_only; tree = msg.tree; footprint = msg.footprint;
+      readOnly = msg.read_only; tree = msg.tree; footprint = msg.footprint; zones = msg.zones || [];
       $("mission").textContent = msg.mission ? `\u2014 ${msg.mission}` : "";
       document.querySelectorAll(".operator-only").forEach((el) => { el.hidden = readOnly; });
       $("watch-only").hidden = !readOnly;
@@ -230,6 +230,14 @@
       canvas.dataset.mapStamp = String(mapMeta.stamp);
     }
     grid(scale, W, H);
+    // The mission's zones: keepout red, slow orange, shaded under the route.
+    for (const z of zones) {
+      const colour = z.type === "keepout" ? "220,60,60" : "240,170,0";
+      ctx.fillStyle = `rgba(${colour},0.3)`; ctx.strokeStyle = `rgb(${colour})`; ctx.lineWidth = 2; ctx.beginPath();
+      z.polygon.forEach(([x, y], i) => { const [a, b] = toPx(x, y); if (i) ctx.lineTo(a, b); else ctx.moveTo(a, b); });
+      ctx.closePath(); ctx.fill(); ctx.stroke();
+    }
+    canvas.dataset.zones = String(zones.length);
     // The path driven.
     if (path.length > 1) {
       ctx.strokeStyle = "#7fffd4"; ctx.lineWidth = Math.max(2, W / 300); ctx.beginPath();
