@@ -161,6 +161,17 @@ def test_go_home_brings_the_rover_back_and_the_zones_are_drawn(console_runs, pag
     assert result.last_command == "STOP" and math.hypot(cr.run.sim.true_pose.x, cr.run.sim.true_pose.y) < 0.3
 
 
+def test_the_page_shows_what_each_waypoint_asks_and_the_lap(console_runs, page, tmp_path):
+    path = mission_file(tmp_path, "[[0, 1.0], {x: 0, y: 1.5, heading: 90, wait: 2, action: snapshot}]")
+    path.write_text(path.read_text() + "repeat: 3\n")
+    cr = console_runs(path, paused=True, hold=unwatched)
+    page.goto(cr.url)
+    items = page.get_by_role("list", name="Waypoints ahead").locator("li")
+    expect(items).to_have_count(2)
+    expect(items.nth(1)).to_have_text("(0.00, 1.50): heading 90\u00b0, wait 2 s, snapshot")
+    expect(page.get_by_text("lap 1 of 3, 0 done")).to_be_visible()
+
+
 def test_pause_and_resume(console_runs, page, tmp_path):
     cr = console_runs(mission_file(tmp_path, [[0, 2.0]]), hold=unwatched)
     page.goto(cr.url)

@@ -32,6 +32,17 @@ _JPEG_OPTIONS = [cv2.IMWRITE_JPEG_QUALITY, DEPTH_JPEG_QUALITY] + (
 HIT_BGR = (255, 0, 255)
 
 
+#: The waypoints reached the state carries, the latest.
+REACHED_SENT = 200
+
+
+def _asks(w) -> str:
+    """What a waypoint asks for on arrival, in a few words ("" for nothing)."""
+    parts = ([f"heading {w.heading:g}\u00b0"] if w.heading is not None else []) + \
+        ([f"wait {w.wait:g} s"] if w.wait > 0 else []) + list(w.actions)
+    return ", ".join(parts)
+
+
 def dumps(message: dict[str, Any]) -> str:
     return json.dumps(message, separators=(",", ":"), allow_nan=False)
 
@@ -90,8 +101,11 @@ def state_parts(snap: TickSnapshot, speed: tuple[float, float] | None) -> dict[s
         "scan": None if scan is None else {"blind": bool(scan.blind), "valid": _f(scan.valid_fraction, 2),
                                           "nearest": nearest, "seq": scan.seq},
         "route": {
-            "points": [[_f(w.x), _f(w.y), bool(w.inserted)] for w in route.points],
-            "reached": [[_f(w.x), _f(w.y)] for w in route.reached if not w.inserted],
+            # Each point with what it asks for on arrival (heading, wait, actions), "" for nothing.
+            "points": [[_f(w.x), _f(w.y), bool(w.inserted), _asks(w)] for w in route.points],
+            # The latest only: a patrol's laps would send more every time.
+            "reached": [[_f(w.x), _f(w.y)] for w in route.reached[-REACHED_SENT:] if not w.inserted],
+            "patrol": None if not route.patrol else {"lap": route.lap, "laps": route.laps},
             "skipped": [[_f(w.x), _f(w.y)] for w in route.skipped],
             "goal": None if snap.goal is None else [_f(snap.goal.x), _f(snap.goal.y)]},
         "localisation": None if snap.localisation is None else {

@@ -124,6 +124,10 @@
     if (s.flags) {
       rows.push(["mode", (s.flags.paused ? "PAUSED" : "running") + (s.flags.avoiding ? ", avoiding" : ""), s.flags.paused]);
       if (s.flags.unsafe) rows.push(["unsafe", s.flags.unsafe, true]);
+      const patrol = s.route && s.route.patrol;
+      if (patrol && patrol.laps !== 1) {
+        rows.push(["patrol", `lap ${patrol.lap + 1}` + (patrol.laps === null ? " (until stopped)" : ` of ${patrol.laps}`) + `, ${patrol.lap} done`]);
+      }
       if (s.flags.abort) rows.push(["abort", s.flags.abort, true]);
       const pause = $("pause");
       const label = s.flags.paused ? "Resume" : "Pause";
@@ -162,9 +166,9 @@
     const keep = sel.value;
     ol.textContent = ""; sel.textContent = "";
     let own = 0;
-    for (const [x, y, inserted] of state.route.points) {
+    for (const [x, y, inserted, asks] of state.route.points) {
       const li = document.createElement("li");
-      li.textContent = `(${fmt(x)}, ${fmt(y)})` + (inserted ? " inserted by the avoidance" : "");
+      li.textContent = `(${fmt(x)}, ${fmt(y)})` + (inserted ? " inserted by the avoidance" : "") + (asks ? `: ${asks}` : "");
       if (inserted) li.className = "inserted";
       ol.appendChild(li);
       if (!inserted) {
