@@ -39,11 +39,14 @@ class RecordTrack(AroaBehaviour):
 class GoHome(AroaBehaviour):
     """Turns the route for home, once: when the battery is low, when the operator asks
     (``asked``), or when the mission has been given up (``abort_reason``) and the mission says
-    ``on_failure: home``. Not when the battery
-    is critical, nor while the rover is held (``unsafe_reason``: the pose, the link or the camera
-    cannot be trusted, so driving home is no safer than stopping). The reason given up is cleared
-    and kept in ``homing``; the way home is guarded as any leg, and a mission given up on the way
-    home ends there. Always SUCCESS: ``MissionNotAborted`` after it ends what it leaves aborted."""
+    ``on_failure: home``. Not when the battery is critical, nor while the rover is held
+    (``unsafe_reason``: the pose, the link or the camera cannot be trusted, so driving home is no
+    safer than stopping). The reason given up is cleared and kept in ``homing``; the way home is
+    guarded as any leg, and a mission given up on the way home ends there. Always SUCCESS:
+    ``MissionNotAborted`` after it ends what it leaves aborted."""
+
+    #: A mission's ``on_failure: home`` needs a tree with this node.
+    DOES = "home"
 
     INPUT_PORTS = {**ROUTE_IN, "pose": port(Pose, "estimated pose", required=False),
                    "track": port(tuple, "the track driven", required=False),

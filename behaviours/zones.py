@@ -52,6 +52,8 @@ class KeepoutClear(AroaBehaviour):
     the waypoint) would enter a keepout zone that counts (not the one being left)."""
 
     KIND = "Condition"
+    #: A mission's keepout zones need a tree with this node.
+    DOES = "keepout"
     INPUT_PORTS = {"pose": port(Pose, "estimated pose"), **ROUTE_IN}
 
     def update(self) -> Status:
@@ -71,6 +73,9 @@ class KeepoutClear(AroaBehaviour):
 class SlowZoneLimit(AroaBehaviour):
     """The forward speed held to the slowest slow zone the rover is in or its front comes within
     ``slow_zone_lookahead`` of (so it has slowed before it enters)."""
+
+    #: A mission's slow zones need a tree with this node.
+    DOES = "slow"
 
     INPUT_PORTS = {"pose": port(Pose, "estimated pose"),
                    "speed": port(float, "forward speed asked for, m/s", required=False)}

@@ -155,6 +155,7 @@ def load_mission(path: str | Path) -> Mission:
     home = _home(data, start, f)
     # A home given; the start (home by default) may be in one: the rover leaves it first.
     _outside_keepout(waypoints, home if "home" in data else None, zones, f)
+    _tree_does(zones, home, tree, data, f)
     params = Params.from_mapping(data.get("params"), file=f)
     _not_pinned(data.get("params") or {}, pins, f)
     return Mission(file=file, name=_text(data.get("name", file.stem), f, "name"), tree=tree,
@@ -234,6 +235,22 @@ def _outside_keepout(waypoints: list[Waypoint], home: Home | None, zones: tuple[
         if home is not None and z.contains(home.x, home.y):
             raise InputError(f, "home", f"({home.x:g}, {home.y:g}) is inside the keepout zone {z.label}; "
                              "expected home outside every keepout zone (it is the start unless given)")
+
+
+def _tree_does(zones: tuple[Zone, ...], home: Home, tree: Path, data: Mapping[str, Any], f: str) -> None:
+    """Zones and ``on_failure: home`` have a node of the tree to honour them: a keepout zone a tree
+    ignored would be driven into."""
+    needs = {z.type: f"zones[{z.index}]" for z in reversed(zones)}
+    if home.on_failure == HOME:
+        needs["home"] = "on_failure"
+    if not needs:
+        return
+    done_by = handlers(tree)
+    for what, key in needs.items():
+        if what not in done_by:
+            raise InputError(f, key, f"the tree {data.get('tree', 'aroa')!r} ({tree.name}) has no node for "
+                             f"{'going home' if what == 'home' else what + ' zones'}; expected a tree with one "
+                             "(the aroa tree has them)")
 
 
 def _repeat(raw: Any, f: str) -> int | None:

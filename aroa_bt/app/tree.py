@@ -50,11 +50,13 @@ def aroa_nodes() -> dict[str, type]:
 
 
 def handlers(file: Path) -> dict[str, str]:
-    """What the nodes of tree ``file`` (and of the files it includes) do at a waypoint: each
-    ``HANDLES`` (a waypoint's key or action, ``aroa_bt.behaviours.waypoint_actions``) -> the tag."""
+    """What the nodes of tree ``file`` (and of the files it includes) do for a mission: each
+    ``HANDLES`` (a waypoint's key or action, ``aroa_bt.behaviours.waypoint_actions``) or ``DOES``
+    (a mission key's meaning: keepout and slow zones, going home) -> the tag."""
     nodes = aroa_nodes()
     tags = {e.tag for root in _read_tree_files(file).values() for e in root.iter()}
-    return {nodes[t].HANDLES: t for t in sorted(tags) if t in nodes and hasattr(nodes[t], "HANDLES")}
+    return {getattr(nodes[t], attr): t for t in sorted(tags) if t in nodes
+            for attr in ("HANDLES", "DOES") if hasattr(nodes[t], attr)}
 
 
 def registry(context: Context) -> dict[str, functools.partial]:

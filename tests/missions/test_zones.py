@@ -286,3 +286,14 @@ def test_the_recording_holds_the_zones_and_home(missions, tmp_path):
     assert mission["zones"] == [{"type": "keepout", "polygon": poly, "speed": None},
                                 {"type": "slow", "polygon": [[2, 2], [3, 2], [3, 3]], "speed": 0.1}]
     assert mission["home"] == {"x": 0.5, "y": 0.0, "via": "retrace", "on_failure": "stop"}
+
+
+@pytest.mark.parametrize("body, key", [
+    ("zones: [{type: keepout, polygon: [[1, 1], [2, 1], [2, 2]]}]\n", r"zones\[0\]: .*no node for keepout zones"),
+    ("zones: [{type: slow, polygon: [[1, 1], [2, 1], [2, 2]], speed: 0.1}]\n", r"zones\[0\]: .*no node for slow zones"),
+    ("on_failure: home\n", r"on_failure: .*no node for going home"),
+])
+def test_zones_or_home_on_a_tree_without_their_nodes_are_bad_input(missions, body, key):
+    # The thesis's tree keeps its own logic: it would ignore them, and drive into a keepout zone.
+    with pytest.raises(InputError, match=key):
+        load_mission(missions.write("tree: thesis\nwaypoints: [[0, 3]]\n" + body))
