@@ -181,6 +181,19 @@ class PlanDetour(AroaBehaviour):
             # (at the edge of a pole field the plan flipped between far left and far right as
             # the map filled in, 9 plans in 11 s).
             plan = dataclasses.replace(plan, points=kept[0], length=kept[1])
+        if self._the_way_it_was_on(pose, route, plan) and not self._first_leg_outside_envelope(planner, pose, plan):
+            # The way the rover was already on, clear for the planner's inflation but with the
+            # obstacle it stopped for in its envelope: it would stop for it again at once, confirm
+            # it and choose this way again, for ever (a pole 0.20 m beside a straight leg, 140
+            # times in 280 s). Planned again keeping the envelope's margin.
+            p = self.ctx.params
+            wide = Planner(m, p.with_overrides(plan_margin=max(p.plan_margin, p.envelope_margin)),
+                           self.ctx.keepout_mask(m, pose))
+            plan = wide.plan((pose.x, pose.y), (goal.x, goal.y))
+            if plan is None or not self._first_leg_outside_envelope(planner, pose, plan):
+                self._set_output("no_way", goal)
+                self.feedback_message = f"no way to ({goal.x:.2f}, {goal.y:.2f}) clear of the envelope"
+                return Status.FAILURE
         first = plan.points[0]
         heading = bearing_deg(pose.x, pose.y, *first)
         turn = wrap_deg(heading - pose.heading)
@@ -192,6 +205,20 @@ class PlanDetour(AroaBehaviour):
                               f"({len(plan.points)} legs)")
         self.feedback_message = f"{side} to {heading:.1f} deg"
         return Status.SUCCESS
+
+    def _the_way_it_was_on(self, pose: Pose, route: Route, plan) -> bool:
+        """The plan's first leg is the one the rover was driving: to the route's next waypoint,
+        straight ahead."""
+        front, first = route.front, plan.points[0]
+        if front is None or math.hypot(front.x - first[0], front.y - first[1]) > 1e-6:
+            return False
+        return abs(wrap_deg(bearing_deg(pose.x, pose.y, *first) - pose.heading)) <= self.ctx.params.heading_tolerance
+
+    def _first_leg_outside_envelope(self, planner: Planner, pose: Pose, plan) -> bool:
+        """The first leg keeps every solid cell outside the rover's obstacle envelope (its half
+        width and ``envelope_margin``), beyond the cells beside where it stands."""
+        return planner.segment_clear((pose.x, pose.y), plan.points[0], self.ctx.params.envelope_half_width,
+                                     beside_start=False)
 
     def _current_way(self, planner: Planner, pose: Pose, route: Route) -> tuple[tuple, float] | None:
         """The detour being driven (the inserted corners before the route's next waypoint, that

@@ -275,6 +275,23 @@ def test_plan_detour_no_way_names_the_waypoint(kit):
     assert run(b) == S.SUCCESS and not written("/no_way")
 
 
+def test_plan_detour_never_chooses_again_the_way_it_stopped_on_with_the_obstacle_in_its_envelope(kit):
+    """A pole 0.20 m right of the detour leg being driven: clear of the planner's inflation
+    (0.1915 m) but in the obstacle envelope (0.2215 m). The rover stopped for it; keeping that
+    way, it stopped again at once, for ever. The way chosen keeps the pole out of the envelope."""
+    corner = Waypoint(0.0, 2.0, True)
+    m = at(kit, route=Route(points=(corner, Waypoint(0.0, 3.0)), reached=(), inserted=(corner,), skipped=()))
+    occupy(m, [(0.22, 0.9)])  # its cell's near side 0.20 m from the leg
+    planner = Planner(m, P)
+    assert planner.segment_clear((0.0, 0.0), (0.0, 2.0), inflation_radius(P))
+    assert not planner.segment_clear((0.0, 0.0), (0.0, 2.0), P.envelope_half_width, beside_start=False)
+    b = node(kit, detours.PlanDetour)
+    assert run(b) == S.SUCCESS
+    detour = get("/detour")
+    assert detour[-1] == pytest.approx((0.0, 3.0))
+    assert planner.segment_clear((0.0, 0.0), detour[0], P.envelope_half_width, beside_start=False)
+
+
 def test_plan_detour_without_a_goal_fails(kit):
     at(kit, route=Route())
     assert run(node(kit, detours.PlanDetour)) == S.FAILURE and not written("/detour")
