@@ -68,9 +68,15 @@ def test_an_unread_voltage_is_nan_and_the_link_stays_ok(peer, rover):
     assert rover.health().ok  # judging the battery is the executive's, not the link's
 
 
-def test_a_version_2_firmware_without_the_field_is_refused_by_name(peer, rover):
+def test_a_version_2_firmware_without_the_field_is_refused_by_name(peer):
     # A firmware of the previous protocol (no battery_dv): its HELLO_ACK says version 2, and the
-    # driver names the version instead of taking the rover as ready.
+    # driver names the version instead of taking the rover as ready. The peer is version 2 before
+    # the driver opens the port: set after, a loaded machine could have let the first handshake
+    # be answered as version 3 already.
     peer.hello_version = 2
-    assert wait_until(lambda: "version 2" in rover.health().reason, 5), rover.health()
-    assert not rover.health().ok
+    rover = ArduinoRover(peer.path, 57600, WallClock(), reconnect_period=0.1)
+    try:
+        assert wait_until(lambda: "version 2" in rover.health().reason, 5), rover.health()
+        assert not rover.health().ok
+    finally:
+        rover.close()
