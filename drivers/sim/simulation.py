@@ -77,6 +77,10 @@ class Simulation:
         self.rover = SimRover(start, self._t0, rover_rng, rover_faults, world.faults,
                               turn_slip=world.platform.turn_slip, contact=contact, ir=ir,
                               battery=SimBattery(world.battery, battery_rng))
+        # Truly put down off the start the mission gives; the odometry starts from the mission's.
+        dx, dy, dh = world.start_offset
+        r = self.rover
+        r.true_x, r.true_y, r.true_heading = r.true_x + dx, r.true_y + dy, wrap_deg(r.true_heading + dh)
         self.camera = SimCamera(Mount.from_params(p), cam_rng, cam_faults, world.faults, t0=self._t0,
                                 params=p, sensors=world.sensors, clock=clock)
         self.true_path: list[tuple[float, float, float]] = []

@@ -14,6 +14,12 @@ degrees, clockwise like headings). A world file::
     sensors: {false_positive_rate: 0.012, flying_pixels: true, depth_noise: 1.0, ir: true}
     platform: {turn_slip: 0.04, contact: stop}
     battery: {start: 16.4, drain: 0.02, noise: 0.05}
+    start_offset: {dx: 0.3, dy: -0.2, dheading: 10}   # the rover truly stands off the mission's start
+
+``start_offset`` (each key optional, 0 by default): where the rover truly stands at the start
+against the mission's ``start`` (m, m, deg clockwise, mission frame), as when it is put down
+roughly where the mission says. Its odometry starts from the mission's start, so the rover does
+not know; a mission with ``start: {uncertain: true}`` must find it. Within 10 m and 180 deg.
 
 A box's ``size`` is [along its own x, along its own y] before the yaw turns it. Each obstacle
 occupies heights [base, base + height] (``base`` defaults to 0). ``motion``: the obstacle starts
@@ -151,6 +157,8 @@ class World:
     sensors: SensorSettings = field(default_factory=SensorSettings)
     platform: PlatformSettings = field(default_factory=PlatformSettings)
     battery: BatterySettings = field(default_factory=BatterySettings)
+    #: Where the rover truly stands against the mission's start: dx, dy (m), dheading (deg).
+    start_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     @classmethod
     def from_mapping(cls, data: Any, file: str | Path | None = None, key_prefix: str = "") -> "World":
@@ -162,7 +170,8 @@ class World:
             raise InputError(f, key_prefix or None,
                              f"expected a mapping with obstacles, faults, sensors, platform, battery and an "
                              f"optional description, got {data!r}")
-        known_keys(data, ("obstacles", "faults", "sensors", "platform", "battery", "description"), f, key_prefix)
+        known_keys(data, ("obstacles", "faults", "sensors", "platform", "battery", "description", "start_offset"),
+                   f, key_prefix)
         obstacles_key = join(key_prefix, "obstacles")
         raw = data.get("obstacles") or []
         if not isinstance(raw, list):
@@ -175,7 +184,22 @@ class World:
         sensors = SensorSettings.from_mapping(data.get("sensors"), f, join(key_prefix, "sensors"))
         platform = PlatformSettings.from_mapping(data.get("platform"), f, join(key_prefix, "platform"))
         battery = BatterySettings.from_mapping(data.get("battery"), f, join(key_prefix, "battery"))
-        return cls(obstacles, faults, description, f, sensors, platform, battery)
+        offset = _start_offset(data.get("start_offset"), f, join(key_prefix, "start_offset"))
+        return cls(obstacles, faults, description, f, sensors, platform, battery, offset)
+
+
+#: m, deg: the farthest a true start may lie from the mission's, and the most it may be turned.
+START_OFFSET_LIMIT, START_TURN_LIMIT = 10.0, 180.0
+
+
+def _start_offset(value: Any, file: str | None, key: str) -> tuple[float, float, float]:
+    if value is None:
+        return (0.0, 0.0, 0.0)
+    d = mapping(value, file, key, "dx and dy (m), dheading (deg)")
+    known_keys(d, ("dx", "dy", "dheading"), file, key)
+    dx, dy = (number(d.get(k, 0.0), file, join(key, k), "m", limit=START_OFFSET_LIMIT) for k in ("dx", "dy"))
+    dh = number(d.get("dheading", 0.0), file, join(key, "dheading"), "deg", limit=START_TURN_LIMIT)
+    return (dx, dy, dh)
 
 
 def load_world(path: str | Path) -> World:
