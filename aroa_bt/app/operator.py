@@ -21,12 +21,15 @@ from aroa_bt.core.waypoints import Waypoint
 @dataclass(frozen=True)
 class RouteEdit:
     """``add`` appends (x, y); ``delete`` removes route waypoint ``index``; ``move`` puts it at (x, y).
-    Indices count the mission's own waypoints still ahead (inserted ones are the avoidance's)."""
+    Indices count the mission's own waypoints still ahead (inserted ones are the avoidance's).
+    ``asks``, given, is what the waypoint added or moved asks for on arrival (a waypoint whose
+    heading, wait and actions are its); a move without it keeps what the waypoint asked for."""
 
     op: Literal["add", "delete", "move"]
     x: float = 0.0
     y: float = 0.0
     index: int = -1
+    asks: Waypoint | None = None
 
 
 def check_waypoint(x: object, y: object, key: str = "waypoint") -> tuple[float, float]:
@@ -38,14 +41,16 @@ def apply_edit(route: Route, edit: RouteEdit) -> Route:
     """The route with ``edit`` made; IndexError when it names a waypoint that is not there."""
     split = next((i for i, w in enumerate(route.points) if not w.inserted), len(route.points))
     detour, own = route.points[:split], list(route.points[split:])
+    asks = {} if edit.asks is None else {"heading": edit.asks.heading, "wait": edit.asks.wait,
+                                         "actions": edit.asks.actions}
     if edit.op == "add":
-        own.append(Waypoint(edit.x, edit.y))
+        own.append(Waypoint(edit.x, edit.y, **asks))
     elif not 0 <= edit.index < len(own):
         raise IndexError(f"no waypoint {edit.index} ahead (there are {len(own)})")
     elif edit.op == "delete":
         del own[edit.index]
     else:
-        own[edit.index] = replace(own[edit.index], x=edit.x, y=edit.y)  # its actions stay
+        own[edit.index] = replace(own[edit.index], x=edit.x, y=edit.y, **asks)  # without asks, its own stay
     # A detour leads to the route's next waypoint: if that one changed, the detour is stale.
     keep_detour = bool(own) and bool(route.goal) and own[0] == route.goal
     return replace(route, points=(detour if keep_detour else ()) + tuple(own))

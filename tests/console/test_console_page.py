@@ -77,6 +77,22 @@ def test_adding_a_waypoint_in_the_form_drives_the_rover_there(console_runs, page
     expect(page.locator("#ended")).to_contain_text("arrived")
 
 
+def test_a_waypoint_added_in_the_form_with_a_heading_and_a_snapshot(console_runs, page, tmp_path):
+    cr = console_runs(mission_file(tmp_path, [[0, 0.8]]), pace=0.0, hold=lambda cr: True)
+    page.goto(cr.url)
+    page.get_by_label("Waypoint x").fill("0.4")
+    page.get_by_label("Waypoint y").fill("0.8")
+    page.get_by_label("Heading on arrival").fill("-90")
+    page.get_by_label("Action").select_option("snapshot")
+    page.get_by_role("button", name="Add waypoint").click()
+    expect(page.locator("#reply")).to_have_text("waypoint (0.4, 0.8) added")
+    cr.hold = lambda cr: len(cr.run.route) == 2
+    expect(page.get_by_role("list", name="Waypoints ahead").locator("li").nth(1)).to_have_text(
+        "(0.40, 0.80): heading -90\u00b0, snapshot")
+    w = cr.run.route.points[1]
+    assert (w.heading, w.wait, w.actions) == (-90.0, 0.0, ("snapshot",))
+
+
 def test_an_edit_during_an_avoidance_applies_after_it(console_runs, page, tmp_path):
     # Held from the first tick of the avoidance until the edit is in: the page asks during it.
     cr = console_runs(MISSIONS / "box_avoidance.yaml", pace=0.0, hold=lambda cr: cr.run.avoiding)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import concurrent.futures
 import json
+import time
 import urllib.error
 import urllib.request
 from urllib.parse import urlsplit
@@ -194,3 +195,29 @@ def test_the_hello_carries_the_mission_zones(console_runs, tmp_path):
 def test_a_good_edit_is_accepted_over_the_socket(paused_run):
     replies, _ = run_session(paused_run, [json.dumps({"op": "add", "x": 0.5, "y": 1.5, "id": 7})])
     assert replies == [{"type": "reply", "id": 7, "ok": True, "text": "waypoint (0.5, 1.5) added"}]
+
+
+def test_an_edit_may_say_what_the_waypoint_asks_for_and_bad_asks_are_refused(paused_run):
+    from aroa_bt.app.operator import apply_edit
+
+    msgs = [json.dumps({"op": "add", "x": 0.5, "y": 1.5, "heading": 90, "wait": 2, "action": "snapshot", "id": 1}),
+            json.dumps({"op": "add", "x": 0.5, "y": 1.5, "action": "photo", "id": 2}),
+            json.dumps({"op": "add", "x": 0.5, "y": 1.5, "heading": 400, "id": 3}),
+            json.dumps({"op": "add", "x": 0.5, "y": 1.5, "wait": -1, "id": 4})]
+    replies, _ = run_session(paused_run, msgs)
+    assert replies[0]["ok"] and replies[0]["text"] == "waypoint (0.5, 1.5) added"
+    assert not replies[1]["ok"] and "no node that does 'photo'" in replies[1]["text"]
+    assert not replies[2]["ok"] and "<= 180" in replies[2]["text"]
+    assert not replies[3]["ok"] and ">= 0" in replies[3]["text"]
+    # The run applies the edit at its next tick: the waypoint has the asks, and a move keeps them.
+    deadline = time.monotonic() + 10
+    while len(paused_run.run.route.points) < 2:
+        assert time.monotonic() < deadline, "the edit was not applied within 10 s"
+        time.sleep(0.02)
+    route = paused_run.run.route
+    w = route.points[-1]
+    assert (w.heading, w.wait, w.actions) == (90.0, 2.0, ("snapshot",))
+    from aroa_bt.app.operator import RouteEdit
+
+    moved = apply_edit(route, RouteEdit("move", 0.7, 1.6, index=1)).points[-1]
+    assert (moved.x, moved.heading, moved.actions) == (0.7, 90.0, ("snapshot",))

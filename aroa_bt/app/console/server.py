@@ -31,6 +31,7 @@ from aroa_bt.app.console import auth, wire
 from aroa_bt.app.operator import RouteEdit, check_waypoint
 from aroa_bt.app.snapshot import TickSnapshot
 from aroa_bt.core.errors import InputError
+from aroa_bt.core.waypoints import waypoint_from
 from aroa_bt.core.params import Params
 
 #: A message from a browser longer than this closes its connection (1009): commands are tiny.
@@ -160,6 +161,7 @@ class ConsoleServer:
         self.params = params
         self.run: Any = None
         self._latest: TickSnapshot | None = None
+        self._handlers: dict[str, str] | None = None
         self._result: dict[str, Any] | None = None
         self._browsers: set[Browser] = set()
         self._frame = Frame()
@@ -359,11 +361,26 @@ class ConsoleServer:
             if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < ahead:
                 return _error(mid, f"waypoint: expected an index from 0 to {ahead - 1} of the waypoints ahead, got {index!r}"
                               if ahead else "waypoint: there is no waypoint ahead to change")
-        self.run.operator.edit(RouteEdit(op=op, x=x, y=y, index=index))
+        asks = None
+        if op in ("add", "move") and any(k in msg for k in ("heading", "wait", "action")):
+            raw = {"x": x, "y": y, **{k: msg[k] for k in ("heading", "wait", "action") if msg.get(k) is not None}}
+            asks = waypoint_from(raw, None, "waypoint", -1)
+            missing = [a for a in asks.asks if a not in self._tree_does()]
+            if missing:
+                return _error(mid, f"waypoint.action: the tree has no node that does {missing[0]!r} at a waypoint")
+        self.run.operator.edit(RouteEdit(op=op, x=x, y=y, index=index, asks=asks))
         later = " (applies after the avoidance under way)" if self._latest is not None and wire.avoiding(self._latest) else ""
         what = {"add": f"waypoint ({x:g}, {y:g}) added", "move": f"waypoint {index} moved to ({x:g}, {y:g})",
                 "delete": f"waypoint {index} deleted"}[op]
         return _ok(mid, what + later)
+
+    def _tree_does(self) -> dict[str, str]:
+        """What the run's tree does at a waypoint (``aroa_bt.app.tree.handlers``), read once."""
+        if self._handlers is None:
+            from aroa_bt.app.tree import handlers
+
+            self._handlers = handlers(self.run.mission.tree)
+        return self._handlers
 
     # ------------------------------------------------------------------ the live state
     async def _pump(self) -> None:

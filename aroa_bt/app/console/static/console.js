@@ -340,12 +340,17 @@
   $("stop").addEventListener("click", () => send("stop"));
   $("home").addEventListener("click", () => send("home"));
   $("pause").addEventListener("click", () => send(state.flags && state.flags.paused ? "resume" : "pause"));
+  // What the waypoint asks for on arrival, when any of it is filled in (a move without it keeps its own).
+  const asks = () => {
+    const heading = number("wheading"), wait = number("wwait"), action = $("waction").value;
+    return heading === null && wait === null && !action ? {} : { heading, wait, action: action || [] };
+  };
   $("route-form").addEventListener("submit", (ev) => {
     ev.preventDefault();
-    send("add", { x: number("wx"), y: number("wy") }); pending = null;
+    send("add", { x: number("wx"), y: number("wy"), ...asks() }); pending = null;
   });
   $("move").addEventListener("click", () => {
-    send("move", { index: Number($("which").value), x: number("wx"), y: number("wy") }); pending = null;
+    send("move", { index: Number($("which").value), x: number("wx"), y: number("wy"), ...asks() }); pending = null;
   });
   $("delete").addEventListener("click", () => send("delete", { index: Number($("which").value) }));
   window.addEventListener("resize", requestDraw);
