@@ -376,6 +376,17 @@ class ReplanIfBlocked(AroaBehaviour):
             return Status.SUCCESS
         self.reset_port("no_way")  # a way found: what was found before no longer holds
         corners = [c for c in plan.points if math.hypot(c[0] - goal.x, c[1] - goal.y) > 1e-6]
+        current = []
+        for w in route.points:
+            if not w.inserted:
+                break
+            current.append((w.x, w.y))
+        if len(current) == len(corners) and all(math.hypot(a[0] - b[0], a[1] - b[1]) <= 1e-6
+                                                for a, b in zip(current, corners)):
+            # The best way is the one being driven: driven on (planning it again, for ever, each
+            # time cut short the turn on to it: it waits turn_rest standing still).
+            self.feedback_message = "leg blocked: the best way is this one"
+            return Status.SUCCESS
         self._set_output("route_out", route.with_detour(corners))
         self.ctx.record.event(WAYPOINT_INSERTED, "way ahead blocked: new waypoints "
                               + (", ".join(f"({x:.2f}, {y:.2f})" for x, y in corners) or "none"))

@@ -15,7 +15,7 @@ from aroa_bt.drivers.rover import Command, Pose
 from aroa_bt.core.frames import bearing_deg
 from aroa_bt.core.params import Params
 from aroa_bt.perception.footprint import corridor_nearest, footprint_hits, swept_clear
-from aroa_bt.perception.planner import Planner, inflation_radius
+from aroa_bt.perception.planner import Plan, Planner, inflation_radius
 from aroa_bt.core.record import DYNAMIC, RECOVERY, SIDE_CHOSEN, STATIC, WAYPOINT_INSERTED, WAYPOINT_REACHED, WAYPOINT_SKIPPED
 from aroa_bt.core.route import Route
 from aroa_bt.testing import blackboard_set
@@ -473,6 +473,21 @@ def test_replan_if_blocked_replans_then_waits_a_period(kit):
     # The new route on the blackboard (route_out is wired to route in the tree): its leg is clear.
     blackboard_set("/route", get("/route_out"))
     assert run(b) == S.SUCCESS and b.feedback_message == "leg clear"
+
+
+def test_replan_if_blocked_drives_on_when_the_best_way_is_the_one_being_driven(kit, monkeypatch):
+    """The leg to the detour's corner counts as blocked, and the planner's best way is that same
+    detour: the route is left as it is (writing it again every replan_period cut short, each time,
+    the turn on to it, which waits turn_rest standing still: the rover never moved)."""
+    corner = Waypoint(-0.6, 1.0, True)
+    m = at(kit, route=Route(points=(corner, Waypoint(0.0, 2.5)), reached=(), inserted=(corner,), skipped=()))
+    occupy_box(m, -0.34, 0.46, -0.26, 0.54)  # on the leg to the corner
+    monkeypatch.setattr(detours.Planner, "plan",
+                        lambda self, start, goal: Plan(((-0.6, 1.0), (0.0, 2.5)), 2.8, False))
+    b = node(kit, detours.ReplanIfBlocked)
+    _watched_static(kit, b)
+    assert run(b) == S.SUCCESS and b.feedback_message == "leg blocked: the best way is this one"
+    assert not written("/route_out") and not kit.events(WAYPOINT_INSERTED)
 
 
 def test_replan_if_blocked_no_way_writes_the_waypoint(kit):

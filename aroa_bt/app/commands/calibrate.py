@@ -75,7 +75,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "the firmware's gyro_scale.h (rebuild and upload the firmware after).")
     g.add_argument("mission", type=Path, metavar="MISSION", help="a mission file: its rover and camera are used")
     g.add_argument("--turns", type=int, default=2, metavar="N", help="full turns each way (default 2)")
-    g.add_argument("--out", type=Path, metavar="HEADER",
+    g.add_argument("--out", type=Path, metavar="FILE",
                    help="write the scale here (the firmware's firmware/aroa_rover/gyro_scale.h)")
     g.add_argument("--scale-before", type=float, metavar="S",
                    help="the GYRO_SCALE the firmware runs with (default: read from --out, else 1.01)")
