@@ -52,8 +52,10 @@ class TickItems:
     """Snapshots to items, each holding what is new since the last item sent; depth frames no
     faster than ``depth_rate_hz`` (None: every one)."""
 
-    def __init__(self, depth_rate_hz: float | None) -> None:
+    def __init__(self, depth_rate_hz: float | None, nodes: bool = True) -> None:
+        """``nodes``: the tree's node states in every item (the ROS 2 bridge has no use for them)."""
         self.depth_rate_hz = depth_rate_hz
+        self.nodes = nodes
         self._sent: dict[str, Any] = {}
 
     def take(self, s) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -62,8 +64,9 @@ class TickItems:
         item: dict[str, Any] = {
             "t": float(s.t), "tick": int(s.tick), "unsafe_reason": s.unsafe_reason, "abort_reason": s.abort_reason,
             "paused": bool(s.paused), "goal": None if s.goal is None else (float(s.goal.x), float(s.goal.y)),
-            "route": [(float(w.x), float(w.y)) for w in s.route.points],
-            "nodes": [(n.uid, n.name, n.kind, n.status.name, n.feedback, n.depth) for n in s.nodes]}
+            "route": [(float(w.x), float(w.y)) for w in s.route.points]}
+        if self.nodes:
+            item["nodes"] = [(n.uid, n.name, n.kind, n.status.name, n.feedback, n.depth) for n in s.nodes]
         frame = s.depth
         if frame is not None and frame.seq != last.get("depth"):
             marks["depth"] = frame.seq
