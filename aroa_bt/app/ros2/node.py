@@ -21,7 +21,7 @@ from aroa_bt.app.ros2.topics import Topic
 #: How long a peer waits for a router to show up before it says there is none, s.
 ROUTER_WAIT = 2.0
 #: How long a sample may wait for room on the link before Zenoh drops it, us.
-DROP_WAIT_US = 250_000
+DROP_WAIT_US = 1_000_000
 
 
 class NoRouter(OSError):

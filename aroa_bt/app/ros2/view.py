@@ -19,6 +19,7 @@ a stop always goes through, and if the bridge dies while control is on, the miss
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -35,6 +36,10 @@ from aroa_bt.app.ros2.config import Ros2Config
 from aroa_bt.core.errors import InputError
 from aroa_bt.core.localisation import OFF
 
+#: Run time between two snapshots handed to the bridge, s: what is new goes with the next one
+#: (odom and tf at 10 Hz, the scan and the local map at their newest). Each costs the tick the
+#: taking and the pickling: every one of 30 ticks a second cost it a fifth more.
+SEND_PERIOD = 0.1
 QUEUE_SIZE = 256
 BATCH = 4
 #: How long the bridge may take to join the graph, s.
@@ -75,7 +80,7 @@ class Ros2View:
         self.controls: list[dict[str, Any]] = []
         self.zid: str | None = None
         self._params, self._checks, self._queue_size = params, checks, queue_size
-        self._items = TickItems(config.depth_rate or None)
+        self._items = TickItems(config.depth_rate or None, nodes=False)  # the tree is for Groot2 and the recording
         self._proc: subprocess.Popen | None = None
         self._sender: FrameSender | None = None
         self._ack_fd: int | None = None
@@ -88,7 +93,9 @@ class Ros2View:
         self._health_t = -1.0
         self._route = None
         self._lasting_sent: float | None = None
+        self._sent_t = -math.inf
         self._stopping = False
+        self._early: list[dict[str, Any]] = []
 
     # ------------------------------------------------------------------------------- before the run
     def connect(self) -> None:
@@ -112,6 +119,9 @@ class Ros2View:
         self._sender.send(("start", start), force=True)
         self._sender.flush()
         reply = self._reply()
+        while "control" in reply:  # a sample taken while the bridge joined: applied once the run starts
+            self._early.append(reply["control"])
+            reply = self._reply()
         if "ready" not in reply:
             self._end()
             raise InputError(None, "--ros2", reply.get("error") or "the ROS 2 bridge did not start")
@@ -125,12 +135,17 @@ class Ros2View:
         t = run.clock.now()
         with self._lock:
             self._sender.send(("run", {"t": t, "epoch_offset": time.time() - t}), force=True)
+        for decision in self._early:
+            self.controls.append(decision)
+            self._apply(decision)
         self._reader = threading.Thread(target=self._read_controls, name="aroa-ros2-control", daemon=True)
         self._reader.start()
 
     def update(self, run) -> None:
         snap = run.snapshot
         self._events(snap)
+        if snap.t - self._sent_t < SEND_PERIOD:
+            return
         item, marks = self._item(snap)
         health = extras(snap)
         if health != self._health or snap.t - self._health_t >= 1.0:
@@ -138,6 +153,7 @@ class Ros2View:
         if not (marks or "health" in item or item["route"] != self._route):
             return  # nothing new this tick
         if self._put(("tick", item)):
+            self._sent_t = snap.t
             self._sent(marks)
             self._route = item["route"]
             if "health" in item:
@@ -171,7 +187,6 @@ class Ros2View:
         odometry, odom and tf), the localisation's map -> odom with it, and the map that lasts
         the mission when it was made again."""
         item, marks = self._items.take(snap)
-        del item["nodes"]  # the tree is for Groot2 and the recording
         if not self.config.depth_rate:
             item.pop("depth", None)
         item["map_to_odom"] = map_to_odom(snap.localisation)
