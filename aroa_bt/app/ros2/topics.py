@@ -26,11 +26,11 @@ class Topic:
 
 
 PUBLISHED = (
-    Topic("odom", "nav_msgs/msg/Odometry", q.DEFAULT, "the odometry's pose and speed in odom, each new telemetry"),
-    Topic("tf", "tf2_msgs/msg/TFMessage", q.TF, "odom -> base_link and map -> odom, each new telemetry"),
+    Topic("odom", "nav_msgs/msg/Odometry", q.DEFAULT, "the odometry's pose and speed in odom, at most 10 a second (view.SEND_PERIOD)"),
+    Topic("tf", "tf2_msgs/msg/TFMessage", q.TF, "odom -> base_link and map -> odom, with each odom"),
     Topic("tf_static", "tf2_msgs/msg/TFMessage", q.LATCHED, "base_link -> the camera, from the mount parameters"),
-    Topic("scan", "sensor_msgs/msg/LaserScan", q.SENSOR, "the whole view of each depth frame as a 2D scan"),
-    Topic("local_map", "nav_msgs/msg/OccupancyGrid", q.DEFAULT, "the rolling local map, each new one"),
+    Topic("scan", "sensor_msgs/msg/LaserScan", q.SENSOR, "the newest whole-view scan as a 2D scan, at most 10 a second"),
+    Topic("local_map", "nav_msgs/msg/OccupancyGrid", q.DEFAULT, "the newest rolling local map, at most 10 a second"),
     Topic("map", "nav_msgs/msg/OccupancyGrid", q.LATCHED,
           "the map that lasts the mission, as far as it has seen (at most 1 Hz; late joiners get the last)"),
     Topic("plan", "nav_msgs/msg/Path", q.DEFAULT, "the route ahead, inserted waypoints included, when it changes"),
