@@ -10,7 +10,8 @@ tick's time is from the tree's tick to the end of the last view's update (the tr
 simulator's share, every view: what the loop does before it waits for the next period), in wall
 time and in the tick thread's CPU time; per run their medians (and the wall times' mean: the ticks that
 hand a snapshot over, a third of them, cost more than the median shows), then the medians over
-runs of on / off. Goal: on / off <= 1.1. By default the mission runs at the rover's pace (real time, 30
+runs of on / off, and the bridge's update() alone (its own cost on the tick thread; the rest of the
+difference is the bridge's process and the router sharing the machine's cores). Goal: on / off <= 1.1. By default the mission runs at the rover's pace (real time, 30
 ticks a second: what the rover does); ``--fast`` runs it as fast as the machine allows, which
 makes the bridge publish as many times more per second and fight the tick for the cores. The
 samples the bridge published and the snapshots it dropped (its queue full: counted, never waited
@@ -79,6 +80,18 @@ def router_and_subscriber() -> tuple[str, zenoh.Session, zenoh.Session, zenoh.Su
     return endpoint, sessions[0], sessions[1], sub
 
 
+def timed_update(view: Ros2View, times: list[float]) -> None:
+    """The view's own update() timed, each call into ``times``."""
+    update = view.update
+
+    def timed(run: Run) -> None:
+        t = time.perf_counter()
+        update(run)
+        times.append(time.perf_counter() - t)
+
+    view.update = timed
+
+
 def one_run(mission, endpoint: str | None, depth_rate: float, fast: bool) -> tuple[float, float, float, int, Ros2View | None]:
     """(median wall, median CPU, mean wall time of a tick, ticks, the bridge)."""
     end = TickEnd()
@@ -87,6 +100,8 @@ def one_run(mission, endpoint: str | None, depth_rate: float, fast: bool) -> tup
     if endpoint is not None:
         bridge = Ros2View(Ros2Config(endpoint=endpoint, depth_rate=depth_rate), mission.params, "not run: simulator")
         bridge.connect()
+        bridge.update_times = []
+        timed_update(bridge, bridge.update_times)
         views.insert(0, bridge)
     run = Run(mission, build_rig(mission, fast=fast, seed=0))
     end.watch(run)
@@ -117,7 +132,9 @@ def main() -> None:
             mean.append(on_mean / off_mean)
             print(f"run {i + 1}: {ticks} ticks; tick median off {off_wall * 1e3:.2f} ms ({off_cpu * 1e3:.2f} ms CPU), "
                   f"on {on_wall * 1e3:.2f} ms ({on_cpu * 1e3:.2f} ms CPU): on / off {wall[-1]:.3f} ({cpu[-1]:.3f} CPU, "
-                  f"{mean[-1]:.3f} of the means); "
+                  f"{mean[-1]:.3f} of the means); the bridge's update() {statistics.median(bridge.update_times) * 1e6:.0f} us "
+                  f"median, {statistics.fmean(bridge.update_times) * 1e6:.0f} us mean "
+                  f"({statistics.fmean(bridge.update_times) / on_mean:.1%} of the mean tick); "
                   f"published {sum(bridge.published.values())} samples "
                   f"({', '.join(f'{k} {v}' for k, v in bridge.published.items())}), {bridge.dropped} snapshots dropped",
                   flush=True)
