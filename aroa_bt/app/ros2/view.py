@@ -152,8 +152,8 @@ class Ros2View:
             item["health"] = health
         if not (marks or "health" in item or item["route"] != self._route):
             return  # nothing new this tick
+        self._sent_t = snap.t  # refused too: the next try a period on, not every tick while the queue is full
         if self._put(("tick", item)):
-            self._sent_t = snap.t
             self._sent(marks)
             self._route = item["route"]
             if "health" in item:
