@@ -134,7 +134,7 @@ def one(kind: tuple[str, ...], seconds: float, pace: float, poll_hz: float, tmp:
         views += [BtlogView(tmp / "run.btlog"), watched]
     if "record" in kind:
         (recorder,) = recorder_views(argparse.Namespace(record=tmp / "run.mcap", record_depth_rate=None),
-                                     mission.params)
+                                     mission)
         views.append(recorder)
     timer = TickTimer(run)
     run.execute([*views, timer])

@@ -66,7 +66,7 @@ def read(path: Path):
         reader = make_reader(f)
         summary = reader.get_summary()
         messages: dict[str, list] = {}
-        for schema, channel, message in reader.iter_messages():
+        for schema, channel, message in reader.iter_messages(topics=list(CHANNELS)):  # the ROS 2 topics: test_recording_ros2
             body = read_image_cdr(message.data) if channel.message_encoding == "cdr" else json.loads(message.data)
             if channel.message_encoding == "cdr":
                 body["sequence"] = message.sequence
@@ -89,8 +89,10 @@ def recorded(tmp_path_factory):
 def test_every_channel_is_there_with_its_schema_and_rate(recorded):
     path, run, result, seen, recorder = recorded
     summary, messages, metadata = read(path)
-    assert {ch.topic: summary.schemas[ch.schema_id].name for ch in summary.channels.values()} == CHANNELS
-    assert {ch.topic for ch in summary.channels.values() if ch.message_encoding != "json"} == {"/camera/depth"}
+    assert {ch.topic: summary.schemas[ch.schema_id].name for ch in summary.channels.values()
+            if ch.topic in CHANNELS} == CHANNELS
+    assert {ch.topic for ch in summary.channels.values()
+            if ch.message_encoding != "json" and ch.topic in CHANNELS} == {"/camera/depth"}
     assert summary.schemas[next(ch.schema_id for ch in summary.channels.values()
                                 if ch.topic == "/camera/depth")].encoding == "ros2msg"
     assert metadata["aroa.recorder"]["dropped_snapshots"] == "0" and recorder.error is None
@@ -286,7 +288,7 @@ def test_the_depth_rate_is_the_option_else_the_parameter_and_0_is_every_frame(tm
 
     def rate(option, params=Params()):
         args = argparse.Namespace(record=tmp_path / "r.mcap", record_depth_rate=option)
-        return recorder_views(args, params)[0].depth_rate_hz
+        return recorder_views(args, argparse.Namespace(params=params, uses_sim=True))[0].depth_rate_hz
 
     assert rate(None) == Params().record_depth_rate > 0
     assert rate(None, Params().with_overrides(record_depth_rate=5.0)) == 5.0

@@ -199,9 +199,12 @@ def _run(mission: Mission, args: argparse.Namespace, out: ClosablePipe, result_p
     from aroa_bt.core.record import MISSION_END
 
     monitors = groot_options.monitor_views(args)  # a busy port or a bad .btlog name: nothing opened yet
-    monitors += recording_options.recorder_views(args, mission.params)  # an unwritable --record FILE: nothing opened yet
-    monitors += console_options.console_views(args, mission.params)
-    monitors += ros2_options.ros2_views(args, mission)  # no Zenoh router: said now, nothing opened yet
+    monitors += recording_options.recorder_views(args, mission)  # an unwritable --record FILE: nothing opened yet
+    consoles = console_options.console_views(args, mission.params)
+    ros2 = ros2_options.ros2_views(args, mission)  # no Zenoh router: said now, nothing opened yet
+    for console in consoles if ros2 else []:
+        console.show_fleet(ros2[0].fleet)  # the rovers the bridge sees on its router
+    monitors += consoles + ros2
     rig = build_rig(mission, fast=args.fast, seed=args.seed)
     if not (args.skip_checks or mission.uses_sim):  # a real rover: `aroa check` first; nothing has been sent
         from aroa_bt.app.preflight import passes_before_run

@@ -14,8 +14,13 @@ finished (summary and index), so a run ended by Ctrl-C leaves a complete file; t
 in the file's ``aroa.recorder`` metadata.
 
 The depth frames are ROS 2 ``sensor_msgs/msg/Image`` in CDR (Foxglove reads it as it is), 32FC1
-metres as the detection saw them (NaN: no depth), so a replay computes the same scans; the other
-channels are JSON.
+metres as the detection saw them (NaN: no depth), so a replay computes the same scans; the
+project's channels are JSON. Beside them, the ROS 2 topics ``aroa run --ros2`` publishes, under the
+same names (the mission's ``ros2.namespace``, default ``/aroa``) and types, made by the same code
+(``aroa_bt.app.ros2.stream``), ros2msg schemas and CDR as MCAP's ROS 2 profile has them: a
+recording looks in Foxglove as the live rover does. Their stamps are the run's clock, as every
+channel's log time (the live graph's are UNIX time). The depth image is not there twice: it is
+``/camera/depth``; ``kinect2/sd/camera_info`` goes with each of its frames.
 """
 
 from __future__ import annotations
@@ -30,23 +35,35 @@ from pathlib import Path
 from typing import Any
 
 from aroa_bt.app.recording import messages
-from aroa_bt.app.recording.items import TickItems
+from aroa_bt.app.recording.items import TickItems, local_map
 from aroa_bt.app.recording.pipe import FrameSender, shared_ring, widen
 from aroa_bt.app.recording.schemas import CHANNELS
 from aroa_bt.app.recording.writer_process import ENDING
+from aroa_bt.app.ros2.config import Ros2Config
+from aroa_bt.app.ros2.view import MOUNT, extras, map_to_odom
 from aroa_bt.perception.depth_correction import DepthCorrection
 
 #: Snapshots waiting for the writer: a few seconds of ticks at 30 Hz.
 QUEUE_SIZE = 256
 #: Snapshots handed over at a time: one system call and one wake-up of the writer for several ticks.
 BATCH = 8
+#: Run time between two takings of the link's, camera's and IR rangers' health, s: ``diagnostics``
+#: goes once a second.
+HEALTH_PERIOD = 1.0
 
 
 class McapRecorder:
     """A view that records the mission into ``path`` (see the module's docstring)."""
 
-    def __init__(self, path: str | Path, depth_rate_hz: float | None = None, queue_size: int = QUEUE_SIZE) -> None:
+    def __init__(self, path: str | Path, depth_rate_hz: float | None = None, queue_size: int = QUEUE_SIZE,
+                 ros2: Ros2Config | None = None, checks: str = "not run") -> None:
+        """``ros2``: the namespace and distro of the ROS 2 topics; ``checks``: the pre-mission
+        checks as ``diagnostics`` says them."""
         self.path = Path(path)
+        self.ros2 = ros2 or Ros2Config()
+        self._checks = checks
+        self._lasting_sent: float | None = None
+        self._health_t = -float("inf")
         self.depth_rate_hz = depth_rate_hz
         self.dropped = 0
         self.written: dict[str, int] = {topic: 0 for topic in CHANNELS}
@@ -66,7 +83,10 @@ class McapRecorder:
         correction = run.setup.depth_correction or DepthCorrection()  # none: zero
         start = {"path": str(self.path), "t": t, "depth_rate_hz": self.depth_rate_hz,
                  "mission": messages.mission(run, t, self.depth_rate_hz),
-                 "depth_correction": messages.depth_correction(correction, t)}
+                 "depth_correction": messages.depth_correction(correction, t),
+                 "ros2": {"namespace": self.ros2.namespace, "distro": self.ros2.distro, "checks": self._checks,
+                          "mount": {k: float(getattr(run.mission.params, k)) for k in MOUNT},
+                          "ranges": (float(run.mission.params.min_range), float(run.mission.params.max_range))}}
         ring_fd, ring = shared_ring()
         self._ack_fd, ack_w = os.pipe()
         # Started deaf to Ctrl-C and the like, which it ignores once running: they are for the
@@ -93,8 +113,12 @@ class McapRecorder:
     def update(self, run) -> None:
         snap = run.snapshot
         self._events(snap)
-        item, marks = self._items.take(snap)
+        item, marks = self._item(snap)
         if self._put(("tick", item)):
+            if "lasting" in marks:
+                self._lasting_sent = marks.pop("lasting")
+            if "health" in item:
+                self._health_t = snap.t
             self._items.sent(marks)
 
     def stop(self, run, result) -> None:
@@ -119,6 +143,20 @@ class McapRecorder:
             print(f"aroa: recording {self.path}: {self.error}", file=sys.stderr)
 
     # ------------------------------------------------------------------------------- tick thread
+    def _item(self, snap) -> tuple[dict[str, Any], dict[str, Any]]:
+        """What is new since the last item went, with what the ROS 2 topics need beyond it (as the
+        bridge's view takes it): the localisation's map -> odom, the map that lasts the mission
+        when it was made again, the health once a second."""
+        item, marks = self._items.take(snap)
+        item["map_to_odom"] = map_to_odom(snap.localisation)
+        lasting = snap.lasting_map
+        if lasting is not None and lasting.stamp != self._lasting_sent:
+            item["lasting"] = local_map(lasting)
+            marks["lasting"] = lasting.stamp
+        if snap.t - self._health_t >= HEALTH_PERIOD:
+            item["health"] = extras(snap)
+        return item, marks
+
     def _put(self, frame: tuple[str, dict[str, Any]]) -> bool:
         with self._lock:
             if self._sender.send(frame):

@@ -8,7 +8,8 @@ SIGHUP, which reach it too (its process group, systemd's stop): the recorder end
 run's last message, with a ``stop`` frame; a closed pipe (the recorder's process died) ends it
 too. Either way the file is finished (summary and index).
 
-Frames: ``("start", {path, t, mission, depth_correction, depth_rate_hz})`` first, then
+Frames: ``("start", {path, t, mission, depth_correction, depth_rate_hz, ros2})`` first (``ros2``: the
+namespace, distro, mount, ranges and checks of the ROS 2 topics, ``aroa_bt.app.ros2.stream``), then
 ``("tick", item)`` (``aroa_bt.app.recording.items``), ``("event", {t, kind, text})``, the command
 sent after the last tick (``("command", {at, command, parameter, seq, why})``: the STOP that
 ends every run) and ``("stop", {dropped})``. Its stdout carries one JSON line when the file is open (or could not
@@ -29,6 +30,9 @@ import numpy as np
 from aroa_bt.app.recording import messages
 from aroa_bt.app.recording.pipe import read_frames
 from aroa_bt.app.recording.schemas import CHANNELS, SCHEMAS
+from aroa_bt.app.ros2 import topics
+from aroa_bt.app.ros2.names import qualified
+from aroa_bt.app.ros2.stream import DEPTH_IMAGE, TopicStream, logger_of, typestore_of
 from aroa_bt.drivers.cdr_image import IMAGE_MSG, IMAGE_SCHEMA, image_cdr
 
 #: The signals that end a run (Ctrl-C, systemctl stop, a closed terminal): for the executive only.
@@ -58,8 +62,31 @@ class Recording:
             for topic, schema in CHANNELS.items()}
         self._tree = messages.TreeStatus()
         self._scans = messages.ObstacleScans()
+        self._ros = self._ros2_channels(start["ros2"])
         self._write("/mission", start["t"], start["mission"])
         self._write("/camera/depth_correction", start["t"], start["depth_correction"])
+        self._write_ros(self._stream.run(start["t"], 0.0))  # stamps on the run's clock, as the log times
+
+    def _ros2_channels(self, ros2: dict[str, Any]) -> dict[str, str]:
+        """The live graph's topics (but the depth image, which is ``/camera/depth``) as channels
+        under their fully qualified names; topic -> that name."""
+        ts = typestore_of(ros2["distro"])
+        self._stream = TopicStream(ts, logger_of(ros2["namespace"]), ros2["mount"], tuple(ros2["ranges"]),
+                                   ros2["checks"], depth_images=False)
+        names = {}
+        for topic in topics.PUBLISHED:
+            if topic.name == DEPTH_IMAGE:
+                continue
+            name = names[topic.name] = qualified(ros2["namespace"], topic.name)
+            msgdef, _ = ts.generate_msgdef(topic.type, ros_version=2)
+            schema = self._writer.register_schema(topic.type, "ros2msg", msgdef.encode())
+            self._channels[name] = self._writer.register_channel(name, "cdr", schema)
+            self.written[name] = 0
+        return names
+
+    def _write_ros(self, out: list[tuple[str, float, bytes]]) -> None:
+        for topic, t, data in out:
+            self._write(self._ros[topic], t, data)
 
     def add(self, kind: str, body: dict[str, Any]) -> None:
         if self.error:
@@ -69,6 +96,7 @@ class Recording:
                 self._tick(body)
             elif kind == "event":
                 self._write("/events", body["t"], messages.event(body))
+                self._write_ros(self._stream.event(body))
             elif kind == "command":
                 self._write("/rover/commands", body["at"], messages.command(body))
         except Exception as e:  # a full disk must not stop the mission: say it at the end
@@ -112,6 +140,7 @@ class Recording:
             self._write("/perception/scan", item["scan"]["stamp"], self._scans.encode(item["scan"]))
         if "map" in item:
             self._write("/map/local", item["map"]["stamp"], messages.grid(item["map"]))
+        self._write_ros(self._stream.tick(item))
 
 
 def _say(message: dict[str, Any]) -> None:

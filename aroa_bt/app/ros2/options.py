@@ -35,6 +35,15 @@ def missing() -> str | None:
     return None
 
 
+def checks_said(args: argparse.Namespace, mission) -> str:
+    """The pre-mission checks as ``diagnostics`` says them (a real rover's run only starts once they pass)."""
+    if mission.uses_sim:
+        return "not run: simulator"
+    if getattr(args, "skip_checks", False):
+        return "skipped: --skip-checks"
+    return "passed (aroa check, before the run)"
+
+
 def ros2_views(args: argparse.Namespace, mission) -> list:
     """The bridge these options (or the mission's ``ros2:`` block) ask for, on the graph before any
     driver opens: no router is an error now, with nothing moved."""
@@ -51,12 +60,6 @@ def ros2_views(args: argparse.Namespace, mission) -> list:
     config = (config or Ros2Config()).with_options(wanted or None, control)
     from aroa_bt.app.ros2.view import Ros2View
 
-    if mission.uses_sim:
-        checks = "not run: simulator"
-    elif getattr(args, "skip_checks", False):
-        checks = "skipped: --skip-checks"
-    else:
-        checks = "passed (aroa check, before the run)"
-    view = Ros2View(config, mission.params, checks)
+    view = Ros2View(config, mission.params, checks_said(args, mission))
     view.connect()
     return [view]

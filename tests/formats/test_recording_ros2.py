@@ -1,0 +1,153 @@
+"""`aroa run --record` writes the ROS 2 topics of `--ros2` too: the bridge's names (topics.py) in the
+mission's namespace, ros2msg schemas, CDR payloads that rosbags decodes, the last odom at the run's
+estimated pose; and the file still replays. Made without Zenoh."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("mcap")
+pytest.importorskip("rosbags")
+
+from mcap.reader import make_reader  # noqa: E402
+from rosbags.typesys import Stores, get_typestore  # noqa: E402
+
+from aroa_bt.app.mission import load_mission  # noqa: E402
+from aroa_bt.app.recording.mcap_writer import McapRecorder  # noqa: E402
+from aroa_bt.app.recording.schemas import CHANNELS  # noqa: E402
+from aroa_bt.app.rig import build_rig  # noqa: E402
+from aroa_bt.app.ros2 import topics  # noqa: E402
+from aroa_bt.app.ros2.messages import heading_of_yaw, yaw_of_quaternion  # noqa: E402
+from aroa_bt.app.ros2.stream import DEPTH_IMAGE  # noqa: E402
+from aroa_bt.app.runner import Run  # noqa: E402
+from aroa_bt.cli import main as aroa  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+MISSION = ROOT / "missions" / "box_avoidance.yaml"
+#: The bridge's topics but its depth image, which the recording has once, on /camera/depth.
+RECORDED = {t.name: t.type for t in topics.PUBLISHED if t.name != DEPTH_IMAGE}
+
+
+def ros_channels(path: Path, namespace: str):
+    with path.open("rb") as f:
+        summary = make_reader(f).get_summary()
+    return {ch.topic: (ch.message_encoding, summary.schemas[ch.schema_id])
+            for ch in summary.channels.values() if ch.topic.startswith(namespace + "/")}
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    path = tmp_path_factory.mktemp("rec") / "run.mcap"
+    mission = load_mission(MISSION)
+    run = Run(mission, build_rig(mission, fast=True))
+    recorder = McapRecorder(path, queue_size=1_000_000)  # nothing dropped: the last odom is the run's last pose
+    result = run.execute([recorder])
+    return path, run, result, recorder
+
+
+def test_the_ros2_topics_are_the_bridges_with_ros2msg_schemas(recorded):
+    path, _, _, recorder = recorded
+    channels = ros_channels(path, "/aroa")
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    assert set(channels) == {f"/aroa/{name}" for name in RECORDED}
+    for name, type_name in RECORDED.items():
+        encoding, schema = channels[f"/aroa/{name}"]
+        assert (encoding, schema.name, schema.encoding) == ("cdr", type_name, "ros2msg")
+        # The message and its dependencies, as rosbag2's MCAP writer stores them.
+        assert schema.data.decode() == ts.generate_msgdef(type_name, ros_version=2)[0]
+        assert "\nMSG: " in schema.data.decode() or type_name == "tf2_msgs/msg/TFMessage"
+    assert recorder.error is None and recorder.dropped == 0
+
+
+def _in_map(map_to_odom, x: float, y: float, yaw: float) -> tuple[float, float, float]:
+    """A pose in odom, placed in map by a map -> odom transform."""
+    t, r = map_to_odom.transform.translation, map_to_odom.transform.rotation
+    q = yaw_of_quaternion(r.x, r.y, r.z, r.w)
+    return (t.x + x * math.cos(q) - y * math.sin(q), t.y + x * math.sin(q) + y * math.cos(q), yaw + q)
+
+
+def test_every_payload_decodes_and_the_last_odom_is_the_estimated_pose(recorded):
+    path, run, result, _ = recorded
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    count: dict[str, int] = {}
+    last: dict[str, object] = {}
+    with path.open("rb") as f:
+        for schema, channel, message in make_reader(f).iter_messages(topics=[f"/aroa/{n}" for n in RECORDED]):
+            msg = ts.deserialize_cdr(message.data, schema.name)  # raises on a payload that does not fit its type
+            assert msg.__msgtype__ == schema.name
+            count[channel.topic] = count.get(channel.topic, 0) + 1
+            last[channel.topic] = msg
+            if channel.topic == "/aroa/odom":  # stamps on the run's clock, as the log time
+                assert message.log_time == msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+    assert all(count.get(f"/aroa/{n}", 0) > 0 for n in RECORDED), count
+    assert count["/aroa/odom"] == count["/aroa/tf"] > 100
+    assert count["/aroa/scan"] > 100 and count["/aroa/kinect2/sd/camera_info"] > 10
+    assert count["/aroa/rosout"] == len(run.record.events)
+    # odom: the odometry's last pose; with tf's map -> odom, the estimated pose (the result's).
+    odom, odometry = last["/aroa/odom"], run.snapshot.telemetry.pose
+    p = odom.pose.pose
+    assert (p.position.x, p.position.y) == (odometry.x, odometry.y)
+    yaw = yaw_of_quaternion(p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)
+    assert heading_of_yaw(yaw) == pytest.approx(odometry.heading, abs=1e-6)
+    assert (odom.header.frame_id, odom.child_frame_id) == ("odom", "base_link")
+    tf = last["/aroa/tf"].transforms
+    assert [(t.header.frame_id, t.child_frame_id) for t in tf] == [("odom", "base_link"), ("map", "odom")]
+    x, y, heading = _in_map(tf[1], p.position.x, p.position.y, yaw)
+    pose = run.snapshot.pose
+    assert (x, y) == pytest.approx((pose.x, pose.y), abs=1e-9)
+    assert heading_of_yaw(heading) == pytest.approx(pose.heading, abs=1e-6)
+    assert [x, y] == pytest.approx(result.final_pose[:2], abs=1e-4)  # the result rounds to 0.1 mm
+
+
+def test_it_still_replays(recorded, tmp_path):
+    path, _, _, _ = recorded
+    out = tmp_path / "replay.json"
+    assert aroa(["replay", str(path), "--fast", "--view", "quiet", "--result", str(out)]) == 0
+    scans = json.loads(out.read_text())["scans"]
+    assert scans["compared"] == scans["same"] > 100 and not scans["differ"]
+
+
+def test_the_missions_namespace_names_them(tmp_path):
+    import argparse
+    import dataclasses
+
+    from aroa_bt.app.recording.options import recorder_views
+    from aroa_bt.app.ros2.config import Ros2Config
+
+    mission = load_mission(MISSION)
+    args = argparse.Namespace(record=tmp_path / "r.mcap", record_depth_rate=None)
+    (default,) = recorder_views(args, mission)
+    assert default.ros2.namespace == "/aroa"
+    mission = dataclasses.replace(mission, ros2=Ros2Config(namespace="/rover1"))  # the mission's ros2: block
+    (recorder,) = recorder_views(args, mission)
+    assert recorder.ros2.namespace == "/rover1"
+
+    class Short:
+        def start(self, run):
+            pass
+
+        def update(self, run):
+            if run.ticks == 30:
+                run.operator.stop("enough")
+
+        def stop(self, run, result):
+            pass
+
+    Run(mission, build_rig(mission, fast=True)).execute([recorder, Short()])
+    assert recorder.error is None
+    assert set(ros_channels(args.record, "/rover1")) == {f"/rover1/{name}" for name in RECORDED}
+    assert not ros_channels(args.record, "/aroa")
+    with args.record.open("rb") as f:
+        assert {ch.topic for ch in make_reader(f).get_summary().channels.values()} >= set(CHANNELS)
+
+
+def test_the_writer_needs_no_zenoh():
+    code = ("import sys; sys.modules['zenoh'] = None\n"
+            "import aroa_bt.app.recording.writer_process, aroa_bt.app.recording.mcap_writer")
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
