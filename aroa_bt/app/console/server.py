@@ -160,6 +160,10 @@ class ConsoleServer:
         self.max_bytes_per_s = params.console_max_rate * 1000.0
         self.params = params
         self.run: Any = None
+        #: The rovers the ROS 2 bridge sees (``aroa_bt.app.ros2.fleet.Fleet``); None: ROS 2 is off.
+        self.fleet: Any = None
+        self._fleet_seen: int | None = None
+        self._fleet_text = wire.dumps(None)
         self._latest: TickSnapshot | None = None
         self._handlers: dict[str, str] | None = None
         self._result: dict[str, Any] | None = None
@@ -402,6 +406,11 @@ class ConsoleServer:
             self._follow(snap)
             self._frame = Frame(parts={k: wire.dumps(v) for k, v in wire.state_parts(snap, self._speed).items()},
                                 depth=self._frame.depth, map=self._frame.map)
+        fleet = self.fleet
+        if fleet is not None and fleet.version != self._fleet_seen:  # a copy under the fleet's lock, only when changed
+            self._fleet_seen = fleet.version
+            self._fleet_text = wire.dumps(wire.fleet_part(fleet))
+        self._frame.parts["fleet"] = self._fleet_text
         frame = self._frame
         # Images only while someone watches, each at most at its rate and only when new.
         if snap is not None and self._browsers:

@@ -19,6 +19,10 @@ class ConsoleView:
         self.url = self.server.start()
         print(f"console: {self.url}", file=stream or sys.stdout, flush=True)
 
+    def show_fleet(self, fleet: Any) -> None:
+        """The rovers the ROS 2 bridge sees on its router (``aroa_bt.app.ros2.fleet.Fleet``)."""
+        self.server.fleet = fleet
+
     def start(self, run: Any) -> None:
         self.server.run = run
         self.server.publish(run.snapshot)

@@ -118,6 +118,11 @@ def state_parts(snap: TickSnapshot, speed: tuple[float, float] | None) -> dict[s
     }
 
 
+def fleet_part(fleet: Any) -> dict[str, Any] | None:
+    """The rovers on the ROS 2 router (``aroa_bt.app.ros2.fleet.Fleet``); None: ROS 2 is off."""
+    return None if fleet is None else {"on": True, **fleet.as_dict()}
+
+
 def _data_url(kind: str, data: np.ndarray) -> str:
     return f"data:image/{kind};base64," + base64.b64encode(data.tobytes()).decode("ascii")
 

@@ -34,6 +34,11 @@ def mangle(name: str) -> str:
     return name.replace("/", "%")
 
 
+def unmangle(chunk: str) -> str:
+    """The inverse of ``mangle``."""
+    return chunk.replace("%", "/")
+
+
 def dds_type(ros_type: str) -> str:
     """``nav_msgs/msg/Odometry`` as CDR's DDS name, ``nav_msgs::msg::dds_::Odometry_``."""
     package, kind, name = ros_type.split("/")
@@ -81,6 +86,23 @@ class NodeName:
         """A publisher's or subscription's liveliness token (``topic`` fully qualified)."""
         return (self._head(entity_id, kind)
                 + f"/{mangle(topic)}/{mangle(dds_type(type_name))}/{mangle(type_hash)}/{qos_key}")
+
+
+def node_tokens(domain: int, node_name: str) -> str:
+    """The key expression every node token named ``node_name`` in ``domain`` matches."""
+    return f"{ADMIN_SPACE}/{domain}/*/*/*/{NODE}/*/*/{node_name}"
+
+
+def node_of_token(token: str) -> NodeName | None:
+    """The node a node's liveliness token names; None for any other token."""
+    parts = token.split("/")
+    if len(parts) != 9 or parts[0] != ADMIN_SPACE or parts[5] != NODE:
+        return None
+    try:
+        domain, node_id = int(parts[1]), int(parts[3])
+    except ValueError:
+        return None
+    return NodeName(domain, parts[2], unmangle(parts[7]), parts[8], node_id, unmangle(parts[6]))
 
 
 def gid(token: str) -> bytes:

@@ -33,6 +33,7 @@ from aroa_bt.app.recording.items import TickItems, local_map
 from aroa_bt.app.recording.pipe import FrameSender, shared_ring, widen
 from aroa_bt.app.recording.writer_process import ENDING
 from aroa_bt.app.ros2.config import Ros2Config
+from aroa_bt.app.ros2.fleet import Fleet
 from aroa_bt.core.errors import InputError
 from aroa_bt.core.localisation import OFF
 
@@ -79,6 +80,8 @@ class Ros2View:
         #: Every control decision the bridge made (``control.Decision.as_dict``), in order.
         self.controls: list[dict[str, Any]] = []
         self.zid: str | None = None
+        #: The aroa nodes the bridge sees on the router (for the console).
+        self.fleet = Fleet(config.namespace)
         self._params, self._checks, self._queue_size = params, checks, queue_size
         self._items = TickItems(config.depth_rate or None, nodes=False)  # the tree is for Groot2 and the recording
         self._proc: subprocess.Popen | None = None
@@ -125,7 +128,7 @@ class Ros2View:
         if "ready" not in reply:
             self._end()
             raise InputError(None, "--ros2", reply.get("error") or "the ROS 2 bridge did not start")
-        self.zid = reply["ready"]
+        self.zid = self.fleet.zid = reply["ready"]
 
     # ------------------------------------------------------------------------------- the view
     def start(self, run) -> None:
@@ -224,7 +227,11 @@ class Ros2View:
                 self.controls.append(reply["control"])
                 self._apply(reply["control"])
                 continue
+            if "node" in reply:
+                self.fleet.seen(reply["node"]["token"], reply["node"]["live"])
+                continue
             self._final = reply
+            self.fleet.end()
             if "published" not in reply and self.config.control and not self._stopping and self._run is not None:
                 # The bridge died: nobody can stop the rover over ROS 2 any more.
                 self._run.operator.stop("the ROS 2 bridge ended: its aroa/stop is gone")
@@ -262,6 +269,9 @@ class Ros2View:
             self._reader.join()
         else:
             self._final = self._reply()
+            while "node" in self._final:  # stopped before the run started
+                self._final = self._reply()
+            self.fleet.end()
         proc.wait()
         proc.stdout.close()
         os.close(self._ack_fd)

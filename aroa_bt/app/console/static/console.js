@@ -39,6 +39,7 @@
       addEvents(msg.events);
       if (msg.set.nodes) drawTree();
       if (msg.set.route) drawWaypoints();
+      if ("fleet" in msg.set) drawFleet(msg.set.fleet);
       drawTelemetry();
       if (msg.set.end) showEnd(msg.set.end);
       requestDraw();
@@ -150,6 +151,24 @@
     }
   }
   const telemetryRows = new Map();
+
+  // The rovers on the ROS 2 router: each node of the aroa kind by its namespace, this run marked.
+  function drawFleet(fleet) {
+    const note = $("fleet-note"), ul = $("fleet");
+    ul.replaceChildren();
+    if (!fleet) { note.textContent = "ROS 2 is off (aroa run --ros2)."; return; }
+    const n = fleet.rovers.length;
+    note.textContent = fleet.ended ? `The ROS 2 bridge has ended: the last seen, ${n} rover(s).` :
+      `${n} rover(s) on the router.`;
+    for (const r of fleet.rovers) {
+      const li = document.createElement("li");
+      li.textContent = r.namespace + (r.own ? " (this run)" : "");
+      li.dataset.namespace = r.namespace;
+      li.title = `Zenoh session ${r.zid}`;
+      if (r.own) li.className = "own";
+      ul.append(li);
+    }
+  }
 
   function addEvents(events) {
     const ol = $("events");
