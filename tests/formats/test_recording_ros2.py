@@ -147,7 +147,23 @@ def test_the_missions_namespace_names_them(tmp_path):
         assert {ch.topic for ch in make_reader(f).get_summary().channels.values()} >= set(CHANNELS)
 
 
-def test_the_writer_needs_no_zenoh():
-    code = ("import sys; sys.modules['zenoh'] = None\n"
-            "import aroa_bt.app.recording.writer_process, aroa_bt.app.recording.mcap_writer")
+def test_the_writer_needs_no_zenoh(tmp_path):
+    """The writer, with Zenoh made unimportable, writes the ROS 2 topics: tf_static at the start, rosout."""
+    path = tmp_path / "r.mcap"
+    code = f"""
+import sys
+sys.modules["zenoh"] = None
+from aroa_bt.app.recording.writer_process import Recording
+from aroa_bt.app.ros2.view import MOUNT
+mount = {{k: 0.1 for k in MOUNT}}
+r = Recording({{"path": {str(path)!r}, "t": 0.0, "depth_rate_hz": None, "mission": b"{{}}", "depth_correction": b"{{}}",
+               "ros2": {{"namespace": "/aroa", "distro": "jazzy", "checks": "", "mount": mount, "ranges": [0.5, 4.5]}}}})
+r.add("event", {{"t": 0.5, "kind": "mission_end", "text": "arrived"}})
+r.finish(0)
+assert r.error is None, r.error
+assert not [m for m, mod in sys.modules.items() if mod is not None and m.startswith("zenoh") or m in ("aroa_bt.app.ros2.node", "aroa_bt.app.ros2.bridge_process")]
+"""
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
+    with path.open("rb") as f:
+        got = [(c.topic, m.log_time) for _, c, m in make_reader(f).iter_messages(topics=["/aroa/tf_static", "/aroa/rosout"])]
+    assert got == [("/aroa/tf_static", 0), ("/aroa/rosout", 500_000_000)]
