@@ -4,9 +4,11 @@ tokens, this run marked; a rover that leaves (its token undeclared) leaves the l
 from __future__ import annotations
 
 import asyncio
+import io
 import json
 import threading
 import time
+from pathlib import Path
 
 import pytest
 from conftest import session
@@ -22,7 +24,7 @@ from aroa_bt.app.ros2.view import Ros2View
 from aroa_bt.app.runner import Run
 
 websockets_client = pytest.importorskip("websockets.asyncio.client", reason="websockets is in the console extra")
-EMPTY_WORLD = __import__("pathlib").Path(__file__).resolve().parents[2] / "missions" / "worlds" / "empty.yaml"
+EMPTY_WORLD = Path(__file__).resolve().parents[2] / "missions" / "worlds" / "empty.yaml"
 
 
 def test_node_tokens_read_back():
@@ -76,7 +78,7 @@ def test_console_lists_the_rovers_on_the_router(router, tmp_path):
     rig = build_rig(mission, fast=False)
     rig.clock.pace = 1.0  # real time: the run lasts the test
     run = Run(mission, rig)
-    console = ConsoleView("127.0.0.1", 0, new_token(), params=mission.params, stream=open("/dev/null", "w"))
+    console = ConsoleView("127.0.0.1", 0, new_token(), params=mission.params, stream=io.StringIO())
     console.show_fleet(bridge.fleet)
     mission_thread = threading.Thread(target=run.execute, args=([console, bridge],), daemon=True)
     mission_thread.start()
