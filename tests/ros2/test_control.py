@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import zenoh
 import zenoh.ext
-from conftest import Listener, free_port, put, session
+from ros2_kit import Listener, free_port, put, session
 from rosbags.typesys import Stores, get_typestore
 
 from aroa_bt.app.mission import load_mission

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import Listener, free_port, put, session
+from ros2_kit import Listener, free_port, put, session
 
 pytestmark = pytest.mark.slow
 

@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import session
+from ros2_kit import session
 
 from aroa_bt.app.console.auth import new_token
 from aroa_bt.app.console.view import ConsoleView

@@ -50,7 +50,7 @@ def test_names_as_the_design_document_gives_them():
 @pytest.fixture(scope="module")
 def box_run(tmp_path_factory):
     """box_avoidance, --fast, on a router of its own, seen by a listener that joined first."""
-    from conftest import Listener, free_port, session
+    from ros2_kit import Listener, free_port, session
 
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     router = session("router", endpoint)
@@ -242,7 +242,7 @@ def test_values_against_the_run(box_run):
 
 
 def test_no_router_is_a_clear_error():
-    from conftest import free_port
+    from ros2_kit import free_port
 
     from aroa_bt.core.errors import InputError
 
