@@ -357,29 +357,28 @@ class LocalMap:
         """Log-odds of the block of the map that lasts with its corner at mission cell
         ``cell0 = (ix, iy)`` (cell ``(ix, iy)`` spans ``[ix * res, (ix + 1) * res)``) and
         ``shape = (rows, cols)``, the window's newest evidence included; float32 [iy, ix]."""
-        out = self.lasting_map.read("logodds", cell0, shape)
-        if self._cell0 is not None:
-            wx, wy = self._cell0[0] - cell0[0], self._cell0[1] - cell0[1]
-            n = self.shape[0]
-            y0, y1, x0, x1 = max(0, wy), min(shape[0], wy + n), max(0, wx), min(shape[1], wx + n)
-            if y0 < y1 and x0 < x1:
-                out[y0:y1, x0:x1] = self._l[y0 - wy:y1 - wy, x0 - wx:x1 - wx]
-        return out
+        return self._with_window(self.lasting_map.read("logodds", cell0, shape), cell0, self._l)
 
     def lasting_standing(self, cell0: tuple[int, int], shape: tuple[int, int]) -> np.ndarray:
         """bool block of the map that lasts, as ``lasting``: the cells that were occupied and have
         not been seen free since, however their evidence has faded out of view (a loaded map's
         occupied cells too). What the localisation matches scans against."""
-        out = self.lasting_map.read("standing", cell0, shape)
-        if self._cell0 is not None:
-            wx, wy = self._cell0[0] - cell0[0], self._cell0[1] - cell0[1]
-            n = self.shape[0]
-            y0, y1, x0, x1 = max(0, wy), min(shape[0], wy + n), max(0, wx), min(shape[1], wx + n)
-            if y0 < y1 and x0 < x1:
-                out[y0:y1, x0:x1] = self._standing[y0 - wy:y1 - wy, x0 - wx:x1 - wx]
+        out = self._with_window(self.lasting_map.read("standing", cell0, shape), cell0, self._standing)
         if self._has_prior:
             out |= self.lasting_map.read("prior", cell0, shape) >= self.params.map_occupied
         return out
+
+    def _with_window(self, block: np.ndarray, cell0: tuple[int, int], layer: np.ndarray) -> np.ndarray:
+        """``block`` (of the map that lasts, corner at mission cell ``cell0``) with the window's
+        newest ``layer`` over the cells they share."""
+        if self._cell0 is not None:
+            wx, wy = self._cell0[0] - cell0[0], self._cell0[1] - cell0[1]
+            n = self.shape[0]
+            y0, y1 = max(0, wy), min(block.shape[0], wy + n)
+            x0, x1 = max(0, wx), min(block.shape[1], wx + n)
+            if y0 < y1 and x0 < x1:
+                block[y0:y1, x0:x1] = layer[y0 - wy:y1 - wy, x0 - wx:x1 - wx]
+        return block
 
     def lasting_extent(self) -> tuple[tuple[int, int], tuple[int, int]] | None:
         """``((ix0, iy0), (rows, cols))`` of a block holding all the map that lasts has seen,
