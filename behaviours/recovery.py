@@ -123,8 +123,8 @@ class BackUp(AroaBehaviour):
     """Recovery: the rover cannot go on where it stands (too close to see, no room to turn).
     Holds STOP for ``recovery_wait`` (what blinds the camera often goes), then backs up
     ``backup_distance`` at ``backup_speed``, as Nav2's BackUp does, and SUCCEEDS. It backs up
-    only as far as the map shows room behind (``room_behind``); with less than ``backup_min``
-    it does not move at all. After ``max_recoveries`` in a row without the rover getting
+    only as far as the map shows room behind (``room_behind``) and no keepout zone begins; with
+    less than ``backup_min`` it does not move at all. After ``max_recoveries`` in a row without the rover getting
     anywhere it ends the mission safely (``abort_reason``)."""
 
     INPUT_PORTS = {"pose": port(Pose, "estimated pose"), "telemetry": TURN_INPUTS["telemetry"], **MAP_PORT}
@@ -163,6 +163,8 @@ class BackUp(AroaBehaviour):
             self.attempts += 1
             self.from_pose = pose
             room = room_behind(self.get_input("local_map"), pose, p.backup_distance, p.plan_margin)
+            if self.ctx.keepout is not None:  # nor into a keepout zone behind it
+                room = min(room, self.ctx.keepout.room_behind(pose, room))
             self.distance = room if room >= p.backup_min else 0.0
             self._set_output("recovering", True)
             self.ctx.record.event(RECOVERY, f"recovery {self.attempts}: backing up {round(self.distance, 2):g} m"

@@ -65,10 +65,25 @@ class Keepout:
         return next((z for z in self.counted(pose.x, pose.y) if polygons_overlap(swept, z.polygon)), None)
 
 
-def footprint(pose: PoseLike, params: Params, ahead: float = 0.0) -> tuple[Point, ...]:
-    """The footprint's corners at ``pose`` (mission frame), its front ``ahead`` m further on."""
+    def room_behind(self, pose: PoseLike, distance: float, step: float = 0.01) -> float:
+        """How far (m, up to ``distance``, in ``step``s) the footprint can back straight up from
+        ``pose`` before it enters a counted zone."""
+        zones = self.counted(pose.x, pose.y)
+        room = 0.0
+        while room < distance - 1e-9:
+            d = min(distance, room + step)
+            swept = footprint(pose, self.p, behind=d)
+            if any(polygons_overlap(swept, z.polygon) for z in zones):
+                break
+            room = d
+        return room
+
+
+def footprint(pose: PoseLike, params: Params, ahead: float = 0.0, behind: float = 0.0) -> tuple[Point, ...]:
+    """The footprint's corners at ``pose`` (mission frame), its front ``ahead`` m further on and its
+    rear ``behind`` m further back."""
     w, l = params.robot_width / 2.0, params.robot_length / 2.0
-    corners = ((-w, -l), (w, -l), (w, l + ahead), (-w, l + ahead))
+    corners = ((-w, -l - behind), (w, -l - behind), (w, l + ahead), (-w, l + ahead))
     return tuple((float(a), float(b)) for a, b in (rover_to_mission(pose.x, pose.y, pose.heading, off, fwd)
                                                    for off, fwd in corners))
 

@@ -839,6 +839,26 @@ def test_back_up_keeps_off_what_the_map_remembers_behind(kit):
     assert kit.events(RECOVERY)[-1] == "recovery 1: backing up 0 m (room behind for 0.00 m of 0.3 m)"
 
 
+def test_back_up_stops_short_of_a_keepout_zone_behind(kit):
+    """Nothing on the map behind, but a keepout zone 0.35 m behind the rover's centre (0.20 m
+    behind its rear): it backs up only as far as the zone's edge."""
+    from aroa_bt.core.zones import KEEPOUT, Zone
+    from aroa_bt.perception.keepout import Keepout
+
+    at(kit)
+    zone = Zone(KEEPOUT, ((-1.0, -0.35), (1.0, -0.35), (1.0, -1.0), (-1.0, -1.0)))
+    kit.ctx.zones, kit.ctx.keepout = (zone,), Keepout([zone], P)
+    b = acting(kit, recovery.BackUp)
+    start = kit.rover.pose.y
+    statuses = back_up(kit, b, moved=lambda t: start - max(0.0, t - P.recovery_wait - 0.1) * P.backup_speed)
+    assert statuses[-1] == S.SUCCESS
+    room = 0.35 - P.robot_length / 2
+    said = re.fullmatch(r"recovery 1: backing up ([0-9.]+) m \(room behind for ([0-9.]+) m of 0.3 m\)",
+                        kit.events(RECOVERY)[-1])
+    assert said and room - 0.01 <= float(said[2]) <= room
+    assert start - kit.rover.pose.y <= room + 0.005  # the footprint's rear never past the edge
+
+
 # ---------------------------------------------------------------------------------- PassCorner
 def corner_route(x: float, y: float, inserted: bool = True) -> Route:
     own = Waypoint(0.0, 3.0)
