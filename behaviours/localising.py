@@ -31,7 +31,7 @@ from aroa_bt.behaviours.base import AroaBehaviour, Status, port
 from aroa_bt.drivers.rover import Pose, Telemetry
 
 from aroa_bt.core.frames import rover_to_mission, wrap_deg
-from aroa_bt.core.localisation import OFF, TRACKING, Localisation
+from aroa_bt.core.localisation import OFF, TRACKING, Localisation, PoseEstimate
 from aroa_bt.perception.local_map import LocalMap
 from aroa_bt.perception.pose_filter import PoseFilter
 from aroa_bt.perception.scan import ObstacleScan
@@ -54,6 +54,8 @@ class Localise(AroaBehaviour):
         "scan": port(ObstacleScan, "latest obstacle scan", required=False),
         "local_map": port(LocalMap, "the map as the last tick left it", required=False),
         "telemetry": port(Telemetry, "latest telemetry (the odometry's time)", required=False),
+        "pose_estimate": port(PoseEstimate, "an operator's word on where the rover is (taken once each)",
+                              required=False),
     }
     OUTPUT_PORTS = {
         "pose": port(Pose, "estimated pose, mission frame"),
@@ -70,6 +72,7 @@ class Localise(AroaBehaviour):
         self._field: MatchField | None = None
         self._field_at: tuple[float, float, float] | None = None  # x, y, clock time
         self._scan_seq: int | None = None
+        self._estimate_seq = 0  # the last operator's estimate taken
         #: The last two telemetry reports' (stamp, pose), distinct stamps, newest last.
         self._odom_track: list[tuple[float, Pose]] = []
         self._matched_at = -math.inf
@@ -105,6 +108,13 @@ class Localise(AroaBehaviour):
             self._filter = PoseFilter(odom, self.ctx.params, uncertain=self.ctx.start_uncertain)
         f = self._filter
         f.predict(odom)
+        given: PoseEstimate | None = self.read("pose_estimate")
+        if given is not None and given.seq > self._estimate_seq:
+            self._estimate_seq = given.seq
+            f.reset_to(Pose(given.x, given.y, given.heading), given.sigma[0], given.sigma[1],
+                       f"set by the operator at ({given.x:.2f}, {given.y:.2f}) {given.heading:.0f} deg: "
+                       "not yet confirmed by a match")
+            self._field = None  # made again round the pose given
         self._match(f, odom)
         est = f.corrected(odom)
         pose = Pose(est.x, est.y, est.heading)

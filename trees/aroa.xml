@@ -14,7 +14,7 @@
       <!-- The odometry corrected against the map as the last tick left it; then the scan goes into
            the map at the corrected pose: one map to navigate on and to localise against. -->
       <Localise name="Localise" odom="{odom}" scan="{scan}" local_map="{local_map}" telemetry="{telemetry}"
-                pose="{pose}" scan_pose="{scan_pose}" loc_state="{localisation}"/>
+                pose_estimate="{pose_estimate}" pose="{pose}" scan_pose="{scan_pose}" loc_state="{localisation}"/>
       <RecordTrack name="RecordTrack" pose="{pose}" track="{track}"/>
       <UpdateMap name="UpdateMap" pose="{pose}" scan_pose="{scan_pose}" scan="{scan}" telemetry="{telemetry}"
                  local_map="{local_map}"/>

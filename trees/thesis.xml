@@ -15,7 +15,7 @@
       <!-- Beyond the thesis: the odometry corrected against a map of what the camera saw (the
            decisions below do not read the map; they get a pose that does not drift). -->
       <Localise name="Localise" odom="{odom}" scan="{scan}" local_map="{local_map}" telemetry="{telemetry}"
-                pose="{pose}" scan_pose="{scan_pose}" loc_state="{localisation}"/>
+                pose_estimate="{pose_estimate}" pose="{pose}" scan_pose="{scan_pose}" loc_state="{localisation}"/>
       <UpdateMap name="UpdateMap" pose="{pose}" scan_pose="{scan_pose}" scan="{scan}" telemetry="{telemetry}"
                  local_map="{local_map}"/>
       <JudgeSafety name="JudgeSafety" telemetry="{telemetry}" scan="{scan}" link="{link}" camera="{camera}"

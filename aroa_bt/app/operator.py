@@ -14,6 +14,7 @@ from dataclasses import dataclass, replace
 from typing import Literal
 
 from aroa_bt.core.inputs import pair
+from aroa_bt.core.localisation import PoseEstimate
 from aroa_bt.core.route import Route
 from aroa_bt.core.waypoints import Waypoint
 
@@ -63,6 +64,7 @@ class OperatorInbox:
         self._paused = False
         self._home = False
         self._edits: list[RouteEdit] = []
+        self._estimate: PoseEstimate | None = None
 
     def stop(self, reason: str = "stopped by the operator") -> None:
         with self._lock:
@@ -81,6 +83,18 @@ class OperatorInbox:
     def home_asked(self) -> bool:
         with self._lock:
             return self._home
+
+    def relocalise(self, x: float, y: float, heading: float, sigma: tuple[float, float] = (0.0, 0.0)) -> None:
+        """Where the rover is, as the operator says (m, deg; mission frame): the localisation starts
+        again from there (the newest one counts)."""
+        with self._lock:
+            seq = self._estimate.seq + 1 if self._estimate is not None else 1
+            self._estimate = PoseEstimate(seq, x, y, heading, sigma)
+
+    @property
+    def estimate(self) -> PoseEstimate | None:
+        with self._lock:
+            return self._estimate
 
     def edit(self, edit: RouteEdit) -> None:
         with self._lock:

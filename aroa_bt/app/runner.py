@@ -232,6 +232,9 @@ class Run:
     def _take_operator(self) -> None:
         self._bb.set(keys.PAUSED, self.operator.paused)
         self._bb.set(keys.GO_HOME, self.operator.home_asked)
+        estimate = self.operator.estimate
+        if estimate is not None:  # a port never holds None: unset until the operator gives one
+            self._bb.set(keys.POSE_ESTIMATE, estimate)
         if self.avoiding:
             return
         for edit in self.operator.take_edits():

@@ -7,13 +7,14 @@ nothing of the application, so the tree loader, the runner and the views all imp
 
 from __future__ import annotations
 
-#: Blackboard keys the runner writes (the tree reads them): the route, the operator's pause and
-#: the operator's "go home".
-RUNNER_KEYS = ("route", "paused", "go_home")
+#: Blackboard keys the runner writes (the tree reads them): the route, the operator's pause, the
+#: operator's "go home" and the operator's pose estimate.
+RUNNER_KEYS = ("route", "paused", "go_home", "pose_estimate")
 
 ROUTE = "/route"
 PAUSED = "/paused"
 GO_HOME = "/go_home"
+POSE_ESTIMATE = "/pose_estimate"
 POSE = "/pose"
 TELEMETRY = "/telemetry"
 LINK = "/link"

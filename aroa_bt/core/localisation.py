@@ -55,3 +55,16 @@ class Localisation:
             text += (f" (correction {x:+.2f}, {y:+.2f} m {h:+.1f} deg; sigma {max(self.sigma[:2]):.2f} m "
                      f"{self.sigma[2]:.1f} deg)")
         return text + (f": {self.reason}" if self.reason else "")
+
+
+@dataclass(frozen=True)
+class PoseEstimate:
+    """An operator's word on where the rover is (RViz2's 2D Pose Estimate): the ``seq``-th so far,
+    at (x, y) m with its ``heading`` deg (mission frame), within ``sigma`` (m, deg; 0: the
+    localisation's own start uncertainty). The localisation starts again from it."""
+
+    seq: int
+    x: float
+    y: float
+    heading: float
+    sigma: tuple[float, float] = (0.0, 0.0)

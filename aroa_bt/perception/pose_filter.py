@@ -171,6 +171,22 @@ class PoseFilter:
                            _clip(k * sy, p.loc_window_min, p.loc_window_max),
                            _clip(k * self.heading_sigma, p.loc_window_heading_min, p.loc_window_heading_max))
 
+    def reset_to(self, pose: PoseLike, sigma: float, heading_sigma: float, reason: str) -> None:
+        """Start again from ``pose`` (map), within ``sigma`` m and ``heading_sigma`` deg (an
+        operator's estimate, as AMCL takes RViz2's): degraded until matches confirm it; a view that
+        says otherwise is a kidnap, searched for as one."""
+        p = self.params
+        s = max(sigma, p.loc_start_sigma)
+        sh = max(heading_sigma, p.loc_start_heading_sigma)
+        self._x = np.array([float(pose.x), float(pose.y), float(pose.heading)])
+        self._P = np.diag([s * s, s * s, sh * sh])
+        self._since_fix = self._since_heading = self._turned = 0.0
+        self._misses = self._run = 0
+        self._rejected.clear()
+        self._reloc.clear()
+        self.state = DEGRADED
+        self.last = Outcome("absent", reason)
+
     # ------------------------------------------------------------------ odometry
     def predict(self, odom: PoseLike) -> None:
         """Follow the odometry from its last pose to ``odom`` (mission/odometry frame)."""

@@ -226,4 +226,4 @@ def test_the_tree_loader_does_not_import_the_runner():
             "assert 'aroa_bt.app.runner' not in sys.modules, 'runner imported'; print(sorted(keys))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "['go_home', 'paused', 'route']"
+    assert out.stdout.strip() == "['go_home', 'paused', 'pose_estimate', 'route']"

@@ -328,3 +328,24 @@ def test_a_small_consistent_offset_is_a_bias_not_a_kidnap():
         assert (filt.state == LOST) == lost
         if lost:
             assert filt.pose.x == pytest.approx(0.3, abs=1e-6)  # the search goes on round it
+
+
+def test_an_operators_pose_estimate_is_taken_then_confirmed_or_found_wrong(living):
+    """RViz2's 2D Pose Estimate, as AMCL takes it: the filter starts again from the pose given
+    (degraded, said why), matches confirm it (tracking); given 0.4 m wrong, the view says
+    otherwise: a kidnap, searched for, and the rover found where it truly is."""
+    room, fld = living
+    true = pose(0.6, -0.7, -45.0)
+    run = start_run(room, fld, true)
+    run.still(1.0)
+    assert run.filt.state == TRACKING
+    run.filt.reset_to(pose(0.6, -0.7, -45.0), 0.05, 3.0, "set by the operator")
+    assert run.filt.state == DEGRADED and run.filt.last.reason == "set by the operator"
+    assert run.filt.position_sigma == pytest.approx(0.05, rel=1e-6)
+    run.still(2.0)
+    assert run.filt.state == TRACKING and run.error() < RES
+    run.filt.reset_to(pose(0.9, -0.4, -45.0), 0.05, 3.0, "set by the operator, wrongly")
+    run.still(6.0)
+    kinds = [k for _, _, k, _, _ in run.log]
+    assert "kidnap" in kinds and run.filt.state == TRACKING
+    assert run.error() < RES and run.heading_error() < 1.0

@@ -69,9 +69,17 @@ def flag(value: bool) -> bytes:
     return bytes(TS.serialize_cdr(T["std_msgs/msg/Bool"](data=value), "std_msgs/msg/Bool"))
 
 
-def estimate(x: float, y: float) -> bytes:
+def estimate(x: float, y: float, yaw_deg: float = 0.0, frame: str = "map", w: float | None = None) -> bytes:
+    """A 2D Pose Estimate: ``yaw_deg`` anticlockwise from map's x (REP 103); ``w`` forces the
+    quaternion's w (a damaged one)."""
+    half = math.radians(yaw_deg) / 2.0
+    q = T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=math.sin(half), w=math.cos(half) if w is None else w)
+    pose = T["geometry_msgs/msg/Pose"](position=T["geometry_msgs/msg/Point"](x=x, y=y, z=0.0), orientation=q)
+    cov = np.zeros(36)
+    cov[0] = cov[7] = 0.05 ** 2
+    cov[35] = math.radians(3.0) ** 2
     msg = T["geometry_msgs/msg/PoseWithCovarianceStamped"](
-        header=_header("map"), pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=_pose(x, y), covariance=np.zeros(36)))
+        header=_header(frame), pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=cov))
     return bytes(TS.serialize_cdr(msg, "geometry_msgs/msg/PoseWithCovarianceStamped"))
 
 
@@ -113,24 +121,27 @@ def test_control_messages_are_checked_as_operator_input(graph):
         return lambda: len(view.controls) >= n
 
     def first(run: Run) -> None:
+        seen["true"] = run.sim.true_pose
         for topic, payload in (
                 ("goal_pose", DAMAGED),
                 ("goal_pose", goal(0.0, 2.5, frame="odom")),
                 ("goal_pose", goal(math.nan, 2.5)),
                 ("goal_pose", goal(1e9, 2.5)),
                 ("goal_pose", goal(0.0, 2.5)),  # the one that is taken: one more waypoint
-                ("initialpose", estimate(0.0, 0.0)),
+                ("initialpose", estimate(0.0, 0.0, 90.0, frame="odom")),
+                ("initialpose", estimate(0.0, 0.0, 90.0, w=0.5)),
                 ("initialpose", DAMAGED),
+                ("initialpose", estimate(run.sim.true_pose.x, run.sim.true_pose.y, 90.0 - run.sim.true_pose.heading)),
                 ("aroa/pause", DAMAGED),
                 ("aroa/pause", flag(True))):
             send(lst, topic, payload)
-        assert lst.wait(decided(9)), view.controls
+        assert lst.wait(decided(11)), view.controls
 
     def paused(run: Run) -> None:
         seen["paused"] = run.snapshot.paused
         for _ in range(12):  # a burst: the rate holds it, resume goes through first
             send(lst, "aroa/pause", flag(False))
-        assert lst.wait(decided(21)), view.controls
+        assert lst.wait(decided(23)), view.controls
 
     hook = AtTick({3: first, 5: paused})
     run = Run(mission, build_rig(mission, fast=True, seed=0))
@@ -145,7 +156,16 @@ def test_control_messages_are_checked_as_operator_input(graph):
     assert any("not a geometry_msgs/msg/PoseStamped" in w for w in why)
     assert any("frame 'odom'" in w for w in why)
     assert any("not finite" in w for w in why) and any("10000 m" in w for w in why)  # the NaN, the 1e9
-    assert [d["op"] for d in by_topic["initialpose"]] == ["refused", "refused"]
+    # The pose estimate: refused in another frame, with a damaged quaternion or payload; the true
+    # pose taken (REP 103's yaw 90 deg is the mission's heading 0), and the localisation started
+    # again from it: the operator's word, then confirmed by matches.
+    estimates = by_topic["initialpose"]
+    assert [d["op"] for d in estimates] == ["refused", "refused", "refused", "relocalise"]
+    assert "frame 'odom'" in estimates[0]["why"] and "unit quaternion" in estimates[1]["why"]
+    assert estimates[3]["sigma"] == pytest.approx([0.05, 3.0])
+    given = run.operator.estimate
+    assert given is not None and given.seq == 1 and given.heading == pytest.approx(seen["true"].heading, abs=1e-6)
+    assert (given.x, given.y) == pytest.approx((seen["true"].x, seen["true"].y), abs=1e-6)
     pauses = [d["op"] for d in by_topic["aroa/pause"]]
     assert pauses[:2] == ["refused", "pause"] and pauses[2] == "resume" and seen["paused"] is True
     assert "refused" in pauses[3:]  # more than the rate allows

@@ -246,6 +246,9 @@ class Ros2View:
         elif op == "add":
             x, y = check_waypoint(decision["x"], decision["y"], "goal_pose")
             operator.edit(RouteEdit(op="add", x=x, y=y))
+        elif op == "relocalise":
+            x, y = check_waypoint(decision["x"], decision["y"], "initialpose")
+            operator.relocalise(x, y, float(decision["heading"]), tuple(decision["sigma"]))
 
     # ------------------------------------------------------------------------------- the process
     def _reply(self) -> dict[str, Any]:
