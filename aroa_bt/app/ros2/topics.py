@@ -45,7 +45,7 @@ PUBLISHED = (
 CONTROL = (
     Topic("goal_pose", "geometry_msgs/msg/PoseStamped", q.CONTROL, "RViz2's 2D Goal Pose: one more waypoint"),
     Topic("initialpose", "geometry_msgs/msg/PoseWithCovarianceStamped", q.CONTROL,
-          "RViz2's 2D Pose Estimate: checked, then refused (the rover re-localises itself)"),
+          "RViz2's 2D Pose Estimate: the localisation starts again from it"),
     Topic("aroa/stop", "std_msgs/msg/Empty", q.CONTROL, "stop the mission (any sample, even a damaged one)"),
     Topic("aroa/pause", "std_msgs/msg/Bool", q.CONTROL, "true pauses, false resumes"),
 )
