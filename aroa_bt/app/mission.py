@@ -154,9 +154,9 @@ def load_mission(path: str | Path) -> Mission:
     zones = zones_from(data["zones"], f) if "zones" in data else ()
     home = _home(data, start, f)
     # A home given; the start (home by default) may be in one: the rover leaves it first.
-    _outside_keepout(waypoints, home if "home" in data else None, zones, f)
     _tree_does(zones, home, tree, data, f)
     params = Params.from_mapping(data.get("params"), file=f)
+    _outside_keepout(waypoints, home if "home" in data else None, zones, params, f)
     _not_pinned(data.get("params") or {}, pins, f)
     return Mission(file=file, name=_text(data.get("name", file.stem), f, "name"), tree=tree,
                    waypoints=tuple(waypoints), start=start, rover=rover, camera=camera, world=world,
@@ -223,8 +223,14 @@ def _asks_handled(waypoints: list[Waypoint], data: Mapping[str, Any], tree: Path
                              f"heading, wait and {', '.join(actions)})")
 
 
-def _outside_keepout(waypoints: list[Waypoint], home: Home | None, zones: tuple[Zone, ...], f: str) -> None:
-    """No waypoint, nor ``home``, inside a keepout zone: the rover could never get there."""
+def _outside_keepout(waypoints: list[Waypoint], home: Home | None, zones: tuple[Zone, ...], p: Params,
+                     f: str) -> None:
+    """No waypoint, nor ``home``, inside a keepout zone: the rover could never get there. Nor a
+    waypoint so near one that the rover, arrived within the waypoint radius, would sweep into it
+    turning in place for the next leg."""
+    from aroa_bt.perception.planner import turn_radius
+
+    room = turn_radius(p) + p.waypoint_radius
     for z in zones:
         if z.type != KEEPOUT:
             continue
@@ -232,6 +238,11 @@ def _outside_keepout(waypoints: list[Waypoint], home: Home | None, zones: tuple[
             if z.contains(w.x, w.y):
                 raise InputError(f, f"waypoints[{w.index}]", f"({w.x:g}, {w.y:g}) is inside the keepout zone "
                                  f"{z.label}; expected waypoints outside every keepout zone")
+            if z.reaches(w.x, w.y, room):
+                raise InputError(f, f"waypoints[{w.index}]", f"({w.x:g}, {w.y:g}) is {z.boundary_distance(w.x, w.y):.2f} m "
+                                 f"from the keepout zone {z.label}: the rover turning in place there would sweep "
+                                 f"into it; expected waypoints at least {room:.2f} m from every keepout zone "
+                                 "(its turning circle and the waypoint radius)")
         if home is not None and z.contains(home.x, home.y):
             raise InputError(f, "home", f"({home.x:g}, {home.y:g}) is inside the keepout zone {z.label}; "
                              "expected home outside every keepout zone (it is the start unless given)")

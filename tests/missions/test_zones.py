@@ -62,10 +62,19 @@ def test_a_waypoint_or_home_inside_a_keepout_zone_is_bad_input(missions):
         load_mission(missions.write(f"waypoints: [[0, 3]]\nhome: {{x: 1.2, y: 1.2}}\n"
                                     f"zones: [{{type: keepout, polygon: {SQUARE}}}]\n"))
     # Inside a slow zone is fine, and so is a start in a keepout zone: the rover leaves it.
-    m = load_mission(missions.write(f"waypoints: [[1.5, 1.5]]\nstart: {{x: 1.5, y: 1.2}}\nzones: ["
+    m = load_mission(missions.write(f"waypoints: [[1.5, 1.9]]\nstart: {{x: 1.5, y: 1.2}}\nzones: ["
                                     f"{{type: slow, polygon: {SQUARE}, speed: 0.05}}, "
                                     f"{{type: keepout, polygon: [[1, 1.1], [2, 1.1], [1.5, 1.4]]}}]\n"))
     assert [z.type for z in m.zones] == [SLOW, KEEPOUT] and m.zones[0].speed == 0.05
+
+
+def test_a_waypoint_too_near_a_keepout_zone_to_turn_at_is_bad_input(missions):
+    """Arrived within the waypoint radius, the rover turns in place for the next leg: its turning
+    circle (0.23 m) must not reach a keepout zone."""
+    with pytest.raises(InputError, match=r"waypoints\[1\]: \(1.5, 0.8\) is 0.20 m from the keepout zone zones\[0\] \(keepout\): "
+                                         r"the rover turning in place there would sweep into it"):
+        load_mission(missions.write(f"waypoints: [[0, 3], [1.5, 0.8]]\nzones: [{{type: keepout, polygon: {SQUARE}}}]\n"))
+    load_mission(missions.write(f"waypoints: [[0, 3], [1.5, 0.6]]\nzones: [{{type: keepout, polygon: {SQUARE}}}]\n"))
 
 
 def test_a_closed_polygon_drops_its_repeated_point():
