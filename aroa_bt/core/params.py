@@ -229,6 +229,8 @@ def check_value(f: dataclasses.Field, value: Any, file: str | None, key: str) ->
     meta = f.metadata
     unit = meta["unit"]
     if meta["choices"]:
+        if isinstance(value, bool) and meta["choices"] == ("on", "off"):
+            value = "on" if value else "off"  # YAML 1.1 reads a bare on / off as true / false
         if value not in meta["choices"]:
             raise InputError(file, key, f"expected one of {', '.join(meta['choices'])}, got {value!r}")
         return value

@@ -349,3 +349,13 @@ def test_an_operators_pose_estimate_is_taken_then_confirmed_or_found_wrong(livin
     kinds = [k for _, _, k, _, _ in run.log]
     assert "kidnap" in kinds and run.filt.state == TRACKING
     assert run.error() < RES and run.heading_error() < 1.0
+
+
+@pytest.mark.parametrize("written, value", [("off", "off"), ('"off"', "off"), ("on", "on"), ("false", "off")])
+def test_localisation_off_may_be_written_bare(tmp_path, written, value):
+    """YAML 1.1 reads a bare ``off`` as false: ``localisation: off`` in a mission still means off."""
+    from aroa_bt.app.mission import load_mission
+
+    m = tmp_path / "m.yaml"
+    m.write_text(f"waypoints: [[0, 1]]\nparams: {{localisation: {written}}}\n")
+    assert load_mission(m).params.localisation == value
