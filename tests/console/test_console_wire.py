@@ -13,7 +13,7 @@ import pytest
 
 from aroa_bt.app.console import auth, wire
 from aroa_bt.app.console.options import address
-from aroa_bt.app.console.server import TokenBucket
+from aroa_bt.app.rate import TokenBucket
 from aroa_bt.core.errors import InputError
 
 

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import zenoh
 import zenoh.ext
+from aroa_bt.app.rate import TokenBucket
 from ros2_kit import Listener, free_port, put, session
 from rosbags.typesys import Stores, get_typestore
 
@@ -250,5 +251,5 @@ def test_late_joiner_gets_tf_static_and_map(graph):
 
 
 def test_rate_bucket_refills():
-    b = control.Bucket(rate=2.0, capacity=5.0)
+    b = TokenBucket(rate=2.0, capacity=5.0)
     assert [b.take() for _ in range(6)] == [True] * 5 + [False]

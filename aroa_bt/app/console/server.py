@@ -27,6 +27,7 @@ from websockets.datastructures import Headers
 from websockets.exceptions import ConnectionClosed
 from websockets.http11 import Request, Response
 
+from aroa_bt.app.rate import TokenBucket
 from aroa_bt.app.console import auth, wire
 from aroa_bt.app.operator import RouteEdit, check_waypoint
 from aroa_bt.app.snapshot import TickSnapshot
@@ -80,31 +81,6 @@ def _ask_for_token(status: int, message: str) -> Response:
 
 def _static(name: str) -> bytes:
     return resources.files("aroa_bt.app.console").joinpath("static", name).read_bytes()
-
-
-class TokenBucket:
-    """``capacity`` units at most, refilled at ``rate`` per second (rates of commands and bytes)."""
-
-    def __init__(self, rate: float, capacity: float) -> None:
-        self.rate, self.capacity = rate, capacity
-        self.level, self._t = capacity, time.monotonic()
-
-    def _refill(self) -> None:
-        now = time.monotonic()
-        self.level = min(self.capacity, self.level + (now - self._t) * self.rate)
-        self._t = now
-
-    def take(self, amount: float = 1.0) -> bool:
-        self._refill()
-        if self.level >= amount:
-            self.level -= amount
-            return True
-        return False
-
-    def spend(self, amount: float) -> None:
-        """Spend even into debt: state messages always go, images wait until the debt is paid."""
-        self._refill()
-        self.level -= amount
 
 
 @dataclass

@@ -11,11 +11,11 @@ burst of ``BURST``, refilled at ``RATE`` a second); a stop never is, and any sam
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 from typing import Any
 
 from aroa_bt.app.operator import check_waypoint
+from aroa_bt.app.rate import TokenBucket
 from aroa_bt.app.ros2.messages import MAP
 from aroa_bt.core.errors import InputError
 from aroa_bt.core.frames import wrap_deg
@@ -43,32 +43,15 @@ class Decision:
                 "heading": self.heading, "sigma": list(self.sigma)}
 
 
-class Bucket:
-    """``capacity`` messages at most, refilled at ``rate`` a second (the console's rule)."""
-
-    def __init__(self, rate: float, capacity: float) -> None:
-        self.rate, self.capacity = rate, capacity
-        self.level, self._t = capacity, time.monotonic()
-
-    def take(self) -> bool:
-        now = time.monotonic()
-        self.level = min(self.capacity, self.level + (now - self._t) * self.rate)
-        self._t = now
-        if self.level >= 1.0:
-            self.level -= 1.0
-            return True
-        return False
-
-
 class ControlChecks:
     def __init__(self, typestore: Any) -> None:
         self.ts = typestore
-        self._buckets: dict[str, Bucket] = {}
+        self._buckets: dict[str, TokenBucket] = {}
 
     def decide(self, topic: str, type_name: str, payload: bytes) -> Decision:
         if topic == "aroa/stop":
             return Decision("stop", topic)
-        if not self._buckets.setdefault(topic, Bucket(RATE, BURST)).take():
+        if not self._buckets.setdefault(topic, TokenBucket(RATE, BURST)).take():
             return Decision("refused", topic, why=f"too many messages: at most {RATE:g} a second")
         if len(payload) > MAX_BYTES:
             return Decision("refused", topic, why=f"{len(payload)} bytes: not a {type_name}")
