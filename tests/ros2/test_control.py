@@ -234,14 +234,17 @@ def test_late_joiner_gets_tf_static_and_map(graph):
     run = Run(mission, build_rig(mission, fast=True, seed=0))
     try:
         run.execute([view, AtTick({150: join})])
+        cached: dict[str, bytes] = {}
         for name, samples in late.items():
-            payload, att = samples[0]
-            _seq, stamp, _gid = names.read_attachment(att)
-            assert stamp < joined["t"], name  # from the publisher's cache: put before the joiner was there
-            TS.deserialize_cdr(payload, topics.BY_NAME[name].type)
-        mount = TS.deserialize_cdr(late["tf_static"][0][0], "tf2_msgs/msg/TFMessage").transforms
+            # From the publisher's cache: put before the joiner was there (a live sample put just
+            # after it joined may come first: the history and the live stream are not ordered).
+            before = [payload for payload, att in samples if names.read_attachment(att)[1] < joined["t"]]
+            assert before, name
+            cached[name] = before[0]
+            TS.deserialize_cdr(before[0], topics.BY_NAME[name].type)
+        mount = TS.deserialize_cdr(cached["tf_static"], "tf2_msgs/msg/TFMessage").transforms
         assert {(m.header.frame_id, m.child_frame_id) for m in mount} >= {("base_link", "kinect2_link")}
-        grid = TS.deserialize_cdr(late["map"][0][0], "nav_msgs/msg/OccupancyGrid")
+        grid = TS.deserialize_cdr(cached["map"], "nav_msgs/msg/OccupancyGrid")
         assert grid.header.frame_id == "map" and grid.info.width > 0
     finally:
         for sub in joined.get("subs", []):
