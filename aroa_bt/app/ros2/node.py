@@ -75,17 +75,21 @@ def type_hasher(distro: str, typestore: Any) -> Callable[[str], str]:
     return typestore.hash_rihs01
 
 
+def _entity_keys(node: "Node", topic: Topic, kind: str) -> tuple[str, str, str]:
+    """A publisher's or subscription's fully qualified name, data key and liveliness token key."""
+    name = names.qualified(node.config.namespace, topic.name)
+    type_hash = node.hash(topic.type)
+    return (name, names.data_key(node.config.domain, name, topic.type, type_hash),
+            node.name.entity_token(node.next_id(), kind, name, topic.type, type_hash, topic.qos.keyexpr()))
+
+
 class Publisher:
     def __init__(self, node: "Node", topic: Topic) -> None:
         import zenoh
         import zenoh.ext
 
         self.topic = topic
-        self.name = names.qualified(node.config.namespace, topic.name)
-        type_hash = node.hash(topic.type)
-        self.key = names.data_key(node.config.domain, self.name, topic.type, type_hash)
-        self.token_key = node.name.entity_token(node.next_id(), names.PUBLISHER, self.name, topic.type,
-                                                type_hash, topic.qos.keyexpr())
+        self.name, self.key, self.token_key = _entity_keys(node, topic, names.PUBLISHER)
         self.gid = names.gid(self.token_key)
         self.sequence = 0
         self.sent = 0
@@ -117,11 +121,7 @@ class Publisher:
 class Subscription:
     def __init__(self, node: "Node", topic: Topic, on_sample: Callable[[Topic, Any], None]) -> None:
         self.topic = topic
-        self.name = names.qualified(node.config.namespace, topic.name)
-        type_hash = node.hash(topic.type)
-        self.key = names.data_key(node.config.domain, self.name, topic.type, type_hash)
-        self.token_key = node.name.entity_token(node.next_id(), names.SUBSCRIPTION, self.name, topic.type,
-                                                type_hash, topic.qos.keyexpr())
+        self.name, self.key, self.token_key = _entity_keys(node, topic, names.SUBSCRIPTION)
         self._sub = node.session.declare_subscriber(self.key, lambda sample: on_sample(topic, sample))
         self._token = node.session.liveliness().declare_token(self.token_key)
 
