@@ -32,6 +32,8 @@ from aroa_bt.app.groot.publisher import Groot2View
 from aroa_bt.app.mission import load_mission
 from aroa_bt.app.recording.options import recorder_views
 from aroa_bt.app.rig import build_rig
+from aroa_bt.app.ros2.names import qualified
+from aroa_bt.app.ros2.stream import DEPTH_IMAGE
 from aroa_bt.app.runner import Run
 
 MISSION = Path(__file__).resolve().parents[1] / "missions" / "box_avoidance.yaml"
@@ -140,7 +142,7 @@ def one(kind: tuple[str, ...], seconds: float, pace: float, poll_hz: float, tmp:
     run.execute([*views, timer])
     out = Measured(timer.times)
     if recorder is not None:
-        out.frames, out.dropped, out.size = recorder.written["/camera/depth"], recorder.dropped, (tmp / "run.mcap").stat().st_size
+        out.frames, out.dropped, out.size = recorder.written[qualified(recorder.ros2.namespace, DEPTH_IMAGE)], recorder.dropped, (tmp / "run.mcap").stat().st_size
     if watched is not None:
         out.answered = watched.answered.value
     return out

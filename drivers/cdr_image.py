@@ -17,23 +17,6 @@ from typing import Any
 import numpy as np
 
 IMAGE_SCHEMA = "sensor_msgs/msg/Image"
-#: The ros2msg schema MCAP stores with the channel (the message and its dependencies).
-IMAGE_MSG = """std_msgs/Header header
-uint32 height
-uint32 width
-string encoding
-uint8 is_bigendian
-uint32 step
-uint8[] data
-================================================================================
-MSG: std_msgs/Header
-builtin_interfaces/Time stamp
-string frame_id
-================================================================================
-MSG: builtin_interfaces/Time
-int32 sec
-uint32 nanosec
-"""
 _LE_CDR = b"\x00\x01\x00\x00"
 
 

@@ -1,11 +1,12 @@
 """Depth frames from recordings: the project's MCAP files, ROS 1 bags and ROS 2 bags.
 
 The project's MCAP files (``aroa run --record``) hold the depth frames as ROS 2 ``sensor_msgs/Image``
-in CDR (the frame number as the message's sequence) and Foxglove messages in JSON, the camera model
-as ``foxglove.CameraCalibration``; MCAP files of ``foxglove.RawImage`` in JSON are read too. ROS 1 bags (``.bag``)
-and ROS 2 bags (a folder with ``metadata.yaml``, or its ``.db3`` / ``.mcap`` file) are read with
-``rosbags``, no ROS install: ``sensor_msgs/Image`` and ``sensor_msgs/CameraInfo``. Depth is
-``16UC1`` in millimetres or ``32FC1`` in metres.
+in CDR (the frame number as the message's sequence) on the live graph's name (``recorded_depth_topic``)
+and Foxglove messages in JSON, the camera model as ``foxglove.CameraCalibration``; MCAP files of
+``foxglove.RawImage`` in JSON are read too. ROS 1 bags (``.bag``) and ROS 2 bags (a folder with
+``metadata.yaml``, or its ``.db3`` / ``.mcap`` file) are read with ``rosbags``, no ROS install:
+``sensor_msgs/Image`` and ``sensor_msgs/CameraInfo``. Depth is ``16UC1`` in millimetres or
+``32FC1`` in metres.
 
 ``open_depth_recording`` reads the whole topic once when it opens, so a missing topic, an encoding
 that is not depth, a frame of the wrong size or a truncated file is an error before anything
@@ -30,9 +31,12 @@ from aroa_bt.perception.depth_correction import DepthCorrection
 RECORDING_SUFFIXES = (".mcap", ".bag", ".db3")
 IMAGE_TYPES = ("foxglove.RawImage", "sensor_msgs/msg/Image", "sensor_msgs/Image")
 CAMERA_INFO_TYPES = ("foxglove.CameraCalibration", "sensor_msgs/msg/CameraInfo", "sensor_msgs/CameraInfo")
-#: The channels of the project's own recordings that the replay reads.
-DEPTH_TOPIC = "/camera/depth"
+#: The channels of the project's own recordings that the replay reads (the depth image's:
+#: ``recorded_depth_topic``).
+CALIBRATION_TOPIC = "/camera/calibration"
 DEPTH_CORRECTION_TOPIC = "/camera/depth_correction"
+#: The depth image of the recordings made before it went on the live graph's name.
+OLD_DEPTH_TOPIC = "/camera/depth"
 INSTALL_FORMATS = "install the formats extra: pip install 'aroa-bt[formats]' (mcap, rosbags)"
 
 
@@ -176,6 +180,25 @@ def open_depth_recording(path: str | Path, topic: str | None = None) -> DepthRec
     return DepthRecording(p, topic, topics, frames, lambda: source.images(topic), camera, correction)
 
 
+def recorded_depth_topic(path: str | Path, live_name: str, example: str) -> str:
+    """The depth image topic of a recording of ``aroa run --record``: the live graph's ``live_name``
+    (relative) under the run's ROS 2 namespace, whichever that was, or in older recordings
+    ``/camera/depth``. ``example``: the fully qualified name an error gives, the default namespace's."""
+    p = Path(path)
+    topics = _McapSource(p).topics()
+    live = sorted(t for t, k in topics.items() if t.endswith("/" + live_name) and k in IMAGE_TYPES)
+    if len(live) > 1:
+        raise InputError(p, None, f"several depth image topics ({', '.join(live)}): expected the one of the run's "
+                                  f"ROS 2 namespace")
+    if live:
+        return live[0]
+    if OLD_DEPTH_TOPIC in topics:
+        return OLD_DEPTH_TOPIC
+    raise InputError(p, None, f"no depth image: expected it on {example} ({live_name} under the run's ROS 2 "
+                              f"namespace) or, in a recording made before it went there, on {OLD_DEPTH_TOPIC}; "
+                              f"the topics there are: {_listing(topics)}")
+
+
 # ------------------------------------------------------------------------------------------ helpers
 def _listing(topics: dict[str, str]) -> str:
     return ", ".join(f"{t} ({k})" for t, k in sorted(topics.items())) or "none"
@@ -285,7 +308,8 @@ class _McapSource:
                          int(m["height"]), int(m["step"]), m["encoding"], False, base64.b64decode(m["data"]))
 
     def camera_model(self, image_topic: str, topics: dict[str, str]) -> CameraModel | None:
-        info = _info_topic(image_topic, topics)
+        # The project's recordings have it in JSON; their camera_info beside the image (CDR) says the same.
+        info = CALIBRATION_TOPIC if CALIBRATION_TOPIC in topics else _info_topic(image_topic, topics)
         m = _first(self._messages([info])) if info else None
         return None if m is None else _model_from(m[1]["width"], m[1]["height"], m[1]["K"], m[1].get("D", ()))
 

@@ -107,7 +107,7 @@ def write_ros2_bag(path: Path, mm_frames: list[np.ndarray], encoding: str = "16U
 
 
 def write_foxglove_mcap(path: Path, mm_frames: list[np.ndarray], encoding: str = "16UC1",
-                        topic: str = "/camera/depth") -> Path:
+                        topic: str = DEPTH_TOPIC) -> Path:
     """Frames as foxglove.RawImage JSON messages, written with the mcap library."""
     from mcap.writer import Writer
 
@@ -127,3 +127,32 @@ def write_foxglove_mcap(path: Path, mm_frames: list[np.ndarray], encoding: str =
                           data=json.dumps(msg).encode())
         w.finish()
     return path
+
+
+def rename_topic(src: Path, dst: Path, old: str, new: str | None) -> Path:
+    """A copy of an MCAP file with the channel ``old`` as ``new`` (None: without it), every other
+    channel, message, sequence and metadata as they are: a recording as an older version wrote it."""
+    from mcap.reader import make_reader
+    from mcap.writer import CompressionType, Writer
+
+    with src.open("rb") as f_in, dst.open("wb") as f_out:
+        reader = make_reader(f_in)
+        header = reader.get_header()
+        w = Writer(f_out, compression=CompressionType.LZ4)
+        w.start(profile=header.profile, library=header.library)
+        schemas: dict[int, int] = {}
+        channels: dict[int, int | None] = {}
+        for schema, channel, message in reader.iter_messages():
+            if channel.id not in channels:
+                if schema.id not in schemas:
+                    schemas[schema.id] = w.register_schema(schema.name, schema.encoding, schema.data)
+                topic = new if channel.topic == old else channel.topic
+                channels[channel.id] = None if topic is None else w.register_channel(
+                    topic, channel.message_encoding, schemas[schema.id], channel.metadata)
+            if channels[channel.id] is not None:
+                w.add_message(channels[channel.id], log_time=message.log_time, publish_time=message.publish_time,
+                              data=message.data, sequence=message.sequence)
+        for m in reader.iter_metadata():
+            w.add_metadata(m.name, m.metadata)
+        w.finish()
+    return dst

@@ -27,10 +27,15 @@ from aroa_bt.app.recording.mcap_writer import McapRecorder
 from aroa_bt.app.recording.pipe import RING_SIZE
 from aroa_bt.app.recording.schemas import CHANNELS
 from aroa_bt.app.rig import build_rig
+from aroa_bt.app.ros2.names import qualified
+from aroa_bt.app.ros2.stream import DEPTH_IMAGE
 from aroa_bt.app.runner import Run
+from formats_bags import rename_topic
 
 ROOT = Path(__file__).resolve().parents[2]
 MISSION = ROOT / "missions" / "box_avoidance.yaml"
+#: The depth image: the live graph's name in the default namespace (the other ROS 2 topics: test_recording_ros2).
+DEPTH = qualified("/aroa", DEPTH_IMAGE)
 
 
 class Seen:
@@ -66,7 +71,7 @@ def read(path: Path):
         reader = make_reader(f)
         summary = reader.get_summary()
         messages: dict[str, list] = {}
-        for schema, channel, message in reader.iter_messages(topics=list(CHANNELS)):  # the ROS 2 topics: test_recording_ros2
+        for schema, channel, message in reader.iter_messages(topics=[*CHANNELS, DEPTH]):
             body = read_image_cdr(message.data) if channel.message_encoding == "cdr" else json.loads(message.data)
             if channel.message_encoding == "cdr":
                 body["sequence"] = message.sequence
@@ -91,15 +96,16 @@ def test_every_channel_is_there_with_its_schema_and_rate(recorded):
     summary, messages, metadata = read(path)
     assert {ch.topic: summary.schemas[ch.schema_id].name for ch in summary.channels.values()
             if ch.topic in CHANNELS} == CHANNELS
-    assert {ch.topic for ch in summary.channels.values()
-            if ch.message_encoding != "json" and ch.topic in CHANNELS} == {"/camera/depth"}
-    assert summary.schemas[next(ch.schema_id for ch in summary.channels.values()
-                                if ch.topic == "/camera/depth")].encoding == "ros2msg"
+    assert {ch.topic for ch in summary.channels.values() if ch.message_encoding != "json" and ch.topic in CHANNELS} == set()
+    depth = next(ch for ch in summary.channels.values() if ch.topic == DEPTH)
+    assert (depth.message_encoding, summary.schemas[depth.schema_id].name, summary.schemas[depth.schema_id].encoding) == (
+        "cdr", "sensor_msgs/msg/Image", "ros2msg")
+    assert "/camera/depth" not in {ch.topic for ch in summary.channels.values()}  # the image is there once
     assert metadata["aroa.recorder"]["dropped_snapshots"] == "0" and recorder.error is None
-    count = {topic: len(messages.get(topic, [])) for topic in CHANNELS}
+    count = {topic: len(messages.get(topic, [])) for topic in [*CHANNELS, DEPTH]}
     assert count["/mission"] == count["/camera/calibration"] == count["/camera/depth_correction"] == 1
     assert count["/tree/status"] == result.ticks == seen.ticks
-    assert count["/camera/depth"] == len(seen.depth) > 100
+    assert count[DEPTH] == len(seen.depth) > 100
     assert count["/rover/telemetry"] == count["/rover/pose"] == count["/tf"] == len(seen.telemetry) > 100
     sent = seen.sent | {run.link.sent.seq}  # and the STOP the runner sends after the last tick
     assert count["/rover/commands"] == len(sent) > 1 and messages["/rover/commands"][-1][2]["command"] == "STOP"
@@ -109,7 +115,7 @@ def test_every_channel_is_there_with_its_schema_and_rate(recorded):
     # Rates: the tree every tick, the frames at the camera's 30 fps.
     period = lambda topic: float(np.median(np.diff([t for _, t, _ in messages[topic]])))  # noqa: E731
     assert period("/tree/status") == pytest.approx(run.params.tick_period, rel=0.02)
-    assert period("/camera/depth") == pytest.approx(1 / 30, rel=0.05)
+    assert period(DEPTH) == pytest.approx(1 / 30, rel=0.05)
     assert period("/perception/scan") == pytest.approx(1 / 30, rel=0.05)
     assert period("/rover/telemetry") <= 1 / 20 + 1e-6
 
@@ -120,7 +126,7 @@ def test_messages_say_what_the_run_saw(recorded):
     mission = messages["/mission"][0][2]
     assert mission["waypoints"] == [[w.x, w.y] for w in run.mission.waypoints]
     assert mission["params"]["tick_rate"] == run.params.tick_rate and "BehaviorTree" in mission["tree_xml"]
-    image = messages["/camera/depth"][-1][2]
+    image = messages[DEPTH][-1][2]
     assert (image["encoding"], image["height"], image["width"], image["step"]) == ("32FC1", 424, 512, 2048)
     pixels = np.frombuffer(image["data"], "<f4").reshape(424, 512)
     assert np.isnan(pixels).any() and np.nanmax(pixels) < 10  # metres, NaN where no depth
@@ -128,7 +134,7 @@ def test_messages_say_what_the_run_saw(recorded):
     from rosbags.typesys import Stores, get_typestore
 
     with path.open("rb") as f:
-        raw = list(make_reader(f).iter_messages(topics=["/camera/depth"]))[-1][2]
+        raw = list(make_reader(f).iter_messages(topics=[DEPTH]))[-1][2]
     msg = get_typestore(Stores.ROS2_HUMBLE).deserialize_cdr(raw.data, "sensor_msgs/msg/Image")
     assert (msg.encoding, msg.width, msg.height, msg.step) == ("32FC1", 512, 424, 2048)
     np.testing.assert_array_equal(msg.data.view("<f4").reshape(424, 512), pixels)
@@ -154,6 +160,28 @@ def test_a_recorded_mission_replays_to_the_same_scans(recorded, tmp_path, capsys
     scans = json.loads(out.read_text())["scans"]
     assert scans["compared"] == scans["same"] == scans["recorded"] == len(seen.scan) and not scans["differ"]
     assert f"{scans['same']} the same" in capsys.readouterr().out
+
+
+def test_a_recording_with_the_depth_image_on_the_old_camera_depth_still_replays(recorded, tmp_path, capsys):
+    """Recordings made before the depth image went on the live graph's name have it on /camera/depth."""
+    path, _, _, seen, _ = recorded
+    old = rename_topic(path, tmp_path / "old.mcap", DEPTH, "/camera/depth")
+    out = tmp_path / "replay.json"
+    assert aroa(["replay", str(old), "--fast", "--view", "quiet", "--result", str(out)]) == 0
+    scans = json.loads(out.read_text())["scans"]
+    assert scans["compared"] == scans["same"] == scans["recorded"] == len(seen.scan) and not scans["differ"]
+    capsys.readouterr()
+    for rec, topic in ((old, "/camera/depth"), (path, DEPTH)):  # `aroa detect` finds either on its own
+        assert aroa(["detect", str(rec), "--frame", "3"]) == 0
+        assert capsys.readouterr().out.startswith(f"{rec} {topic}: {len(seen.depth)} frames 512x424")
+
+
+def test_a_recording_without_its_depth_image_names_the_file_and_both_topics(recorded, tmp_path, capsys):
+    bare = rename_topic(recorded[0], tmp_path / "bare.mcap", DEPTH, None)
+    assert aroa(["replay", str(bare), "--fast", "--view", "quiet"]) == 2
+    err, listing = capsys.readouterr().err.split("the topics there are: ")
+    assert f"{bare}: no depth image" in err and DEPTH in err and "/camera/depth;" in err
+    assert "/camera/depth_correction" in listing  # and what the file has instead
 
 
 def test_the_replay_finds_a_scan_that_differs(recorded, tmp_path):
@@ -237,7 +265,7 @@ def test_ctrl_c_leaves_a_readable_file(tmp_path):
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 130, err
     summary, messages, metadata = read(path)
-    assert summary is not None and len(messages["/camera/depth"]) > 5
+    assert summary is not None and len(messages[DEPTH]) > 5
     assert messages["/rover/commands"][-1][2]["command"] == "STOP"
     assert "interrupted" in messages["/events"][-1][2]["message"]
 
@@ -274,7 +302,7 @@ def test_a_set_depth_rate_records_fewer_frames_and_still_replays(tmp_path, capsy
     run = Run(mission, build_rig(mission, fast=True))
     run.execute([McapRecorder(path, depth_rate_hz=10.0, queue_size=1_000_000)])
     _, messages, _ = read(path)
-    times = [t for _, t, _ in messages["/camera/depth"]]
+    times = [t for _, t, _ in messages[DEPTH]]
     assert float(np.median(np.diff(times))) == pytest.approx(0.1, rel=0.05)
     assert aroa(["replay", str(path), "--fast", "--view", "quiet"]) == 0
     assert "the same" in capsys.readouterr().out

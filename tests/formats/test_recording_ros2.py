@@ -1,6 +1,6 @@
 """`aroa run --record` writes the ROS 2 topics of `--ros2` too: the bridge's names (topics.py) in the
-mission's namespace, ros2msg schemas, CDR payloads that rosbags decodes, the last odom at the run's
-estimated pose; and the file still replays. Made without Zenoh."""
+mission's namespace, the depth image among them, ros2msg schemas, CDR payloads that rosbags decodes,
+the last odom at the run's estimated pose; and the file still replays. Made without Zenoh."""
 
 from __future__ import annotations
 
@@ -23,15 +23,16 @@ from aroa_bt.app.recording.mcap_writer import McapRecorder  # noqa: E402
 from aroa_bt.app.recording.schemas import CHANNELS  # noqa: E402
 from aroa_bt.app.rig import build_rig  # noqa: E402
 from aroa_bt.app.ros2 import topics  # noqa: E402
-from aroa_bt.app.ros2.messages import heading_of_yaw, yaw_of_quaternion  # noqa: E402
+from aroa_bt.app.ros2.messages import OPTICAL_FRAME, heading_of_yaw, yaw_of_quaternion  # noqa: E402
+from aroa_bt.app.ros2.names import qualified  # noqa: E402
 from aroa_bt.app.ros2.stream import DEPTH_IMAGE  # noqa: E402
 from aroa_bt.app.runner import Run  # noqa: E402
 from aroa_bt.cli import main as aroa  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 MISSION = ROOT / "missions" / "box_avoidance.yaml"
-#: The bridge's topics but its depth image, which the recording has once, on /camera/depth.
-RECORDED = {t.name: t.type for t in topics.PUBLISHED if t.name != DEPTH_IMAGE}
+#: Every topic the bridge publishes, by the bridge's own table.
+RECORDED = {t.name: t.type for t in topics.PUBLISHED}
 
 
 def ros_channels(path: Path, namespace: str):
@@ -55,7 +56,13 @@ def test_the_ros2_topics_are_the_bridges_with_ros2msg_schemas(recorded):
     path, _, _, recorder = recorded
     channels = ros_channels(path, "/aroa")
     ts = get_typestore(Stores.ROS2_JAZZY)
-    assert set(channels) == {f"/aroa/{name}" for name in RECORDED}
+    # Names and types as the live graph has them, the depth image and its camera_info too.
+    assert {name: schema.name for name, (_, schema) in channels.items()} == {
+        qualified("/aroa", t.name): t.type for t in topics.PUBLISHED}
+    with path.open("rb") as f:  # and the depth image is not there a second time, under another name
+        summary = make_reader(f).get_summary()
+    assert [ch.topic for ch in summary.channels.values()
+            if summary.schemas[ch.schema_id].name == "sensor_msgs/msg/Image"] == [qualified("/aroa", DEPTH_IMAGE)]
     for name, type_name in RECORDED.items():
         encoding, schema = channels[f"/aroa/{name}"]
         assert (encoding, schema.name, schema.encoding) == ("cdr", type_name, "ros2msg")
@@ -77,17 +84,25 @@ def test_every_payload_decodes_and_the_last_odom_is_the_estimated_pose(recorded)
     ts = get_typestore(Stores.ROS2_JAZZY)
     count: dict[str, int] = {}
     last: dict[str, object] = {}
+    frames: dict[str, list[int]] = {}  # the log times of the depth image and its camera_info
     with path.open("rb") as f:
         for schema, channel, message in make_reader(f).iter_messages(topics=[f"/aroa/{n}" for n in RECORDED]):
             msg = ts.deserialize_cdr(message.data, schema.name)  # raises on a payload that does not fit its type
             assert msg.__msgtype__ == schema.name
             count[channel.topic] = count.get(channel.topic, 0) + 1
             last[channel.topic] = msg
+            if channel.topic.startswith("/aroa/kinect2/"):
+                frames.setdefault(channel.topic, []).append(message.log_time)
             if channel.topic == "/aroa/odom":  # stamps on the run's clock, as the log time
                 assert message.log_time == msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
     assert all(count.get(f"/aroa/{n}", 0) > 0 for n in RECORDED), count
     assert count["/aroa/odom"] == count["/aroa/tf"] > 100
     assert count["/aroa/scan"] > 100 and count["/aroa/kinect2/sd/camera_info"] > 10
+    # Every depth frame with its camera model, at its stamp, in the camera's optical frame, as live.
+    assert frames["/aroa/kinect2/sd/image_depth_rect"] == frames["/aroa/kinect2/sd/camera_info"]
+    image, info = last["/aroa/kinect2/sd/image_depth_rect"], last["/aroa/kinect2/sd/camera_info"]
+    assert image.header.frame_id == info.header.frame_id == OPTICAL_FRAME
+    assert (image.encoding, image.width, image.height) == ("32FC1", info.width, info.height)
     assert count["/aroa/rosout"] == len(run.record.events)
     # odom: the odometry's last pose; with tf's map -> odom, the estimated pose (the result's).
     odom, odometry = last["/aroa/odom"], run.snapshot.telemetry.pose

@@ -74,12 +74,15 @@ def build_replay(path: Path, fast: bool = True):
     """The run of a recording on its recorded rover and camera: (Run, ScanCollector, RecordedRun)."""
     from aroa_bt.app.mission import Mission
     from aroa_bt.app.rig import Rig
+    from aroa_bt.app.ros2.config import Ros2Config
+    from aroa_bt.app.ros2.names import qualified
+    from aroa_bt.app.ros2.stream import DEPTH_IMAGE
     from aroa_bt.app.runner import Run
     from aroa_bt.app.tree import resolve_tree
     from aroa_bt.core.clock import ManualClock
     from aroa_bt.core.params import Params
     from aroa_bt.core.waypoints import Waypoint
-    from aroa_bt.drivers.recordings import DEPTH_TOPIC, open_depth_recording, read_recorded_run
+    from aroa_bt.drivers.recordings import open_depth_recording, read_recorded_run, recorded_depth_topic
     from aroa_bt.drivers.replay import RecordedRover, StampedReplayCamera
     from aroa_bt.drivers.rover import Pose
     from aroa_bt.perception.camera_model import KINECT2_IR
@@ -94,7 +97,8 @@ def build_replay(path: Path, fast: bool = True):
     tree = Path(m["tree"])
     if not tree.is_file():  # recorded elsewhere: the packaged tree of the same name
         tree = resolve_tree(tree.stem)
-    frames = open_depth_recording(path, DEPTH_TOPIC)
+    topic = recorded_depth_topic(path, DEPTH_IMAGE, qualified(Ros2Config().namespace, DEPTH_IMAGE))
+    frames = open_depth_recording(path, topic)
     model = frames.camera or KINECT2_IR
     mission = Mission(file=path, name=m.get("name", path.stem), tree=tree,
                       waypoints=tuple(Waypoint(float(x), float(y)) for x, y in m["waypoints"]),

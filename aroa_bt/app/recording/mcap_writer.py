@@ -13,14 +13,15 @@ correction are written once. ``stop()`` hands over what is queued and waits for 
 finished (summary and index), so a run ended by Ctrl-C leaves a complete file; the drop count is
 in the file's ``aroa.recorder`` metadata.
 
-The depth frames are ROS 2 ``sensor_msgs/msg/Image`` in CDR (Foxglove reads it as it is), 32FC1
-metres as the detection saw them (NaN: no depth), so a replay computes the same scans; the
-project's channels are JSON. Beside them, the ROS 2 topics ``aroa run --ros2`` publishes, under the
-same names (the mission's ``ros2.namespace``, default ``/aroa``) and types, made by the same code
-(``aroa_bt.app.ros2.stream``), ros2msg schemas and CDR as MCAP's ROS 2 profile has them: a
-recording looks in Foxglove as the live rover does. Their stamps are the run's clock, as every
-channel's log time (the live graph's are UNIX time). The depth image is not there twice: it is
-``/camera/depth``; ``kinect2/sd/camera_info`` goes with each of its frames.
+The project's channels are JSON (``aroa_bt.app.recording.schemas``). Beside them, the ROS 2 topics
+``aroa run --ros2`` publishes, under the same names (the mission's ``ros2.namespace``, default
+``/aroa``) and types, made by the same code (``aroa_bt.app.ros2.stream``), ros2msg schemas and CDR
+as MCAP's ROS 2 profile has them: a recording looks in Foxglove as the live rover does. Among them
+the depth frames, on ``kinect2/sd/image_depth_rect`` (``/aroa/kinect2/sd/image_depth_rect``):
+``sensor_msgs/msg/Image`` 32FC1 metres as the detection saw them (NaN: no depth), so a replay
+computes the same scans, the camera's frame number as the message's sequence, each with the
+camera model on ``kinect2/sd/camera_info``. Their stamps are the run's clock, as every channel's
+log time (the live graph's are UNIX time).
 """
 
 from __future__ import annotations

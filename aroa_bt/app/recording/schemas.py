@@ -1,8 +1,9 @@
-"""The channels of a recording and their JSON schemas.
+"""The project's JSON channels of a recording and their schemas (the ROS 2 topics beside them, the
+depth image among them, are the live graph's: ``aroa_bt.app.recording.writer_process``).
 
 Foxglove's well-known schemas (``foxglove.*``, as published by Foxglove in JSON Schema form) let
-Foxglove open a recording as it is: the depth image, the camera model, the pose, the frame
-transform, the event log and the local map. The project's own messages (telemetry, the tree,
+Foxglove open a recording as it is: the camera model, the pose, the frame transform, the event log
+and the local map. The project's own messages (telemetry, the tree,
 the scan, the commands, the mission) have schemas of their own named ``aroa.*``. Messages are
 JSON; bytes are base64, as Foxglove's JSON encoding has them; numbers that are not finite
 (``inf`` "nothing there", ``NaN`` "no reading") are written as ``null``.
@@ -103,7 +104,6 @@ SCHEMAS = {**FOXGLOVE, **AROA}
 
 #: topic -> schema name. Frames: ``mission`` (x right, y forward, z up), ``rover``, ``camera``.
 CHANNELS = {
-    "/camera/depth": "sensor_msgs/msg/Image",
     "/camera/calibration": "foxglove.CameraCalibration",
     "/camera/depth_correction": "aroa.DepthCorrection",
     "/rover/telemetry": "aroa.Telemetry",

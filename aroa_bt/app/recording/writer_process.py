@@ -25,15 +25,12 @@ import signal
 import sys
 from typing import Any
 
-import numpy as np
-
 from aroa_bt.app.recording import messages
 from aroa_bt.app.recording.pipe import read_frames
 from aroa_bt.app.recording.schemas import CHANNELS, SCHEMAS
 from aroa_bt.app.ros2 import topics
 from aroa_bt.app.ros2.names import qualified
 from aroa_bt.app.ros2.stream import DEPTH_IMAGE, TopicStream, logger_of, typestore_of
-from aroa_bt.drivers.cdr_image import IMAGE_MSG, IMAGE_SCHEMA, image_cdr
 
 #: The signals that end a run (Ctrl-C, systemctl stop, a closed terminal): for the executive only.
 ENDING = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
@@ -54,12 +51,8 @@ class Recording:
         self._writer.start(profile="", library="aroa-bt")
         schema_ids = {name: self._writer.register_schema(name, "jsonschema", json.dumps(schema).encode())
                       for name, schema in SCHEMAS.items()}
-        image_schema = self._writer.register_schema(IMAGE_SCHEMA, "ros2msg", IMAGE_MSG.encode())
-        self._channels = {
-            # Raw pixels: no base64, no JSON on the busiest message.
-            topic: self._writer.register_channel(topic, "cdr", image_schema) if schema == IMAGE_SCHEMA
-            else self._writer.register_channel(topic, "json", schema_ids[schema])
-            for topic, schema in CHANNELS.items()}
+        self._channels = {topic: self._writer.register_channel(topic, "json", schema_ids[schema])
+                          for topic, schema in CHANNELS.items()}
         self._tree = messages.TreeStatus()
         self._scans = messages.ObstacleScans()
         self._ros = self._ros2_channels(start["ros2"])
@@ -68,15 +61,13 @@ class Recording:
         self._write_ros(self._stream.run(start["t"], 0.0))  # stamps on the run's clock, as the log times
 
     def _ros2_channels(self, ros2: dict[str, Any]) -> dict[str, str]:
-        """The live graph's topics (but the depth image, which is ``/camera/depth``) as channels
-        under their fully qualified names; topic -> that name."""
+        """The live graph's topics, the depth image too, as channels under their fully qualified
+        names; topic -> that name."""
         ts = typestore_of(ros2["distro"])
         self._stream = TopicStream(ts, logger_of(ros2["namespace"]), ros2["mount"], tuple(ros2["ranges"]),
-                                   ros2["checks"], depth_images=False)
+                                   ros2["checks"])
         names = {}
         for topic in topics.PUBLISHED:
-            if topic.name == DEPTH_IMAGE:
-                continue
             name = names[topic.name] = qualified(ros2["namespace"], topic.name)
             msgdef, _ = ts.generate_msgdef(topic.type, ros_version=2)
             schema = self._writer.register_schema(topic.type, "ros2msg", msgdef.encode())
@@ -84,9 +75,11 @@ class Recording:
             self.written[name] = 0
         return names
 
-    def _write_ros(self, out: list[tuple[str, float, bytes]]) -> None:
+    def _write_ros(self, out: list[tuple[str, float, bytes]], depth_seq: int | None = None) -> None:
+        """``depth_seq``: the camera's frame number, as the depth image's sequence: a replay numbers
+        its frames by it, as the recorded scans are."""
         for topic, t, data in out:
-            self._write(self._ros[topic], t, data)
+            self._write(self._ros[topic], t, data, sequence=depth_seq if topic == DEPTH_IMAGE else None)
 
     def add(self, kind: str, body: dict[str, Any]) -> None:
         if self.error:
@@ -121,11 +114,6 @@ class Recording:
     def _tick(self, item: dict[str, Any]) -> None:
         if "camera" in item:
             self._write("/camera/calibration", item["camera"]["stamp"], messages.calibration(item["camera"]))
-        depth = item.get("depth")
-        if depth is not None:
-            pixels = np.frombuffer(depth["pixels"], "<f4").reshape(depth["height"], depth["width"])
-            self._write("/camera/depth", depth["stamp"], image_cdr(pixels, depth["stamp"]),
-                        sequence=depth["seq"] & 0xFFFFFFFF)
         tel = item.get("telemetry")
         if tel is not None:
             self._write("/rover/telemetry", tel["stamp"], messages.telemetry(tel))
@@ -140,7 +128,8 @@ class Recording:
             self._write("/perception/scan", item["scan"]["stamp"], self._scans.encode(item["scan"]))
         if "map" in item:
             self._write("/map/local", item["map"]["stamp"], messages.grid(item["map"]))
-        self._write_ros(self._stream.tick(item))
+        depth = item.get("depth")
+        self._write_ros(self._stream.tick(item), None if depth is None else depth["seq"] & 0xFFFFFFFF)
 
 
 def _say(message: dict[str, Any]) -> None:

@@ -44,11 +44,9 @@ class TopicStream:
     speed, where the scan's rays start for ``tf_static``, the camera model, the health, the route)."""
 
     def __init__(self, typestore: Any, logger: str, mount: dict[str, float], ranges: tuple[float, float],
-                 checks: str, depth_images: bool = True) -> None:
-        """``depth_images``: the depth image itself too (the recording has it on a channel of its own)."""
+                 checks: str) -> None:
         self.m = Messages(typestore, logger)
         self.mount, self.ranges, self.checks = mount, ranges, checks
-        self.depth_images = depth_images
         self._pose: dict[str, Any] | None = None
         self._scan_origin: tuple[float, float] | None = None
         self._camera: dict[str, Any] | None = None
@@ -104,11 +102,10 @@ class TopicStream:
             self._camera = item["camera"]
         depth = item.get("depth")
         if depth is not None:
-            if self.depth_images:
-                from aroa_bt.drivers.cdr_image import image_cdr
+            from aroa_bt.drivers.cdr_image import image_cdr
 
-                pixels = np.frombuffer(depth["pixels"], "<f4").reshape(depth["height"], depth["width"])
-                out.append((DEPTH_IMAGE, depth["stamp"], image_cdr(pixels, depth["stamp"] + self.m.offset, OPTICAL_FRAME)))
+            pixels = np.frombuffer(depth["pixels"], "<f4").reshape(depth["height"], depth["width"])
+            out.append((DEPTH_IMAGE, depth["stamp"], image_cdr(pixels, depth["stamp"] + self.m.offset, OPTICAL_FRAME)))
             if self._camera is not None:
                 self._cdr(out, "kinect2/sd/camera_info", depth["stamp"], self.m.camera_info(self._camera, depth["stamp"]))
         if t - self._diagnostics_t >= DIAGNOSTICS_PERIOD:
