@@ -44,6 +44,13 @@
               <LeaveKeepout name="LeaveKeepout" pose="{pose}" route="{route}" route_out="{route}"/>
             </SuccessIsRunning>
             <MissionComplete name="MissionComplete" route="{route}"/>
+            <!-- With a map loaded: a leg blocked on the whole map (a wall between rooms) is planned
+                 over all of it, through doors, before the local avoidance sees it; its corners go
+                 before the waypoint, and what is new on the way is the avoidance's. -->
+            <SuccessIsRunning name="RouteThenGoOn">
+              <RouteOnMap name="RouteOnMap" local_map="{local_map}" pose="{pose}" route="{route}" no_way="{no_way}"
+                          route_out="{route}" command="{command}" no_way_out="{no_way}" abort_reason="{abort_reason}"/>
+            </SuccessIsRunning>
             <SuccessIsRunning name="AvoidThenGoOn">
               <SubTree ID="Avoidance" name="Avoid" local_map="{local_map}" scan="{scan}" pose="{pose}"
                        route="{route}" sent="{sent}" telemetry="{telemetry}" command="{command}"

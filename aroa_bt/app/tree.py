@@ -25,8 +25,8 @@ from py_trees.parsers import behaviour_tree_xml as bt_xml
 from py_trees.ports import PortsMixin
 from py_trees.ports_utils import convert_str_to_type
 
-from aroa_bt.behaviours import (acting, avoidance, battery, detours, following, homing, localising, path, recovery,
-                                 safety, sensing, ticking, timing, waypoint_actions, zones)
+from aroa_bt.behaviours import (acting, avoidance, battery, detours, following, homing, localising, map_route, path,
+                                 recovery, safety, sensing, ticking, timing, waypoint_actions, zones)
 from aroa_bt.behaviours.base import AroaBehaviour
 from aroa_bt.behaviours.context import Context
 from aroa_bt.core import keys
@@ -40,8 +40,8 @@ _STRUCTURAL = {"behaviortree", "subtree", "subtreeplus", "root", "include", "imp
 def aroa_nodes() -> dict[str, type]:
     """Every node class the AROA trees can use, by XML tag."""
     nodes: dict[str, type] = {}
-    for module in (sensing, localising, safety, acting, path, avoidance, following, detours, recovery, timing,
-                   waypoint_actions, battery, homing, zones):
+    for module in (sensing, localising, safety, acting, path, avoidance, following, detours, map_route, recovery,
+                   timing, waypoint_actions, battery, homing, zones):
         for name, cls in inspect.getmembers(module, inspect.isclass):
             if (cls.__module__ == module.__name__ and issubclass(cls, PortsMixin)
                     and not name.startswith("_") and cls is not AroaBehaviour):

@@ -121,6 +121,12 @@ class Params:
     obstacle_depth: float = _p(0.35, "m", "a route waypoint this near behind a surface the camera sees is inside that obstacle", 0.0, 5.0)
     unreachable_confirm: float = _p(3.0, "s", "a route waypoint must look unreachable this long before it is given up", 0.0, 60.0)
     unreachable: str = _p("skip", "choice", "a route waypoint inside an obstacle: skip it (reported) or fail the mission", choices=("skip", "fail"))
+    # --- the route over the whole map (aroa_bt.perception.map_route) ---
+    map_route: str = _p("map", "choice", "plan the way to the next waypoint over the whole map that lasts when the straight leg there is blocked on it: with a loaded map (map), also without one (always), or never (off)", choices=("map", "always", "off"))
+    map_route_resolution: float = _p(0.16, "m", "side of a cell of the whole-map route's grid (a whole number of map_resolution cells; a door narrower than the rover's width plus two of them may not be found)", 0.01, 1.0)
+    map_route_solid_cells: float = _p(2, "cells", "a cell of the whole-map route's grid is solid when at least this many of the map's cells in it are (one alone is as likely a far hit's range error at a door's jamb)", 1, 100)
+    map_route_near: float = _p(1.5, "m", "the local window's own evidence counts for the whole-map route this near the rover; farther, a glimpse does not close a way the map that lasts has (the rover goes to look)", 0.0, 10.0)
+    map_route_period: float = _p(2.0, "s", "the route ahead is checked against what lasts of the whole map this often, and planned again at most this often", 0.1, 600.0)
     cruise_speed: float = _p(0.15, "m/s", "FORWARD speed while the map ahead is clear for cruise_clear_distance", 0.01, 0.30)
     cruise_clear_distance: float = _p(1.5, "m", "clear corridor ahead needed to drive at cruise_speed", 0.1, 10.0)
     cruise_known_fraction: float = _p(0.8, "1", "at least this much of that corridor must have been seen free", 0.0, 1.0)
