@@ -15,7 +15,7 @@ from aroa_bt.core.record import WAYPOINT_INSERTED, WAYPOINT_SKIPPED
 from aroa_bt.core.route import Route
 from aroa_bt.core.waypoints import Waypoint
 from aroa_bt.perception.local_map import LocalMap
-from aroa_bt.perception.map_route import ALL, LASTING, SEEN, MapRoute, MapRouter, blocking, coarse_map
+from aroa_bt.perception.map_route import ALL, LASTING, SEEN, GridBuilder, MapRoute, MapRouter, blocking, coarse_map
 from aroa_bt.perception.planner import inflation_radius
 
 #: The kind of the event of a waypoint the whole map shows no way to.
@@ -25,8 +25,8 @@ NO_WAY_ON_MAP = "no_way_on_map"
 class RouteOnMap(AroaBehaviour):
     """With a map loaded (``map_route``): when the route ahead to the next mission waypoint (the
     legs from the rover through any detour's corners) is blocked on the whole map, plans the way
-    there over all of it on a worker thread, the rover held still (STOP, RUNNING) until the plan
-    is there, and puts its corners before the waypoint, replacing any detour (SUCCESS, that
+    there over all of it (the map read a strip a tick, then planned on a worker thread), the
+    rover held still (STOP, RUNNING) until the plan is there, and puts its corners before the waypoint, replacing any detour (SUCCESS, that
     tick). The route ahead is checked when the waypoint becomes the next, then every
     ``map_route_period`` against what lasts (beyond the local window, and a loaded map's walls in
     it), and planned again when the local map finds no way there (``no_way``: the way may be
@@ -49,6 +49,8 @@ class RouteOnMap(AroaBehaviour):
         self._no_way: tuple[Waypoint, float] | None = None
         self._checked_at = -math.inf
         self._planned_at = -math.inf
+        #: The grid being read for a plan to this waypoint, a strip a tick.
+        self._building: tuple[Waypoint, GridBuilder] | None = None
 
     def shutdown(self) -> None:
         self.router.close()
@@ -71,6 +73,9 @@ class RouteOnMap(AroaBehaviour):
             return self._hold("planning the way on the whole map")
         now = self.ctx.clock.now()
         m: LocalMap = self.get_input("local_map")
+        if self._building is not None and self._building[0] == goal:
+            return self._build(goal, pose, m, now)
+        self._building = None
         if goal != self._goal:
             self._goal, self._no_way, self._checked_at = goal, None, now
             need = self._blocked(m, pose, route, goal)
@@ -90,12 +95,22 @@ class RouteOnMap(AroaBehaviour):
         if not need:
             self.feedback_message = "the route ahead is clear on the map"
             return Status.FAILURE
-        grid = coarse_map(m, p, (pose.x, pose.y), (goal.x, goal.y), loaded=self.ctx.prior_map is not None)
-        if grid is None:
+        if m.lasting_extent() is None:
             self.feedback_message = "no map yet"
             return Status.FAILURE
+        builder = GridBuilder(m, p, (pose.x, pose.y), (goal.x, goal.y), loaded=self.ctx.prior_map is not None)
+        self._building = (goal, builder)
+        return self._build(goal, pose, m, now)
+
+    def _build(self, goal: Waypoint, pose: Pose, m: LocalMap, now: float) -> Status:
+        """A strip more of the whole map's grid (a large map takes several ticks); once it is
+        whole, the plan handed to the worker."""
+        grid = self._building[1].step(m)
+        if grid is None:
+            return self._hold("reading the whole map")
+        self._building = None
         grid = grid.with_solid(self.ctx.keepout_mask(grid, pose))  # type: ignore[arg-type]
-        self.router.submit(goal, grid, p, (pose.x, pose.y), (goal.x, goal.y))
+        self.router.submit(goal, grid, self.ctx.params, (pose.x, pose.y), (goal.x, goal.y))
         self._planned_at = now
         return self._hold("planning the way on the whole map")
 

@@ -143,12 +143,12 @@ def coarse_factor(m: LocalMap, p: Params) -> int:
     return max(1, int(round(p.map_route_resolution / m.resolution)))
 
 
-def coarse_map(m: LocalMap, p: Params, rover: Point, goal: Point | None = None,
-               box: tuple[Point, Point] | None = None, loaded: bool = True) -> CoarseMap | None:
-    """The map that lasts on coarse cells (the rules above), the rover at ``rover``, ``loaded``
-    whether a map was loaded: all it has seen, grown to hold the rover and ``goal`` with room
-    round them; or only the block ``box`` = ((x0, y0), (x1, y1)) of it. None before the map's
-    first update."""
+def coarse_cells(m: LocalMap, p: Params, rover: Point, goal: Point | None = None,
+                 box: tuple[Point, Point] | None = None) -> tuple[tuple[int, int], tuple[int, int]] | None:
+    """``((cx0, cy0), (rows, cols))`` in coarse cells (cell ``(cx, cy)`` has its corner at
+    ``(cx, cy) * map_route_resolution``): all the map that lasts has seen, grown to hold the
+    rover and ``goal`` with room round them; or the block ``box`` = ((x0, y0), (x1, y1)). None
+    before the map's first update."""
     extent = m.lasting_extent()
     if extent is None:
         return None
@@ -164,14 +164,31 @@ def coarse_map(m: LocalMap, p: Params, rover: Point, goal: Point | None = None,
         (x0, y0), (x1, y1) = box
         ix0, iy0, ix1, iy1 = math.floor(x0 / res), math.floor(y0 / res), math.ceil(x1 / res), math.ceil(y1 / res)
     cx0, cy0 = ix0 // k, iy0 // k
-    cx1, cy1 = -(-ix1 // k), -(-iy1 // k)
-    cell0, shape = (cx0 * k, cy0 * k), ((cy1 - cy0) * k, (cx1 - cx0) * k)
-    solid, free, fixed, near = fine_solid(m, p, cell0, shape, rover, loaded)
-    rows, cols = cy1 - cy0, cx1 - cx0
+    return (cx0, cy0), (-(-iy1 // k) - cy0, -(-ix1 // k) - cx0)
+
+
+def coarse_map(m: LocalMap, p: Params, rover: Point, goal: Point | None = None,
+               box: tuple[Point, Point] | None = None, loaded: bool = True) -> CoarseMap | None:
+    """The map that lasts on coarse cells (the rules above) over ``coarse_cells``, the rover at
+    ``rover``, ``loaded`` whether a map was loaded; None before the map's first update."""
+    cells = coarse_cells(m, p, rover, goal, box)
+    return None if cells is None else coarse_block(m, p, *cells, rover, loaded)
+
+
+def coarse_block(m: LocalMap, p: Params, c0: tuple[int, int], cshape: tuple[int, int], rover: Point,
+                 loaded: bool = True) -> CoarseMap:
+    """The coarse cells ``cshape`` = (rows, cols) from coarse cell ``c0`` = (cx0, cy0)."""
+    res, k = m.resolution, coarse_factor(m, p)
+    rows, cols = cshape
+    cell0 = (c0[0] * k, c0[1] * k)
+    solid, free, fixed, near = fine_solid(m, p, cell0, (rows * k, cols * k), rover, loaded)
     least = int(p.map_route_solid_cells)
 
     def pooled(a: np.ndarray, at_least: int = least) -> np.ndarray:
-        return np.count_nonzero(a.reshape(rows, k, cols, k), axis=(1, 3)) >= at_least
+        # A block's mean by OpenCV (exact for a whole factor): numpy's count over two axes was
+        # most of a large map's build.
+        mean = cv2.resize(a.astype(np.float32), (cols, rows), interpolation=cv2.INTER_AREA)
+        return mean * (k * k) >= at_least - 0.5
 
     coarse_solid = pooled(solid)
     side = k * res
@@ -182,21 +199,55 @@ def coarse_map(m: LocalMap, p: Params, rover: Point, goal: Point | None = None,
                      pooled(near) & coarse_solid, around, (cell0[0] * res, cell0[1] * res), side)
 
 
+class GridBuilder:
+    """The whole map's coarse grid built a strip at a time, at most ``STRIP_CELLS`` of the map's
+    cells a tick (a 50 x 50 m map is 1.6 million: read at once, some 50 ms of a 33 ms tick).
+    The strips are blocks of one grid: together they are the grid ``coarse_map`` makes."""
+
+    STRIP_CELLS = 1 << 17
+
+    def __init__(self, m: LocalMap, p: Params, rover: Point, goal: Point, loaded: bool = True) -> None:
+        self.p, self.rover, self.loaded = p, rover, loaded
+        self.cells = coarse_cells(m, p, rover, goal)
+        k = coarse_factor(m, p)
+        cols = self.cells[1][1] if self.cells is not None else 1
+        self.rows_per_step = max(1, self.STRIP_CELLS // (cols * k * k))
+        self.strips: list[CoarseMap] = []
+
+    def step(self, m: LocalMap) -> CoarseMap | None:
+        """One more strip; the whole grid once the last is built (None before)."""
+        if self.cells is None:
+            return None
+        (cx0, cy0), (rows, cols) = self.cells
+        done = sum(g.shape[0] for g in self.strips)
+        n = min(self.rows_per_step, rows - done)
+        self.strips.append(coarse_block(m, self.p, (cx0, cy0 + done), (n, cols), self.rover, self.loaded))
+        if done + n < rows:
+            return None
+        first = self.strips[0]
+        return dataclasses.replace(first, **{f: np.concatenate([getattr(g, f) for g in self.strips])
+                                             for f in ("solid_cells", "known", "fixed", "near", "around")})
+
+
 def fine_solid(m: LocalMap, p: Params, cell0: tuple[int, int], shape: tuple[int, int],
                rover: Point, loaded: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(solid, free, fixed, near) bool blocks of the map that lasts, corner at mission cell
     ``cell0``: fixed, the loaded map's solid cells not seen free since (``loaded``), or else the
     solid cells beyond the window; near, the window's within ``map_route_near`` of ``rover``."""
-    l = m.lasting(cell0, shape)
-    occupied, free = l >= p.map_occupied, l <= p.map_free
+    r = int(math.floor(p.obstacle_thickness / m.resolution + 1e-9))
+    # Read r cells more all round: the unseen depth behind a surface just outside the block.
+    grown0, grown = (cell0[0] - r, cell0[1] - r), (shape[0] + 2 * r, shape[1] + 2 * r)
+    inner = (slice(r, r + shape[0]), slice(r, r + shape[1]))
+    l = m.lasting(grown0, grown)
+    occupied_all, free = l >= p.map_occupied, l[inner] <= p.map_free
+    occupied = occupied_all[inner]
     solid = occupied | (m.lasting_standing(cell0, shape) & ~free)
-    if p.obstacle_thickness > 0 and occupied.any():
+    if r > 0 and occupied_all.any():
         behind = m.lasting_map.read("behind", cell0, shape)
-        r = int(math.floor(p.obstacle_thickness / m.resolution + 1e-9))
         yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
         # LocalMap.inflated's disc: the cells whose centre is within the thickness of one's centre.
         disc = ((xx * xx + yy * yy) * m.resolution ** 2 <= p.obstacle_thickness ** 2 + 1e-12).astype(np.uint8)
-        solid |= cv2.dilate(occupied.view(np.uint8), disc).view(bool) & behind & ~free
+        solid |= cv2.dilate(occupied_all.view(np.uint8), disc).view(bool)[inner] & behind & ~free
     if loaded:
         fixed = (m.lasting_map.read("prior", cell0, shape) >= p.map_occupied) & ~free
     else:

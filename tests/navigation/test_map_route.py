@@ -18,8 +18,8 @@ from aroa_bt.core.params import Params
 from aroa_bt.drivers.rover import Pose
 from aroa_bt.perception.footprint import CELL_POINTS
 from aroa_bt.perception.local_map import LocalMap
-from aroa_bt.perception.map_route import (ALL, LASTING, SEEN, CoarseMap, MapRouter, blocking, coarse_map,
-                                          plan_route)
+from aroa_bt.perception.map_route import (ALL, LASTING, SEEN, CoarseMap, GridBuilder, MapRouter, blocking,
+                                          coarse_map, plan_route)
 from aroa_bt.perception.planner import inflation_radius
 from aroa_bt.testing.maps import occupy
 
@@ -312,6 +312,22 @@ def test_the_box_grid_is_a_block_of_the_whole_grid():
     assert np.array_equal(part.fixed, whole.fixed[dy:dy + h, dx:dx + w])
 
 
+def test_the_grid_built_a_strip_at_a_time_is_the_whole_grid(monkeypatch):
+    m = loaded()
+    occupy(m, [(0.8, 5.0), (0.8, 5.04)])
+    whole = coarse_map(m, P, (0.0, 5.0), (4.0, 5.0))
+    monkeypatch.setattr(GridBuilder, "STRIP_CELLS", 3000)  # a few rows of coarse cells a step
+    builder = GridBuilder(m, P, (0.0, 5.0), (4.0, 5.0))
+    steps, grid = 0, None
+    while grid is None:
+        grid = builder.step(m)
+        steps += 1
+    assert steps > 5
+    assert grid.origin == whole.origin and grid.shape == whole.shape
+    for f in ("solid_cells", "known", "fixed", "near", "around"):
+        assert np.array_equal(getattr(grid, f), getattr(whole, f)), f
+
+
 def test_the_router_plans_on_its_thread_and_gives_the_result_once():
     m = loaded()
     g = coarse_map(m, P, (0.0, 5.0), (4.0, 5.0))
@@ -454,3 +470,15 @@ def test_a_detour_the_local_map_put_into_the_dead_end_is_replaced_at_the_next_ch
     b.router.wait()
     assert tick(kit, b) == S.SUCCESS
     assert min(w.y for w in get("/route").points if w.inserted) < 1.0
+
+
+def test_a_large_map_is_read_a_strip_a_tick_the_rover_held_still(monkeypatch):
+    monkeypatch.setattr(GridBuilder, "STRIP_CELLS", 5000)
+    kit, b = leaf()
+    statuses = []
+    while b.router.pending is None:
+        statuses.append(tick(kit, b))
+        assert statuses[-1] == S.RUNNING and stopped()
+    assert len(statuses) > 3
+    b.router.wait()
+    assert tick(kit, b) == S.SUCCESS
