@@ -15,8 +15,7 @@ from aroa_bt.core.record import WAYPOINT_INSERTED, WAYPOINT_SKIPPED
 from aroa_bt.core.route import Route
 from aroa_bt.core.waypoints import Waypoint
 from aroa_bt.perception.local_map import LocalMap
-from aroa_bt.perception.map_route import ALL, LASTING, SEEN, GridBuilder, MapRoute, MapRouter, blocking, coarse_map
-from aroa_bt.perception.planner import inflation_radius
+from aroa_bt.perception.map_route import ALL, LASTING, SEEN, GridBuilder, MapRoute, MapRouter, route_blocked
 
 #: The kind of the event of a waypoint the whole map shows no way to.
 NO_WAY_ON_MAP = "no_way_on_map"
@@ -124,15 +123,8 @@ class RouteOnMap(AroaBehaviour):
             points.append((w.x, w.y))
             if w == goal:
                 break
-        p = self.ctx.params
-        pad = inflation_radius(p) + 2 * p.map_route_resolution
-        xs, ys = [x for x, _ in points], [y for _, y in points]
-        grid = coarse_map(m, p, (pose.x, pose.y), box=((min(xs) - pad, min(ys) - pad), (max(xs) + pad, max(ys) + pad)),
-                          loaded=self.ctx.prior_map is not None)
-        if grid is None:
-            return False
-        grid = grid.with_solid(self.ctx.keepout_mask(grid, pose))  # type: ignore[arg-type]
-        return len(blocking(grid, points, p.robot_width / 2.0)) > 0
+        return route_blocked(m, self.ctx.params, points, loaded=self.ctx.prior_map is not None,
+                             extra=lambda grid: self.ctx.keepout_mask(grid, pose))  # type: ignore[arg-type]
 
     def _taken(self, route: Route, goal: Waypoint, way: MapRoute | None) -> Status:
         """The plan done: its corners before the goal; or no way, said, then given up."""

@@ -8,7 +8,8 @@ opposite one (a way through a dozen doors). Printed, medians of ``reps``:
 
 * on the tick's thread: a strip of the whole map's coarse grid (read a strip a tick when a plan
   is needed: the median and the slowest strip, and the whole grid at once for comparison), and
-  the check of a route ahead (a 10 m leg's block of it, every ``map_route_period``);
+  the check of a route ahead (the straight leg from corner to corner, 2 m at a time, every
+  ``map_route_period``);
 * on the worker: the plan;
 * what the worker's plan costs the tick: a tick's worth of map work (the local map's update of
   a frame: 2 ms here) timed alone and while a plan runs beside it.
@@ -33,7 +34,7 @@ from aroa_bt.core.params import Params  # noqa: E402
 from aroa_bt.drivers.mock import ScriptedObstacles  # noqa: E402
 from aroa_bt.drivers.rover import Pose  # noqa: E402
 from aroa_bt.perception.local_map import LocalMap  # noqa: E402
-from aroa_bt.perception.map_route import GridBuilder, blocking, coarse_map, plan_route  # noqa: E402
+from aroa_bt.perception.map_route import GridBuilder, coarse_map, plan_route, route_blocked  # noqa: E402
 from aroa_bt.testing.maps import wide_face, with_wide  # noqa: E402
 
 
@@ -89,9 +90,7 @@ def main() -> int:
             done = builder.step(m)
             strips.append(time.perf_counter() - t)
     n_strips = len(strips) // args.reps
-    leg = ((2.5, 2.5), (2.5, 12.5))
-    check = median_ms(lambda: blocking(coarse_map(m, p, rover, box=((2.0, 2.0), (3.0, 13.0))), list(leg),
-                                       p.robot_width / 2), args.reps)
+    check = median_ms(lambda: route_blocked(m, p, [rover, goal]), args.reps)
     way = plan_route(grid, p, rover, goal)
     plan = median_ms(lambda: plan_route(grid, p, rover, goal), args.reps)
 
@@ -124,7 +123,7 @@ def main() -> int:
     print(f"{'tick: a strip of the grid (' + str(n_strips) + ' strips)':40s} {statistics.median(strips) * 1e3:10.1f}")
     print(f"{'tick: the slowest strip':40s} {max(strips) * 1e3:10.1f}")
     print(f"{'(the whole grid at once)':40s} {build:10.1f}")
-    print(f"{'tick: a 10 m leg checked':40s} {check:10.2f}")
+    print(f"{'tick: the corner-to-corner leg checked':40s} {check:10.2f}")
     print(f"{'worker: the plan':40s} {plan:10.1f}")
     print(f"{'tick: a map update alone':40s} {alone:10.2f}")
     print(f"{'tick: a map update beside a plan':40s} {beside:10.2f}")

@@ -50,7 +50,7 @@ import concurrent.futures
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Sequence
 
 import cv2
 import numpy as np
@@ -284,6 +284,35 @@ def blocking(grid: CoarseMap, points: Sequence[Point], radius: float, skip_start
     for a, b in zip(points, points[1:]):
         hit |= near_segment(px, py, side, a, b, radius)
     return np.stack([px[hit], py[hit]], axis=1)
+
+
+#: A route ahead is checked in pieces this long, m: a leg across a large map would otherwise
+#: read all of it at once on the tick.
+CHECK_PIECE = 2.0
+
+
+def route_blocked(m: LocalMap, p: Params, points: Sequence[Point], loaded: bool = True,
+                  extra: Callable[[CoarseMap], np.ndarray | None] | None = None) -> bool:
+    """The polyline ``points`` (the rover first) would bring the footprint (``robot_width`` / 2)
+    onto a fixed cell (``blocking``), ``extra(grid)`` (keepout zones' cells) counted too; read a
+    block round each ``CHECK_PIECE`` of it at a time."""
+    pad = inflation_radius(p) + 2 * p.map_route_resolution
+    rover, first = points[0], True
+    for (ax, ay), (bx, by) in zip(points, points[1:]):
+        n = max(1, math.ceil(math.hypot(bx - ax, by - ay) / CHECK_PIECE))
+        for i in range(n):
+            a = (ax + (bx - ax) * i / n, ay + (by - ay) * i / n)
+            b = (ax + (bx - ax) * (i + 1) / n, ay + (by - ay) * (i + 1) / n)
+            box = ((min(a[0], b[0]) - pad, min(a[1], b[1]) - pad), (max(a[0], b[0]) + pad, max(a[1], b[1]) + pad))
+            grid = coarse_map(m, p, rover, box=box, loaded=loaded)
+            if grid is None:
+                return False
+            if extra is not None:
+                grid = grid.with_solid(extra(grid))
+            if len(blocking(grid, [a, b], p.robot_width / 2.0, skip_start=first)) > 0:
+                return True
+            first = False
+    return False
 
 
 def plan_route(grid: CoarseMap, p: Params, start: Point, goal: Point) -> MapRoute | None:

@@ -19,7 +19,7 @@ from aroa_bt.drivers.rover import Pose
 from aroa_bt.perception.footprint import CELL_POINTS
 from aroa_bt.perception.local_map import LocalMap
 from aroa_bt.perception.map_route import (ALL, LASTING, SEEN, CoarseMap, GridBuilder, MapRouter, blocking,
-                                          coarse_map, plan_route)
+                                          coarse_map, plan_route, route_blocked)
 from aroa_bt.perception.planner import inflation_radius
 from aroa_bt.testing.maps import occupy
 
@@ -299,6 +299,19 @@ def test_a_loaded_wall_seen_free_no_longer_lasts():
     g = coarse_map(m, P, (0.0, 5.0), (4.0, 5.0))
     assert not g.fixed[g.cell_of(2.04, 4.0)] and not g.solid_cells[g.cell_of(2.04, 4.0)]
     assert ox < 2.04 < ox + m.shape[1] * res
+
+
+def test_a_route_checked_in_pieces_is_blocked_as_on_the_whole_grid():
+    m = loaded()
+    whole = coarse_map(m, P, (0.0, 5.0))
+    rng = np.random.default_rng(3)
+    hits = 0
+    for _ in range(30):
+        pts = [(0.0, 5.0)] + [tuple(float(v) for v in rng.uniform([-1.5, -0.5], [5.5, 6.5])) for _ in range(2)]
+        piecewise = route_blocked(m, P, pts)
+        assert piecewise == (len(blocking(whole, pts, P.robot_width / 2)) > 0), pts
+        hits += piecewise
+    assert 0 < hits < 30
 
 
 def test_the_box_grid_is_a_block_of_the_whole_grid():
