@@ -31,11 +31,12 @@ from aroa_bt.behaviours.base import AroaBehaviour, Status, port
 from aroa_bt.drivers.rover import Pose, Telemetry
 
 from aroa_bt.core.frames import rover_to_mission, wrap_deg
-from aroa_bt.core.localisation import OFF, TRACKING, Localisation, PoseEstimate
+from aroa_bt.core.localisation import LOST, OFF, TRACKING, Localisation, PoseEstimate
 from aroa_bt.perception.local_map import LocalMap
 from aroa_bt.perception.pose_filter import PoseFilter
 from aroa_bt.perception.scan import ObstacleScan
 from aroa_bt.perception.scan_match import MatchField, ScanMatcher, scan_points
+from aroa_bt.perception.structure_heading import StructureHeading, scan_lines
 
 #: The field is made again after this long at most, s.
 FIELD_MAX_AGE = 1.0
@@ -69,6 +70,8 @@ class Localise(AroaBehaviour):
         self.enabled = p.localisation != OFF
         self._filter: PoseFilter | None = None
         self._matcher = ScanMatcher(p)
+        self._lines = StructureHeading(p)
+        self._state: str | None = None
         self._field: MatchField | None = None
         self._field_at: tuple[float, float, float] | None = None  # x, y, clock time
         self._scan_seq: int | None = None
@@ -108,6 +111,7 @@ class Localise(AroaBehaviour):
             self._filter = PoseFilter(odom, self.ctx.params, uncertain=self.ctx.start_uncertain)
         f = self._filter
         f.predict(odom)
+        self._lines.moved(odom.x, odom.y, odom.heading)
         given: PoseEstimate | None = self.read("pose_estimate")
         if given is not None and given.seq > self._estimate_seq:
             self._estimate_seq = given.seq
@@ -115,7 +119,11 @@ class Localise(AroaBehaviour):
                        f"set by the operator at ({given.x:.2f}, {given.y:.2f}) {given.heading:.0f} deg: "
                        "not yet confirmed by a match")
             self._field = None  # made again round the pose given
+            self._lines.restart()
         self._match(f, odom)
+        if self._state == LOST and f.state != LOST:  # found again: the heading is known anew
+            self._lines.restart()
+        self._state = f.state
         est = f.corrected(odom)
         pose = Pose(est.x, est.y, est.heading)
         self._set_output("pose", pose)
@@ -192,6 +200,12 @@ class Localise(AroaBehaviour):
             self._accepted += 1
         elif out.kind in ("rejected", "kidnap"):
             self._rejected += 1
+        if f.state != LOST:
+            # The lines' heading at the scan's time, carried to now by the odometry's turn since.
+            at = f.corrected(at_scan).heading
+            said = self._lines.observe(scan_lines(off, fwd), at)
+            if said is not None:
+                f.update_heading(wrap_deg(said[0] + wrap_deg(odom.heading - at_scan.heading)), said[1])
 
     def _field_round(self, m: LocalMap, x: float, y: float, now: float, keep: bool = False) -> MatchField:
         """The likelihood field of the map that lasts within the camera's reach of (x, y), made

@@ -23,7 +23,7 @@ def _p(default: Any, unit: str, doc: str, low: float | None = None, high: float 
 @dataclass(frozen=True)
 class Params:
     # --- path following (SPEC 4) ---
-    waypoint_radius: float = _p(0.10, "m", "a waypoint is reached within this distance", 0.0, 5.0, True)
+    waypoint_radius: float = _p(0.04, "m", "a waypoint is reached within this distance of the estimate (the thesis's 0.10 m let the rover say it arrived while 0.1 m off, whatever the localisation)", 0.0, 5.0, True)
     corner_reach: float = _p(0.25, "m", "a detour's corner this near that the rover may not drive on to counts as reached", 0.0, 5.0)
     heading_tolerance: float = _p(2.0, "deg", "drive forward when |bearing - heading| is within this", 0.0, 45.0, True)
     resend_period: float = _p(0.5, "s", "a moving command is sent again this often", 0.01, 10.0)
@@ -87,6 +87,14 @@ class Params:
     loc_odom_distance_noise: float = _p(0.03, "1", "odometry position error, standard deviation per metre driven since the last full fix (2-3 %: slip, encoder scale)", 0.0, 1.0)
     loc_odom_turn_noise: float = _p(0.01, "1", "heading error, standard deviation per degree turned since the last heading fix (the gyro's gain, skid)", 0.0, 1.0)
     loc_odom_heading_drift: float = _p(0.5, "deg/m", "heading error, standard deviation per metre driven since the last heading fix (the gyro's bias)", 0.0, 90.0)
+    loc_odom_memory: float = _p(1.0, "m", "the odometry's errors (encoder scale, slip, the gyro's bias) hold over this distance driven, fixes or not: a match taken sooner does not shrink the next step's noise (with fixes every few mm, sigma grows as k * sqrt(memory * distance))", 0.0, 100.0)
+    loc_odom_turn_memory: float = _p(90.0, "deg", "the heading's error from turning (the gyro's gain, skid) holds over this much turning, fixes or not", 0.0, 3600.0)
+    loc_structure: str = _p("on", "choice", "take the heading also from the directions of the straight runs in each scan, walls meeting at right angles (structure_heading): it owes nothing to the map, which the camera fills in at the heading it has; off: from the matches alone", choices=("on", "off"))
+    loc_structure_min_length: float = _p(0.5, "m", "a scan's straight runs in its strongest direction must cover this much surface to give a heading", 0.0, 100.0)
+    loc_structure_sigma: float = _p(0.3, "deg", "standard deviation of the heading from the lines at least (walls are not built exactly square)", 0.01, 10.0)
+    loc_structure_gate: float = _p(3.0, "deg", "a heading from the lines farther than this from the estimate is not taken (a table at an angle, a room that is not square)", 0.1, 45.0)
+    loc_structure_learn_turn: float = _p(20.0, "deg", "the lines' direction is learnt while the rover has turned at most this much since the start pose (its heading is the one given)", 0.0, 360.0)
+    loc_structure_learn_distance: float = _p(2.0, "m", "and driven at most this far", 0.0, 100.0)
     loc_start_sigma: float = _p(0.01, "m", "standard deviation of the start pose in x and y (a start given, not uncertain)", 0.0, 10.0)
     loc_start_heading_sigma: float = _p(0.5, "deg", "standard deviation of the start heading", 0.0, 180.0)
     loc_degraded_misses: float = _p(10, "matches", "this many scans in a row without an accepted match: degraded (odometry alone)", 1, 10000)
@@ -110,6 +118,7 @@ class Params:
     # --- navigation on the local map ---
     plan_margin: float = _p(0.02, "m", "the planned path keeps the footprint this far from obstacle cells sideways", 0.0, 1.0)
     plan_leg_clearance: float = _p(0.06, "m", "a planned leg keeps up to this much more than the inflation from obstacles, where the way it replaces did", 0.0, 1.0)
+    plan_turn_repairs: float = _p(4, "1", "a way with no room for the turns at its corners is planned again this many times, the stretch without room shut", 0, 20)
     plan_keep_off: float = _p(0.45, "m", "the plan keeps this far from obstacles where the way that does is not much longer than the tightest", 0.0, 5.0)
     detect_range: float = _p(1.0, "m", "an obstacle on the way within this distance stops the rover (farther ones are planned around)", 0.3, 10.0)
     stop_distance: float = _p(0.45, "m", "never drive forward with an obstacle nearer than this ahead (the camera sees from 0.40 m)", 0.1, 5.0)

@@ -207,11 +207,17 @@ class PoseFilter:
         dx, dy = nx - x, ny - y
         F = np.eye(3)
         F[0, 2], F[1, 2] = dy * _RAD, -dx * _RAD
-        # Noise of this step, so that without fixes sigma = k * (distance since the fix).
+        # Noise of this step, so that without fixes sigma = k * (distance since the fix). The
+        # odometry's errors (the encoders' scale, slip, the gyro's bias and gain) hold over
+        # ``loc_odom_memory`` m and ``loc_odom_turn_memory`` deg at least, fixes or not: counted
+        # from the last fix alone, matches at 6 Hz left each step a few mm of travel's worth of
+        # noise, the filter grew sure of its heading to 0.1 deg while 1.7 deg off, and weighed
+        # the matches that said so at 2 %.
         kd, kt, kh = p.loc_odom_distance_noise, p.loc_odom_turn_noise, p.loc_odom_heading_drift
-        var_pos = kd * kd * (2.0 * self._since_fix * d + d * d)
-        var_h = (kt * kt * (2.0 * self._turned * abs(dh) + dh * dh)
-                 + kh * kh * (2.0 * self._since_heading * d + d * d))
+        held, held_turn = p.loc_odom_memory / 2.0, p.loc_odom_turn_memory / 2.0
+        var_pos = kd * kd * (2.0 * max(self._since_fix, held) * d + d * d)
+        var_h = (kt * kt * (2.0 * max(self._turned, held_turn) * abs(dh) + dh * dh)
+                 + kh * kh * (2.0 * max(self._since_heading, held) * d + d * d))
         self._since_fix += d
         self._since_heading += d
         self._turned += abs(dh)
@@ -278,6 +284,26 @@ class PoseFilter:
         self._doubt = 0
         self._run += 1
         return Outcome("accepted" if full else "partial", "", used, d2)
+
+    def update_heading(self, heading: float, sigma: float) -> bool:
+        """A measure of the heading alone (deg, its standard deviation ``sigma``): the lines of
+        the building (``structure_heading``). Taken while tracking or degraded and not suspect,
+        within ``loc_structure_gate`` of the estimate; True when taken."""
+        if self.state == LOST or self.suspect:
+            return False
+        nu = wrap_deg(heading - self._x[2])
+        if abs(nu) > self.params.loc_structure_gate:
+            return False
+        H = np.array([[0.0, 0.0, 1.0]])
+        S = float(self._P[2, 2]) + sigma * sigma
+        K = self._P @ H.T / S
+        self._x = self._x + (K * nu).ravel()
+        self._x[2] = wrap_deg(self._x[2])
+        A = np.eye(3) - K @ H
+        self._P = A @ self._P @ A.T + (K @ K.T) * sigma * sigma
+        self._since_heading = 0.0
+        self._turned = 0.0
+        return True
 
     def _constrained(self, cov: np.ndarray, edge=(False, False, False)) -> tuple[list[list[float]], str]:
         """Rows of the directions the match constrains: the eigenvectors of its x, y covariance

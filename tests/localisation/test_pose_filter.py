@@ -3,6 +3,7 @@ odometry flawed, each scan ray-cast from the true pose and matched round the fil
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from types import SimpleNamespace
@@ -282,11 +283,15 @@ def test_odometry_uncertainty_grows_with_distance_and_turning():
     for _ in range(500):  # 5 m in 1 cm steps
         x += 0.01
         filt.predict(pose(0.0, x, 0.0))
-    assert math.sqrt(filt.covariance[0, 0]) == pytest.approx(p.loc_odom_distance_noise * 5.0, rel=1e-6)
+    # sigma = k * distance, and the first loc_odom_memory / 2 counts as if that far already:
+    # k^2 (D^2 + (m / 2)^2).
+    held = p.loc_odom_memory / 2.0
+    assert math.sqrt(filt.covariance[0, 0]) == pytest.approx(p.loc_odom_distance_noise * math.hypot(5.0, held), rel=1e-3)
     assert filt.state == DEGRADED  # 0.15 m > loc_degraded_sigma
     for k in range(1, 91):
         filt.predict(pose(0.0, x, float(k)))
-    assert filt.heading_sigma == pytest.approx(p.loc_odom_turn_noise * 90.0, rel=1e-6)
+    assert filt.heading_sigma == pytest.approx(p.loc_odom_turn_noise * math.hypot(90.0, p.loc_odom_turn_memory / 2.0),
+                                               rel=1e-2)
     for _ in range(600):
         x += 0.01
         filt.predict(pose(0.0, x, 90.0))
@@ -359,3 +364,27 @@ def test_localisation_off_may_be_written_bare(tmp_path, written, value):
     m = tmp_path / "m.yaml"
     m.write_text(f"waypoints: [[0, 1]]\nparams: {{localisation: {written}}}\n")
     assert load_mission(m).params.localisation == value
+
+
+def test_frequent_fixes_do_not_make_the_odometry_surer():
+    """The odometry's errors (scale, the gyro's bias) hold over loc_odom_memory whatever the fixes:
+    with a perfect fix every 2 cm, each step still adds k^2 (memory * d + d^2), so the filter does
+    not grow sure of its heading to a tenth of a degree and ignore the matches that say otherwise.
+    Counted from the last fix alone, a 2 cm step added k^2 d^2: 50 times less."""
+    p = PARAMS.with_overrides(loc_start_sigma=0.0, loc_start_heading_sigma=0.0)
+    filt = PoseFilter(pose(0.0, 0.0, 0.0), p)
+    filt.predict(pose(0.0, 0.0, 0.0))
+    d = 0.02
+    exact = MatchResult(x=0.0, y=0.0, heading=0.0, covariance=np.diag([1e-12, 1e-12, 1e-12]), score=1.0,
+                        matched=60, points=60, offset=(0, 0, 0), edge=(False, False, False), evaluated=1, candidates=1)
+    y = 0.0
+    for _ in range(50):
+        y += d
+        before = filt.covariance
+        filt.predict(pose(0.0, y, 0.0))
+        added = filt.covariance - before
+        kd, kh = p.loc_odom_distance_noise, p.loc_odom_heading_drift
+        assert added[0, 0] >= kd * kd * (p.loc_odom_memory * d + d * d) * 0.999
+        assert added[2, 2] >= kh * kh * (p.loc_odom_memory * d + d * d) * 0.999
+        exact = dataclasses.replace(exact, y=y)
+        assert filt.update(exact).kind == "accepted"
