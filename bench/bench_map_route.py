@@ -11,8 +11,9 @@ opposite one (a way through a dozen doors). Printed, medians of ``reps``:
   the check of a route ahead (the straight leg from corner to corner, 2 m at a time, every
   ``map_route_period``);
 * on the worker: the plan;
-* what the worker's plan costs the tick: a tick's worth of map work (the local map's update of
-  a frame: 2 ms here) timed alone and while a plan runs beside it.
+* what the worker's plan costs the tick: the local map's update of a frame, and some Python work
+  (the tree's leaves are Python: the worker's Python holds the interpreter's lock), each timed
+  alone and while plans run beside it.
 """
 
 from __future__ import annotations
@@ -101,7 +102,11 @@ def main() -> int:
         m.update(pose, with_wide(scan, wide_face(p, float(seq[0]), seq[0], 1.5, -0.5, 0.5)), (0.5, math.nan),
                  seq[0] * 0.033)
 
+    def python() -> None:  # the tree's leaves are Python: the worker's Python holds the GIL
+        sum(i * i for i in range(20000))
+
     alone = median_ms(frame, 60)
+    py_alone = median_ms(python, 60)
     busy = threading.Event()
 
     def worker() -> None:
@@ -112,6 +117,7 @@ def main() -> int:
     th.start()
     try:
         beside = median_ms(frame, 60)
+        py_beside = median_ms(python, 60)
     finally:
         busy.set()
         th.join()
@@ -127,6 +133,8 @@ def main() -> int:
     print(f"{'worker: the plan':40s} {plan:10.1f}")
     print(f"{'tick: a map update alone':40s} {alone:10.2f}")
     print(f"{'tick: a map update beside a plan':40s} {beside:10.2f}")
+    print(f"{'tick: Python work alone':40s} {py_alone:10.2f}")
+    print(f"{'tick: Python work beside a plan':40s} {py_beside:10.2f}")
     return 0
 
 
