@@ -17,7 +17,8 @@
       <NextWaypoint name="NextWaypoint" route="{route}" goal="{goal}"/>
       <Selector name="ArriveOrSteer" memory="false">
         <Sequence name="Arrive" memory="true">
-          <WaypointReached name="WaypointReached" pose="{pose}" goal="{goal}"/>
+          <!-- waypoint_radius 0.10, pinned on purpose: the thesis's (the default tree's is 0.04) -->
+          <WaypointReached name="WaypointReached" pose="{pose}" goal="{goal}" waypoint_radius="0.10"/>
           <StopRover name="StopAtWaypoint" command="{command}"/>
           <PopWaypoint name="PopWaypoint" route="{route}" route_out="{route}"/>
         </Sequence>

@@ -40,7 +40,7 @@ def test_a_turn_waits_for_the_rover_to_stop(kit):
     kit.load(route=[(0.0, 0.5), (1.0, 0.5)])
     kit.tick()
     assert kit.rover.last[0] == FWD
-    kit.rover.drive(0.45)  # at the first waypoint, still driving
+    kit.rover.drive(0.47)  # at the first waypoint (within waypoint_radius), still driving
     kit.tick(report=False)
     assert kit.rover.last[0] == STOP
     kit.clock.advance(1 / 30)
@@ -52,7 +52,7 @@ def test_a_turn_waits_for_the_rover_to_stop(kit):
     kit.rover.report(state=STOP)  # now it has stopped
     kit.obstacles.clear()
     kit.root.tick_once()
-    assert kit.rover.last == (RIGHT, pytest.approx(87.1, abs=0.1))
+    assert kit.rover.last == (RIGHT, pytest.approx(88.3, abs=0.1))  # to (1.0, 0.5) from (0, 0.47)
 
 
 def test_goal_on_the_left_turns_left_and_behind_turns_right(kit):
@@ -77,7 +77,7 @@ def test_arrives_stops_pops_and_completes(kit):
     kit.load(route=[(0.0, 0.5), (0.0, 1.0)])
     kit.tick()
     assert kit.rover.last[0] == FWD
-    kit.rover.drive(0.45)
+    kit.rover.drive(0.47)  # within waypoint_radius
     assert kit.tick(report=False) == S.RUNNING
     assert kit.rover.last[0] == STOP and len(kit.route) == 1
     assert "waypoint (0.00, 0.50) reached" in kit.events()

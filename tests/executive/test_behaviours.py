@@ -38,8 +38,10 @@ def test_sense_obstacles_publishes_the_scan(kit):
 
 def test_waypoint_conditions(kit):
     blackboard_set("/pose", Pose(0.0, 0.0, 0.0))
-    blackboard_set("/goal", Waypoint(0.05, 0.05))
+    blackboard_set("/goal", Waypoint(0.02, 0.02))
     assert run(node(kit, path.WaypointReached)) == S.SUCCESS
+    blackboard_set("/goal", Waypoint(0.05, 0.05))  # 0.07 m: beyond the radius
+    assert run(node(kit, path.WaypointReached)) == S.FAILURE
     blackboard_set("/goal", Waypoint(0.0, 0.2))
     assert run(node(kit, path.WaypointReached)) == S.FAILURE
     assert run(node(kit, path.HeadingAligned)) == S.SUCCESS

@@ -6,7 +6,9 @@ from aroa_bt.core.params import Params, describe
 
 def test_defaults_are_the_thesis_numbers():
     p = Params()
-    assert p.waypoint_radius == 0.10 and p.heading_tolerance == 2.0 and p.resend_period == 0.5
+    # But the waypoint radius: 0.04 m, not the thesis's 0.10 (with the localisation "arrived"
+    # can mean a few centimetres; the thesis's trees pin 0.10).
+    assert p.waypoint_radius == 0.04 and p.heading_tolerance == 2.0 and p.resend_period == 0.5
     assert p.near_threshold == 0.75 and p.scan_step == 10.0 and p.confirm_wait == 2.0
     # The envelope is derived from the footprint with wheels, not the chassis.
     assert p.envelope_half_width == pytest.approx(0.343 / 2 + 0.05)

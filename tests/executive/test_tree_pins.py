@@ -14,12 +14,13 @@ from aroa_bt.testing.kit import make_kit
 
 #: The pins the packaged trees keep on purpose, each with its reason in the XML beside it: the
 #: thesis's rover turned as soon as it reported STOP, moved as soon as the camera saw again and held
-#: a stop until it cleared. A pin not listed here is a tunable that silently ignores its parameter.
+#: a stop until it cleared, and arrived within 0.10 m. A pin not listed here is a tunable that silently ignores its parameter.
 DELIBERATE = {
     ("thesis.xml", "JudgeSafety", "blind_clear_time", "0"), ("thesis.xml", "JudgeSafety", "hold_timeout", "0"),
     ("thesis.xml", "ScanTurn", "turn_rest", "0"),
     ("gauss.xml", "JudgeSafety", "blind_clear_time", "0"), ("gauss.xml", "JudgeSafety", "hold_timeout", "0"),
     ("path_following.xml", "TurnToBearing", "turn_rest", "0"),
+    ("path_following.xml", "WaypointReached", "waypoint_radius", "0.10"),
 }
 
 
