@@ -11,6 +11,7 @@ from aroa_bt.behaviours.base import COMMAND_PORT, AroaBehaviour, Status, port
 from aroa_bt.behaviours.path import MAP_PORT, ROUTE_IN, ROUTE_OUT
 from aroa_bt.drivers.rover import Command, Pose
 
+from aroa_bt.core.clock import ManualClock
 from aroa_bt.core.record import WAYPOINT_INSERTED, WAYPOINT_SKIPPED
 from aroa_bt.core.route import Route
 from aroa_bt.core.waypoints import Waypoint
@@ -65,6 +66,8 @@ class RouteOnMap(AroaBehaviour):
         if goal is None or not all(math.isfinite(v) for v in (pose.x, pose.y)):
             self.feedback_message = "no waypoint ahead"
             return Status.FAILURE
+        if self.router.pending == goal and _simulated(self.ctx.clock):
+            self.router.wait()
         done = self.router.poll()
         if done is not None and done[0] == goal:
             return self._taken(route, goal, done[1])
@@ -166,6 +169,14 @@ class RouteOnMap(AroaBehaviour):
         self.request(Command.STOP, why=why)
         self.feedback_message = why
         return Status.RUNNING
+
+
+def _simulated(clock) -> bool:
+    """The rover's time runs only as the ticks advance it (a simulation as fast as the machine
+    goes, a test): a tick may wait there for the plan handed over the tick before, so that a
+    simulated run is the same each time (it was not, the plan landing a tick or two apart). On
+    the rover's clock, or a simulation kept to real time, no tick ever waits for it."""
+    return isinstance(clock, ManualClock) and clock.pace == 0
 
 
 def _named(w: Waypoint) -> str:

@@ -328,7 +328,7 @@ def plan_route(grid: CoarseMap, p: Params, start: Point, goal: Point) -> MapRout
         if plan is None:
             continue
         points = plan.points if end == goal else plan.points + (goal,)
-        length = plan.length + math.dist(end, goal)
+        length = sum(math.dist(a, b) for a, b in zip((start,) + points, points))
         return MapRoute(tuple((float(x), float(y)) for x, y in points), length, counts)
     return None
 

@@ -495,3 +495,18 @@ def test_a_large_map_is_read_a_strip_a_tick_the_rover_held_still(monkeypatch):
     assert len(statuses) > 3
     b.router.wait()
     assert tick(kit, b) == S.SUCCESS
+
+
+def test_in_a_simulation_as_fast_as_the_machine_the_plan_is_taken_the_tick_after_it_was_handed_over():
+    # The rover's time runs only with the ticks: the tick waits for the worker, and a simulated
+    # run is the same each time.
+    kit, b = leaf()
+    assert tick(kit, b) == S.RUNNING and b.router.pending == GOAL_WP
+    assert tick(kit, b) == S.SUCCESS
+    # Kept to real time (pace 1), the tick does not wait: the plan is taken when it is there.
+    kit, b = leaf()
+    kit.clock.pace = 1.0
+    statuses = [tick(kit, b)]
+    while statuses[-1] == S.RUNNING and len(statuses) < 10_000:
+        statuses.append(tick(kit, b))
+    assert statuses[-1] == S.SUCCESS
