@@ -168,7 +168,7 @@ class PlanDetour(AroaBehaviour):
         if goal is None:
             return Status.FAILURE
         m = self.get_input("local_map")
-        planner = Planner(m, self.ctx.params, self.ctx.keepout_mask(m, pose))
+        planner = Planner(m, self.ctx.params, self.ctx.keepout_mask(m, pose), turns=True)
         plan = planner.plan((pose.x, pose.y), (goal.x, goal.y))
         if plan is None:
             self._set_output("no_way", goal)
@@ -188,7 +188,7 @@ class PlanDetour(AroaBehaviour):
             # times in 280 s). Planned again keeping the envelope's margin.
             p = self.ctx.params
             wide = Planner(m, p.with_overrides(plan_margin=max(p.plan_margin, p.envelope_margin)),
-                           self.ctx.keepout_mask(m, pose))
+                           self.ctx.keepout_mask(m, pose), turns=True)
             plan = wide.plan((pose.x, pose.y), (goal.x, goal.y))
             if plan is None or not self._first_leg_outside_envelope(planner, pose, plan):
                 self._set_output("no_way", goal)
@@ -349,7 +349,7 @@ class ReplanIfBlocked(AroaBehaviour):
         if front is None or goal is None:
             return Status.SUCCESS
         m = self.get_input("local_map")
-        planner = Planner(m, p, self.ctx.keepout_mask(m, pose))
+        planner = Planner(m, p, self.ctx.keepout_mask(m, pose), turns=True)
         now = self.ctx.clock.now()
         px, py = planner.occupied_points()
         since = self._solid.update(m, px, py, now)

@@ -164,17 +164,46 @@ def swept_clear(m: LocalMap, x: float, y: float, heading: float, target: float, 
     obstacles have depth the camera does not see)."""
     p = m.params
     px, py = m.solid_centres(p.obstacle_thickness)
-    side = cell_side(m)
-    hw, hl = p.robot_width / 2.0 + margin, p.robot_length / 2.0 + margin
-    near = in_disc(px, py, side, x, y, math.hypot(hw, hl))
+    return turn_clear(px, py, cell_side(m), x, y, heading, target,
+                      p.robot_width / 2.0 + margin, p.robot_length / 2.0 + margin)
+
+
+def turn_clear(px: np.ndarray, py: np.ndarray, side: float, x: float, y: float, heading: float, target: float,
+               half_width: float, half_length: float) -> bool:
+    """No cell (centres px, py) reaches into the footprint of ``half_width`` by ``half_length``
+    turning in place at (x, y) from ``heading`` to ``target`` the short way: the swept shape of
+    ``swept_clear``, on cells given (the planner's, keepout zones included)."""
+    near = in_disc(px, py, side, x, y, math.hypot(half_width, half_length))
     if not near.any():
         return True
     px, py = px[near], py[near]
     turn = wrap_deg(target - heading)
     for a in np.linspace(0.0, turn, max(2, int(abs(turn) / _TURN_STEP) + 2)):
-        if footprint_hits(px, py, x, y, heading + float(a), hw, hl, side).any():
+        if footprint_hits(px, py, x, y, heading + float(a), half_width, half_length, side).any():
             return False
     return True
+
+
+def turn_reach(px: np.ndarray, py: np.ndarray, side: float, x: float, y: float, heading: float,
+               half_width: float, half_length: float) -> tuple[float, float]:
+    """How far (deg, to the right and to the left, multiples of the turn's checking step up to
+    180) the footprint turning in place at (x, y) from ``heading`` stays clear of the cells at
+    every step; -1 each way when it is not clear at ``heading`` itself. A turn within them may
+    still touch a cell between two steps: ``turn_clear`` has the last word."""
+    near = in_disc(px, py, side, x, y, math.hypot(half_width, half_length))
+    if not near.any():
+        return 180.0, 180.0
+    px, py = px[near], py[near]
+    if footprint_hits(px, py, x, y, heading, half_width, half_length, side).any():
+        return -1.0, -1.0
+    out = []
+    for sign in (1.0, -1.0):
+        a = 0.0
+        while a < 180.0 and not footprint_hits(px, py, x, y, heading + sign * (a + _TURN_STEP), half_width,
+                                               half_length, side).any():
+            a += _TURN_STEP
+        out.append(a)
+    return out[0], out[1]
 
 
 # ---------------------------------------------------------------------------------- ahead and behind

@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from aroa_bt.drivers.rover import Pose
+from aroa_bt.core.frames import advance, bearing_deg
 from aroa_bt.core.params import Params
-from aroa_bt.perception.footprint import swept_clear
+from aroa_bt.perception.footprint import in_rectangle, swept_clear, turn_clear, turn_reach
 from aroa_bt.perception.planner import Planner, inflation_radius, turn_radius
 from aroa_bt.testing.maps import free_box, centred_map, occupy, occupy_box
 
@@ -210,3 +212,61 @@ def test_swept_clear():
         m, 0.0, 0.0, 170.0, 190.0, P.plan_margin / 2)
     # Far from the rover nothing counts.
     assert swept_clear(m, 1.0, 1.0, 0.0, 180.0, P.plan_margin / 2)
+
+
+#: Poles (centre, m; 0.06 m radius) of a BARN-style field, gaps of 0.42 m at least: between them no
+#: whole turning circle is clear, and the farthest corner in sight was one with no room for its turn.
+FIELD = ((0.12, 4.44), (-0.24, 5.64), (-0.72, 3.96), (0.6, 3.96), (-0.12, 3.24), (0.36, 5.64),
+         (0.48, 3.12), (0.24, 5.04), (0.0, 3.84), (-0.48, 4.8), (0.84, 4.56), (1.08, 3.48), (0.96, 5.28))
+
+
+def pole_field(start):
+    m = centred_map(P, Pose(*start, 0.0))
+    free_box(m, start[0] - 2.5, start[1] - 2.5, start[0] + 2.5, start[1] + 2.5)
+    step = m.resolution / 2
+    occupy(m, [(a + dx, b + dy) for a, b in FIELD for dx in np.arange(-0.06, 0.061, step)
+               for dy in np.arange(-0.06, 0.061, step) if math.hypot(dx, dy) <= 0.06])
+    return m
+
+
+def turns(start, plan, heading=None):
+    """(corner, heading arriving, heading leaving) of each turn in place the plan asks for."""
+    pts = [start] + list(plan.points)
+    out = [] if heading is None else [(start, heading, bearing_deg(*start, *pts[1]))]
+    return out + [(b, bearing_deg(*a, *b), bearing_deg(*b, *c)) for a, b, c in zip(pts, pts[1:], pts[2:])]
+
+
+def test_corners_between_poles_have_room_for_their_turns():
+    start, goal = (0.29, 3.57), (0.0, 5.9)
+    m = pole_field(start)
+    plan = Planner(m, P, turns=True).plan(start, goal)
+    assert plan is not None and plan.points[-1] == goal
+    for (x, y), arriving, leaving in turns(start, plan):
+        assert swept_clear(m, x, y, arriving, leaving, P.plan_margin), (x, y, arriving, leaving)
+        # and where the rover stops on arriving, the waypoint radius short
+        ax, ay = advance(x, y, arriving, -P.waypoint_radius)
+        assert swept_clear(m, ax, ay, arriving, bearing_deg(ax, ay, *plan.points[plan.points.index((x, y)) + 1]),
+                           P.plan_margin), (ax, ay)
+        # and the footprint's front, at the corner, is clear (the corridor the rover stops for reaches it)
+        px, py = Planner(m, P).occupied_points()
+        assert not in_rectangle(px, py, m.resolution, x, y, arriving, 0.0, P.robot_length / 2 + P.plan_margin,
+                                R).any(), (x, y)
+    assert_clear(Planner(m, P), plan, start)
+
+
+def test_turn_reach_and_turn_clear_keep_swept_clears_rule():
+    m = empty()
+    free_box(m, -1.0, -1.0, 1.0, 1.0)
+    occupy(m, [(0.22, 0.02)])  # clear of the footprint at 0 and 90 deg, not of its corner between
+    planner = Planner(m, P)
+    px, py = planner.occupied_points()
+    hw, hl = P.robot_width / 2 + P.plan_margin / 2, P.robot_length / 2 + P.plan_margin / 2
+    for target in (10.0, 16.0, 90.0, -90.0, 180.0):
+        assert turn_clear(px, py, m.resolution, 0.0, 0.0, 0.0, target, hw, hl) == swept_clear(
+            m, 0.0, 0.0, 0.0, target, P.plan_margin / 2), target
+    right, left = turn_reach(px, py, m.resolution, 0.0, 0.0, 0.0, hw, hl)
+    # Each way, as far as swept_clear lets it turn, in the steps of the turn's check.
+    for turn in (right, -left):
+        assert 0.0 < abs(turn) < 180.0 and swept_clear(m, 0.0, 0.0, 0.0, turn, P.plan_margin / 2)
+        assert not swept_clear(m, 0.0, 0.0, 0.0, turn + math.copysign(5.0, turn), P.plan_margin / 2)
+    assert turn_reach(px, py, m.resolution, 0.22, 0.0, 0.0, hw, hl) == (-1.0, -1.0)  # standing on it
