@@ -16,9 +16,9 @@ odometry's now by the odometry's own move. ``scan_pose`` is that pose at the fra
 may be under way), so the map takes nothing from where the rover may not be.
 
 Matches run at most ``loc_rate`` times a second, on a scan not yet matched. The field they are
-scored on is made from a block of the map that lasts round the rover, again only once the rover
-has moved ``loc_field_refresh`` or a second has passed (the map changes slowly; the field is the
-costliest part of a match).
+scored on is made from a block of the map that lasts round the rover, again once the rover has
+moved ``loc_field_refresh`` or a second has passed: the field is the costliest part of a match,
+but one that lags the view pulls the match back to where it ends.
 """
 
 from __future__ import annotations
