@@ -36,7 +36,10 @@ The state, with hysteresis:
   confident matches in a row that agree put the pose there and it is tracking again. An uncertain
   start begins lost. A view that fitted and suddenly does not (a poor match right after accepted
   ones) is searched in the relocalisation window for up to ``loc_kidnap_matches`` scans: a kidnap
-  beyond the tracking window is found there, as good matches the gate rejects.
+  beyond the tracking window is found there, as good matches the gate rejects. So is a view
+  that fitted and, the rover hardly moving, lost most of its points or most of its share on the
+  map (kidnapped standing still, the few points left may fit something near); its gated
+  matches count towards a kidnap however few their points.
 
 ``suspect`` (lost, good matches being gated out, or that doubt) says the pose may be wrong: the
 scan is not folded into the map at it, nor the map read again for the matches; else the map would
@@ -67,6 +70,16 @@ _RAD = math.pi / 180.0
 _KIDNAP_RCOND = 0.2
 #: Matches of a kidnap or a relocalisation agree in heading within this, deg.
 _AGREE_HEADING = 3.0
+
+
+#: A view "fitted" when at least this share of its points fell where the map knows something; it
+#: "changed" when its points, or that share, fell below this fraction of the last match's, the
+#: rover having moved less than VANISHED_MOVE (m) and turned less than VANISHED_TURN (deg) since:
+#: no view changes so much from so little motion.
+FITTED_SHARE = 0.8
+VANISHED_SHARE = 0.6
+VANISHED_MOVE = 0.1
+VANISHED_TURN = 10.0
 
 
 @dataclass(frozen=True)
@@ -111,6 +124,8 @@ class PoseFilter:
         self._run = 0  # accepted matches in a row
         self._rejected: list[tuple[np.ndarray, np.ndarray]] = []  # (H, innovation) gated in a row
         self._reloc: list[np.ndarray] = []  # confident relocalisation matches in a row
+        self._view: tuple[int, float] | None = None  # the last match's scan points and share on the map
+        self._moved = self._swung = 0.0  # odometry's travel and turn since the last match (m, deg)
         self.last: Outcome = Outcome("absent", "no scan yet")
 
     # ------------------------------------------------------------------ reading
@@ -221,6 +236,8 @@ class PoseFilter:
         self._since_fix += d
         self._since_heading += d
         self._turned += abs(dh)
+        self._moved += d
+        self._swung += abs(dh)
         Q = np.diag([var_pos, var_pos, var_h])  # isotropic in x, y: no frame rotation needed
         self._P = F @ self._P @ F.T + Q
         self._x = np.array([nx, ny, wrap_deg(h + dh)])
@@ -238,8 +255,22 @@ class PoseFilter:
 
     def _update(self, m: MatchResult | None) -> Outcome:
         p = self.params
+        moved, swung = self._moved, self._swung
+        self._moved = self._swung = 0.0
         if m is None:
             return self._miss(Outcome("absent", "no scan points"))
+        last = self._view
+        self._view = (m.offered, m.points / m.offered) if m.offered else None
+        if (self._view is not None and last is not None and self.state == TRACKING and self._run > 0
+                and last[1] >= FITTED_SHARE and moved < VANISHED_MOVE and swung < VANISHED_TURN
+                and (self._view[1] < last[1] * VANISHED_SHARE or self._view[0] < last[0] * VANISHED_SHARE)):
+            # A view that fell on the map and, the rover hardly moving, has lost most of its points
+            # or falls mostly where the map knows nothing: the rover was moved (kidnapped standing
+            # still, the few points left fitted something near and the match scored well).
+            # Searched in the wide window, and nothing goes into the map meanwhile.
+            self._doubt = 1
+            return self._miss(Outcome("rejected", f"the view changed standing still: {m.points} of {m.offered} "
+                                      f"points on the map, {last[0]} before"), keep_doubt=True)
         if m.score < p.loc_min_score or m.matched < p.loc_min_matched:
             # A view that fitted the map and suddenly does not: the rover may have been moved
             # beyond the window. The next scans are searched in the wide window (where a kidnap
@@ -264,7 +295,9 @@ class PoseFilter:
         d2 = float(nu @ np.linalg.solve(S, nu))
         gate = _CHI2_99[len(rows)] * p.loc_gate / _CHI2_99[3]
         if d2 > gate:
-            if m.matched < p.loc_kidnap_min_matched:  # too little seen to say the rover was moved
+            if m.matched < p.loc_kidnap_min_matched and self._doubt == 0:
+                # Too little seen to say the rover was moved (a person walking past), unless the
+                # view has just changed with the rover standing still.
                 return self._miss(Outcome("rejected", f"outside the gate ({d2:.1f}), {m.matched} points matched",
                                           mahalanobis=d2))
             return self._gated(H, nu, d2)

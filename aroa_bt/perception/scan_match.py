@@ -35,6 +35,7 @@ as flat cell indices; every candidate translation adds one integer to them and s
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -75,7 +76,8 @@ class MatchResult:
     steps from the predicted one (cells x, cells y, heading steps); ``edge`` says, per axis (x,
     y, heading), that it lies on the window's border there (the best may be outside; along a
     direction the scan does not constrain the border is as good as anywhere). ``evaluated``: full-resolution poses scored, of
-    ``candidates`` in the window.
+    ``candidates`` in the window. ``offered``: the scan's points, ``points`` of them where the map
+    knows something.
     """
 
     x: float
@@ -89,6 +91,8 @@ class MatchResult:
     edge: tuple[bool, bool, bool]
     evaluated: int
     candidates: int
+    #: The scan's points before those where the map knows nothing were left out (None: unknown).
+    offered: int | None = None
 
     @property
     def at_edge(self) -> bool:
@@ -137,9 +141,8 @@ class MatchField:
         pad = np.zeros(self.shape, np.uint8)
         pad[b:b + h, b:b + w] = occ
         if pad.any():
-            # The 5 x 5 mask is within 3 mm of the exact distance over the field's reach, in half
-            # the time: the field is made again every few centimetres the rover drives.
-            field = cv2.distanceTransform(1 - pad, cv2.DIST_L2, cv2.DIST_MASK_5)
+            # In place: the field is made again every few centimetres the rover drives.
+            field = cv2.distanceTransform(1 - pad, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
             field *= np.float32(self.resolution / self.sigma)
             cv2.multiply(field, field, dst=field, scale=-0.5)
             cv2.exp(field, dst=field)
@@ -237,6 +240,7 @@ class ScanMatcher:
         ``EXHAUSTIVE_BELOW`` poses are always scored so)."""
         off = np.asarray(offset, dtype=np.float64).ravel()
         fwd = np.asarray(forward, dtype=np.float64).ravel()
+        offered = off.size
         if field.known is not None:
             # Only the points that fall where the map knows something: those beyond it are new
             # floor, neither for nor against the pose (a view turning into a room not yet seen
@@ -264,7 +268,8 @@ class ScanMatcher:
             fine = (r, ty, tx, _scores(field.pooled[1], base, r, ty * W + tx))
         else:
             fine = self._search(field, base, wx, wy, nr, prune)
-        return self._result(field, off, fwd, predicted, fine, (wx, wy, wr), temp, n)
+        return dataclasses.replace(self._result(field, off, fwd, predicted, fine, (wx, wy, wr), temp, n),
+                                   offered=offered)
 
     # ------------------------------------------------------------------ search
     def _place(self, field: MatchField, off, fwd, pose: PoseLike, wx: int, wy: int,

@@ -388,3 +388,27 @@ def test_frequent_fixes_do_not_make_the_odometry_surer():
         assert added[2, 2] >= kh * kh * (p.loc_odom_memory * d + d * d) * 0.999
         exact = dataclasses.replace(exact, y=y)
         assert filt.update(exact).kind == "accepted"
+
+
+def test_a_view_that_changes_standing_still_is_doubted_not_taken():
+    """Kidnapped standing still, the view lost half its points and the few left fitted something
+    near the prediction, scoring well: taken, the rover tracked 0.55 m off. A view that fitted and
+    changes that much with no motion is searched in the wide window and kept out of the map; the
+    same change over a drive is just a new view."""
+    def match(points, y=0.0):
+        return MatchResult(x=0.0, y=y, heading=0.0, covariance=np.diag([1e-4, 1e-4, 0.04]), score=0.95,
+                           matched=points, points=points, offset=(0, 0, 0), edge=(False, False, False),
+                           evaluated=1, candidates=1, offered=points)
+
+    filt = PoseFilter(pose(0.0, 0.0, 0.0), PARAMS)
+    filt.predict(pose(0.0, 0.0, 0.0))
+    assert filt.update(match(70)).kind == "accepted"
+    out = filt.update(match(36))
+    assert out.kind == "rejected" and "changed standing still" in out.reason
+    assert filt.suspect and filt.search_window().x == PARAMS.loc_reloc_window
+    # Driven half a metre between the two views: no doubt.
+    filt = PoseFilter(pose(0.0, 0.0, 0.0), PARAMS)
+    filt.predict(pose(0.0, 0.0, 0.0))
+    assert filt.update(match(70)).kind == "accepted"
+    filt.predict(pose(0.0, 0.5, 0.0))
+    assert filt.update(match(36, y=0.5)).kind == "accepted"
