@@ -435,19 +435,14 @@ class LocalMap:
         hit = np.isfinite(wide.hit_range)
         if hit.any():
             r = wide.hit_range[hit]
-            if wide.hit_bearings is not None:  # the hit where it was seen, not at its bin's centre
-                th = np.radians(wide.hit_bearings[hit]) + h
-                sh, ch = np.sin(th).astype(np.float32), np.cos(th).astype(np.float32)
-            else:
-                sh, ch = st[hit], ct[hit]
-            hidx, hin = self._cells(np.float32(x0) + (sh * r).astype(np.float32),
-                                    np.float32(y0) + (ch * r).astype(np.float32))
+            hidx, hin = self._cells(np.float32(x0) + (st[hit] * r).astype(np.float32),
+                                    np.float32(y0) + (ct[hit] * r).astype(np.float32))
             upd[hidx[hin]] = p.map_hit
             self._camera_solid.reshape(-1)[hidx[hin]] = True
             if not hin.all():
-                self._far_hits(np.float32(x0) + (sh[~hin] * r[~hin]).astype(np.float32),
-                               np.float32(y0) + (ch[~hin] * r[~hin]).astype(np.float32))
-            self._mark_behind(np.float32(x0), np.float32(y0), sh, ch, r.astype(np.float32),
+                self._far_hits(np.float32(x0) + (st[hit][~hin] * r[~hin]).astype(np.float32),
+                               np.float32(y0) + (ct[hit][~hin] * r[~hin]).astype(np.float32))
+            self._mark_behind(np.float32(x0), np.float32(y0), st[hit], ct[hit], r.astype(np.float32),
                               self._camera_solid)
         return True
 

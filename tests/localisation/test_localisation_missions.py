@@ -113,7 +113,9 @@ def test_a_kidnap_is_noticed_the_rover_stops_and_finds_itself_or_ends_safely(tmp
     case = one_lap(2)
     at = 25.0
     mission = write_mission(tmp_path, "kidnap", case.obstacles, case.route, case.start,
-                            world_extra={"faults": {"kidnap": {"at": at, "dx": 0.5, "dy": 0.0}}})
+                            # 0.5 m on the diagonal: a view of one wall sees at least half of it
+                            # (put down along the wall it faces, a kidnap is not in the view at all)
+                            world_extra={"faults": {"kidnap": {"at": at, "dx": 0.354, "dy": 0.354}}})
     result, tl = fly(mission, seed=2)
     assert result.collisions == 0
     lost = [r for r in tl.rows if r[1] == LOST]

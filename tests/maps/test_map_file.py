@@ -264,6 +264,10 @@ def brute_force_on_grid(m: MapFileContents, r: float) -> tuple[np.ndarray, tuple
     src = m.log_odds(P)
     rows, cols = src.shape
     ox, oy, res = m.origin[0], m.origin[1], m.resolution
+    if abs(res - r) <= 1e-9 * r and abs(ox / r - round(ox / r)) <= 1e-6 and abs(oy / r - round(oy / r)) <= 1e-6:
+        # An origin on the grid within a float's slip (1e-10 m above a line) is on it: the block
+        # as it is, not one more row for the slip.
+        return src.astype(np.float32), (int(round(ox / r)), int(round(oy / r)))
     ix0, iy0 = int(np.floor(ox / r + 1e-9)), int(np.floor(oy / r + 1e-9))
     ix1, iy1 = int(np.ceil((ox + cols * res) / r - 1e-9)), int(np.ceil((oy + rows * res) / r - 1e-9))
     cx, cy = ox + (np.arange(cols) + 0.5) * res, oy + (np.arange(rows) + 0.5) * res
