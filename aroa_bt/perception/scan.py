@@ -42,10 +42,7 @@ class WideScan:
     obstacle height band (inf: none seen); ``free_range``, how far the view is known free (the
     farthest valid measurement below the band's top, capped at the hit; 0: nothing seen, which
     is unknown, not free); ``near_range``, the nearest distance the camera can measure in that
-    bin at all (nearer is never seen: neither free nor hit). ``hit_bearings``: the bearing of the
-    point that gave each bin's hit (NaN: none), where the source knows it: on a wall seen at a
-    grazing angle the range changes by centimetres across a bin, so the nearest hit put at the
-    bin's centre lies off the wall, by an amount that depends on the angle the wall is seen at.
+    bin at all (nearer is never seen: neither free nor hit).
     """
 
     stamp: float
@@ -57,12 +54,11 @@ class WideScan:
     hit_range: np.ndarray
     free_range: np.ndarray
     near_range: np.ndarray
-    hit_bearings: np.ndarray | None = None
 
     def hit_points(self) -> tuple[np.ndarray, np.ndarray]:
         """(offset, forward) in the rover frame of every bin's hit, m (bins without one left out)."""
         hit = np.isfinite(self.hit_range)
-        b = np.radians((self.bearings if self.hit_bearings is None else self.hit_bearings)[hit])
+        b = np.radians(self.bearings[hit])
         r = self.hit_range[hit]
         return self.origin[0] + r * np.sin(b), self.origin[1] + r * np.cos(b)
 

@@ -91,10 +91,6 @@ class WideScanner:
         self._band_lo = np.maximum(lo_band[order] - c, 1e-3).astype(f32)
         self._band_hi = (hi_band[order] - c).astype(f32)
         self._kr = kr[order].astype(f32)
-        # A pixel's bearing does not depend on its depth: the bearing of each bin's hit is that
-        # of the pixel with the nearest range.
-        self._px_bearing = bearing[order].astype(f32)
-        self._counts = np.diff(np.append(self._starts, order.size))
         self._br = (c * kr[order]).astype(f32)
         self._corrected = bool(np.any(self._br))
         near = np.full(n_bins, np.inf)
@@ -102,7 +98,7 @@ class WideScanner:
             near[self._bins] = np.minimum.reduceat(lo_top[order] * kr[order], self._starts)
         self.near_range = near
         for a in (self.bearings, self.near_range, self._bins, self._starts, self._idx, self._top_lo,
-                  self._top_hi, self._band_lo, self._band_hi, self._kr, self._br, self._px_bearing, self._counts):
+                  self._top_hi, self._band_lo, self._band_hi, self._kr, self._br):
             a.setflags(write=False)
 
     @property
@@ -114,7 +110,6 @@ class WideScanner:
         n = self.bearings.size
         hit = np.full(n, np.inf)
         free = np.zeros(n)
-        hit_bearings = np.full(n, np.nan)
         if self._idx.size:
             z = depth.ravel().take(self._idx)
             in_band = z >= self._band_lo
@@ -135,8 +130,6 @@ class WideScanner:
                 np.add(r_free, self._br, out=r_free, where=below_top)
             near = np.minimum.reduceat(r_hit, self._starts)
             far = np.maximum.reduceat(r_free, self._starts)
-            at_near = r_hit == np.repeat(near, self._counts)
-            b_hit = np.maximum.reduceat(np.where(at_near, self._px_bearing, -np.inf), self._starts)
             np.maximum(near, f32(1e-6), out=near)
             np.minimum(near, f32(1e6), out=near, where=near < np.inf)
             unseen = far == -np.inf
@@ -146,9 +139,8 @@ class WideScanner:
             hit[self._bins] = near
             free[self._bins] = far
             np.minimum(free, hit, out=free)
-            hit_bearings[self._bins] = np.where(near < np.inf, b_hit, np.nan)
         return WideScan(stamp=float(stamp), seq=int(seq), origin=self.origin, bearings=self.bearings,
-                        hit_range=hit, free_range=free, near_range=self.near_range, hit_bearings=hit_bearings)
+                        hit_range=hit, free_range=free, near_range=self.near_range)
 
     def scan_points(self, xyz: np.ndarray, stamp: float, seq: int) -> WideScan:
         """The same scan from an organized cloud (HxWx3, camera frame, NaN invalid).
@@ -178,22 +170,14 @@ class WideScanner:
         b = np.floor(np.degrees(np.arctan2(dx, dy)) / self.bin_deg).astype(np.intp) - self._first
         inside = (b >= 0) & (b < n)
         b, r, up = b[inside], np.hypot(dx[inside], dy[inside]), up[inside]
-        deg = np.degrees(np.arctan2(dx[inside], dy[inside]))
         cells = int(np.ceil(float(r.max()) / CLOUD_STEP)) + 1 if r.size else 1
         q = np.minimum((r / CLOUD_STEP).astype(np.intp), cells - 1)
         key = b * cells + q
         seen = np.bincount(key, minlength=n * cells).reshape(n, cells) > 0
         band = up >= self._band[0]
         hits = np.bincount(key[band], minlength=n * cells).reshape(n, cells) > 0
-        has_hit = hits.any(axis=1)
-        first_hit = hits.argmax(axis=1)
-        hit = np.where(has_hit, first_hit * CLOUD_STEP, np.inf)
+        hit = np.where(hits.any(axis=1), hits.argmax(axis=1) * CLOUD_STEP, np.inf)
         free = np.where(seen.any(axis=1), (cells - 1 - seen[:, ::-1].argmax(axis=1)) * CLOUD_STEP, 0.0)
         np.minimum(free, hit, out=free)
-        # The hit's bearing: the mean of the points on its range step.
-        nearest = band & (q == first_hit[b])
-        count = np.bincount(b[nearest], minlength=n)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            hit_bearings = np.where(has_hit, np.bincount(b[nearest], weights=deg[nearest], minlength=n) / count, np.nan)
         return WideScan(stamp=float(stamp), seq=int(seq), origin=self.origin, bearings=self.bearings,
-                        hit_range=hit, free_range=free, near_range=self.near_range, hit_bearings=hit_bearings)
+                        hit_range=hit, free_range=free, near_range=self.near_range)

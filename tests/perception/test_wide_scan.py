@@ -192,30 +192,3 @@ def test_cloud_gives_the_same_wide_scan(corrected):
     np.testing.assert_allclose(b.hit_range[finite], a.hit_range[finite], atol=0.0051)
     np.testing.assert_allclose(b.free_range, a.free_range, atol=0.0051)
     assert np.all(b.free_range <= a.free_range + 1e-4)
-
-
-@pytest.mark.parametrize("heading", [25.0, 40.0, -60.0])
-def test_a_wall_seen_at_a_slant_has_its_hits_on_the_wall(det, heading):
-    """Along a wall seen at a grazing angle the range changes by centimetres across a 1 deg bin:
-    the hit put at the bin's centre with the bin's nearest range lies off the wall, by an amount
-    that depends on the angle (it was 2-6 cm). Each hit is placed at its own pixel's bearing."""
-    pose = Pose(0.0, 0.0, heading)
-    wall_box = SimBox(center=(0.0, 1.2), height=0.6, size=(12.0, 0.1), yaw=0.0)  # its face at y = 1.15
-    r = DepthRenderer(MOUNT, np.random.default_rng(0))
-    w = det.scan(r.render(pose, [(wall_box, wall_box.center)], noisy=False)).wide
-    assert w.hit_bearings is not None
-    off, fwd = w.hit_points()
-    x, y = rover_to_mission(pose.x, pose.y, pose.heading, off, fwd)
-    assert off.size > 20
-    assert np.max(np.abs(y - 1.15)) < 0.012
-    # The scan of the same view as an organized cloud places them so too (its ranges rounded
-    # down to 5 mm).
-    from aroa_bt.perception.detector import pixel_rays
-
-    depth = r.render(pose, [(wall_box, wall_box.center)], noisy=False)
-    xn, yn = pixel_rays(KINECT2_IR)
-    cloud = np.stack([xn * depth, yn * depth, depth], axis=-1).astype(np.float32)
-    c = det.scan_points(cloud).wide
-    off, fwd = c.hit_points()
-    x, y = rover_to_mission(pose.x, pose.y, pose.heading, off, fwd)
-    assert off.size > 20 and np.max(np.abs(y - 1.15)) < 0.015
