@@ -4,6 +4,7 @@ tokens, this run marked; a rover that leaves (its token undeclared) leaves the l
 from __future__ import annotations
 
 import asyncio
+import concurrent.futures
 import io
 import json
 import threading
@@ -64,7 +65,10 @@ def fleet_states(url: str, until, timeout: float = 20.0) -> dict:
                     if until(fleet):
                         return fleet
             raise AssertionError(f"not within {timeout} s: {fleet}")
-    return asyncio.run(read())
+    # On a thread of its own: a browser test run before on this worker may leave an event loop
+    # running on the main thread, where asyncio.run refuses to start another.
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        return pool.submit(asyncio.run, read()).result()
 
 
 def test_console_lists_the_rovers_on_the_router(router, tmp_path):
