@@ -71,7 +71,6 @@ class Localise(AroaBehaviour):
         self._filter: PoseFilter | None = None
         self._matcher = ScanMatcher(p)
         self._lines = StructureHeading(p)
-        self._state: str | None = None
         self._field: MatchField | None = None
         self._field_at: tuple[float, float, float] | None = None  # x, y, clock time
         self._scan_seq: int | None = None
@@ -121,9 +120,6 @@ class Localise(AroaBehaviour):
             self._field = None  # made again round the pose given
             self._lines.restart()
         self._match(f, odom)
-        if self._state == LOST and f.state != LOST:  # found again: the heading is known anew
-            self._lines.restart()
-        self._state = f.state
         est = f.corrected(odom)
         pose = Pose(est.x, est.y, est.heading)
         self._set_output("pose", pose)
@@ -200,6 +196,8 @@ class Localise(AroaBehaviour):
             self._accepted += 1
         elif out.kind in ("rejected", "kidnap"):
             self._rejected += 1
+        if out.kind == "relocalised":  # found again: the heading is known anew
+            self._lines.restart()
         if f.state != LOST:
             # The lines' heading at the scan's time, carried to now by the odometry's turn since.
             at = f.corrected(at_scan).heading

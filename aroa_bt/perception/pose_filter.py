@@ -302,12 +302,7 @@ class PoseFilter:
                                           mahalanobis=d2))
             return self._gated(H, nu, d2)
         self._rejected.clear()
-        R = H @ m.covariance @ H.T
-        K = self._P @ H.T @ np.linalg.inv(S)
-        self._x = self._x + K @ nu
-        self._x[2] = wrap_deg(self._x[2])
-        A = np.eye(3) - K @ H
-        self._P = A @ self._P @ A.T + K @ R @ K.T
+        self._correct(H, nu, S, H @ m.covariance @ H.T)
         if used.startswith("x,y"):
             self._since_fix = 0.0
         if "heading" in used:
@@ -317,6 +312,15 @@ class PoseFilter:
         self._doubt = 0
         self._run += 1
         return Outcome("accepted" if full else "partial", "", used, d2)
+
+    def _correct(self, H: np.ndarray, nu: np.ndarray, S: np.ndarray, R: np.ndarray) -> None:
+        """The EKF's correction by innovation ``nu`` along the rows of ``H``, its covariance
+        ``S`` and the measurement's ``R`` (Joseph form: P stays symmetric and positive)."""
+        K = self._P @ H.T @ np.linalg.inv(S)
+        self._x = self._x + K @ nu
+        self._x[2] = wrap_deg(self._x[2])
+        A = np.eye(3) - K @ H
+        self._P = A @ self._P @ A.T + K @ R @ K.T
 
     def update_heading(self, heading: float, sigma: float) -> bool:
         """A measure of the heading alone (deg, its standard deviation ``sigma``): the lines of
@@ -328,12 +332,8 @@ class PoseFilter:
         if abs(nu) > self.params.loc_structure_gate:
             return False
         H = np.array([[0.0, 0.0, 1.0]])
-        S = float(self._P[2, 2]) + sigma * sigma
-        K = self._P @ H.T / S
-        self._x = self._x + (K * nu).ravel()
-        self._x[2] = wrap_deg(self._x[2])
-        A = np.eye(3) - K @ H
-        self._P = A @ self._P @ A.T + (K @ K.T) * sigma * sigma
+        R = np.array([[sigma * sigma]])
+        self._correct(H, np.array([nu]), H @ self._P @ H.T + R, R)
         self._since_heading = 0.0
         self._turned = 0.0
         return True

@@ -35,7 +35,6 @@ as flat cell indices; every candidate translation adds one integer to them and s
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -141,7 +140,7 @@ class MatchField:
         pad = np.zeros(self.shape, np.uint8)
         pad[b:b + h, b:b + w] = occ
         if pad.any():
-            # In place: the field is made again every few centimetres the rover drives.
+            # In place: the field is made again as the rover drives (loc_field_refresh).
             field = cv2.distanceTransform(1 - pad, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
             field *= np.float32(self.resolution / self.sigma)
             cv2.multiply(field, field, dst=field, scale=-0.5)
@@ -268,8 +267,7 @@ class ScanMatcher:
             fine = (r, ty, tx, _scores(field.pooled[1], base, r, ty * W + tx))
         else:
             fine = self._search(field, base, wx, wy, nr, prune)
-        return dataclasses.replace(self._result(field, off, fwd, predicted, fine, (wx, wy, wr), temp, n),
-                                   offered=offered)
+        return self._result(field, off, fwd, predicted, fine, (wx, wy, wr), temp, n, offered)
 
     # ------------------------------------------------------------------ search
     def _place(self, field: MatchField, off, fwd, pose: PoseLike, wx: int, wy: int,
@@ -328,7 +326,7 @@ class ScanMatcher:
 
     # ------------------------------------------------------------------ result
     def _result(self, field: MatchField, off, fwd, predicted: PoseLike, fine, half, temp: float,
-                n: int) -> MatchResult:
+                n: int, offered: int) -> MatchResult:
         r, ty, tx, s = fine
         wx, wy, wr = half
         res, step = field.resolution, self.angle_step
@@ -354,7 +352,7 @@ class ScanMatcher:
         return MatchResult(x=float(x), y=float(y), heading=float(heading), covariance=cov,
                            score=best / n, matched=matched, points=n, offset=(btx, bty, br - wr),
                            edge=edge, evaluated=int(s.size),
-                           candidates=(2 * wx + 1) * (2 * wy + 1) * (2 * wr + 1))
+                           candidates=(2 * wx + 1) * (2 * wy + 1) * (2 * wr + 1), offered=offered)
 
 
 def _steps(half: float, step: float) -> int:
