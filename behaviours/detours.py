@@ -420,6 +420,20 @@ class SolidSince:
         return since
 
 
+def give_up(node: AroaBehaviour, route: Route, goal: Waypoint, why: str) -> Status:
+    """A route waypoint given up as unreachable (``why``), as the ``unreachable`` parameter says:
+    skipped (``route_out``, SUCCESS), or with ``fail`` the mission ended (``abort_reason``,
+    FAILURE). ``node`` has both outputs."""
+    text = f"waypoint ({goal.x:.2f}, {goal.y:.2f}) unreachable: {why}"
+    node.feedback_message = text
+    if node.ctx.params.unreachable == "fail":
+        node._set_output("abort_reason", text)
+        return Status.FAILURE
+    node._set_output("route_out", route.skipping_goal())
+    node.ctx.record.event(WAYPOINT_SKIPPED, text + "; skipped")
+    return Status.SUCCESS
+
+
 class SkipUnreachable(AroaBehaviour):
     """SUCCESS after giving up the route's next waypoint (reported with its coordinates) when it
     turns out to lie inside an obstacle (no room for the rover within the waypoint radius, or just
@@ -458,15 +472,7 @@ class SkipUnreachable(AroaBehaviour):
         if now - self._since[2] < p.unreachable_confirm:
             self.feedback_message = f"waypoint looks unreachable ({why}): watching"
             return Status.FAILURE
-        text = f"waypoint ({goal.x:.2f}, {goal.y:.2f}) unreachable: {why}"
-        if p.unreachable == "fail":
-            self._set_output("abort_reason", text)
-            self.feedback_message = text
-            return Status.FAILURE
-        self._set_output("route_out", route.skipping_goal())
-        self.ctx.record.event(WAYPOINT_SKIPPED, text + "; skipped")
-        self.feedback_message = text
-        return Status.SUCCESS
+        return give_up(self, route, goal, why)
 
     def __init__(self, name: str, context, **kwargs) -> None:
         super().__init__(name, context, **kwargs)

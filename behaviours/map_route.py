@@ -8,11 +8,12 @@ from __future__ import annotations
 import math
 
 from aroa_bt.behaviours.base import COMMAND_PORT, AroaBehaviour, Status, port
+from aroa_bt.behaviours.detours import give_up
 from aroa_bt.behaviours.path import MAP_PORT, ROUTE_IN, ROUTE_OUT
 from aroa_bt.drivers.rover import Command, Pose
 
 from aroa_bt.core.clock import ManualClock
-from aroa_bt.core.record import WAYPOINT_INSERTED, WAYPOINT_SKIPPED
+from aroa_bt.core.record import WAYPOINT_INSERTED
 from aroa_bt.core.route import Route
 from aroa_bt.core.waypoints import Waypoint
 from aroa_bt.perception.local_map import LocalMap
@@ -155,15 +156,8 @@ class RouteOnMap(AroaBehaviour):
 
     def _give_up(self, route: Route, goal: Waypoint) -> Status:
         """As ``SkipUnreachable`` gives a waypoint up: skipped, or the mission ended."""
-        text = f"waypoint ({goal.x:.2f}, {goal.y:.2f}) unreachable: no way to it on the whole map"
         self._no_way = None
-        self.feedback_message = text
-        if self.ctx.params.unreachable == "fail":
-            self._set_output("abort_reason", text)
-            return Status.FAILURE
-        self._set_output("route_out", route.skipping_goal())
-        self.ctx.record.event(WAYPOINT_SKIPPED, text + "; skipped")
-        return Status.SUCCESS
+        return give_up(self, route, goal, "no way to it on the whole map")
 
     def _hold(self, why: str) -> Status:
         self.request(Command.STOP, why=why)
