@@ -86,6 +86,16 @@ _CROSS = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
 _EDGES = ((0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4), (1, 5), (2, 6), (3, 7))
 
 
+_CULL_FROM = 4  # obstacles in a world from which they are culled all at once first
+
+
+def _sphere_radius(ob: Obstacle) -> float:
+    """Radius of the sphere about the centre of an obstacle's prism (``_frame_of``'s half sizes,
+    its height) that holds its corners, m."""
+    hx, hy = (ob.size[0] / 2.0, ob.size[1] / 2.0) if isinstance(ob, Box) else (ob.radius, ob.radius)
+    return math.sqrt(hx * hx + hy * hy + ob.height * ob.height / 4.0)
+
+
 class _ZBuffer:
     """True depth of the nearest surface so far: the floor's until an obstacle is drawn. Only the
     rectangle the obstacles drew in is held (grown to take in each new one), so a frame with
@@ -235,7 +245,7 @@ class DepthRenderer:
         r_wc, c = self.camera_pose(pose)
         zbuf = _ZBuffer(self.floor)
         touched = []  # rectangles where obstacles may have come nearer than the floor
-        for obstacle, center in obstacles:
+        for obstacle, center in self._maybe_in_view(obstacles, r_wc, c):
             if isinstance(obstacle, Box) and self.box_method == "faces":
                 touched += self._box_faces(obstacle, center, r_wc, c, zbuf)
             else:
@@ -401,6 +411,31 @@ class DepthRenderer:
         zb = zbuf.view(v0, v1, u0, u1)
         np.minimum(zb, t, out=zb, casting="unsafe")
         return rect
+
+    def _maybe_in_view(self, obstacles: Sequence[tuple[Obstacle, tuple[float, float]]], r_wc: np.ndarray,
+                       c: np.ndarray) -> Sequence[tuple[Obstacle, tuple[float, float]]]:
+        """The obstacles whose bounding spheres reach into the viewing frustum, tested all at once.
+
+        The same planes as ``_in_view`` with the sphere about the prism's centre standing in for
+        its corners, so it drops only obstacles ``_in_view`` would drop too (the image is the
+        same); among many poles it spares the Python work of looking at each one's corners."""
+        if len(obstacles) < _CULL_FROM:
+            return obstacles
+        n = len(obstacles)
+        spheres = np.empty((n, 4))
+        for i, (ob, (x, y)) in enumerate(obstacles):
+            spheres[i] = x, y, ob.base + ob.height / 2.0, _sphere_radius(ob)
+        p = (spheres[:, :3] - c) @ r_wc  # the centres in the camera frame
+        r = spheres[:, 3] * (1.0 + 1e-9) + 1e-9
+        m = self.model
+        x, y, z = p[:, 0], p[:, 1], p[:, 2]
+        fx, fy = m.fx, m.fy
+        out = (z + r < _Z_NEAR) | (z - r > self.max_range + 0.2)
+        out |= fx * x + (m.cx + 1) * z + r * math.hypot(fx, m.cx + 1) < 0
+        out |= fx * x + (m.cx - m.width) * z - r * math.hypot(fx, m.cx - m.width) > 0
+        out |= fy * y + (m.cy + 1) * z + r * math.hypot(fy, m.cy + 1) < 0
+        out |= fy * y + (m.cy - m.height) * z - r * math.hypot(fy, m.cy - m.height) > 0
+        return [obstacles[i] for i in np.flatnonzero(~out)]
 
     def _in_view(self, cam: np.ndarray) -> bool:
         """False when all the corners (camera frame) lie beyond one side of the viewing frustum,

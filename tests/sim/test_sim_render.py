@@ -306,6 +306,36 @@ def test_obstacles_out_of_view_cost_nothing_and_change_nothing():
     assert rend._in_view((rend._corners(near[0], hx, hy) @ b.T + origin - c) @ r_wc)
 
 
+def test_the_world_culled_at_once_keeps_every_obstacle_the_corners_show():
+    """The spheres' cull against the corners' test (``_in_view``) on random crowded worlds from
+    random poses, the camera tilted and raised too: nothing it drops is in view, and most of
+    what is far or behind is dropped."""
+    rng = np.random.default_rng(5)
+    dropped = 0
+    for k in range(30):
+        tilt = float(rng.uniform(-20.0, 20.0))
+        rend = DepthRenderer(Mount(height=float(rng.uniform(0.1, 0.6)), pitch=tilt), np.random.default_rng(k))
+        obstacles = []
+        for _ in range(60):
+            center = [float(v) for v in rng.uniform(-7.0, 7.0, 2)]
+            base = float(rng.choice([0.0, rng.uniform(0.0, 2.5)]))
+            if rng.random() < 0.5:
+                obstacles.append({"type": "cylinder", "center": center, "radius": float(rng.uniform(0.02, 0.5)),
+                                  "height": float(rng.uniform(0.05, 2.0)), "base": base})
+            else:
+                obstacles.append({"type": "box", "center": center, "size": [float(v) for v in rng.uniform(0.05, 3.0, 2)],
+                                  "height": float(rng.uniform(0.05, 2.0)), "base": base,
+                                  "yaw": float(rng.uniform(-180, 180))})
+        placed = _placed(*obstacles)
+        r_wc, c = rend.camera_pose(Pose(float(rng.uniform(-1, 1)), float(rng.uniform(-1, 1)), float(rng.uniform(-180, 180))))
+        kept = {id(ob) for ob, _ in rend._maybe_in_view(placed, r_wc, c)}
+        for ob, center in placed:
+            b, origin, hx, hy = rend._frame_of(ob, center)
+            seen = rend._in_view((rend._corners(ob, hx, hy) @ b.T + origin - c) @ r_wc)
+            assert id(ob) in kept or not seen, (k, ob)
+        dropped += len(placed) - len(kept)
+    assert dropped > 0.5 * 30 * 60
+
 def test_faces_and_ray_casting_agree_on_random_scenes_even_with_the_camera_touching_a_box():
     rng = np.random.default_rng(1)
     faces = DepthRenderer(MOUNT, np.random.default_rng(0), box_method="faces")
