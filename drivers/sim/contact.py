@@ -67,8 +67,9 @@ def rect_circle_distance(cx: float, cy: float, half_x: float, half_y: float, yaw
     return max(0.0, math.hypot(ex, ey) - radius)
 
 
-def _point_rect(px: float, py: float, cx: float, cy: float, half_x: float, half_y: float,
-                c: float, s: float) -> float:
+def point_rect_distance(px: float, py: float, cx: float, cy: float, half_x: float, half_y: float,
+                        c: float, s: float) -> float:
+    """Distance from a point to a rectangle whose yaw has cosine ``c`` and sine ``s``; 0 inside."""
     dx, dy = px - cx, py - cy
     lx, ly = dx * c - dy * s, dx * s + dy * c
     return math.hypot(max(abs(lx) - half_x, 0.0), max(abs(ly) - half_y, 0.0))
@@ -87,7 +88,7 @@ def rect_distance(a: tuple[float, float, float, float, float], b: tuple[float, f
     cosb, sinb, cosa, sina = math.cos(hb), math.sin(hb), math.cos(ha), math.sin(ha)
     best = math.inf
     for px, py in ca:
-        best = min(best, _point_rect(px, py, b[0], b[1], b[2], b[3], cosb, sinb))
+        best = min(best, point_rect_distance(px, py, b[0], b[1], b[2], b[3], cosb, sinb))
     for px, py in cb:
-        best = min(best, _point_rect(px, py, a[0], a[1], a[2], a[3], cosa, sina))
+        best = min(best, point_rect_distance(px, py, a[0], a[1], a[2], a[3], cosa, sina))
     return best

@@ -36,7 +36,7 @@ from aroa_bt.perception.geometry import Mount
 
 from .battery import SimBattery
 from .camera import FRAME_PERIOD, SimCamera
-from .contact import rect_circle_distance, rect_distance
+from .contact import point_rect_distance, rect_circle_distance, rect_distance
 from .ir import IrRangers
 from .rover import SimRover
 from .world import Cylinder, World
@@ -70,6 +70,8 @@ class Simulation:
         p = self.params
         self._half = (p.robot_width / 2.0, p.robot_length / 2.0)
         self._reach = math.hypot(*self._half)
+        self._yaw_trig = [(math.cos(math.radians(getattr(ob, "yaw", 0.0))), math.sin(math.radians(getattr(ob, "yaw", 0.0))))
+                          for ob in world.obstacles]
         ir = None
         if world.sensors.ir:
             ir = IrRangers(p.robot_length, p.robot_width, lambda: self._placed(self.rover.time), ir_rng).read
@@ -173,7 +175,7 @@ class Simulation:
         for i in self._solid:
             ob = self.world.obstacles[i]
             ox, oy = ob.position(t - self._t0)
-            bound = math.hypot(ox - p.x, oy - p.y) - self._reach - ob.reach
+            bound = self._centre_gap(i, p.x, p.y, ox, oy)
             if bound > 0 and bound >= self.min_clearance:
                 self._touching[i] = False
                 continue  # cannot touch nor come nearer than already seen
@@ -186,6 +188,15 @@ class Simulation:
                 self.collision_events.append((t, i))
                 self.collision_points.append((p.x, p.y))
             self._touching[i] = touching
+
+    def _centre_gap(self, i: int, x: float, y: float, ox: float, oy: float) -> float:
+        """A lower bound of ``_footprint_distance``: the rover's centre's distance to the outline
+        less the footprint's reach (a long wall's enclosing circle would hold the whole room)."""
+        ob = self.world.obstacles[i]
+        if isinstance(ob, Cylinder):
+            return math.hypot(ox - x, oy - y) - ob.radius - self._reach
+        c, s = self._yaw_trig[i]
+        return point_rect_distance(x, y, ox, oy, ob.size[0] / 2.0, ob.size[1] / 2.0, c, s) - self._reach
 
     def _footprint_distance(self, i: int, x: float, y: float, heading: float, ox: float, oy: float) -> float:
         ob = self.world.obstacles[i]
@@ -213,7 +224,7 @@ class Simulation:
             if static_clear and not ob.moves:
                 continue
             ox, oy = ob.position(t - self._t0)
-            gap = math.hypot(ox - x1, oy - y1) - self._reach - ob.reach
+            gap = self._centre_gap(i, x1, y1, ox, oy)
             if gap > 0.0:
                 if not ob.moves:
                     nearest = min(nearest, gap)

@@ -162,3 +162,30 @@ def test_contact_is_world_settable():
     sim.rover.send(Command.FORWARD)
     run_for(clock, 6.0)
     assert sim.true_pose.y > 0.5 and sim.collisions == 1
+
+
+def test_the_centre_gap_never_exceeds_the_footprints_distance():
+    """The contact checks skip an obstacle whose gap from the rover's centre, less the
+    footprint's reach, is beyond what counts: that bound is checked against the exact distance
+    on random boxes (long walls at any yaw among them) and cylinders, from random poses."""
+    import numpy as np
+
+    rng = np.random.default_rng(3)
+    obstacles = []
+    for _ in range(80):
+        center = [float(v) for v in rng.uniform(-3.0, 3.0, 2)]
+        if rng.random() < 0.5:
+            obstacles.append({"type": "cylinder", "center": center, "radius": float(rng.uniform(0.02, 0.6)), "height": 1.0})
+        else:
+            obstacles.append({"type": "box", "center": center, "size": [float(v) for v in rng.uniform(0.05, 8.0, 2)],
+                              "height": 1.0, "yaw": float(rng.uniform(-180.0, 180.0))})
+    sim, _ = make_sim(obstacles)
+    tight = 0
+    for _ in range(300):
+        x, y, h = (float(v) for v in (*rng.uniform(-4.0, 4.0, 2), rng.uniform(-180.0, 180.0)))
+        for i, ob in enumerate(sim.world.obstacles):
+            ox, oy = ob.center
+            gap, exact = sim._centre_gap(i, x, y, ox, oy), sim._footprint_distance(i, x, y, h, ox, oy)
+            assert gap <= exact + 1e-9, (i, x, y, h)
+            tight += exact > 0.0 and gap > exact - 0.3
+    assert tight > 1000  # and it is near the distance, not a loose bound that skips nothing
