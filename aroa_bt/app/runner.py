@@ -200,15 +200,16 @@ class Run:
         return self.snapshot
 
     def lasting_map(self) -> tuple[np.ndarray, tuple[float, float], float] | None:
-        """The map that lasts the mission as it stands: log-odds [iy, ix], the mission x, y of its
-        corner (m) and its resolution (m); None before the tree has a map."""
+        """The map that lasts the mission as the rover remembers it (``LocalMap.remembered``: what
+        a saved map holds): log-odds [iy, ix], the mission x, y of its corner (m) and its
+        resolution (m); None before the tree has a map."""
         local_map = py_trees.blackboard.Blackboard.storage.get(keys.LOCAL_MAP)
         extent = local_map.lasting_extent() if local_map is not None else None
         if extent is None:
             return None
         (ix0, iy0), shape = extent
         res = local_map.resolution
-        return local_map.lasting((ix0, iy0), shape), (ix0 * res, iy0 * res), res
+        return local_map.remembered((ix0, iy0), shape), (ix0 * res, iy0 * res), res
 
     def _on_event(self, event) -> None:
         if event.kind != WAYPOINT_REACHED:

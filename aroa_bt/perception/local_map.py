@@ -29,6 +29,9 @@ map that lasts, as a hit (its free ray there is not kept), so a wall 4 m off is 
 ``standing`` (``lasting_standing``) marks the cells that were occupied and have not been seen
 free since, however their evidence has faded: what the localisation matches scans against. The
 fading is for what moves; a wall the rover has not looked at for two minutes is still there.
+``floor`` marks the cells seen free and not occupied since; ``remembered`` is the log-odds with
+both put back where they faded: what a saved map holds (the room seen at the start of a long
+mission is still floor in the map it saves, and the wall beside it still a wall).
 
 One frame never makes a cell occupied (``map_hit < map_occupied``), and two always do: a hit
 first forgets that the cell was seen free, so an obstacle that appears where the floor was seen
@@ -95,6 +98,8 @@ class LocalMap:
         # Cells occupied once and not seen free since: what stands, for the localisation, which
         # must not lose a wall that faded out of view (the evidence's decay is for what moves).
         self._standing = np.zeros(self.shape, dtype=bool)
+        # Cells seen free and not occupied since: the floor a saved map keeps however it faded.
+        self._floor = np.zeros(self.shape, dtype=bool)
         # Cells the camera's last frame saw through (and did not hit): a second frame in a row
         # that sees through one clears what was hit there (_forget_hits).
         self._seen_free = np.zeros(self.shape, dtype=bool)
@@ -236,7 +241,8 @@ class LocalMap:
         return MapSnapshot(self._grey(self._l), self.origin, self.resolution, float(self._stamp or 0.0))
 
     def lasting_snapshot(self, max_cells: int = 512) -> MapSnapshot | None:
-        """The map that lasts as far as it has seen (the window included), for the views: at most
+        """The map that lasts as the rover remembers it (``remembered``: what ``--save-map`` saves)
+        as far as it has seen (the window included), for the views: at most
         ``max_cells`` a side, in blocks of k x k cells where it is larger (a block shows its most
         occupied cell where one is occupied, else its most free: a wall stays drawn); None before
         the first update."""
@@ -246,7 +252,7 @@ class LocalMap:
         (ix0, iy0), (rows, cols) = extent
         k = max(1, -(-max(rows, cols) // max_cells))
         rows, cols = -(-rows // k) * k, -(-cols // k) * k
-        grid = self._grey(self.lasting((ix0, iy0), (rows, cols)))
+        grid = self._grey(self.remembered((ix0, iy0), (rows, cols)))
         if k > 1:
             blocks = grid.reshape(rows // k, k, cols // k, k)
             hi, lo = blocks.max(axis=(1, 3)), blocks.min(axis=(1, 3))
@@ -303,6 +309,8 @@ class LocalMap:
             self._camera_solid &= self._l > p.map_free
             self._standing |= self._l >= p.map_occupied
             self._standing &= self._l > p.map_free
+            self._floor |= self._l <= p.map_free
+            self._floor &= self._l < p.map_occupied
 
     def _forget_hits(self, flat: np.ndarray, seen_free: np.ndarray, hit: np.ndarray) -> None:
         """The camera seeing through a cell in two frames in a row forgets that it was hit: where
@@ -338,7 +346,7 @@ class LocalMap:
 
     def _window_layers(self) -> dict[str, np.ndarray]:
         return {"logodds": self._l, "behind": self._behind, "camera_solid": self._camera_solid,
-                "standing": self._standing}
+                "standing": self._standing, "floor": self._floor}
 
     def _store_window(self) -> None:
         for name, layer in self._window_layers().items():
@@ -367,6 +375,19 @@ class LocalMap:
         if self._has_prior:
             out |= self.lasting_map.read("prior", cell0, shape) >= self.params.map_occupied
         return out
+
+    def remembered(self, cell0: tuple[int, int], shape: tuple[int, int]) -> np.ndarray:
+        """``lasting`` as the rover remembers it, for a map that is kept (``--save-map``): where the
+        evidence has faded, the cells that stand back at ``map_occupied`` and the floor (seen free
+        and not occupied since) back at ``map_free``. The fading is for what moves while the rover
+        drives; a saved map would otherwise lose the room it saw first and the walls beside it."""
+        p = self.params
+        l = self.lasting(cell0, shape)
+        standing = self.lasting_standing(cell0, shape)
+        floor = self._with_window(self.lasting_map.read("floor", cell0, shape), cell0, self._floor)
+        np.copyto(l, np.float32(p.map_occupied), where=standing & (l >= 0.0) & (l < p.map_occupied))
+        np.copyto(l, np.float32(p.map_free), where=floor & ~standing & (l <= 0.0) & (l > p.map_free))
+        return l
 
     def _with_window(self, block: np.ndarray, cell0: tuple[int, int], layer: np.ndarray) -> np.ndarray:
         """``block`` (of the map that lasts, corner at mission cell ``cell0``) with the window's
@@ -459,7 +480,8 @@ class LocalMap:
         def gain(cells: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
             l = np.minimum(np.maximum(cells["logodds"], 0.0) + hit, top)
             return {"logodds": l, "camera_solid": np.ones_like(cells["camera_solid"]),
-                    "standing": cells["standing"] | (l >= p.map_occupied)}
+                    "standing": cells["standing"] | (l >= p.map_occupied),
+                    "floor": cells["floor"] & (l < p.map_occupied)}
 
         self.lasting_map.update_cells(ix, iy, gain)
 
@@ -514,7 +536,7 @@ class LocalMap:
 #: What the map that lasts keeps of each cell (the last frame's seen-through cells are not kept).
 _LASTING_LAYERS = {"logodds": Layer(np.float32, 0.0), "behind": Layer(np.bool_, False),
                    "camera_solid": Layer(np.bool_, False), "prior": Layer(np.float32, 0.0),
-                   "standing": Layer(np.bool_, False)}
+                   "standing": Layer(np.bool_, False), "floor": Layer(np.bool_, False)}
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:

@@ -377,3 +377,37 @@ def test_a_free_ir_beam_does_not_clear_what_the_camera_made_solid():
         wide = wide_face(p, 0.0, seq, None)
         m.update(pose, ObstacleScan(0.0, seq, np.zeros(0), np.zeros(0), 1.0, False, wide), NAN2, 0.0)
     assert not m.occupied()[cell]
+
+
+def test_the_remembered_map_keeps_the_floor_and_walls_that_faded_and_what_changed_since(det, renderer):
+    """What a saved map holds (``remembered``): a wall and the floor before it, seen, then left
+    out of view long enough to fade to unknown in the window (a long mission's first room), are
+    still a wall and floor; a box put on that floor and seen, then faded, is a box; a wall taken
+    away and seen through is floor. ``lasting`` itself has faded."""
+    wall = Box(center=(0.0, 2.5), height=1.0, size=(3.0, 0.1))
+    pose = Pose(0.0, 0.0, 0.0)
+    f = Feed(det, renderer)
+    for _ in range(15):
+        f.frame(pose, [wall])
+    cell0, shape = f.map.lasting_extent()
+    occ0 = f.map.logodds >= PARAMS.map_occupied
+    free0 = f.map.logodds <= PARAMS.map_free
+    assert occ0.sum() > 20 and free0.sum() > 500
+    faded = f.t + max(PARAMS.map_logodds_max, -PARAMS.map_logodds_min) / PARAMS.map_decay + 1.0
+    f.map.update(pose, None, (), faded)
+    assert np.all(f.map.lasting(cell0, shape) == 0)  # all unknown again
+    remembered = f.map.remembered(cell0, shape)
+    assert np.all(remembered[occ0] >= PARAMS.map_occupied)
+    assert np.all(remembered[free0] <= PARAMS.map_free)
+
+    # A box on the floor seen, and the wall gone and seen through; then all faded again.
+    box = Box(center=(0.0, 1.2), height=0.5, size=(0.4, 0.3))
+    for _ in range(15):
+        f.frame(pose, [box])
+    occ1 = f.map.logodds >= PARAMS.map_occupied
+    gone = occ0 & (f.map.logodds <= PARAMS.map_free)
+    assert (occ1 & free0).sum() > 5 and gone.sum() > 10
+    f.map.update(pose, None, (), f.t + faded)
+    remembered = f.map.remembered(cell0, shape)
+    assert np.all(remembered[occ1 & free0] >= PARAMS.map_occupied)
+    assert np.all(remembered[gone] <= PARAMS.map_free)
