@@ -107,7 +107,7 @@ class Params:
     loc_kidnap_turn: float = _p(5.0, "deg", "a kidnap turned the rover at least this much, or moved it loc_kidnap_offset", 0.0, 180.0)
     loc_reloc_confirm: float = _p(3, "matches", "confident relocalisation matches in a row, agreeing within loc_kidnap_spread, that end lost", 1, 1000)
     loc_rate: float = _p(6.0, "Hz", "scans are matched at most this often (a scan is matched once)", 0.1, 60.0)
-    loc_field_refresh: float = _p(0.25, "m", "the likelihood field is made again from the map once the rover has moved this far (or after 1 s); 0.03 m keeps the newest stretch of a wall in it (a field lagging the view pulls the matches back to where its map ends, 5-14 cm along a row of desks) but is not yet the default: saved maps made so took the door from the whole-map route's missions", 0.01, 5.0)
+    loc_field_refresh: float = _p(0.25, "m", "the likelihood field is made again from the map once the rover has moved this far (or after 1 s); 0.03 m keeps the newest stretch of a wall in it (a field lagging the view pulls the matches back to where its map ends, 5-14 cm along a row of desks), but measured worse in corridors and between desks (bench_localisation seeds 1-3: median 0.15 m against 0.06-0.10 m)", 0.01, 5.0)
     # --- avoidance (SPEC 7) ---
     near_threshold: float = _p(0.75, "m", "an obstacle nearer than this is avoided away from its side", 0.0, 5.0)
     side_split_offset: float = _p(0.0, "m", "lateral line between left and right (rover frame; the thesis's -0.025 m camera x)", -0.5, 0.5)
