@@ -275,7 +275,9 @@ class PoseFilter:
             # A view that fitted the map and suddenly does not: the rover may have been moved
             # beyond the window. The next scans are searched in the wide window (where a kidnap
             # of 0.5 m is found, and gated) and go into the map only once a match fits again.
-            if self.state == TRACKING and (self._run > 0 or self._doubt > 0):
+            # Only a view of as many points as a kidnap needs starts the doubt: a few points
+            # (down a long room, past the range but for two grazing walls) fit poorly on their own.
+            if self.state == TRACKING and (self._doubt > 0 or (self._run > 0 and m.points >= p.loc_kidnap_min_matched)):
                 self._doubt = self._doubt + 1 if self._doubt < p.loc_kidnap_matches else 0
             return self._miss(Outcome("rejected", f"score {m.score:.2f}, {m.matched} of {m.points} points matched"),
                               keep_doubt=True)

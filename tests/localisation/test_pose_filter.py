@@ -412,3 +412,31 @@ def test_a_view_that_changes_standing_still_is_doubted_not_taken():
     assert filt.update(match(70)).kind == "accepted"
     filt.predict(pose(0.0, 0.5, 0.0))
     assert filt.update(match(36, y=0.5)).kind == "accepted"
+
+
+def test_a_few_points_that_fit_poorly_start_no_doubt():
+    """Looking down a long room, past the range but for two grazing walls, the view has some 18
+    points: one that fits poorly is no sign of a kidnap. It started the doubt, and in doubt three
+    gated matches of so few points made a kidnap of a rover that was where it thought (a saved-map
+    mission in two long rooms stopped, lost). A poor view of as many points as a kidnap needs
+    still starts it."""
+    def match(points, score, y=0.0):
+        return MatchResult(x=0.0, y=y, heading=0.0, covariance=np.diag([1e-4, 1e-4, 0.04]), score=score,
+                           matched=int(points * score), points=points, offset=(0, 0, 0),
+                           edge=(False, False, False), evaluated=1, candidates=1, offered=points)
+
+    many = int(PARAMS.loc_kidnap_min_matched) + 20
+    for points, doubted in ((18, False), (many, True)):
+        filt = PoseFilter(pose(0.0, 0.0, 0.0), PARAMS)
+        filt.predict(pose(0.0, 0.0, 0.0))
+        for k in range(3):  # driven between the views: no view changed standing still
+            filt.predict(pose(0.0, 0.5 * k, 0.0))
+            assert filt.update(match(points, 0.95, y=0.5 * k)).kind == "accepted"
+        filt.predict(pose(0.0, 1.5, 0.0))
+        assert filt.update(match(points, 0.3, y=1.5)).kind == "rejected"
+        assert filt.suspect == doubted
+        kinds = []
+        for k in range(int(PARAMS.loc_kidnap_matches) + 1):  # then good matches 0.3 m off
+            filt.predict(pose(0.0, 1.5, 0.0))
+            kinds.append(filt.update(match(points, 0.95, y=1.8)).kind)
+        assert ("kidnap" in kinds) == doubted, kinds
