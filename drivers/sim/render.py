@@ -89,10 +89,18 @@ _EDGES = ((0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4)
 _CULL_FROM = 4  # obstacles in a world from which they are culled all at once first
 
 
+def _half_sizes(ob: Obstacle) -> tuple[float, float]:
+    """Half sizes of a box's, or a cylinder's bounding, prism along its own x and y, m."""
+    if isinstance(ob, Box):
+        return ob.size[0] / 2.0, ob.size[1] / 2.0
+    if isinstance(ob, Cylinder):
+        return ob.radius, ob.radius
+    raise TypeError(f"cannot render {type(ob).__name__}")
+
+
 def _sphere_radius(ob: Obstacle) -> float:
-    """Radius of the sphere about the centre of an obstacle's prism (``_frame_of``'s half sizes,
-    its height) that holds its corners, m."""
-    hx, hy = (ob.size[0] / 2.0, ob.size[1] / 2.0) if isinstance(ob, Box) else (ob.radius, ob.radius)
+    """Radius of the sphere about the centre of an obstacle's prism that holds its corners, m."""
+    hx, hy = _half_sizes(ob)
     return math.sqrt(hx * hx + hy * hy + ob.height * ob.height / 4.0)
 
 
@@ -170,6 +178,12 @@ class DepthRenderer:
         self.xn = ((np.arange(w) - model.cx) / model.fx)
         self.yn = ((np.arange(h) - model.cy) / model.fy)
         self.xn32, self.yn32 = self.xn.astype(np.float32), self.yn.astype(np.float32)
+        # The image's sides as planes through the camera (camera frame), normals inward: a point
+        # with a negative product with one lies beyond that side (u < -1, u > width, v < -1,
+        # v > height), and an obstacle whose corners all do is out of view.
+        self._sides = np.array([[model.fx, 0.0, model.cx + 1], [-model.fx, 0.0, model.width - model.cx],
+                                [0.0, model.fy, model.cy + 1], [0.0, -model.fy, model.height - model.cy]])
+        self._side_norms = np.linalg.norm(self._sides, axis=1)
         # Floor: rover-frame z of each ray (camera z = 1); it meets z = 0 at t = -height / dz.
         dz = self.rot[2, 0] * self.xn[None, :] + self.rot[2, 1] * self.yn[:, None] + self.rot[2, 2]
         with np.errstate(divide="ignore"):
@@ -300,11 +314,9 @@ class DepthRenderer:
     @staticmethod
     def _frame_of(ob: Obstacle, center: tuple[float, float]):
         """(rotation obstacle -> mission frame, origin, half sizes) of a box or a cylinder's prism."""
-        if isinstance(ob, Box):
-            return world_from_heading(ob.yaw), np.array([center[0], center[1], 0.0]), ob.size[0] / 2.0, ob.size[1] / 2.0
-        if isinstance(ob, Cylinder):
-            return np.eye(3), np.array([center[0], center[1], 0.0]), ob.radius, ob.radius
-        raise TypeError(f"cannot render {type(ob).__name__}")
+        hx, hy = _half_sizes(ob)
+        b = world_from_heading(ob.yaw) if isinstance(ob, Box) else np.eye(3)
+        return b, np.array([center[0], center[1], 0.0]), hx, hy
 
     @staticmethod
     def _corners(ob: Obstacle, hx: float, hy: float) -> np.ndarray:
@@ -427,29 +439,18 @@ class DepthRenderer:
             spheres[i] = x, y, ob.base + ob.height / 2.0, _sphere_radius(ob)
         p = (spheres[:, :3] - c) @ r_wc  # the centres in the camera frame
         r = spheres[:, 3] * (1.0 + 1e-9) + 1e-9
-        m = self.model
-        x, y, z = p[:, 0], p[:, 1], p[:, 2]
-        fx, fy = m.fx, m.fy
+        z = p[:, 2]
         out = (z + r < _Z_NEAR) | (z - r > self.max_range + 0.2)
-        out |= fx * x + (m.cx + 1) * z + r * math.hypot(fx, m.cx + 1) < 0
-        out |= fx * x + (m.cx - m.width) * z - r * math.hypot(fx, m.cx - m.width) > 0
-        out |= fy * y + (m.cy + 1) * z + r * math.hypot(fy, m.cy + 1) < 0
-        out |= fy * y + (m.cy - m.height) * z - r * math.hypot(fy, m.cy - m.height) > 0
+        out |= (p @ self._sides.T + r[:, None] * self._side_norms < 0).any(axis=1)
         return [obstacles[i] for i in np.flatnonzero(~out)]
 
     def _in_view(self, cam: np.ndarray) -> bool:
         """False when all the corners (camera frame) lie beyond one side of the viewing frustum,
         or all too near or too far: then nothing of the obstacle can be seen."""
-        x, y, z = cam[:, 0], cam[:, 1], cam[:, 2]
+        z = cam[:, 2]
         if z.max() < _Z_NEAR or z.min() > self.max_range + 0.2:
             return False
-        m = self.model
-        # Each side of the image is a plane through the camera: u < -1 <=> fx x + (cx + 1) z < 0.
-        if (m.fx * x + (m.cx + 1) * z < 0).all() or (m.fx * x + (m.cx - m.width) * z > 0).all():
-            return False
-        if (m.fy * y + (m.cy + 1) * z < 0).all() or (m.fy * y + (m.cy - m.height) * z > 0).all():
-            return False
-        return True
+        return not (cam @ self._sides.T < 0).all(axis=0).any()
 
     def _rect(self, cam: np.ndarray) -> tuple[int, int, int, int] | None:
         """Image rectangle covering the part of the prism in front of the camera."""

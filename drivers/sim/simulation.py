@@ -39,7 +39,7 @@ from .camera import FRAME_PERIOD, SimCamera
 from .contact import point_rect_distance, rect_circle_distance, rect_distance
 from .ir import IrRangers
 from .rover import SimRover
-from .world import Cylinder, World
+from .world import Box, Cylinder, World
 
 CONTACT_PERIOD = 0.01  # s
 PATH_PERIOD = 0.1  # s
@@ -70,8 +70,9 @@ class Simulation:
         p = self.params
         self._half = (p.robot_width / 2.0, p.robot_length / 2.0)
         self._reach = math.hypot(*self._half)
-        self._yaw_trig = [(math.cos(math.radians(getattr(ob, "yaw", 0.0))), math.sin(math.radians(getattr(ob, "yaw", 0.0))))
-                          for ob in world.obstacles]
+        # Each box's yaw as (cos, sin), for the contact checks' bound (cylinders: unused).
+        self._yaw_trig = [(math.cos(math.radians(ob.yaw)), math.sin(math.radians(ob.yaw))) if isinstance(ob, Box)
+                          else (1.0, 0.0) for ob in world.obstacles]
         ir = None
         if world.sensors.ir:
             ir = IrRangers(p.robot_length, p.robot_width, lambda: self._placed(self.rover.time), ir_rng).read
