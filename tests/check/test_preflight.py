@@ -210,14 +210,18 @@ def replay_mission(tmp_path, port: str, depth: float = 2.0, extra: str = "", way
     return m
 
 
+# The checks' shortest watch: these two are about what the checks say, not how long they watch.
+QUICK_CHECKS = "params: {connect_timeout: 0.5, check_link_timeout: 1.0, check_duration: 1.0}\n"
+
+
 def test_a_port_that_is_not_there_fails_naming_it(tmp_path, capsys):
-    m = replay_mission(tmp_path, "/dev/aroa-none")
+    m = replay_mission(tmp_path, "/dev/aroa-none", params=QUICK_CHECKS)
     assert main(["check", str(m)]) == 1
     assert "/dev/aroa-none" in capsys.readouterr().err
 
 
 def test_a_silent_rover_fails_the_handshake(tmp_path):
-    m = replay_mission(tmp_path, "loop://")
+    m = replay_mission(tmp_path, "loop://", params=QUICK_CHECKS)
     mission = load_mission(m)
     rig = build_rig(mission)
     try:

@@ -136,7 +136,9 @@ def test_a_kidnap_is_noticed_the_rover_stops_and_finds_itself_or_ends_safely(tmp
 
 def test_a_saved_map_localises_an_uncertain_start_the_rover_is_not_at(tmp_path):
     case = one_lap(4)
-    first = write_mission(tmp_path / "first", "first", case.obstacles, case.route, case.start)
+    # The first mission only makes the map: at the rover's top speed where the way is clear.
+    first = write_mission(tmp_path / "first", "first", case.obstacles, case.route, case.start,
+                          {"cruise_speed": 0.3})
     saved = tmp_path / "office.yaml"
     out = tmp_path / "first.json"
     assert main(["run", str(first), "--fast", "--view", "quiet", "--seed", "4", "--save-map", str(saved),

@@ -73,13 +73,19 @@ def fly(mission: Path, seed: int) -> tuple[Result, Run]:
     return run.execute([]), run
 
 
+MAPPING_PARAMS = {"cruise_speed": 0.3}
+
+
 # Not seed 1: there the saved map has the wall's far face a cell off at the door, and the rover,
 # turning in place just past the doorway, sweeps the jamb and its turn times out (the local turn
 # checks pass it on that map); the route over the map takes it there as on the others.
 @pytest.mark.parametrize("seed", [2, 3, 4])
 def test_with_the_saved_map_the_rover_goes_through_the_door_and_without_the_route_it_gives_up(tmp_path, seed):
     obstacles, start, mapping, a, b, (yd, xw) = two_long_rooms(seed)
-    first = write(tmp_path / "first", obstacles, mapping, start, 0.0 if mapping[0][1] > start[1] else 180.0)
+    # The mapping mission drives at the rover's top speed where the way is clear: only the map it
+    # saves matters here (a third less simulated time; the missions on the map keep the defaults).
+    first = write(tmp_path / "first", obstacles, mapping, start, 0.0 if mapping[0][1] > start[1] else 180.0,
+                  MAPPING_PARAMS)
     saved = tmp_path / "rooms.yaml"
     assert main(["run", str(first), "--fast", "--view", "quiet", "--seed", str(seed), "--save-map", str(saved)]) == 0
     # Behind the wall, 4-6 m from the door along it: beyond the local window (2.5 m each way)
