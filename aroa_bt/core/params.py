@@ -50,6 +50,8 @@ class Params:
     min_valid_fraction: float = _p(0.30, "1", "below this fraction of valid pixels in the envelope the camera is blind", 0.0, 1.0)
     camera_timeout: float = _p(0.5, "s", "no new frame for this long: the camera is silent", 0.01, 10.0)
     wide_scan_bin: float = _p(1.0, "deg", "bearing width of one bin of the wide scan (the whole view as a 2D scan)", 0.1, 10.0)
+    wide_scan_surface: float = _p(0.02, "m", "a wide-scan bin's hit is the mean range of its points no farther than this (plus wide_scan_surface_growth x range^2) beyond its nearest: the nearest alone of a bin's hundred noisy pixels lies 2-3 sigma short (4 cm at 3 m), which drew the map and pulled the matches towards the rover", 0.0, 1.0)
+    wide_scan_surface_growth: float = _p(0.006, "m/m^2", "the wide-scan surface window grows with the square of the range, as the depth noise does (Kinect v2: some 4 sigma)", 0.0, 1.0)
     # --- local map ---
     map_size: float = _p(5.0, "m", "side of the rolling obstacle map centred on the rover", 1.0, 50.0)
     map_resolution: float = _p(0.04, "m", "side of one cell of the obstacle map", 0.01, 0.5)

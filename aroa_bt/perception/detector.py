@@ -80,8 +80,11 @@ class Detector:
     def __init__(self, camera: CameraModel, mount: Mount, envelope: Envelope,
                  min_valid_fraction: float = _DEFAULT.min_valid_fraction,
                  correction: "DepthCorrection | None" = None,
-                 wide_bin: float | None = _DEFAULT.wide_scan_bin) -> None:
-        """``wide_bin``: bearing bin of the wide scan, deg; None computes none."""
+                 wide_bin: float | None = _DEFAULT.wide_scan_bin,
+                 wide_surface: tuple[float, float] = (_DEFAULT.wide_scan_surface,
+                                                      _DEFAULT.wide_scan_surface_growth)) -> None:
+        """``wide_bin``: bearing bin of the wide scan, deg; None computes none. ``wide_surface``:
+        its surface window (m, m/m^2: ``WideScanner``)."""
         self.camera, self.mount, self.envelope = camera, mount, envelope
         self.min_valid_fraction = float(min_valid_fraction)
         self.correction = correction
@@ -111,7 +114,7 @@ class Detector:
         mask &= raw_lo <= raw_hi
         self.wide = None if wide_bin is None else WideScanner(
             xn, yn, rot, t, corr, envelope.floor_clearance, envelope.top, envelope.min_range,
-            envelope.max_range, wide_bin)
+            envelope.max_range, wide_bin, wide_surface)
         self.envelope_mask = mask
         self.n_envelope = int(mask.sum())
 
@@ -156,7 +159,8 @@ class Detector:
     def from_params(cls, camera: CameraModel, params: Params,
                     correction: "DepthCorrection | None" = None) -> "Detector":
         return cls(camera, Mount.from_params(params), Envelope.from_params(params),
-                   params.min_valid_fraction, correction, params.wide_scan_bin)
+                   params.min_valid_fraction, correction, params.wide_scan_bin,
+                   (params.wide_scan_surface, params.wide_scan_surface_growth))
 
     # ------------------------------------------------------------------ per frame
     def _check_shape(self, shape: tuple[int, ...]) -> None:

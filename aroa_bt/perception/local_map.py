@@ -442,7 +442,7 @@ class LocalMap:
         h = math.radians(pose.heading)
         ox, oy = wide.origin  # the camera's floor point in the rover frame
         x0, y0 = rover_to_mission(pose.x, pose.y, pose.heading, ox, oy)
-        theta = np.radians(wide.bearings) + h
+        theta = np.radians(wide.free_bearings()) + h
         st, ct = np.sin(theta).astype(np.float32), np.cos(theta).astype(np.float32)
         steps = self._steps
         x = np.float32(x0) + np.multiply.outer(st, steps)
@@ -456,14 +456,16 @@ class LocalMap:
         hit = np.isfinite(wide.hit_range)
         if hit.any():
             r = wide.hit_range[hit]
-            hidx, hin = self._cells(np.float32(x0) + (st[hit] * r).astype(np.float32),
-                                    np.float32(y0) + (ct[hit] * r).astype(np.float32))
+            theta_hit = np.radians(wide.hit_bearings()[hit]) + h  # a hit lies at its own bearing in the bin
+            sh, ch = np.sin(theta_hit).astype(np.float32), np.cos(theta_hit).astype(np.float32)
+            hidx, hin = self._cells(np.float32(x0) + (sh * r).astype(np.float32),
+                                    np.float32(y0) + (ch * r).astype(np.float32))
             upd[hidx[hin]] = p.map_hit
             self._camera_solid.reshape(-1)[hidx[hin]] = True
             if not hin.all():
-                self._far_hits(np.float32(x0) + (st[hit][~hin] * r[~hin]).astype(np.float32),
-                               np.float32(y0) + (ct[hit][~hin] * r[~hin]).astype(np.float32))
-            self._mark_behind(np.float32(x0), np.float32(y0), st[hit], ct[hit], r.astype(np.float32),
+                self._far_hits(np.float32(x0) + (sh[~hin] * r[~hin]).astype(np.float32),
+                               np.float32(y0) + (ch[~hin] * r[~hin]).astype(np.float32))
+            self._mark_behind(np.float32(x0), np.float32(y0), sh, ch, r.astype(np.float32),
                               self._camera_solid)
         return True
 

@@ -38,10 +38,14 @@ class WideScan:
     """The whole field of view as a 2D laser scan in the rover frame (as pointcloud_to_laserscan
     makes one), rays starting at the camera's floor point ``origin``.
 
-    Per bearing bin: ``hit_range``, the horizontal distance of the nearest point inside the
-    obstacle height band (inf: none seen); ``free_range``, how far the view is known free (the
-    farthest valid measurement below the band's top, capped at the hit; 0: nothing seen, which
-    is unknown, not free); ``near_range``, the nearest distance the camera can measure in that
+    Per bearing bin: ``hit_range``, the horizontal distance of the nearest surface inside the
+    obstacle height band (inf: none seen; ``aroa_bt.perception.wide_scan``: the mean of the
+    points within a noise window of the nearest), at ``hit_bearing`` (the mean bearing of those
+    points, within the bin; None: the free ray's); ``free_range``, how far the view is known
+    free along ``ray_bearings`` (the mean bearing of the bin's pixels, inside the view in its
+    partly covered edge bins; None: the bins' centres): the farthest valid measurement below
+    the band's top, capped at the nearest point hit; 0: nothing seen, which is unknown, not
+    free; ``near_range``, the nearest distance the camera can measure in that
     bin at all (nearer is never seen: neither free nor hit).
     """
 
@@ -54,11 +58,21 @@ class WideScan:
     hit_range: np.ndarray
     free_range: np.ndarray
     near_range: np.ndarray
+    hit_bearing: np.ndarray | None = None
+    ray_bearings: np.ndarray | None = None
+
+    def hit_bearings(self) -> np.ndarray:
+        """Bearing of each bin's hit, deg (its free ray's where it has none)."""
+        return self.free_bearings() if self.hit_bearing is None else self.hit_bearing
+
+    def free_bearings(self) -> np.ndarray:
+        """Bearing of each bin's free ray, deg."""
+        return self.bearings if self.ray_bearings is None else self.ray_bearings
 
     def hit_points(self) -> tuple[np.ndarray, np.ndarray]:
         """(offset, forward) in the rover frame of every bin's hit, m (bins without one left out)."""
         hit = np.isfinite(self.hit_range)
-        b = np.radians(self.bearings[hit])
+        b = np.radians(self.hit_bearings()[hit])
         r = self.hit_range[hit]
         return self.origin[0] + r * np.sin(b), self.origin[1] + r * np.cos(b)
 

@@ -8,6 +8,14 @@ The pixels are sorted by bearing bin once, here; per frame the scanner gathers t
 order, compares with the bounds and reduces each bin's run with ``np.minimum.reduceat`` (nearest
 hit) and ``np.maximum.reduceat`` (farthest free). Every second row and column is enough for a
 scan of 1 deg bins and keeps the cost low.
+
+A bin's hit is its nearest surface, not its nearest pixel: the mean range of the band's points
+within the surface window (``surface``: m, plus m/m^2 x range^2) beyond the nearest. A wall
+fills a bin with a hundred pixels, and the nearest of a hundred noisy depths lies 2-3 sigma
+short of the wall, 2 cm at 2 m and 6 cm at 4 m (the sigma grows with the square of the depth):
+the map was drawn, and the scan matched, that much too near, more the farther the view, so a
+rover driving at a wall was pulled back along its way. The window, some 4 sigma of the Kinect
+v2's noise, takes in the whole surface and leaves out one farther behind it.
 """
 
 from __future__ import annotations
@@ -16,6 +24,7 @@ import math
 
 import numpy as np
 
+from aroa_bt.core.params import Params
 from aroa_bt.perception.scan import WideScan
 
 #: Subsampling of the image's rows and columns.
@@ -39,8 +48,14 @@ class WideScanner:
 
     def __init__(self, xn: np.ndarray, yn: np.ndarray, rot: np.ndarray, t: np.ndarray,
                  corr: np.ndarray, floor_clearance: float, top: float, min_depth: float,
-                 max_depth: float, bin_deg: float) -> None:
+                 max_depth: float, bin_deg: float, surface: tuple[float, float] | None = None) -> None:
+        """``surface``: the surface window, m and m/m^2 (default: the parameters' ``wide_scan_surface``
+        and ``wide_scan_surface_growth``)."""
         h, w = xn.shape
+        if surface is None:
+            defaults = Params()
+            surface = (defaults.wide_scan_surface, defaults.wide_scan_surface_growth)
+        self.surface = (float(surface[0]), float(surface[1]))
         self.shape = (h, w)
         self.origin = (float(t[0]), float(t[1]))
         sub = (slice(0, h, STEP), slice(0, w, STEP))
@@ -82,6 +97,7 @@ class WideScanner:
         bins = b[order]
         self._bins = np.unique(bins)  # the bins that own pixels
         self._starts = np.searchsorted(bins, self._bins)
+        self._owner = np.searchsorted(self._bins, bins)  # each pixel's run among the bins that own pixels
         f32 = np.float32
         self._idx = flat[order]
         # Raw depth bounds (the correction adds corr to the raw depth) and range = z * kr + br.
@@ -90,6 +106,14 @@ class WideScanner:
         self._top_hi = (hi_top[order] - c).astype(f32)
         self._band_lo = np.maximum(lo_band[order] - c, 1e-3).astype(f32)
         self._band_hi = (hi_band[order] - c).astype(f32)
+        self._bearing = bearing[order].astype(f32)
+        # The free rays' bearings: the mean of each bin's pixels, the bin's centre where the view
+        # covers it whole; the edge bins, which the view covers in part, have their rays inside it,
+        # not through what no pixel saw (a pole just out of view, cleared as the rover turned).
+        self.ray_bearings = self.bearings.copy()
+        if order.size:
+            count = np.diff(np.append(self._starts, order.size))
+            self.ray_bearings[self._bins] = np.add.reduceat(bearing[order], self._starts) / count
         self._kr = kr[order].astype(f32)
         self._br = (c * kr[order]).astype(f32)
         self._corrected = bool(np.any(self._br))
@@ -97,8 +121,9 @@ class WideScanner:
         if order.size:
             near[self._bins] = np.minimum.reduceat(lo_top[order] * kr[order], self._starts)
         self.near_range = near
-        for a in (self.bearings, self.near_range, self._bins, self._starts, self._idx, self._top_lo,
-                  self._top_hi, self._band_lo, self._band_hi, self._kr, self._br):
+        for a in (self.bearings, self.ray_bearings, self.near_range, self._bins, self._starts, self._owner,
+                  self._idx, self._bearing, self._top_lo, self._top_hi, self._band_lo, self._band_hi, self._kr,
+                  self._br):
             a.setflags(write=False)
 
     @property
@@ -109,6 +134,7 @@ class WideScanner:
         """``depth``: HxW float32 raw depth, NaN or 0 invalid (NaN compares false: drops out)."""
         n = self.bearings.size
         hit = np.full(n, np.inf)
+        hit_bearing = self.ray_bearings.copy()
         free = np.zeros(n)
         if self._idx.size:
             z = depth.ravel().take(self._idx)
@@ -128,8 +154,11 @@ class WideScanner:
             if self._corrected:
                 np.add(r_hit, self._br, out=r_hit, where=in_band)
                 np.add(r_free, self._br, out=r_free, where=below_top)
-            near = np.minimum.reduceat(r_hit, self._starts)
-            far = np.maximum.reduceat(r_free, self._starts)
+            nearest = np.minimum.reduceat(r_hit, self._starts)
+            near, bearing = self._surface(nearest, r_hit, in_band)
+            # Free only up to the nearest hit, not to the surface's mean: the ray along the bin's
+            # centre must not clear the near face of a thin pole at the bin's edge.
+            far = np.minimum(np.maximum.reduceat(r_free, self._starts), nearest)
             np.maximum(near, f32(1e-6), out=near)
             np.minimum(near, f32(1e6), out=near, where=near < np.inf)
             unseen = far == -np.inf
@@ -137,10 +166,33 @@ class WideScanner:
             np.minimum(far, f32(1e6), out=far)
             far[unseen] = 0.0
             hit[self._bins] = near
+            hit_bearing[self._bins] = np.where(np.isfinite(bearing), bearing, hit_bearing[self._bins])
             free[self._bins] = far
-            np.minimum(free, hit, out=free)
         return WideScan(stamp=float(stamp), seq=int(seq), origin=self.origin, bearings=self.bearings,
-                        hit_range=hit, free_range=free, near_range=self.near_range)
+                        hit_range=hit, free_range=free, near_range=self.near_range, hit_bearing=hit_bearing,
+                        ray_bearings=self.ray_bearings)
+
+    def window(self, near: np.ndarray) -> np.ndarray:
+        """The surface window's far end for bins whose nearest hit is ``near``, m."""
+        base, growth = self.surface
+        return near + (np.float32(base) + np.float32(growth) * near * near)
+
+    def _surface(self, near: np.ndarray, r_hit: np.ndarray, in_band: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per bin that owns pixels: the mean range and the mean bearing (deg; NaN: no hit) of its
+        hits (``r_hit`` where ``in_band``) within the surface window of its nearest, ``near``
+        (inf: none). The bearing as well: a wall seen at a slant fills the window from the near
+        side of the bin only, and its mean range belongs there, not at the bin's centre."""
+        with np.errstate(invalid="ignore"):
+            sel = r_hit <= self.window(near).take(self._owner)
+        sel &= in_band
+        count = np.add.reduceat(sel, self._starts, dtype=np.int32)
+        zero = np.float32(0.0)
+        total = np.add.reduceat(np.where(sel, r_hit, zero), self._starts, dtype=np.float64)
+        turned = np.add.reduceat(np.where(sel, self._bearing, zero), self._starts, dtype=np.float64)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean, bearing = total / count, turned / count
+        # The mean never below the nearest (rounding); inf stays inf.
+        return np.where(count > 0, np.maximum(mean.astype(np.float32), near), near), bearing
 
     def scan_points(self, xyz: np.ndarray, stamp: float, seq: int) -> WideScan:
         """The same scan from an organized cloud (HxWx3, camera frame, NaN invalid).
@@ -148,7 +200,8 @@ class WideScanner:
         The cloud's points need not lie on the calibrated rays, so each point's own bearing and
         range are used. Per bin, the nearest hit and the farthest free point are found on a grid
         of ``CLOUD_STEP`` m in range (np.bincount, not np.ufunc.at, which is slow on older
-        numpy), both rounded down: nearer, never farther, than measured.
+        numpy), both rounded down: nearer, never farther, than measured; the hit is then the
+        surface's mean as from a depth image.
         """
         p = np.asarray(xyz, dtype=np.float32)[::STEP, ::STEP, :3]
         x, y, z = p[..., 0], p[..., 1], p[..., 2]
@@ -167,9 +220,10 @@ class WideScanner:
             ok = (z >= self._depths[0]) & (z <= self._depths[1]) & (dy > 1e-6) & np.isfinite(dx)
             ok &= up <= self._band[1]
         dx, dy, up = dx[ok], dy[ok], up[ok]
-        b = np.floor(np.degrees(np.arctan2(dx, dy)) / self.bin_deg).astype(np.intp) - self._first
+        deg = np.degrees(np.arctan2(dx, dy))
+        b = np.floor(deg / self.bin_deg).astype(np.intp) - self._first
         inside = (b >= 0) & (b < n)
-        b, r, up = b[inside], np.hypot(dx[inside], dy[inside]), up[inside]
+        b, r, up, deg = b[inside], np.hypot(dx[inside], dy[inside]), up[inside], deg[inside]
         cells = int(np.ceil(float(r.max()) / CLOUD_STEP)) + 1 if r.size else 1
         q = np.minimum((r / CLOUD_STEP).astype(np.intp), cells - 1)
         key = b * cells + q
@@ -178,6 +232,16 @@ class WideScanner:
         hits = np.bincount(key[band], minlength=n * cells).reshape(n, cells) > 0
         hit = np.where(hits.any(axis=1), hits.argmax(axis=1) * CLOUD_STEP, np.inf)
         free = np.where(seen.any(axis=1), (cells - 1 - seen[:, ::-1].argmax(axis=1)) * CLOUD_STEP, 0.0)
-        np.minimum(free, hit, out=free)
+        np.minimum(free, hit, out=free)  # up to the nearest hit, as from a depth image
+        # The surface: the mean of the band's points within the window of the bin's nearest (the
+        # nearest on the grid: at most a step short of the depth image's).
+        sel = band & (r <= self.window(hit.astype(np.float32))[b])
+        count = np.bincount(b[sel], minlength=n)
+        total = np.bincount(b[sel], weights=r[sel], minlength=n)
+        turned = np.bincount(b[sel], weights=deg[sel], minlength=n)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            hit = np.where(count > 0, np.maximum(total / count, hit), hit)
+            hit_bearing = np.where(count > 0, turned / count, self.ray_bearings)
         return WideScan(stamp=float(stamp), seq=int(seq), origin=self.origin, bearings=self.bearings,
-                        hit_range=hit, free_range=free, near_range=self.near_range)
+                        hit_range=hit, free_range=free, near_range=self.near_range, hit_bearing=hit_bearing,
+                        ray_bearings=self.ray_bearings)

@@ -56,19 +56,26 @@ def test_box_at_known_bearing_and_range(det):
     b_side = math.degrees(math.atan2(dx0, box.y1 - ORIGIN[1]))
     outside = (w.bearings < b_side - 0.5) | (w.bearings > b1 + 0.5)
     assert inside.sum() >= 8
-    # In each bin the nearest point of the face: along the face, at the bin's nearer edge.
-    b = np.radians(np.abs(w.bearings[inside]) - 0.5)
-    np.testing.assert_allclose(w.hit_range[inside], dy / np.cos(b), atol=0.01)
+    # In each bin the face's surface: the range of the face at the hit's own bearing, which lies
+    # within the bin.
+    hb = w.hit_bearing[inside]
+    assert np.all(np.abs(hb - w.bearings[inside]) <= PARAMS.wide_scan_bin / 2)
+    np.testing.assert_allclose(w.hit_range[inside], dy / np.cos(np.radians(hb)), atol=0.003)
     assert np.all(np.isinf(w.hit_range[outside]))
-    # Free up to the hit where the box is, far beyond it elsewhere.
-    np.testing.assert_array_equal(w.free_range[inside], w.hit_range[inside])
+    # Free up to the face's nearest point in the bin (its nearer edge) where the box is, far
+    # beyond it elsewhere.
+    near_edge = dy / np.cos(np.radians(np.abs(w.bearings[inside]) - 0.5))
+    np.testing.assert_allclose(w.free_range[inside], near_edge, atol=0.01)
+    assert np.all(w.free_range[inside] <= w.hit_range[inside])
     assert np.all(w.free_range[outside] > 3.0)
-    # The hit points (bin centre, nearest range) lie on the box within half a bin's arc.
+    # The hit points lie on the box: on the face, to the noise.
     off, fwd = w.hit_points()
     arc = 2.0 * math.radians(PARAMS.wide_scan_bin) / 2
     assert off.size == inside.sum() + np.count_nonzero(~inside & ~outside & np.isfinite(w.hit_range))
     assert np.all((off >= box.x0 - arc) & (off <= box.x1 + arc))
     assert np.all((fwd >= box.y0 - arc) & (fwd <= box.y1 + arc))
+    face = (off > box.x0 + 0.05) & (off < box.x1 - 0.05)
+    np.testing.assert_allclose(fwd[face], box.y0, atol=0.003)
 
 
 def test_floor_only_is_free_and_never_hit(det):
@@ -168,7 +175,9 @@ def test_simulated_box_edge_on(det):
     box = SimBox(center=(ORIGIN[0], ORIGIN[1] + 1.5 + half_diag), height=0.3, size=(0.2, 0.2), yaw=45.0)
     r = DepthRenderer(MOUNT, np.random.default_rng(0))
     w = det.scan(r.render(pose, [(box, box.center)], noisy=False)).wide
-    assert float(np.min(w.hit_range)) == pytest.approx(1.5, abs=0.01)
+    # The corner's bin holds both faces as they recede from it (the bin is 2.6 cm wide there):
+    # their mean lies a little behind the corner, never in front of it.
+    assert 1.5 - 0.002 <= float(np.min(w.hit_range)) <= 1.5 + 0.015
     assert abs(w.bearings[int(np.argmin(w.hit_range))]) <= 1.0
 
 
@@ -192,3 +201,26 @@ def test_cloud_gives_the_same_wide_scan(corrected):
     np.testing.assert_allclose(b.hit_range[finite], a.hit_range[finite], atol=0.0051)
     np.testing.assert_allclose(b.free_range, a.free_range, atol=0.0051)
     assert np.all(b.free_range <= a.free_range + 1e-4)
+
+
+@pytest.mark.parametrize("distance", [1.0, 2.0, 3.0, 4.0])
+@pytest.mark.parametrize("slant", [0.0, 30.0, 60.0])
+def test_the_hits_of_a_noisy_wall_lie_on_it(det, distance, slant):
+    """A wall ``distance`` ahead, turned by ``slant``, in the simulator's noisy frames (flying
+    pixels too): the hit points lie on its face to a few mm, at every range. The nearest pixel
+    of each bin, the hit before, lay 1 cm short at 1 m and 6 cm at 4 m (the nearest of a hundred
+    depths with the noise's sigma), more the farther: the map and the matches were drawn in."""
+    r = DepthRenderer(MOUNT, np.random.default_rng(1), flying_pixels=True)
+    b = np.array([[math.cos(math.radians(slant)), math.sin(math.radians(slant))],
+                  [-math.sin(math.radians(slant)), math.cos(math.radians(slant))]])  # the box's frame -> mission
+    centre = np.array([0.0, distance]) + b @ np.array([0.0, 0.05])
+    wall = SimBox(center=(float(centre[0]), float(centre[1])), size=(12.0, 0.1), height=1.0, yaw=slant)
+    offsets = []
+    for k in range(4):
+        off, fwd = det.scan(r.render(Pose(0.0, 0.0, 0.0), [(wall, wall.center)], noise_index=k)).wide.hit_points()
+        local = (np.stack([off, fwd], axis=1) - centre) @ b  # rows: points in the box's frame
+        offsets.append(local[np.abs(local[:, 0]) < 5.5, 1] + 0.05)  # + behind the face, - in front
+    d = np.concatenate(offsets)
+    assert d.size > 100
+    assert abs(float(np.median(d))) < 0.003
+    assert float(np.percentile(np.abs(d), 90)) < 0.012
