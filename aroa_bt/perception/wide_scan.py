@@ -155,7 +155,7 @@ class WideScanner:
                 np.add(r_hit, self._br, out=r_hit, where=in_band)
                 np.add(r_free, self._br, out=r_free, where=below_top)
             nearest = np.minimum.reduceat(r_hit, self._starts)
-            near, bearing = self._surface(nearest, r_hit, in_band)
+            near, bearing = self._surface(nearest, r_hit)
             # Free only up to the nearest hit, not to the surface's mean: the ray along the bin's
             # centre must not clear the near face of a thin pole at the bin's edge.
             far = np.minimum(np.maximum.reduceat(r_free, self._starts), nearest)
@@ -177,18 +177,19 @@ class WideScanner:
         base, growth = self.surface
         return near + (np.float32(base) + np.float32(growth) * near * near)
 
-    def _surface(self, near: np.ndarray, r_hit: np.ndarray, in_band: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _surface(self, near: np.ndarray, r_hit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per bin that owns pixels: the mean range and the mean bearing (deg; NaN: no hit) of its
-        hits (``r_hit`` where ``in_band``) within the surface window of its nearest, ``near``
-        (inf: none). The bearing as well: a wall seen at a slant fills the window from the near
-        side of the bin only, and its mean range belongs there, not at the bin's centre."""
+        hits (``r_hit``, inf where none) within the surface window of its nearest, ``near`` (inf:
+        none). The bearing as well: a wall seen at a slant fills the window from the near side of
+        the bin only, and its mean range belongs there, not at the bin's centre."""
         with np.errstate(invalid="ignore"):
-            sel = r_hit <= self.window(near).take(self._owner)
-        sel &= in_band
-        count = np.add.reduceat(sel, self._starts, dtype=np.int32)
-        zero = np.float32(0.0)
-        total = np.add.reduceat(np.where(sel, r_hit, zero), self._starts, dtype=np.float64)
-        turned = np.add.reduceat(np.where(sel, self._bearing, zero), self._starts, dtype=np.float64)
+            far_end = np.where(near < np.inf, self.window(near), -np.inf)  # a bin without a hit takes none
+        sel = np.flatnonzero(r_hit <= far_end.take(self._owner))
+        owner = self._owner.take(sel)
+        n = near.size
+        count = np.bincount(owner, minlength=n)
+        total = np.bincount(owner, weights=r_hit.take(sel), minlength=n)
+        turned = np.bincount(owner, weights=self._bearing.take(sel), minlength=n)
         with np.errstate(invalid="ignore", divide="ignore"):
             mean, bearing = total / count, turned / count
         # The mean never below the nearest (rounding); inf stays inf.
