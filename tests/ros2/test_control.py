@@ -229,7 +229,10 @@ def test_late_joiner_gets_tf_static_and_map(graph):
             joined["subs"].append(zenoh.ext.declare_advanced_subscriber(
                 joiner, key, lambda s, name=name: late[name].append((bytes(s.payload), bytes(s.attachment))),
                 history=zenoh.ext.HistoryConfig(detect_late_publishers=True, max_samples=t.qos.depth)))
-        assert lst.wait(lambda: all(late.values())), {k: len(v) for k, v in late.items()}
+        # Until a sample put before the joiner came, for each: the history and the live stream are
+        # not ordered, so the first to arrive may be a live one put just after it joined.
+        assert lst.wait(lambda: all(any(names.read_attachment(att)[1] < joined["t"] for _, att in list(v))
+                                    for v in late.values())), {k: len(v) for k, v in late.items()}
 
     run = Run(mission, build_rig(mission, fast=True, seed=0))
     try:
