@@ -156,8 +156,8 @@ class WideScanner:
                 np.add(r_free, self._br, out=r_free, where=below_top)
             nearest = np.minimum.reduceat(r_hit, self._starts)
             near, bearing = self._surface(nearest, r_hit)
-            # Free only up to the nearest hit, not to the surface's mean: the ray along the bin's
-            # centre must not clear the near face of a thin pole at the bin's edge.
+            # Free only up to the nearest hit, not to the surface's mean: the bin's free ray must
+            # not clear the near face of a thin pole at the bin's edge.
             far = np.minimum(np.maximum.reduceat(r_free, self._starts), nearest)
             np.maximum(near, f32(1e-6), out=near)
             np.minimum(near, f32(1e6), out=near, where=near < np.inf)
@@ -185,15 +185,7 @@ class WideScanner:
         with np.errstate(invalid="ignore"):
             far_end = np.where(near < np.inf, self.window(near), -np.inf)  # a bin without a hit takes none
         sel = np.flatnonzero(r_hit <= far_end.take(self._owner))
-        owner = self._owner.take(sel)
-        n = near.size
-        count = np.bincount(owner, minlength=n)
-        total = np.bincount(owner, weights=r_hit.take(sel), minlength=n)
-        turned = np.bincount(owner, weights=self._bearing.take(sel), minlength=n)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            mean, bearing = total / count, turned / count
-        # The mean never below the nearest (rounding); inf stays inf.
-        return np.where(count > 0, np.maximum(mean.astype(np.float32), near), near), bearing
+        return _means(self._owner.take(sel), r_hit.take(sel), self._bearing.take(sel), near)
 
     def scan_points(self, xyz: np.ndarray, stamp: float, seq: int) -> WideScan:
         """The same scan from an organized cloud (HxWx3, camera frame, NaN invalid).
@@ -237,12 +229,21 @@ class WideScanner:
         # The surface: the mean of the band's points within the window of the bin's nearest (the
         # nearest on the grid: at most a step short of the depth image's).
         sel = band & (r <= self.window(hit.astype(np.float32))[b])
-        count = np.bincount(b[sel], minlength=n)
-        total = np.bincount(b[sel], weights=r[sel], minlength=n)
-        turned = np.bincount(b[sel], weights=deg[sel], minlength=n)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            hit = np.where(count > 0, np.maximum(total / count, hit), hit)
-            hit_bearing = np.where(count > 0, turned / count, self.ray_bearings)
+        hit, bearing = _means(b[sel], r[sel], deg[sel], hit)
+        hit_bearing = np.where(np.isfinite(bearing), bearing, self.ray_bearings)
         return WideScan(stamp=float(stamp), seq=int(seq), origin=self.origin, bearings=self.bearings,
                         hit_range=hit, free_range=free, near_range=self.near_range, hit_bearing=hit_bearing,
                         ray_bearings=self.ray_bearings)
+
+
+def _means(owner: np.ndarray, r: np.ndarray, deg: np.ndarray, near: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per bin (``owner``: each point's, an index into ``near``): the mean range (never below the
+    bin's ``near``, the rounding; ``near`` where no point) and the mean bearing (deg; NaN where
+    no point) of the points ``r``, ``deg``."""
+    n = near.size
+    count = np.bincount(owner, minlength=n)
+    total = np.bincount(owner, weights=r, minlength=n)
+    turned = np.bincount(owner, weights=deg, minlength=n)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean, bearing = total / count, turned / count
+    return np.where(count > 0, np.maximum(mean.astype(near.dtype), near), near), bearing
