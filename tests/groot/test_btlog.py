@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import struct
 import time
 from pathlib import Path
 from types import SimpleNamespace
@@ -43,10 +44,23 @@ def write_theirs(tmp_path: Path) -> Path:
     logger = bt.FileLogger(tree, str(out))
     tree.tick_exactly_once()
     tree.halt_tree()
-    time.sleep(0.2)  # FileLogger2's writer thread takes the queued transitions every few milliseconds
+    # FileLogger2's writer thread takes the queued transitions every 10 ms, and one still writing
+    # when the logger is deleted drops what came after: wait for the halt (every node IDLE again)
+    # to be in the file, not for a fixed time a loaded machine may not give the thread.
+    deadline = time.monotonic() + 30
+    while not _halt_written(out) and time.monotonic() < deadline:
+        time.sleep(0.01)
     logger.flush()
     del logger
     return out
+
+
+def _halt_written(path: Path) -> bool:
+    try:
+        log = read(path)
+    except (OSError, IndexError, AssertionError, struct.error):  # not yet written, or half
+        return False
+    return bool(log.transitions) and set(log.final().values()) == {0}
 
 
 def test_header_and_tree_xml_are_laid_out_as_file_logger2_writes_them(tmp_path: Path) -> None:
