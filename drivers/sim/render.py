@@ -83,6 +83,8 @@ _FACES = (((0, 1, 2, 3), 2, -1), ((4, 5, 6, 7), 2, 1), ((0, 1, 5, 4), 1, -1), ((
 _SHIFT = 4  # fractional bits of the polygon vertices handed to OpenCV
 _SUB = 1 << _SHIFT
 _CROSS = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+#: The x and y signs of a prism's corners, in ``_corners``' order.
+_PRISM_SIGNS = np.array([(-1, -1), (1, -1), (1, 1), (-1, 1)] * 2, dtype=float)
 _EDGES = ((0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4), (1, 5), (2, 6), (3, 7))
 
 
@@ -259,11 +261,19 @@ class DepthRenderer:
         r_wc, c = self.camera_pose(pose)
         zbuf = _ZBuffer(self.floor)
         touched = []  # rectangles where obstacles may have come nearer than the floor
-        for obstacle, center in self._maybe_in_view(obstacles, r_wc, c):
-            if isinstance(obstacle, Box) and self.box_method == "faces":
+        seen = self._maybe_in_view(obstacles, r_wc, c)
+        cylinders = [i for i, (ob, _) in enumerate(seen) if isinstance(ob, Cylinder)]
+        cylinder_rects = dict(zip(cylinders, self._cylinder_rects([seen[i] for i in cylinders], r_wc, c)))
+        for i, (obstacle, center) in enumerate(seen):
+            if i in cylinder_rects:
+                rect = cylinder_rects[i]
+                if rect is not None:
+                    self._cast_cylinder(obstacle, center, rect, r_wc, c, zbuf)
+                    touched.append(rect)
+            elif self.box_method == "faces":
                 touched += self._box_faces(obstacle, center, r_wc, c, zbuf)
             else:
-                rect = self._cast(obstacle, center, r_wc, c, zbuf)
+                rect = self._slab_cast(obstacle, center, r_wc, c, zbuf)
                 if rect is not None:
                     touched.append(rect)
         if not noisy:
@@ -397,10 +407,10 @@ class DepthRenderer:
         np.minimum(zb, depth, out=zb, where=sel)
         return [rect]
 
-    def _cast(self, ob: Obstacle, center: tuple[float, float], r_wc: np.ndarray, c: np.ndarray,
-              zbuf: _ZBuffer) -> tuple[int, int, int, int] | None:
-        """Ray-casts the pixels the obstacle's prism may cover into ``zbuf`` (slab test for boxes,
-        quadric for cylinders); returns the rectangle touched."""
+    def _slab_cast(self, ob: Box, center: tuple[float, float], r_wc: np.ndarray, c: np.ndarray,
+                   zbuf: _ZBuffer) -> tuple[int, int, int, int] | None:
+        """Ray-casts the pixels the box may cover into ``zbuf`` by the slab test, in double
+        precision (the reference ``_box_faces`` is checked against); returns the rectangle touched."""
         b, origin, hx, hy = self._frame_of(ob, center)
         cam = (self._corners(ob, hx, hy) @ b.T + origin - c) @ r_wc
         if not self._in_view(cam):
@@ -409,20 +419,64 @@ class DepthRenderer:
         if rect is None:
             return None
         v0, v1, u0, u1 = rect
-        if isinstance(ob, Box):  # the reference: double precision
-            xs, ys = self.xn[u0:u1][None, :], self.yn[v0:v1][:, None]
-        else:  # single precision is ample at the Kinect's resolution and twice as fast
-            xs, ys = self.xn32[u0:u1][None, :], self.yn32[v0:v1][:, None]
-        m = (b.T @ r_wc).astype(xs.dtype)  # camera -> obstacle frame
-        o = (b.T @ (c - origin)).astype(xs.dtype)  # camera position in the obstacle frame
+        xs, ys = self.xn[u0:u1][None, :], self.yn[v0:v1][:, None]
+        m = b.T @ r_wc  # camera -> box frame
+        o = b.T @ (c - origin)  # camera position in the box frame
         d = [m[i, 0] * xs + m[i, 1] * ys + m[i, 2] for i in range(3)]
-        if isinstance(ob, Box):
-            t = _slab(o, d, (-hx, -hy, ob.base), (hx, hy, ob.top))
-        else:
-            t = _cylinder(o, d, ob.radius, ob.base, ob.top)
         zb = zbuf.view(v0, v1, u0, u1)
-        np.minimum(zb, t, out=zb, casting="unsafe")
+        np.minimum(zb, _slab(o, d, (-hx, -hy, ob.base), (hx, hy, ob.top)), out=zb, casting="unsafe")
         return rect
+
+    def _cylinder_rects(self, cylinders: Sequence[tuple[Cylinder, tuple[float, float]]], r_wc: np.ndarray,
+                        c: np.ndarray) -> list[tuple[int, int, int, int] | None]:
+        """The image rectangle of each cylinder's bounding prism (None: out of view), as
+        ``_in_view`` and ``_rect`` give it, for all of them at once: among poles a frame holds a
+        dozen, and the Python work per corner cost more than casting their pixels. A prism with a
+        corner behind the near plane is clipped by ``_rect``, one by one."""
+        if not cylinders:
+            return []
+        geo = np.array([(x, y, ob.radius, ob.base, ob.top) for ob, (x, y) in cylinders])
+        corners = np.empty((len(cylinders), 8, 3))
+        corners[:, :, 0] = _PRISM_SIGNS[:, 0] * geo[:, 2:3] + geo[:, 0:1]
+        corners[:, :, 1] = _PRISM_SIGNS[:, 1] * geo[:, 2:3] + geo[:, 1:2]
+        corners[:, :4, 2], corners[:, 4:, 2] = geo[:, 3:4], geo[:, 4:5]
+        cam = (corners - c) @ r_wc
+        z = cam[:, :, 2]
+        seen = ~((z.max(axis=1) < _Z_NEAR) | (z.min(axis=1) > self.max_range + 0.2))
+        seen &= ~(cam @ self._sides.T < 0).all(axis=1).any(axis=1)
+        ahead = seen & (z.min(axis=1) >= _Z_NEAR) & (z.min(axis=1) <= self.max_range + 0.2)
+        m = self.model
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = m.fx * cam[:, :, 0] / z + m.cx
+            v = m.fy * cam[:, :, 1] / z + m.cy
+        w, h = m.width, m.height
+        u0 = np.maximum(0, np.floor(u.min(axis=1)).astype(np.int64) - 1)
+        u1 = np.minimum(w, np.ceil(u.max(axis=1)).astype(np.int64) + 2)
+        v0 = np.maximum(0, np.floor(v.min(axis=1)).astype(np.int64) - 1)
+        v1 = np.minimum(h, np.ceil(v.max(axis=1)).astype(np.int64) + 2)
+        out: list[tuple[int, int, int, int] | None] = []
+        for k in range(len(cylinders)):
+            if not seen[k]:
+                out.append(None)
+            elif ahead[k]:
+                out.append((int(v0[k]), int(v1[k]), int(u0[k]), int(u1[k]))
+                           if u0[k] < u1[k] and v0[k] < v1[k] else None)
+            else:
+                out.append(self._rect(cam[k]))
+        return out
+
+    def _cast_cylinder(self, ob: Cylinder, center: tuple[float, float], rect: tuple[int, int, int, int],
+                       r_wc: np.ndarray, c: np.ndarray, zbuf: _ZBuffer) -> None:
+        """Ray-casts a cylinder's pixels in ``rect`` into ``zbuf``, in single precision (ample at
+        the Kinect's resolution, and twice as fast). A cylinder's frame is the mission frame moved
+        to its centre."""
+        v0, v1, u0, u1 = rect
+        xs, ys = self.xn32[u0:u1][None, :], self.yn32[v0:v1][:, None]
+        m = r_wc.astype(np.float32)  # camera -> the cylinder's frame
+        o = (c - np.array([center[0], center[1], 0.0])).astype(np.float32)  # the camera there
+        d = [m[i, 0] * xs + m[i, 1] * ys + m[i, 2] for i in range(3)]
+        zb = zbuf.view(v0, v1, u0, u1)
+        np.minimum(zb, _cylinder(o, d, ob.radius, ob.base, ob.top), out=zb)
 
     def _maybe_in_view(self, obstacles: Sequence[tuple[Obstacle, tuple[float, float]]], r_wc: np.ndarray,
                        c: np.ndarray) -> Sequence[tuple[Obstacle, tuple[float, float]]]:
@@ -622,19 +676,29 @@ def _slab(o: np.ndarray, d: list[np.ndarray], lo: tuple[float, ...], hi: tuple[f
 
 
 def _cylinder(o: np.ndarray, d: list[np.ndarray], r: float, base: float, top: float) -> np.ndarray:
-    """Ray parameter of the first hit on an upright cylinder at the origin; inf where missed."""
+    """Ray parameter of the first hit on an upright cylinder at the origin; inf where missed (in
+    the rays' precision)."""
     dx, dy, dz = d
     ox, oy, oz = o
-    t = np.full(dx.shape, np.inf)
     with np.errstate(divide="ignore", invalid="ignore"):
-        a = dx * dx + dy * dy
-        b = ox * dx + oy * dy
+        a = dx * dx
+        a += dy * dy
+        b = ox * dx
+        b += oy * dy
         cc = ox * ox + oy * oy - r * r
-        disc = b * b - a * cc
-        ts = (-b - np.sqrt(disc)) / a
-        zs = oz + ts * dz
-        side = (disc >= 0) & (a > 0) & (ts > 0) & (zs >= base) & (zs <= top)
-        t = np.where(side, ts, t)
+        disc = b * b
+        disc -= a * cc
+        # NaN where the ray misses (disc < 0) or runs upright (a = 0): every test below is false there.
+        ts = np.sqrt(disc, out=disc)
+        ts += b
+        np.negative(ts, out=ts)
+        ts /= a
+        zs = dz * ts
+        zs += oz
+        side = ts > 0
+        side &= zs >= base
+        side &= zs <= top
+        t = np.where(side, ts, dx.dtype.type(np.inf))
         cap_z = top if oz > top else (base if oz < base else None)
         if cap_z is not None:
             tc = (cap_z - oz) / dz

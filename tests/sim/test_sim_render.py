@@ -336,6 +336,28 @@ def test_the_world_culled_at_once_keeps_every_obstacle_the_corners_show():
         dropped += len(placed) - len(kept)
     assert dropped > 0.5 * 30 * 60
 
+def test_cylinders_rectangles_at_once_are_each_ones_own():
+    """The rectangles of all the cylinders in view worked out at once are each one's own test and
+    rectangle (``_in_view``, ``_rect``), on random fields round the camera: near it, straddling
+    its near plane, behind it and beyond its range, the camera tilted and raised."""
+    rng = np.random.default_rng(9)
+    clipped = seen = 0
+    for k in range(40):
+        rend = DepthRenderer(Mount(height=float(rng.uniform(0.1, 0.6)), pitch=float(rng.uniform(-20, 20))),
+                             np.random.default_rng(k))
+        placed = _placed(*[{"type": "cylinder", "center": [float(v) for v in rng.uniform(-1.5, 1.5, 2) * rng.choice([0.3, 3.0])],
+                            "radius": float(rng.uniform(0.02, 0.5)), "height": float(rng.uniform(0.05, 2.0)),
+                            "base": float(rng.choice([0.0, rng.uniform(0.0, 1.0)]))} for _ in range(25)])
+        r_wc, c = rend.camera_pose(Pose(0.0, 0.0, float(rng.uniform(-180, 180))))
+        for (ob, center), rect in zip(placed, rend._cylinder_rects(placed, r_wc, c)):
+            b, origin, hx, hy = rend._frame_of(ob, center)
+            cam = (rend._corners(ob, hx, hy) @ b.T + origin - c) @ r_wc
+            assert rect == (rend._rect(cam) if rend._in_view(cam) else None), (k, ob)
+            seen += rect is not None
+            clipped += rect is not None and cam[:, 2].min() < render_mod._Z_NEAR
+    assert seen > 200 and clipped > 10, (seen, clipped)
+
+
 def test_faces_and_ray_casting_agree_on_random_scenes_even_with_the_camera_touching_a_box():
     rng = np.random.default_rng(1)
     faces = DepthRenderer(MOUNT, np.random.default_rng(0), box_method="faces")
