@@ -151,6 +151,11 @@ def test_messages_say_what_the_run_saw(recorded):
             assert b"NaN" not in message.data and b"Infinity" not in message.data
     scan = messages["/perception/scan"][-1][2]
     assert None in scan["column_nearest"] or all(v is not None for v in scan["column_nearest"])
+    # The whole view as the localisation reads it: each hit at its own bearing, within its bin.
+    wide = [m[2]["wide"] for m in messages["/perception/scan"] if m[2]["wide"] is not None][-1]
+    bearings, hit_bearing = np.array(wide["bearings"]), np.array(wide["hit_bearing"])
+    assert hit_bearing.shape == np.array(wide["ray_bearings"]).shape == bearings.shape
+    assert np.abs(hit_bearing - bearings).max() <= 0.5 and (hit_bearing != bearings).any()
 
 
 def test_a_recorded_mission_replays_to_the_same_scans(recorded, tmp_path, capsys):
@@ -196,6 +201,29 @@ def test_the_replay_finds_a_scan_that_differs(recorded, tmp_path):
     run.execute([collector])
     scans = compare_scans(rec.scans, collector.scans)
     assert scans["compared"] > 10 and scans["same"] < scans["compared"]
+
+
+def test_the_replay_finds_a_whole_view_scan_that_differs_where_the_columns_do_not(recorded):
+    """What the localisation reads is compared too: hits a hundredth of a degree off their
+    bearing, the columns unchanged, do not match."""
+    import dataclasses
+
+    from aroa_bt.app.commands.replay import build_replay, compare_scans
+
+    run, collector, rec = build_replay(recorded[0])
+    det = run.rig.obstacles.detector
+    real_scan = det.scan
+
+    def turned(depth, **kw):
+        s = real_scan(depth, **kw)
+        if s.wide is None:
+            return s
+        return dataclasses.replace(s, wide=dataclasses.replace(s.wide, hit_bearing=s.wide.hit_bearings() + 0.01))
+
+    det.scan = turned
+    run.execute([collector])
+    scans = compare_scans(rec.scans, collector.scans)
+    assert scans["compared"] > 10 and scans["same"] == 0, scans
 
 
 def test_the_grid_message_holds_the_map_row_by_row():

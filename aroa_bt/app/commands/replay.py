@@ -53,13 +53,27 @@ class ScanCollector:
 
 
 def _same(recorded: dict[str, Any], scan) -> bool:
+    """The recorded scan is the replayed one: the columns and, where the recording has it, the
+    whole-view scan, every field it holds (recordings made before ``hit_bearing`` and
+    ``ray_bearings`` were kept lack them)."""
     import numpy as np  # not for `aroa --help`
 
-    nearest = np.array([math.inf if v is None else v for v in recorded["column_nearest"]])
-    return (bool(recorded["blind"]) == bool(scan.blind)
+    from aroa_bt.app.recording.items import wide_scan
+
+    def close(values: list, replayed) -> bool:
+        a = np.array([math.inf if v is None else v for v in values], dtype=float)
+        b = np.asarray(replayed, dtype=float)
+        return a.shape == b.shape and np.allclose(a, b, rtol=0, atol=1e-6)
+
+    if not (bool(recorded["blind"]) == bool(scan.blind)
             and math.isclose(recorded["valid_fraction"], scan.valid_fraction, rel_tol=0, abs_tol=1e-9)
-            and nearest.shape == scan.column_nearest.shape
-            and np.allclose(nearest, scan.column_nearest, rtol=0, atol=1e-6))
+            and close(recorded["column_nearest"], scan.column_nearest)):
+        return False
+    wide = recorded.get("wide")
+    if wide is None or scan.wide is None:
+        return wide is None and scan.wide is None
+    replayed = wide_scan(scan.wide)
+    return all(close(wide[f], np.frombuffer(raw, np.float64)) for f, raw in replayed.items() if f in wide)
 
 
 def compare_scans(recorded: dict[int, dict[str, Any]], replayed: dict[int, Any]) -> dict[str, Any]:

@@ -26,12 +26,21 @@ def _f64(a: Any) -> bytes:
     return np.asarray(a, dtype=np.float64).tobytes()
 
 
+#: The whole-view scan's fields a recording keeps (``aroa_bt.perception.scan.WideScan``): what the
+#: localisation and the map read of it, so a replay can be checked against all of it.
+WIDE_FIELDS = ("origin", "bearings", "hit_range", "hit_bearing", "ray_bearings", "free_range")
+
+
 def scan(s) -> dict[str, Any]:
-    wide = s.wide
     return {"stamp": float(s.stamp), "seq": int(s.seq), "valid_fraction": float(s.valid_fraction),
             "blind": bool(s.blind), "column_offsets": _f64(s.column_offsets), "column_nearest": _f64(s.column_nearest),
-            "wide": None if wide is None else {f: _f64(getattr(wide, f)) for f in
-                                               ("origin", "bearings", "hit_range", "free_range")}}
+            "wide": None if s.wide is None else wide_scan(s.wide)}
+
+
+def wide_scan(wide) -> dict[str, bytes]:
+    """``WIDE_FIELDS`` of a ``WideScan``, the bearings its own or, where it has none, the bins'."""
+    values = {"hit_bearing": wide.hit_bearings(), "ray_bearings": wide.free_bearings()}
+    return {f: _f64(values[f] if f in values else getattr(wide, f)) for f in WIDE_FIELDS}
 
 
 def local_map(m) -> dict[str, Any]:

@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from aroa_bt.app.recording.items import WIDE_FIELDS
+
 _LOG_LEVEL = {"safety_stop": 3, "mission_end": 2}
 
 
@@ -140,7 +142,7 @@ class ObstacleScans:
             "column_offsets": self._array("column_offsets", s["column_offsets"]),
             "column_nearest": self._array("column_nearest", s["column_nearest"]),
             "wide": b"null" if wide is None else _object({}, {
-                f: self._array(f, wide[f]) for f in ("origin", "bearings", "hit_range", "free_range")})})
+                f: self._array(f, wide[f]) for f in WIDE_FIELDS})})
 
 
 def grid(g: dict[str, Any]) -> bytes:

@@ -78,10 +78,14 @@ AROA = {
             "uid": _INT, "name": _STR, "kind": _STR, "status": _STR, "feedback": _STR, "depth": _INT}}}),
     "aroa.ObstacleScan": _obj(
         "aroa.ObstacleScan", "The obstacle scan of one depth frame: nearest forward distance (m; null: "
-        "free) per column of the envelope (lateral offsets m, + right); the whole view as a 2D scan",
+        "free) per column of the envelope (lateral offsets m, + right); the whole view as a 2D scan from "
+        "origin (rover frame, m): per bin of bearings (its centre, deg clockwise from ahead), the hit's "
+        "range (m; null: none) and its own bearing within the bin (deg), and the range seen free (m) along "
+        "the bin's ray (deg)",
         timestamp=_TIME, stamp=_NUM, seq=_INT, valid_fraction=_NUM, blind=_BOOL, column_offsets=_NUMS,
         column_nearest=_NUMS, wide={"type": ["object", "null"], "properties": {
-            "origin": _NUMS, "bearings": _NUMS, "hit_range": _NUMS, "free_range": _NUMS}}),
+            "origin": _NUMS, "bearings": _NUMS, "hit_range": _NUMS, "hit_bearing": _NUMS, "ray_bearings": _NUMS,
+            "free_range": _NUMS}}),
     "aroa.DepthCorrection": _obj(
         "aroa.DepthCorrection", "The depth correction applied to the frames' depth by the detection: "
         "depth += shift_m + a + b x_norm + c y_norm (m)", timestamp=_TIME,
