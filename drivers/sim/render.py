@@ -264,11 +264,12 @@ class DepthRenderer:
         seen = self._maybe_in_view(obstacles, r_wc, c)
         cylinders = [i for i, (ob, _) in enumerate(seen) if isinstance(ob, Cylinder)]
         cylinder_rects = dict(zip(cylinders, self._cylinder_rects([seen[i] for i in cylinders], r_wc, c)))
+        r32 = r_wc.astype(np.float32) if cylinders else None  # camera -> every cylinder's frame
         for i, (obstacle, center) in enumerate(seen):
             if i in cylinder_rects:
                 rect = cylinder_rects[i]
                 if rect is not None:
-                    self._cast_cylinder(obstacle, center, rect, r_wc, c, zbuf)
+                    self._cast_cylinder(obstacle, center, rect, r32, c, zbuf)
                     touched.append(rect)
             elif self.box_method == "faces":
                 touched += self._box_faces(obstacle, center, r_wc, c, zbuf)
@@ -444,7 +445,7 @@ class DepthRenderer:
         z = cam[:, :, 2]
         seen = ~((z.max(axis=1) < _Z_NEAR) | (z.min(axis=1) > self.max_range + 0.2))
         seen &= ~(cam @ self._sides.T < 0).all(axis=1).any(axis=1)
-        ahead = seen & (z.min(axis=1) >= _Z_NEAR) & (z.min(axis=1) <= self.max_range + 0.2)
+        ahead = seen & (z.min(axis=1) >= _Z_NEAR)  # all in front: no clipping at the near plane
         m = self.model
         with np.errstate(divide="ignore", invalid="ignore"):
             u = m.fx * cam[:, :, 0] / z + m.cx
@@ -466,13 +467,12 @@ class DepthRenderer:
         return out
 
     def _cast_cylinder(self, ob: Cylinder, center: tuple[float, float], rect: tuple[int, int, int, int],
-                       r_wc: np.ndarray, c: np.ndarray, zbuf: _ZBuffer) -> None:
+                       m: np.ndarray, c: np.ndarray, zbuf: _ZBuffer) -> None:
         """Ray-casts a cylinder's pixels in ``rect`` into ``zbuf``, in single precision (ample at
         the Kinect's resolution, and twice as fast). A cylinder's frame is the mission frame moved
-        to its centre."""
+        to its centre, so ``m`` (float32) is the camera-to-mission rotation."""
         v0, v1, u0, u1 = rect
         xs, ys = self.xn32[u0:u1][None, :], self.yn32[v0:v1][:, None]
-        m = r_wc.astype(np.float32)  # camera -> the cylinder's frame
         o = (c - np.array([center[0], center[1], 0.0])).astype(np.float32)  # the camera there
         d = [m[i, 0] * xs + m[i, 1] * ys + m[i, 2] for i in range(3)]
         zb = zbuf.view(v0, v1, u0, u1)
