@@ -29,9 +29,13 @@ map that lasts, as a hit (its free ray there is not kept), so a wall 4 m off is 
 ``standing`` (``lasting_standing``) marks the cells that were occupied and have not been seen
 free since, however their evidence has faded: what the localisation matches scans against. The
 fading is for what moves; a wall the rover has not looked at for two minutes is still there.
-``floor`` marks the cells seen free and not occupied since; ``remembered`` is the log-odds with
-both put back where they faded: what a saved map holds (the room seen at the start of a long
-mission is still floor in the map it saves, and the wall beside it still a wall).
+``seen_from`` keeps, per cell, the directions (bits of ``VIEW_SECTORS`` sectors) from which the
+camera hit it, until it is seen free: the side of a surface that was seen. A thin wall seen from
+one room has only that room's face on the map, one cell line; its other face, seen from the next
+room 8 cm away, must not be matched onto it (``MatchField``). ``floor`` marks the cells seen
+free and not occupied since; ``remembered`` is the log-odds with both put back where they faded:
+what a saved map holds (the room seen at the start of a long mission is still floor in the map
+it saves, and the wall beside it still a wall).
 
 One frame never makes a cell occupied (``map_hit < map_occupied``), and two always do: a hit
 first forgets that the cell was seen free, so an obstacle that appears where the floor was seen
@@ -59,6 +63,15 @@ from aroa_bt.perception.scan import ObstacleScan, WideScan
 
 #: A cell's snapshot value where nothing is known.
 UNKNOWN = 128
+#: The directions a cell was seen from are kept as the bits of this many sectors (45 deg each).
+VIEW_SECTORS = 8
+
+
+def view_sector(theta: np.ndarray) -> np.ndarray:
+    """The sector (0 .. VIEW_SECTORS - 1, centred on multiples of 360 / VIEW_SECTORS deg) of each
+    direction ``theta`` (radians, clockwise from +y as the mission frame's headings)."""
+    k = np.floor(np.asarray(theta, np.float64) * (VIEW_SECTORS / (2.0 * math.pi)) + 0.5).astype(np.int64)
+    return k % VIEW_SECTORS
 
 
 class PoseLike(Protocol):
@@ -100,6 +113,8 @@ class LocalMap:
         self._standing = np.zeros(self.shape, dtype=bool)
         # Cells seen free and not occupied since: the floor a saved map keeps however it faded.
         self._floor = np.zeros(self.shape, dtype=bool)
+        # The sectors (bits) of the directions from which the camera hit each cell, until seen free.
+        self._seen_from = np.zeros(self.shape, dtype=np.uint8)
         # Cells the camera's last frame saw through (and did not hit): a second frame in a row
         # that sees through one clears what was hit there (_forget_hits).
         self._seen_free = np.zeros(self.shape, dtype=bool)
@@ -311,6 +326,7 @@ class LocalMap:
             self._standing &= self._l > p.map_free
             self._floor |= self._l <= p.map_free
             self._floor &= self._l < p.map_occupied
+            self._seen_from[self._l <= p.map_free] = 0
 
     def _forget_hits(self, flat: np.ndarray, seen_free: np.ndarray, hit: np.ndarray) -> None:
         """The camera seeing through a cell in two frames in a row forgets that it was hit: where
@@ -346,7 +362,7 @@ class LocalMap:
 
     def _window_layers(self) -> dict[str, np.ndarray]:
         return {"logodds": self._l, "behind": self._behind, "camera_solid": self._camera_solid,
-                "standing": self._standing, "floor": self._floor}
+                "standing": self._standing, "floor": self._floor, "seen_from": self._seen_from}
 
     def _store_window(self) -> None:
         for name, layer in self._window_layers().items():
@@ -375,6 +391,13 @@ class LocalMap:
         if self._has_prior:
             out |= self.lasting_map.read("prior", cell0, shape) >= self.params.map_occupied
         return out
+
+    def lasting_seen_from(self, cell0: tuple[int, int], shape: tuple[int, int]) -> np.ndarray:
+        """uint8 block of the map that lasts, as ``lasting``: per cell, the bits of the sectors
+        (``view_sector``) of the directions from the cell to the camera when it was hit, since it
+        was last seen free (0: never hit by the camera, or the direction is not known, as on a
+        loaded map)."""
+        return self._with_window(self.lasting_map.read("seen_from", cell0, shape), cell0, self._seen_from)
 
     def remembered(self, cell0: tuple[int, int], shape: tuple[int, int]) -> np.ndarray:
         """``lasting`` as the rover remembers it, for a map that is kept (``--save-map``): where the
@@ -458,32 +481,40 @@ class LocalMap:
             r = wide.hit_range[hit]
             theta_hit = np.radians(wide.hit_bearings()[hit]) + h  # a hit lies at its own bearing in the bin
             sh, ch = np.sin(theta_hit).astype(np.float32), np.cos(theta_hit).astype(np.float32)
-            hidx, hin = self._cells(np.float32(x0) + (sh * r).astype(np.float32),
-                                    np.float32(y0) + (ch * r).astype(np.float32))
+            hx = np.float32(x0) + (sh * r).astype(np.float32)
+            hy = np.float32(y0) + (ch * r).astype(np.float32)
+            hidx, hin = self._cells(hx, hy)
             upd[hidx[hin]] = p.map_hit
             self._camera_solid.reshape(-1)[hidx[hin]] = True
+            # Seen from the camera: the direction back along the ray.
+            bits = np.left_shift(1, view_sector(theta_hit + math.pi)).astype(np.uint8)
+            np.bitwise_or.at(self._seen_from.reshape(-1), hidx[hin], bits[hin])
             if not hin.all():
-                self._far_hits(np.float32(x0) + (sh[~hin] * r[~hin]).astype(np.float32),
-                               np.float32(y0) + (ch[~hin] * r[~hin]).astype(np.float32))
+                self._far_hits(hx[~hin], hy[~hin], bits[~hin])
             self._mark_behind(np.float32(x0), np.float32(y0), sh, ch, r.astype(np.float32),
                               self._camera_solid)
         return True
 
-    def _far_hits(self, x: np.ndarray, y: np.ndarray) -> None:
+    def _far_hits(self, x: np.ndarray, y: np.ndarray, seen_from: np.ndarray) -> None:
         """Hits beyond the window (the camera sees farther than the window reaches) go to the map
-        that lasts, as a hit in the window would: a wall 4 m off is there to match against when
-        the rover looks at it again. Only hits: the free rays beyond the window are not kept."""
+        that lasts, as a hit in the window would, with the sectors they were seen from
+        (``seen_from``, bits per hit): a wall 4 m off is there to match against when the rover
+        looks at it again. Only hits: the free rays beyond the window are not kept."""
         p = self.params
-        cells = np.unique((np.floor(x / self.resolution).astype(np.int64) << 32)
-                          + np.floor(y / self.resolution).astype(np.int64) + (1 << 31))
+        cells, which = np.unique((np.floor(x / self.resolution).astype(np.int64) << 32)
+                                 + np.floor(y / self.resolution).astype(np.int64) + (1 << 31),
+                                 return_inverse=True)
         ix, iy = cells >> 32, (cells & 0xFFFFFFFF) - (1 << 31)
+        bits = np.zeros(cells.size, np.uint8)
+        np.bitwise_or.at(bits, which.ravel(), seen_from)
         hit, top = np.float32(p.map_hit), np.float32(p.map_logodds_max)
 
-        def gain(cells: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        def gain(cells: dict[str, np.ndarray], at: np.ndarray) -> dict[str, np.ndarray]:
             l = np.minimum(np.maximum(cells["logodds"], 0.0) + hit, top)
             return {"logodds": l, "camera_solid": np.ones_like(cells["camera_solid"]),
                     "standing": cells["standing"] | (l >= p.map_occupied),
-                    "floor": cells["floor"] & (l < p.map_occupied)}
+                    "floor": cells["floor"] & (l < p.map_occupied),
+                    "seen_from": cells["seen_from"] | bits[at]}
 
         self.lasting_map.update_cells(ix, iy, gain)
 
@@ -538,7 +569,8 @@ class LocalMap:
 #: What the map that lasts keeps of each cell (the last frame's seen-through cells are not kept).
 _LASTING_LAYERS = {"logodds": Layer(np.float32, 0.0), "behind": Layer(np.bool_, False),
                    "camera_solid": Layer(np.bool_, False), "prior": Layer(np.float32, 0.0),
-                   "standing": Layer(np.bool_, False), "floor": Layer(np.bool_, False)}
+                   "standing": Layer(np.bool_, False), "floor": Layer(np.bool_, False),
+                   "seen_from": Layer(np.uint8, 0)}
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:

@@ -10,7 +10,7 @@ towards unknown, so a loaded wall stays a wall when it is out of view.
 
 The cells are kept in square tiles of ``TILE`` cells on the mission frame's grid (cell
 ``(ix, iy)`` has its corner at ``(ix * res, iy * res)``), made when first written. A 50 x 50 m
-mission at 0.04 m takes 1250^2 cells of 7 bytes: 11 MB.
+mission at 0.04 m takes 1250^2 cells of the local map's 13 bytes: 20 MB.
 """
 
 from __future__ import annotations
@@ -82,10 +82,10 @@ class MissionMap:
             tile[name][sl_tile] = block[sl_block]
 
     def update_cells(self, ix: np.ndarray, iy: np.ndarray,
-                     fn: Callable[[dict[str, np.ndarray]], dict[str, np.ndarray]]) -> None:
+                     fn: Callable[[dict[str, np.ndarray], np.ndarray], dict[str, np.ndarray]]) -> None:
         """Updates the cells ``(ix[k], iy[k])`` (each once): ``fn`` gets their values, layer by
-        layer, and returns the layers' new values; tiles are made as needed. For evidence
-        beyond the rover's window (far hits)."""
+        layer, and their ``k`` (one tile's cells at a time), and returns the layers' new values;
+        tiles are made as needed. For evidence beyond the rover's window (far hits)."""
         ix, iy = np.asarray(ix, np.int64), np.asarray(iy, np.int64)
         if ix.size == 0:
             return
@@ -94,7 +94,7 @@ class MissionMap:
             sel = (tx == ktx) & (ty == kty)
             tile = self._tiles.get((ktx, kty)) or self._new_tile((ktx, kty))
             ly, lx = iy[sel] - kty * TILE, ix[sel] - ktx * TILE
-            for name, values in fn({n: a[ly, lx] for n, a in tile.items()}).items():
+            for name, values in fn({n: a[ly, lx] for n, a in tile.items()}, np.flatnonzero(sel)).items():
                 tile[name][ly, lx] = values
 
     def _new_tile(self, key: tuple[int, int]) -> dict[str, np.ndarray]:

@@ -8,7 +8,8 @@ import math
 from types import SimpleNamespace
 
 import numpy as np
-from localisation_synth import living_room, wide_scan
+import pytest
+from localisation_synth import Room, living_room, wide_scan
 
 from aroa_bt.core.params import Params
 from aroa_bt.perception.local_map import LocalMap
@@ -51,3 +52,48 @@ def test_a_scan_matches_the_local_map_it_helped_build():
     out = filt.update(m)
     assert out.kind in ("accepted", "partial") and filt.state == TRACKING
     assert math.hypot(filt.pose.x - true.x, filt.pose.y - true.y) < params.map_resolution
+
+
+# ---------------------------------------------------------------- the sides seen
+def mapped(room, poses, params, rng=None, noise=0.0, frames=2) -> LocalMap:
+    """The map of the room seen from each pose ``frames`` times (two hits make a cell occupied)."""
+    local = LocalMap(params)
+    seq = 0
+    for p in poses:
+        for _ in range(frames):
+            seq += 1
+            w = wide_scan(room, p.x, p.y, p.heading, seq * 0.1, seq, noise=noise, rng=rng)
+            local.update(p, obstacle_scan(w), (), seq * 0.1)
+    return local
+
+
+def whole(local: LocalMap) -> tuple[tuple[int, int], tuple[int, int]]:
+    (ix0, iy0), shape = local.lasting_extent()
+    return (ix0, iy0), shape
+
+
+@pytest.mark.parametrize("map_size", [10.0, 2.0])  # 2 m: the wall lies beyond the window (far hits)
+def test_a_cell_keeps_the_sides_it_was_seen_from_until_seen_free(map_size):
+    params = Params(map_size=map_size, map_decay=0.0)
+    wall = Room().box(-1.5, 1.0, 1.5, 1.1)
+    poses = [SimpleNamespace(x=0.0, y=-1.0, heading=h) for h in (-20.0, 0.0, 20.0)]
+    local = mapped(wall, poses, params)
+    cell0, shape = whole(local)
+    occ = local.lasting_standing(cell0, shape)
+    seen = local.lasting_seen_from(cell0, shape)
+    assert occ.sum() > 40
+    # Seen from the south: the directions back to the camera lie within 55 deg (the half view and
+    # the turn) of 180 deg (clockwise from +y), sectors 3 to 5 of 45 deg; a cell seen from both
+    # sides of the rover's axis has both.
+    assert np.all(seen[occ] != 0) and not np.any(seen[occ] & ~np.uint8(0b111000))
+    assert np.any(seen[occ] & 0b001000) and np.any(seen[occ] & 0b100000)
+    if map_size < 4.0:
+        return  # far hits are kept, their free rays are not: only the window is seen free
+    # The wall taken away and seen through: its cells are free and forget the sides.
+    for k in range(3):
+        w = wide_scan(Room().box(-1.5, 3.0, 1.5, 3.1), 0.0, -1.0, 0.0, 10.0 + k, 100 + k)
+        local.update(poses[1], obstacle_scan(w), (), 10.0 + k)
+    free = local.lasting(cell0, shape) <= params.map_free
+    assert free[occ].mean() > 0.5
+    assert not local.lasting_seen_from(cell0, shape)[free].any()
+

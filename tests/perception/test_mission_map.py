@@ -91,15 +91,13 @@ def test_a_loaded_map_is_what_evidence_fades_back_to():
 
 @pytest.mark.parametrize("side", [50.0])
 def test_a_large_mission_map_fits_its_memory_budget(side):
-    """Every cell of a side x side m mission known: at most 50 MB (issue's budget)."""
+    """Every cell of a side x side m mission known, with every layer the local map keeps: at most
+    50 MB (issue's budget)."""
     p = Params()
-    m = MissionMap(p.map_resolution, {"logodds": Layer(np.float32, 0.0), "behind": Layer(np.bool_, False),
-                                      "camera_solid": Layer(np.bool_, False), "prior": Layer(np.float32, 0.0)})
+    m = LocalMap(p).lasting_map
     n = int(side / p.map_resolution)
-    m.write("logodds", (0, 0), np.ones((n, n), np.float32))
-    m.write("behind", (0, 0), np.ones((n, n), bool))
-    m.write("camera_solid", (0, 0), np.ones((n, n), bool))
-    m.write("prior", (0, 0), np.ones((n, n), np.float32))
+    for name, layer in m.layers.items():
+        m.write(name, (0, 0), np.ones((n, n), layer.dtype))
     assert m.nbytes <= 50e6, f"{m.nbytes / 1e6:.1f} MB"
 
 
