@@ -182,7 +182,7 @@ class Localise(AroaBehaviour):
         pose = f.corrected(at_scan)
         field = self._field_round(local_map, pose.x, pose.y, now, f.suspect)
         started = time.perf_counter()
-        match = self._matcher.match(field, off, fwd, pose, f.search_window())
+        match = self._matcher.match(field, off, fwd, pose, f.search_window(), eye=scan.wide.origin)
         self._match_ms = (time.perf_counter() - started) * 1e3
         self.match_times.append(self._match_ms)
         if match is not None and at_scan != odom:
@@ -221,9 +221,7 @@ class Localise(AroaBehaviour):
         n = int(math.ceil(2 * reach / res))
         cell0 = (int(math.floor(x / res)) - n // 2, int(math.floor(y / res)) - n // 2)
         started = time.perf_counter()
-        block = m.lasting(cell0, (n, n))
-        self._field = MatchField.from_logodds(block, (cell0[0] * res, cell0[1] * res), res, p,
-                                              m.lasting_standing(cell0, (n, n)))
+        self._field = MatchField.from_map(m, cell0, (n, n), p)
         self._field_at = (x, y, now)
         self._field_ms = (time.perf_counter() - started) * 1e3
         self.field_times.append(self._field_ms)

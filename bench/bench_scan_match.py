@@ -5,12 +5,13 @@
 A furnished 6 x 5 m room (walls, a sofa, a table, a cupboard, chairs). The rover first drives
 round it and builds its map as it does on a mission (``LocalMap``, 10 m, 0.04 m cells, from
 the simulator's noisy depth frames at the true poses, one lap at 5 Hz); that map becomes the likelihood field
-(``MatchField``). Then, at N other poses, one frame each is rendered, its wide scan's hits are
+(``MatchField.from_map``: a view plane per sector, as on a mission). Then, at N other poses, one frame each is rendered, its wide scan's hits are
 matched round a predicted pose off the truth by a random offset inside the window, for three
 windows: the filter's smallest (tracking), its largest (tracking, after a while without fixes)
 and the relocalisation window (uncertain start, lost). Each is timed with the multi-resolution
 search and, as the baseline of the same run, with the exhaustive full-resolution search of the
-same window. Also timed: building the field of the 10 m map and of a 50 x 50 m one.
+same window. Also timed: building the field of the 10 m map and of a 50 x 50 m occupancy grid
+(one plane: no sides).
 
 Times are the process's CPU time (``time.process_time``), not the wall clock: on a machine
 shared with others the wall clock mostly measures the others.
@@ -96,7 +97,7 @@ def drive_filter(params: Params, field: MatchField, renderer, det, obstacles, dr
         wide = det.scan(renderer.render(b, obstacles, noise_index=2000 + i), 0.0, i).wide
         off, fwd = scan_points(wide, params.max_range)
         t0 = time.process_time()
-        m = matcher.match(field, off, fwd, filt.pose, filt.search_window()) if off.size else None
+        m = matcher.match(field, off, fwd, filt.pose, filt.search_window(), eye=wide.origin) if off.size else None
         out = filt.update(m)
         times.append(time.process_time() - t0)
         kinds[out.kind] = kinds.get(out.kind, 0) + 1
@@ -132,7 +133,8 @@ def main() -> int:
         frame = renderer.render(pose, obstacles, noise_index=i)
         local_map.update(pose, det.scan(frame, i * FRAME, i + 1), (), i * FRAME)
     t0 = time.perf_counter()
-    field = MatchField.from_logodds(local_map.logodds, local_map.origin, local_map.resolution, params)
+    corner = tuple(int(round(c / local_map.resolution)) for c in local_map.origin)
+    field = MatchField.from_map(local_map, corner, local_map.shape, params)
     build_10 = time.perf_counter() - t0
     big = np.zeros((1250, 1250), bool)
     big[::50, :] = True
@@ -154,8 +156,8 @@ def main() -> int:
     scans = []
     for i, p in enumerate(poses):
         wide = det.scan(renderer.render(p, obstacles, noise_index=1000 + i), 0.0, 1).wide
-        scans.append((p, scan_points(wide, params.max_range)))
-    n_points = [pts[0].size for _, pts in scans]
+        scans.append((p, scan_points(wide, params.max_range), wide.origin))
+    n_points = [pts[0].size for _, pts, _ in scans]
     print(f"map {local_map.shape[0]}^2 cells of {local_map.resolution:g} m, {int(local_map.occupied().sum())} occupied; "
           f"{len(scans)} frames, scan points per frame: median {statistics.median(n_points):.0f} "
           f"(min {min(n_points)}, max {max(n_points)}) of {det.wide.bearings.size} bins")
@@ -171,7 +173,7 @@ def main() -> int:
     for name, w in windows.items():
         fast_t, full_t, scored, errs, herrs, good = [], [], [], [], [], []
         reps = args.reps if name != "relocalisation" else max(1, args.reps // 3)
-        for p, (off, fwd) in scans:
+        for p, (off, fwd), eye in scans:
             if off.size == 0:
                 continue
             pred = SimpleNamespace(x=p.x + rng.uniform(-0.8, 0.8) * w.x, y=p.y + rng.uniform(-0.8, 0.8) * w.y,
@@ -180,7 +182,7 @@ def main() -> int:
                 ts = []
                 for _ in range(reps):
                     t0 = time.process_time()
-                    m = matcher.match(field, off, fwd, pred, w, exhaustive=exhaustive)
+                    m = matcher.match(field, off, fwd, pred, w, exhaustive=exhaustive, eye=eye)
                     ts.append(time.process_time() - t0)
                 times.append(statistics.median(ts))
                 if not exhaustive:

@@ -29,6 +29,15 @@ point on floor nobody has seen is neither for nor against a pose, and scoring it
 every view that turns into a room not yet seen a failed match (the score is the mean over the
 points matched, so it counted them all as misses).
 
+Given the directions each cell was seen from (``seen_from``: ``LocalMap.lasting_seen_from``), the
+field is one plane per view sector (``VIEW_SECTORS``): a point scores on the plane of the
+direction it is seen from (from it back to the camera), built from the cells seen from within
+``VIEW_REACH`` sectors of it (and those whose direction is not known). A thin wall seen from one
+room is one line of cells on its near face; seen from the next room its far face lies 8 cm
+behind that line, within the field's reach, and was pulled onto it (the rover 8-10 cm off along
+its way, in two rooms through a door, and the map then drawn so). The planes are stacked in one
+array, each with its own zero border, so a point's plane is a constant added to its cell index.
+
 No loop over points in Python: per heading the points are placed once (``frames.rover_to_mission``)
 as flat cell indices; every candidate translation adds one integer to them and sums a gather.
 """
@@ -43,7 +52,7 @@ import numpy as np
 
 from aroa_bt.core.frames import rover_to_mission, wrap_deg
 from aroa_bt.core.params import Params
-from aroa_bt.perception.local_map import PoseLike
+from aroa_bt.perception.local_map import VIEW_SECTORS, LocalMap, PoseLike, view_sector
 from aroa_bt.perception.scan import WideScan
 
 #: A point whose field value at the best pose is at least this (within one sigma of an occupied
@@ -54,6 +63,10 @@ FIELD_FLOOR = 0.01
 #: Windows of fewer poses than this are scored exhaustively: there the bounds cost more than
 #: they save (measured in bench/bench_scan_match.py).
 EXHAUSTIVE_BELOW = 2000
+#: A point scores on the cells seen from within this many sectors of the direction it is seen
+#: from (sectors of 45 deg: every cell seen from within 90 deg of it, none seen from 135 deg or
+#: more away, as a thin wall's far face is).
+VIEW_REACH = 2
 
 
 @dataclass(frozen=True)
@@ -113,12 +126,15 @@ class MatchField:
 
     ``grid[iy, ix]`` has its corner at ``origin + (ix, iy) * resolution`` (as ``LocalMap``). The
     field carries a zero border wide enough for windows up to ``max_window`` (m, cells added on
-    every side), so no lookup is ever bounds-checked point by point.
+    every side), so no lookup is ever bounds-checked point by point. With ``seen_from`` (per
+    cell, the bits of the view sectors it was seen from; 0: not known) it has one plane per
+    sector (``planes``; else one), each ``plane`` values long in the flat arrays.
     """
 
     def __init__(self, occupied: np.ndarray, origin: tuple[float, float], resolution: float,
                  sigma: float, levels: int = 3, max_window: float = 0.6,
-                 known: np.ndarray | None = None, known_reach: float = 0.0) -> None:
+                 known: np.ndarray | None = None, known_reach: float = 0.0,
+                 seen_from: np.ndarray | None = None) -> None:
         occ = np.asarray(occupied, dtype=bool)
         if occ.ndim != 2:
             raise ValueError("occupied must be a 2-D [iy, ix] grid")
@@ -137,19 +153,19 @@ class MatchField:
         h, w = occ.shape
         self.shape = (h + 2 * b, w + 2 * b)
         self.origin = (float(origin[0]) - b * self.resolution, float(origin[1]) - b * self.resolution)
-        pad = np.zeros(self.shape, np.uint8)
-        pad[b:b + h, b:b + w] = occ
-        if pad.any():
-            # In place: the field is made again as the rover drives (loc_field_refresh).
-            field = cv2.distanceTransform(1 - pad, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-            field *= np.float32(self.resolution / self.sigma)
-            cv2.multiply(field, field, dst=field, scale=-0.5)
-            cv2.exp(field, dst=field)
-            cv2.threshold(field, FIELD_FLOOR, 0.0, cv2.THRESH_TOZERO, dst=field)
-        else:
-            field = np.zeros(self.shape, np.float32)
-        field[:b, :] = field[-b:, :] = 0.0
-        field[:, :b] = field[:, -b:] = 0.0
+        self.planes = 1 if seen_from is None else VIEW_SECTORS
+        self.plane = self.shape[0] * self.shape[1]
+        # The planes one above the other, each inside its own zero border: the border keeps a
+        # plane's values, and its blocks' maxima, to itself.
+        field = np.zeros((self.planes, *self.shape), np.float32)
+        seen = None if seen_from is None else np.asarray(seen_from, np.uint8)
+        for j in range(self.planes):
+            mine = occ
+            if seen is not None:
+                mask = sum(1 << ((j + d) % VIEW_SECTORS) for d in range(-VIEW_REACH, VIEW_REACH + 1))
+                mine = occ & (((seen & mask) != 0) | (seen == 0))
+            _likelihood(mine, self.resolution, self.sigma, field[j, b:b + h, b:b + w])
+        field = field.reshape(-1, self.shape[1])
         #: Per block size, the field max-pooled over [iy, iy + b) x [ix, ix + b), flattened.
         self.pooled: dict[int, np.ndarray] = {}
         for blk in self.blocks:
@@ -171,12 +187,13 @@ class MatchField:
 
     @classmethod
     def from_logodds(cls, logodds: np.ndarray, origin: tuple[float, float], resolution: float,
-                     params: Params = Params(), standing: np.ndarray | None = None) -> MatchField:
+                     params: Params = Params(), standing: np.ndarray | None = None,
+                     seen_from: np.ndarray | None = None) -> MatchField:
         """The field of the cells at or above ``map_occupied`` (and of ``standing``, the cells
         once occupied and not seen free since, when given), with the localisation parameters.
         Given ``standing``, a scan's points are matched only where the map knows something
         within ``loc_window_max`` (:meth:`known_at`): a point on floor nobody has seen says
-        nothing of the pose."""
+        nothing of the pose. Given ``seen_from``, one plane per view sector."""
         p = params
         l = np.asarray(logodds)
         occ = l >= p.map_occupied
@@ -185,7 +202,23 @@ class MatchField:
             occ |= standing
             known = l != 0.0
         return cls(occ, origin, resolution, p.loc_match_sigma, int(p.loc_match_levels),
-                   max(p.loc_reloc_window, p.loc_window_max), known, p.loc_window_max)
+                   max(p.loc_reloc_window, p.loc_window_max), known, p.loc_window_max, seen_from)
+
+    @classmethod
+    def from_map(cls, m: LocalMap, cell0: tuple[int, int], shape: tuple[int, int],
+                 params: Params = Params()) -> MatchField:
+        """The field of the block of the map that lasts with its corner at mission cell ``cell0``
+        (``LocalMap.lasting``): its standing cells and the sides they were seen from."""
+        res = m.resolution
+        return cls.from_logodds(m.lasting(cell0, shape), (cell0[0] * res, cell0[1] * res), res, params,
+                                m.lasting_standing(cell0, shape), m.lasting_seen_from(cell0, shape))
+
+    def view_offsets(self, theta: np.ndarray) -> np.ndarray:
+        """The flat offset of the plane each point scores on, from the direction it is seen
+        from (radians, mission frame, from the point to the camera); 0 with one plane."""
+        if self.planes == 1:
+            return np.zeros(np.shape(theta), np.intp)
+        return view_sector(theta).astype(np.intp) * self.plane
 
     def inside(self, x: float, y: float, margin: float) -> bool:
         """The mission point lies at least ``margin`` (m) inside the grid the field was built from
@@ -210,14 +243,16 @@ class MatchField:
         out[inside] = self.known[iy[inside] * w + ix[inside]]
         return out
 
-    def value_at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """The field at mission points (0 outside)."""
+    def value_at(self, x: np.ndarray, y: np.ndarray, planes: np.ndarray | int = 0) -> np.ndarray:
+        """The field at mission points (0 outside), on the planes at flat offsets ``planes``
+        (:meth:`view_offsets`)."""
         ix = np.floor((np.asarray(x) - self.origin[0]) / self.resolution).astype(np.intp)
         iy = np.floor((np.asarray(y) - self.origin[1]) / self.resolution).astype(np.intp)
         h, w = self.shape
         inside = (ix >= 0) & (ix < w) & (iy >= 0) & (iy < h)
+        flat = iy * w + ix + planes
         out = np.zeros(ix.shape, np.float32)
-        out[inside] = self.pooled[1][iy[inside] * w + ix[inside]]
+        out[inside] = self.pooled[1][flat[inside]]
         return out
 
 
@@ -232,11 +267,13 @@ class ScanMatcher:
         self.refine_steps = 2
 
     def match(self, field: MatchField, offset: np.ndarray, forward: np.ndarray, predicted: PoseLike,
-              window: MatchWindow, exhaustive: bool = False) -> MatchResult | None:
+              window: MatchWindow, exhaustive: bool = False,
+              eye: tuple[float, float] = (0.0, 0.0)) -> MatchResult | None:
         """The best pose of the points (rover frame, m) near ``predicted`` (mission frame), or None
         with no point. ``exhaustive`` scores every pose of the grid at full resolution (the
         baseline the multi-resolution search is measured against; windows of fewer than
-        ``EXHAUSTIVE_BELOW`` poses are always scored so)."""
+        ``EXHAUSTIVE_BELOW`` poses are always scored so). ``eye``: the camera's point the
+        points were seen from (rover frame, m), for a field with view planes."""
         off = np.asarray(offset, dtype=np.float64).ravel()
         fwd = np.asarray(forward, dtype=np.float64).ravel()
         offered = off.size
@@ -249,6 +286,10 @@ class ScanMatcher:
         n = off.size
         if n == 0:
             return None
+        # Each point's plane, by the direction back to the camera at the predicted heading (the
+        # window turns it by a few degrees; the planes are 45 deg wide and reach 90 deg).
+        planes = field.view_offsets(math.radians(predicted.heading)
+                                    + np.arctan2(eye[0] - off, eye[1] - fwd))
         res = field.resolution
         # Whole steps covering the window (a half-width of 0.5 m at 0.04 m is 13 cells).
         wx, wy = _steps(window.x, res), _steps(window.y, res)
@@ -257,7 +298,7 @@ class ScanMatcher:
             raise ValueError(f"window {max(window.x, window.y):g} m is wider than the field's "
                              f"{field.max_window_cells * res:g} m")
         nx, ny, nr = 2 * wx + 1, 2 * wy + 1, 2 * wr + 1
-        base = self._place(field, off, fwd, predicted, wx, wy, wr)
+        base = self._place(field, off, fwd, predicted, wx, wy, wr, planes)
         temp = self.temperature * n
         prune = temp * math.log(1.0 / self.prune_weight)
         W = field.shape[1]
@@ -267,14 +308,14 @@ class ScanMatcher:
             fine = (r, ty, tx, _scores(field.pooled[1], base, r, ty * W + tx))
         else:
             fine = self._search(field, base, wx, wy, nr, prune)
-        return self._result(field, off, fwd, predicted, fine, (wx, wy, wr), temp, n, offered)
+        return self._result(field, off, fwd, planes, predicted, fine, (wx, wy, wr), temp, n, offered)
 
     # ------------------------------------------------------------------ search
     def _place(self, field: MatchField, off, fwd, pose: PoseLike, wx: int, wy: int,
-               wr: int) -> np.ndarray:
+               wr: int, planes: np.ndarray) -> np.ndarray:
         """(headings, points) flat cell indices of the points at the predicted position and every
-        heading of the window; a point that some translation would take off the array goes to
-        the zero corner."""
+        heading of the window, on their planes; a point that some translation would take off the
+        array goes to the zero corner."""
         res = field.resolution
         h, w = field.shape
         ox, oy = field.origin
@@ -289,7 +330,7 @@ class ScanMatcher:
         reach = field.blocks[0]
         ok = (ix >= wx) & (ix < w - wx - reach) & (iy >= wy) & (iy < h - wy - reach)
         corner = field.max_window_cells * (w + 1)
-        return np.where(ok, iy * w + ix, corner)
+        return np.where(ok, iy * w + ix + planes, corner)
 
     def _search(self, field: MatchField, base: np.ndarray, wx: int, wy: int, nr: int,
                 prune: float):
@@ -325,8 +366,8 @@ class ScanMatcher:
                 np.concatenate([dive[2], tx]), np.concatenate([dive[3], ub]))
 
     # ------------------------------------------------------------------ result
-    def _result(self, field: MatchField, off, fwd, predicted: PoseLike, fine, half, temp: float,
-                n: int, offered: int) -> MatchResult:
+    def _result(self, field: MatchField, off, fwd, planes: np.ndarray, predicted: PoseLike, fine,
+                half, temp: float, n: int, offered: int) -> MatchResult:
         r, ty, tx, s = fine
         wx, wy, wr = half
         res, step = field.resolution, self.angle_step
@@ -345,14 +386,33 @@ class ScanMatcher:
         gh = predicted.heading + (br - wr) * step
         # The points at the best grid pose, for the count of matched ones.
         mx, my = rover_to_mission(gx, gy, gh, off, fwd)
-        matched = int(np.count_nonzero(field.value_at(mx, my) >= MATCHED_LEVEL))
-        x, y, heading = _refine(field, off, fwd, (gx, gy, gh), (res, res, step), self.refine_steps)
+        matched = int(np.count_nonzero(field.value_at(mx, my, planes) >= MATCHED_LEVEL))
+        x, y, heading = _refine(field, off, fwd, planes, (gx, gy, gh), (res, res, step), self.refine_steps)
         heading = wrap_deg(heading)
         edge = (wx > 0 and abs(btx) == wx, wy > 0 and abs(bty) == wy, wr > 0 and abs(br - wr) == wr)
         return MatchResult(x=float(x), y=float(y), heading=float(heading), covariance=cov,
                            score=best / n, matched=matched, points=n, offset=(btx, bty, br - wr),
                            edge=edge, evaluated=int(s.size),
                            candidates=(2 * wx + 1) * (2 * wy + 1) * (2 * wr + 1), offered=offered)
+
+
+def _likelihood(occ: np.ndarray, res: float, sigma: float, out: np.ndarray) -> None:
+    """``exp(-d^2 / (2 sigma^2))`` into ``out`` (zeros, the shape of ``occ``), ``d`` the distance
+    from each cell's centre to the nearest occupied cell's centre; 0 below FIELD_FLOOR. Only
+    round what is occupied (one plane per view sector, made again as the rover drives)."""
+    reach = int(math.ceil(sigma * math.sqrt(-2.0 * math.log(FIELD_FLOOR)) / res)) + 2
+    x, y, w, h = cv2.boundingRect(occ.view(np.uint8))
+    if w == 0:
+        return
+    x0, y0 = max(0, x - reach), max(0, y - reach)
+    x1, y1 = min(occ.shape[1], x + w + reach), min(occ.shape[0], y + h + reach)
+    field = cv2.distanceTransform(np.where(occ[y0:y1, x0:x1], np.uint8(0), np.uint8(1)), cv2.DIST_L2,
+                                  cv2.DIST_MASK_PRECISE)
+    field *= np.float32(res / sigma)
+    cv2.multiply(field, field, dst=field, scale=-0.5)
+    cv2.exp(field, dst=field)
+    cv2.threshold(field, FIELD_FLOOR, 0.0, cv2.THRESH_TOZERO, dst=field)
+    out[y0:y1, x0:x1] = field
 
 
 def _steps(half: float, step: float) -> int:
@@ -379,9 +439,9 @@ def _children(r, ty, tx, blk: int, sub: int, wx: int, wy: int):
     return cr[inside], cty[inside], ctx[inside]
 
 
-def _interpolated(field: MatchField, x: np.ndarray, y: np.ndarray):
-    """The field bilinearly interpolated between cell centres at mission points, and its
-    gradient (per m): value, d/dx, d/dy (0 off the array)."""
+def _interpolated(field: MatchField, x: np.ndarray, y: np.ndarray, planes: np.ndarray):
+    """The field bilinearly interpolated between cell centres at mission points, on their planes,
+    and its gradient (per m): value, d/dx, d/dy (0 off the array)."""
     res = field.resolution
     h, w = field.shape
     u = (x - field.origin[0]) / res - 0.5
@@ -389,7 +449,7 @@ def _interpolated(field: MatchField, x: np.ndarray, y: np.ndarray):
     i0, j0 = np.floor(u).astype(np.intp), np.floor(v).astype(np.intp)
     a, b = u - i0, v - j0
     ok = (i0 >= 0) & (i0 < w - 1) & (j0 >= 0) & (j0 < h - 1)
-    k = np.where(ok, j0 * w + i0, 0)
+    k = np.where(ok, j0 * w + i0, 0) + planes
     f = field.pooled[1]
     f00, f10, f01, f11 = f[k], f[k + 1], f[k + w], f[k + w + 1]
     val = (1 - b) * ((1 - a) * f00 + a * f10) + b * ((1 - a) * f01 + a * f11)
@@ -398,7 +458,7 @@ def _interpolated(field: MatchField, x: np.ndarray, y: np.ndarray):
     return val * ok, dx * ok, dy * ok
 
 
-def _refine(field: MatchField, off, fwd, start: tuple[float, float, float],
+def _refine(field: MatchField, off, fwd, planes: np.ndarray, start: tuple[float, float, float],
             steps: tuple[float, float, float], iterations: int) -> tuple[float, float, float]:
     """Below the grid's steps: Gauss-Newton on the interpolated field from the best grid pose
     (Hector SLAM's fit: minimise sum (1 - M(p))^2), damped, each move kept within two grid steps
@@ -408,7 +468,7 @@ def _refine(field: MatchField, off, fwd, start: tuple[float, float, float],
     pose, best, best_cost = x0, x0, math.inf
     for i in range(iterations + 1):
         mx, my = rover_to_mission(pose[0], pose[1], pose[2], off, fwd)
-        val, gx, gy = _interpolated(field, mx, my)
+        val, gx, gy = _interpolated(field, mx, my, planes)
         res = 1.0 - val
         cost = float(res @ res)
         if cost >= best_cost:

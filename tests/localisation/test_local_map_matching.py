@@ -9,13 +9,13 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from localisation_synth import Room, living_room, wide_scan
+from localisation_synth import RES, Room, living_room, wide_scan
 
 from aroa_bt.core.params import Params
 from aroa_bt.perception.local_map import LocalMap
 from aroa_bt.perception.pose_filter import TRACKING, PoseFilter
 from aroa_bt.perception.scan import ObstacleScan
-from aroa_bt.perception.scan_match import MatchField, ScanMatcher, scan_points
+from aroa_bt.perception.scan_match import MatchField, MatchWindow, ScanMatcher, scan_points
 
 
 def obstacle_scan(wide) -> ObstacleScan:
@@ -96,4 +96,26 @@ def test_a_cell_keeps_the_sides_it_was_seen_from_until_seen_free(map_size):
     free = local.lasting(cell0, shape) <= params.map_free
     assert free[occ].mean() > 0.5
     assert not local.lasting_seen_from(cell0, shape)[free].any()
+
+
+@pytest.mark.parametrize("true", [SimpleNamespace(x=4.0, y=0.0, heading=-110.0),
+                                  SimpleNamespace(x=3.8, y=0.3, heading=-115.0),
+                                  SimpleNamespace(x=4.2, y=-0.2, heading=-105.0)])
+def test_a_thin_wall_seen_from_its_far_side_is_not_matched_onto_its_near_face(true):
+    """A 0.1 m partition mapped from the west: seen from the east its east face lies 10 cm from the
+    west face the map has, within the field's reach. It must not pull the rover west (matched
+    on the near face it did, by 5-6 cm here, 8-10 cm in the two-rooms bench); a pillar's east
+    face, mapped from the east, holds x."""
+    params = Params(map_size=10.0, map_decay=0.0)
+    room = Room().walls(-2.0, -1.5, 5.5, 1.5).box(0.0, -0.6, 0.1, 0.6).box(2.0, -1.2, 2.3, -0.8)
+    west = [SimpleNamespace(x=-1.5, y=y, heading=h) for y in (-0.8, 0.8) for h in (60.0, 90.0, 120.0)]
+    # From the east the partition is beyond the camera's range: the map has its west face only.
+    east = [SimpleNamespace(x=5.0, y=-1.0, heading=h) for h in (-60.0, -90.0, -120.0)]
+    local = mapped(room, west + east, params, rng=np.random.default_rng(2), noise=0.003)
+    cell0, shape = whole(local)
+    field = MatchField.from_map(local, cell0, shape, params)
+    w = wide_scan(room, true.x, true.y, true.heading, 99.0, 999, noise=0.003, rng=np.random.default_rng(7))
+    off, fwd = scan_points(w, params.max_range)
+    m = ScanMatcher(params).match(field, off, fwd, true, MatchWindow(0.2, 0.2, 4.0), eye=w.origin)
+    assert abs(m.x - true.x) < RES
 

@@ -15,7 +15,9 @@ from localisation_synth import RES, Room, corridor, living_room
 from aroa_bt.core.frames import rover_to_mission
 from aroa_bt.core.params import Params
 from aroa_bt.perception.scan import WideScan
+from aroa_bt.perception.local_map import VIEW_SECTORS
 from aroa_bt.perception.scan_match import (
+    VIEW_REACH,
     MatchField,
     MatchWindow,
     ScanMatcher,
@@ -201,3 +203,40 @@ def test_matcher_equals_brute_force_on_random_maps(seed, n_boxes, levels, wx, wy
     assert brute_force(occ, origin, 0.05, off, fwd,
                        pose(pred.x + tx * RES, pred.y + ty * RES, pred.heading + r * matcher.angle_step),
                        0, 0, 0, matcher.angle_step) == pytest.approx(want, rel=1e-5, abs=1e-4)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2 ** 31 - 1), n_boxes=st.integers(0, 6))
+def test_view_planes_against_brute_force(seed, n_boxes):
+    """A field with the sides each cell was seen from: on each view plane, the field at a cell is
+    that of the distance to the nearest occupied cell seen from within VIEW_REACH sectors of the
+    plane's (or from no known side), computed here from scratch; a point's plane is the sector
+    of its direction back to the camera."""
+    rng = np.random.default_rng(seed)
+    origin, shape, sigma = (-1.0, -1.0), (30, 36), 0.05
+    room = Room()
+    for _ in range(n_boxes):
+        x0, y0 = rng.uniform(-1.0, 0.3), rng.uniform(-1.0, 0.1)
+        room.box(x0, y0, x0 + rng.uniform(0.02, 0.5), y0 + rng.uniform(0.02, 0.5))
+    occ = room.grid(origin, shape) | (rng.random(shape) < 0.02)
+    seen = np.where(rng.random(shape) < 0.2, 0, rng.integers(1, 256, shape)).astype(np.uint8)
+    field = MatchField(occ, origin, RES, sigma, levels=2, max_window=0.1, seen_from=seen)
+    assert field.planes == VIEW_SECTORS
+    ys, xs = np.mgrid[0:shape[0], 0:shape[1]]
+    b = field.border
+    for j in range(VIEW_SECTORS):
+        near = [(j + d) % VIEW_SECTORS for d in range(-VIEW_REACH, VIEW_REACH + 1)]
+        mine = occ & ((seen == 0) | np.any([(seen >> k) & 1 for k in near], axis=0).astype(bool))
+        got = field.pooled[1][j * field.plane:(j + 1) * field.plane].reshape(field.shape)[b:b + shape[0], b:b + shape[1]]
+        cy, cx = np.nonzero(mine)
+        want = np.zeros(shape)
+        if cy.size:
+            d2 = np.min((xs[..., None] - cx) ** 2 + (ys[..., None] - cy) ** 2, axis=-1) * RES * RES
+            want = np.exp(-0.5 * d2 / sigma ** 2)
+            want[want < 0.01] = 0.0
+        assert got == pytest.approx(want, rel=1e-5, abs=1e-6)
+    # A point's plane: the sector of the direction from it back to the camera (clockwise from +y).
+    theta = rng.uniform(-10.0, 10.0, 50)
+    k = field.view_offsets(theta) // field.plane
+    centre = k * (2 * math.pi / VIEW_SECTORS)
+    assert np.all(np.abs(np.angle(np.exp(1j * (theta - centre)))) <= math.pi / VIEW_SECTORS + 1e-9)
