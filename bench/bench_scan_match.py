@@ -5,13 +5,13 @@
 A furnished 6 x 5 m room (walls, a sofa, a table, a cupboard, chairs). The rover first drives
 round it and builds its map as it does on a mission (``LocalMap``, 10 m, 0.04 m cells, from
 the simulator's noisy depth frames at the true poses, one lap at 5 Hz); that map becomes the likelihood field
-(``MatchField.from_map``: a view plane per sector, as on a mission). Then, at N other poses, one frame each is rendered, its wide scan's hits are
+(``MatchField.from_map``: a view plane per sector and the cells' hit points, as on a mission). Then, at N other poses, one frame each is rendered, its wide scan's hits are
 matched round a predicted pose off the truth by a random offset inside the window, for three
 windows: the filter's smallest (tracking), its largest (tracking, after a while without fixes)
 and the relocalisation window (uncertain start, lost). Each is timed with the multi-resolution
 search and, as the baseline of the same run, with the exhaustive full-resolution search of the
 same window. Also timed: building the field of the 10 m map and of a 50 x 50 m occupancy grid
-(one plane: no sides).
+(one plane: no sides, no hit points).
 
 Times are the process's CPU time (``time.process_time``), not the wall clock: on a machine
 shared with others the wall clock mostly measures the others.

@@ -32,10 +32,13 @@ fading is for what moves; a wall the rover has not looked at for two minutes is 
 ``seen_from`` keeps, per cell, the directions (bits of ``VIEW_SECTORS`` sectors) from which the
 camera hit it, until it is seen free: the side of a surface that was seen. A thin wall seen from
 one room has only that room's face on the map, one cell line; its other face, seen from the next
-room 8 cm away, must not be matched onto it (``MatchField``). ``floor`` marks the cells seen
-free and not occupied since; ``remembered`` is the log-odds with both put back where they faded:
-what a saved map holds (the room seen at the start of a long mission is still floor in the map
-it saves, and the wall beside it still a wall).
+room 8 cm away, must not be matched onto it (``MatchField``). ``hit_x``, ``hit_y`` keep where in
+each cell the camera's first hits fell (their mean from the cell's centre, ``lasting_hit_offset``),
+until it is seen free: a face 1 cm inside a cell is there, not at the cell's centre (a wall face
+on a cell border was matched 2 cm into the room, and the rover pulled so). ``floor`` marks the
+cells seen free and not occupied since; ``remembered`` is the log-odds with both put back where
+they faded: what a saved map holds (the room seen at the start of a long mission is still floor
+in the map it saves, and the wall beside it still a wall).
 
 One frame never makes a cell occupied (``map_hit < map_occupied``), and two always do: a hit
 first forgets that the cell was seen free, so an obstacle that appears where the floor was seen
@@ -65,6 +68,10 @@ from aroa_bt.perception.scan import ObstacleScan, WideScan
 UNKNOWN = 128
 #: The directions a cell was seen from are kept as the bits of this many sectors (45 deg each).
 VIEW_SECTORS = 8
+#: A cell's hit position is the mean of its first this many hits, and then stays: the later ones
+#: are folded in at an estimate that may have drifted since, and a running mean moved the map
+#: with the estimate (bench_localisation table_laps seed 2: 0.037 -> 0.066 m at waypoints).
+HIT_MEMORY = 8
 
 
 def view_sector(theta: np.ndarray) -> np.ndarray:
@@ -115,6 +122,11 @@ class LocalMap:
         self._floor = np.zeros(self.shape, dtype=bool)
         # The sectors (bits) of the directions from which the camera hit each cell, until seen free.
         self._seen_from = np.zeros(self.shape, dtype=np.uint8)
+        # The mean of the camera's first hits in each cell (m from its centre) and their count (at
+        # most HIT_MEMORY), until seen free.
+        self._hit_x = np.zeros(self.shape, dtype=np.float16)
+        self._hit_y = np.zeros(self.shape, dtype=np.float16)
+        self._hits = np.zeros(self.shape, dtype=np.uint8)
         # Cells the camera's last frame saw through (and did not hit): a second frame in a row
         # that sees through one clears what was hit there (_forget_hits).
         self._seen_free = np.zeros(self.shape, dtype=bool)
@@ -248,7 +260,11 @@ class LocalMap:
 
     def _centres_of(self, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         # flatnonzero: np.nonzero on a 2-D mask costs ten times as much, every tick.
-        iy, ix = np.divmod(np.flatnonzero(mask), mask.shape[1])
+        return self._centres_of_flat(np.flatnonzero(mask))
+
+    def _centres_of_flat(self, flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Mission x, y of the centres of the window's cells at flat indices ``flat``, m."""
+        iy, ix = np.divmod(flat, self.shape[1])
         ox, oy = self.origin
         return ox + (ix + 0.5) * self.resolution, oy + (iy + 0.5) * self.resolution
 
@@ -326,7 +342,9 @@ class LocalMap:
             self._standing &= self._l > p.map_free
             self._floor |= self._l <= p.map_free
             self._floor &= self._l < p.map_occupied
-            self._seen_from[self._l <= p.map_free] = 0
+            seen_free_now = self._l <= p.map_free
+            self._seen_from[seen_free_now] = 0
+            self._hits[seen_free_now] = 0
 
     def _forget_hits(self, flat: np.ndarray, seen_free: np.ndarray, hit: np.ndarray) -> None:
         """The camera seeing through a cell in two frames in a row forgets that it was hit: where
@@ -362,7 +380,8 @@ class LocalMap:
 
     def _window_layers(self) -> dict[str, np.ndarray]:
         return {"logodds": self._l, "behind": self._behind, "camera_solid": self._camera_solid,
-                "standing": self._standing, "floor": self._floor, "seen_from": self._seen_from}
+                "standing": self._standing, "floor": self._floor, "seen_from": self._seen_from,
+                "hit_x": self._hit_x, "hit_y": self._hit_y, "hits": self._hits}
 
     def _store_window(self) -> None:
         for name, layer in self._window_layers().items():
@@ -398,6 +417,16 @@ class LocalMap:
         was last seen free (0: never hit by the camera, or the direction is not known, as on a
         loaded map)."""
         return self._with_window(self.lasting_map.read("seen_from", cell0, shape), cell0, self._seen_from)
+
+    def lasting_hit_offset(self, cell0: tuple[int, int],
+                           shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+        """float32 blocks of the map that lasts, as ``lasting``: per cell, the mean of the camera's
+        first ``HIT_MEMORY`` hits in it since it was last seen free, m from the cell's centre in x
+        and y (0 where the camera has not hit it, as on a loaded map: its centre)."""
+        n = self._with_window(self.lasting_map.read("hits", cell0, shape), cell0, self._hits) > 0
+        dx = self._with_window(self.lasting_map.read("hit_x", cell0, shape), cell0, self._hit_x)
+        dy = self._with_window(self.lasting_map.read("hit_y", cell0, shape), cell0, self._hit_y)
+        return np.where(n, dx, 0.0).astype(np.float32), np.where(n, dy, 0.0).astype(np.float32)
 
     def remembered(self, cell0: tuple[int, int], shape: tuple[int, int]) -> np.ndarray:
         """``lasting`` as the rover remembers it, for a map that is kept (``--save-map``): where the
@@ -489,6 +518,12 @@ class LocalMap:
             # Seen from the camera: the direction back along the ray.
             bits = np.left_shift(1, view_sector(theta_hit + math.pi)).astype(np.uint8)
             np.bitwise_or.at(self._seen_from.reshape(-1), hidx[hin], bits[hin])
+            cells, which = np.unique(hidx[hin], return_inverse=True)
+            cx, cy = self._centres_of_flat(cells)
+            which = which.ravel()
+            hits, hit_x, hit_y = (a.reshape(-1) for a in (self._hits, self._hit_x, self._hit_y))
+            hits[cells], hit_x[cells], hit_y[cells] = _hit_means(
+                hits[cells], hit_x[cells], hit_y[cells], which, hx[hin] - cx[which], hy[hin] - cy[which])
             if not hin.all():
                 self._far_hits(hx[~hin], hy[~hin], bits[~hin])
             self._mark_behind(np.float32(x0), np.float32(y0), sh, ch, r.astype(np.float32),
@@ -505,16 +540,22 @@ class LocalMap:
                                  + np.floor(y / self.resolution).astype(np.int64) + (1 << 31),
                                  return_inverse=True)
         ix, iy = cells >> 32, (cells & 0xFFFFFFFF) - (1 << 31)
+        which = which.ravel()
         bits = np.zeros(cells.size, np.uint8)
-        np.bitwise_or.at(bits, which.ravel(), seen_from)
+        np.bitwise_or.at(bits, which, seen_from)
+        res = self.resolution
+        dx, dy = x - (ix[which] + 0.5) * res, y - (iy[which] + 0.5) * res
         hit, top = np.float32(p.map_hit), np.float32(p.map_logodds_max)
 
         def gain(cells: dict[str, np.ndarray], at: np.ndarray) -> dict[str, np.ndarray]:
             l = np.minimum(np.maximum(cells["logodds"], 0.0) + hit, top)
+            mine = np.isin(which, at)  # this tile's hits, numbered as its cells
+            n, mx, my = _hit_means(cells["hits"], cells["hit_x"], cells["hit_y"],
+                                   np.searchsorted(at, which[mine]), dx[mine], dy[mine])
             return {"logodds": l, "camera_solid": np.ones_like(cells["camera_solid"]),
                     "standing": cells["standing"] | (l >= p.map_occupied),
                     "floor": cells["floor"] & (l < p.map_occupied),
-                    "seen_from": cells["seen_from"] | bits[at]}
+                    "seen_from": cells["seen_from"] | bits[at], "hits": n, "hit_x": mx, "hit_y": my}
 
         self.lasting_map.update_cells(ix, iy, gain)
 
@@ -566,11 +607,28 @@ class LocalMap:
         return done
 
 
+def _hit_means(n: np.ndarray, mx: np.ndarray, my: np.ndarray, which: np.ndarray, dx: np.ndarray,
+               dy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Cells' hit counts and mean positions (``n``, ``mx``, ``my``) with new hits at ``(dx, dy)``
+    in cell ``which`` of them: the mean of the first HIT_MEMORY hits (those of one frame
+    together), then as it was."""
+    cnt = np.bincount(which, minlength=n.size)
+    sx = np.bincount(which, weights=dx, minlength=n.size)
+    sy = np.bincount(which, weights=dy, minlength=n.size)
+    old = n.astype(np.float64)
+    total = np.maximum(old + cnt, 1.0)
+    frozen = old >= HIT_MEMORY
+    new_x = np.where(frozen, mx, (old * mx + sx) / total)
+    new_y = np.where(frozen, my, (old * my + sy) / total)
+    return np.minimum(old + cnt, HIT_MEMORY).astype(np.uint8), new_x.astype(mx.dtype), new_y.astype(my.dtype)
+
+
 #: What the map that lasts keeps of each cell (the last frame's seen-through cells are not kept).
 _LASTING_LAYERS = {"logodds": Layer(np.float32, 0.0), "behind": Layer(np.bool_, False),
                    "camera_solid": Layer(np.bool_, False), "prior": Layer(np.float32, 0.0),
                    "standing": Layer(np.bool_, False), "floor": Layer(np.bool_, False),
-                   "seen_from": Layer(np.uint8, 0)}
+                   "seen_from": Layer(np.uint8, 0), "hit_x": Layer(np.float16, 0.0),
+                   "hit_y": Layer(np.float16, 0.0), "hits": Layer(np.uint8, 0)}
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:

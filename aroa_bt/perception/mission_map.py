@@ -10,7 +10,7 @@ towards unknown, so a loaded wall stays a wall when it is out of view.
 
 The cells are kept in square tiles of ``TILE`` cells on the mission frame's grid (cell
 ``(ix, iy)`` has its corner at ``(ix * res, iy * res)``), made when first written. A 50 x 50 m
-mission at 0.04 m takes 1250^2 cells of the local map's 13 bytes: 20 MB.
+mission at 0.04 m takes 1250^2 cells of the local map's 18 bytes: 28 MB.
 """
 
 from __future__ import annotations

@@ -2,8 +2,11 @@
 
 The map becomes a likelihood field once (:class:`MatchField`): each cell holds
 ``exp(-d^2 / (2 sigma^2))``, ``d`` the distance (m) from its centre to the nearest occupied cell's
-centre. A pose's score is the sum of the field at the cells of the scan's points placed at that
-pose; :meth:`ScanMatcher.match` finds the best pose on a discrete grid around a predicted pose:
+centre, or, given where in each cell its hits fell (``hit_offset``,
+``LocalMap.lasting_hit_offset``), to that mean hit point of the nearest occupied cell
+(``cv2.distanceTransformWithLabels`` names it): the field's values then say where the face is,
+not only which cells it crosses. A pose's score is the sum of the field at the cells of the
+scan's points placed at that pose; :meth:`ScanMatcher.match` finds the best pose on a discrete grid around a predicted pose:
 whole cells in x and y, ``angle_step`` in heading, within a window (half-widths) given by the
 odometry's uncertainty.
 
@@ -134,7 +137,8 @@ class MatchField:
     def __init__(self, occupied: np.ndarray, origin: tuple[float, float], resolution: float,
                  sigma: float, levels: int = 3, max_window: float = 0.6,
                  known: np.ndarray | None = None, known_reach: float = 0.0,
-                 seen_from: np.ndarray | None = None) -> None:
+                 seen_from: np.ndarray | None = None,
+                 hit_offset: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         occ = np.asarray(occupied, dtype=bool)
         if occ.ndim != 2:
             raise ValueError("occupied must be a 2-D [iy, ix] grid")
@@ -158,13 +162,14 @@ class MatchField:
         # The planes one above the other, each inside its own zero border: the border keeps a
         # plane's values, and its blocks' maxima, to itself.
         field = np.zeros((self.planes, *self.shape), np.float32)
+        offset = None if hit_offset is None else tuple(np.asarray(a, np.float32) for a in hit_offset)
         seen = None if seen_from is None else np.asarray(seen_from, np.uint8)
         for j in range(self.planes):
             mine = occ
             if seen is not None:
                 mask = sum(1 << ((j + d) % VIEW_SECTORS) for d in range(-VIEW_REACH, VIEW_REACH + 1))
                 mine = occ & (((seen & mask) != 0) | (seen == 0))
-            _likelihood(mine, self.resolution, self.sigma, field[j, b:b + h, b:b + w])
+            _likelihood(mine, offset, self.resolution, self.sigma, field[j, b:b + h, b:b + w])
         field = field.reshape(-1, self.shape[1])
         #: Per block size, the field max-pooled over [iy, iy + b) x [ix, ix + b), flattened.
         self.pooled: dict[int, np.ndarray] = {}
@@ -188,12 +193,14 @@ class MatchField:
     @classmethod
     def from_logodds(cls, logodds: np.ndarray, origin: tuple[float, float], resolution: float,
                      params: Params = Params(), standing: np.ndarray | None = None,
-                     seen_from: np.ndarray | None = None) -> MatchField:
+                     seen_from: np.ndarray | None = None,
+                     hit_offset: tuple[np.ndarray, np.ndarray] | None = None) -> MatchField:
         """The field of the cells at or above ``map_occupied`` (and of ``standing``, the cells
         once occupied and not seen free since, when given), with the localisation parameters.
         Given ``standing``, a scan's points are matched only where the map knows something
         within ``loc_window_max`` (:meth:`known_at`): a point on floor nobody has seen says
-        nothing of the pose. Given ``seen_from``, one plane per view sector."""
+        nothing of the pose. Given ``seen_from``, one plane per view sector; given
+        ``hit_offset``, the distances are to the occupied cells' mean hit points."""
         p = params
         l = np.asarray(logodds)
         occ = l >= p.map_occupied
@@ -202,16 +209,19 @@ class MatchField:
             occ |= standing
             known = l != 0.0
         return cls(occ, origin, resolution, p.loc_match_sigma, int(p.loc_match_levels),
-                   max(p.loc_reloc_window, p.loc_window_max), known, p.loc_window_max, seen_from)
+                   max(p.loc_reloc_window, p.loc_window_max), known, p.loc_window_max, seen_from,
+                   hit_offset)
 
     @classmethod
     def from_map(cls, m: LocalMap, cell0: tuple[int, int], shape: tuple[int, int],
                  params: Params = Params()) -> MatchField:
         """The field of the block of the map that lasts with its corner at mission cell ``cell0``
-        (``LocalMap.lasting``): its standing cells and the sides they were seen from."""
+        (``LocalMap.lasting``): its standing cells, the sides they were seen from and where
+        their hits fell."""
         res = m.resolution
         return cls.from_logodds(m.lasting(cell0, shape), (cell0[0] * res, cell0[1] * res), res, params,
-                                m.lasting_standing(cell0, shape), m.lasting_seen_from(cell0, shape))
+                                m.lasting_standing(cell0, shape), m.lasting_seen_from(cell0, shape),
+                                m.lasting_hit_offset(cell0, shape))
 
     def view_offsets(self, theta: np.ndarray) -> np.ndarray:
         """The flat offset of the plane each point scores on, from the direction it is seen
@@ -396,23 +406,39 @@ class ScanMatcher:
                            candidates=(2 * wx + 1) * (2 * wy + 1) * (2 * wr + 1), offered=offered)
 
 
-def _likelihood(occ: np.ndarray, res: float, sigma: float, out: np.ndarray) -> None:
+def _likelihood(occ: np.ndarray, offset: tuple[np.ndarray, np.ndarray] | None, res: float,
+                sigma: float, out: np.ndarray) -> None:
     """``exp(-d^2 / (2 sigma^2))`` into ``out`` (zeros, the shape of ``occ``), ``d`` the distance
-    from each cell's centre to the nearest occupied cell's centre; 0 below FIELD_FLOOR. Only
-    round what is occupied (one plane per view sector, made again as the rover drives)."""
+    from each cell's centre to the nearest occupied cell's centre, or with ``offset`` (x, y, m
+    from its centre) to its mean hit point; 0 below FIELD_FLOOR. Only round what is occupied:
+    the field is made again as the rover drives (loc_field_refresh)."""
     reach = int(math.ceil(sigma * math.sqrt(-2.0 * math.log(FIELD_FLOOR)) / res)) + 2
     x, y, w, h = cv2.boundingRect(occ.view(np.uint8))
     if w == 0:
         return
     x0, y0 = max(0, x - reach), max(0, y - reach)
     x1, y1 = min(occ.shape[1], x + w + reach), min(occ.shape[0], y + h + reach)
-    field = cv2.distanceTransform(np.where(occ[y0:y1, x0:x1], np.uint8(0), np.uint8(1)), cv2.DIST_L2,
-                                  cv2.DIST_MASK_PRECISE)
-    field *= np.float32(res / sigma)
-    cv2.multiply(field, field, dst=field, scale=-0.5)
-    cv2.exp(field, dst=field)
-    cv2.threshold(field, FIELD_FLOOR, 0.0, cv2.THRESH_TOZERO, dst=field)
-    out[y0:y1, x0:x1] = field
+    src = np.where(occ[y0:y1, x0:x1], np.uint8(0), np.uint8(1))
+    if offset is None:
+        d2 = cv2.distanceTransform(src, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+        d2 *= np.float32(res)
+        cv2.multiply(d2, d2, dst=d2)
+    else:
+        dist, labels = cv2.distanceTransformWithLabels(src, cv2.DIST_L2, cv2.DIST_MASK_5,
+                                                       labelType=cv2.DIST_LABEL_PIXEL)
+        # Labels number the occupied cells in raster order; only the cells the field reaches.
+        near = np.flatnonzero(dist.reshape(-1) <= reach)
+        cells = np.flatnonzero(src.reshape(-1) == 0)[labels.reshape(-1)[near] - 1]
+        cw = src.shape[1]
+        ny, nx = np.divmod(near, cw)
+        oy, ox = np.divmod(cells, cw)
+        ddx = (ox - nx) * res + offset[0][y0:y1, x0:x1].reshape(-1)[cells]
+        ddy = (oy - ny) * res + offset[1][y0:y1, x0:x1].reshape(-1)[cells]
+        d2 = np.full(src.shape, np.float32(np.inf))
+        d2.reshape(-1)[near] = ddx * ddx + ddy * ddy
+    cv2.exp(d2 * np.float32(-0.5 / (sigma * sigma)), dst=d2)
+    cv2.threshold(d2, FIELD_FLOOR, 0.0, cv2.THRESH_TOZERO, dst=d2)
+    out[y0:y1, x0:x1] = d2
 
 
 def _steps(half: float, step: float) -> int:

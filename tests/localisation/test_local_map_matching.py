@@ -119,3 +119,45 @@ def test_a_thin_wall_seen_from_its_far_side_is_not_matched_onto_its_near_face(tr
     m = ScanMatcher(params).match(field, off, fwd, true, MatchWindow(0.2, 0.2, 4.0), eye=w.origin)
     assert abs(m.x - true.x) < RES
 
+
+
+# ---------------------------------------------------------------- where the hits fell
+@pytest.mark.parametrize("map_size", [10.0, 2.0])  # 2 m: the wall lies beyond the window (far hits)
+@pytest.mark.parametrize("face", [1.013, 1.0, 1.035])
+def test_a_cell_keeps_where_its_hits_fell(map_size, face):
+    """A face 1.3 cm inside a cell (or on a cell border, or 0.5 cm from the next) is there in the
+    map, not at the cells' centres: the mean of the hits from each cell's centre."""
+    params = Params(map_size=map_size, map_decay=0.0)
+    wall = Room().box(-1.0, face, 1.0, face + 0.1)
+    poses = [SimpleNamespace(x=0.1 * k, y=-0.8, heading=2.0 * k) for k in range(-3, 4)]
+    local = mapped(wall, poses, params, rng=np.random.default_rng(5), noise=0.002)
+    cell0, shape = whole(local)
+    occ = local.lasting_standing(cell0, shape)
+    dx, dy = local.lasting_hit_offset(cell0, shape)
+    iy, ix = np.nonzero(occ)
+    assert iy.size > 30
+    hit_y = (cell0[1] + iy + 0.5) * RES + dy[iy, ix]
+    # On the face within the noise, where the cells' centres are up to half a cell off it.
+    assert np.median(np.abs(hit_y - face)) < 0.002
+    assert np.all(np.abs(hit_y - face) < 0.008)
+    assert np.all(np.abs(dx[iy, ix]) <= RES / 2 + 1e-3)
+
+
+@pytest.mark.parametrize("map_size", [10.0, 2.0])
+def test_later_hits_do_not_move_where_a_cell_was_seen(map_size):
+    """Hits folded in at a pose 3 cm off (the estimate drifted) do not move the cells' hit points
+    once they are made of HIT_MEMORY hits: a running mean moved the map with the estimate."""
+    params = Params(map_size=map_size, map_decay=0.0)
+    wall = Room().box(-1.0, 1.013, 1.0, 1.113)  # the face 1.3 cm inside its cells: one row of them
+    poses = [SimpleNamespace(x=0.1 * k, y=-0.8, heading=2.0 * k) for k in range(-3, 4)]
+    local = mapped(wall, poses, params, rng=np.random.default_rng(5), noise=0.002, frames=8)
+    cell0, shape = whole(local)
+    occ = local.lasting_standing(cell0, shape)
+    dx, dy = local.lasting_hit_offset(cell0, shape)
+    for k in range(4):
+        w = wide_scan(wall, 0.0, -0.8, 0.0, 50.0 + k, 500 + k, noise=0.002, rng=np.random.default_rng(k))
+        local.update(SimpleNamespace(x=0.0, y=-0.77, heading=0.0), obstacle_scan(w), (), 50.0 + k)
+    dx2, dy2 = local.lasting_hit_offset(cell0, shape)
+    again = local.lasting_standing(cell0, shape) & occ
+    assert again.sum() > 20
+    assert np.array_equal(dy2[again], dy[again]) and np.array_equal(dx2[again], dx[again])

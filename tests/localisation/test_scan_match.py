@@ -240,3 +240,41 @@ def test_view_planes_against_brute_force(seed, n_boxes):
     k = field.view_offsets(theta) // field.plane
     centre = k * (2 * math.pi / VIEW_SECTORS)
     assert np.all(np.abs(np.angle(np.exp(1j * (theta - centre)))) <= math.pi / VIEW_SECTORS + 1e-9)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2 ** 31 - 1), n_boxes=st.integers(0, 6))
+def test_hit_points_against_brute_force(seed, n_boxes):
+    """A field with where each cell's hits fell (and the sides it was seen from): on each view
+    plane, the field at a cell is that of the distance to the nearest mean hit point of the plane's
+    cells. The field takes the cell nearest by centre (cv2's labels, within half a cell of the
+    nearest), so its distance is never shorter, and longer by at most that and the two hit
+    points' offsets; on an occupied cell of the plane it is its own hit point's."""
+    rng = np.random.default_rng(seed)
+    origin, shape, sigma = (-1.0, -1.0), (30, 36), 0.05
+    room = Room()
+    for _ in range(n_boxes):
+        x0, y0 = rng.uniform(-1.0, 0.3), rng.uniform(-1.0, 0.1)
+        room.box(x0, y0, x0 + rng.uniform(0.02, 0.5), y0 + rng.uniform(0.02, 0.5))
+    occ = room.grid(origin, shape) | (rng.random(shape) < 0.02)
+    seen = np.where(rng.random(shape) < 0.2, 0, rng.integers(1, 256, shape)).astype(np.uint8)
+    off = (rng.uniform(-0.02, 0.02, shape), rng.uniform(-0.02, 0.02, shape))
+    field = MatchField(occ, origin, RES, sigma, levels=2, max_window=0.1, seen_from=seen, hit_offset=off)
+    ys, xs = np.mgrid[0:shape[0], 0:shape[1]]
+    b = field.border
+    for j in range(VIEW_SECTORS):
+        near = [(j + d) % VIEW_SECTORS for d in range(-VIEW_REACH, VIEW_REACH + 1)]
+        mine = occ & ((seen == 0) | np.any([(seen >> k) & 1 for k in near], axis=0).astype(bool))
+        got = field.pooled[1][j * field.plane:(j + 1) * field.plane].reshape(field.shape)[b:b + shape[0], b:b + shape[1]]
+        cy, cx = np.nonzero(mine)
+        if cy.size == 0:
+            assert not got.any()
+            continue
+        hx, hy = (cx + 0.5) * RES + off[0][cy, cx], (cy + 0.5) * RES + off[1][cy, cx]
+        d = np.sqrt(np.min(((xs[..., None] + 0.5) * RES - hx) ** 2 + ((ys[..., None] + 0.5) * RES - hy) ** 2, axis=-1))
+        hi = np.exp(-0.5 * (d / sigma) ** 2)
+        lo = np.exp(-0.5 * ((d + 2 * math.hypot(0.02, 0.02) + RES / 2) / sigma) ** 2)
+        assert np.all(got <= hi + 1e-5)
+        assert np.all((got >= lo - 1e-5) | (lo < 0.01))
+        own = np.exp(-0.5 * (off[0][mine] ** 2 + off[1][mine] ** 2) / sigma ** 2)
+        assert got[mine] == pytest.approx(own, rel=1e-5)
