@@ -36,6 +36,12 @@ from aroa_bt.perception.planner import Planner, inflation_radius
 from aroa_bt.perception.scan import ObstacleScan
 
 
+def blocked_on_the_way(p, m: LocalMap, pose: Pose, length: float) -> tuple[float, float] | None:
+    """PathBlocked's test: (forward, offset) of the nearest solid cell in the corridor ``length``
+    ahead of ``pose``, as wide as the rover plus half the plan's margin; None when it is clear."""
+    return corridor_nearest(m, pose, detect_half_width(p), length)
+
+
 class PathBlocked(AroaBehaviour):
     """SUCCESS when the rover drives forward, or is still and about to (facing the next waypoint),
     and the map shows an obstacle in the corridor it would sweep, within ``detect_range`` and
@@ -54,7 +60,7 @@ class PathBlocked(AroaBehaviour):
             return Status.FAILURE
         pose, front = self.get_input("pose"), self.get_input("route").front
         length = min(reach(self.ctx.params, pose, front), self.tunable("detect_range"))
-        hit = corridor_nearest(self.get_input("local_map"), pose, detect_half_width(self.ctx.params), length)
+        hit = blocked_on_the_way(self.ctx.params, self.get_input("local_map"), pose, length)
         if hit is None:
             self.feedback_message = f"clear for {length:.2f} m"
             return Status.FAILURE
@@ -156,7 +162,8 @@ class PlanDetour(AroaBehaviour):
     Writes the detour's corners, the heading of its first leg and the side that is. FAILURE, with
     ``no_way`` naming the waypoint, when the map shows no way there."""
 
-    INPUT_PORTS = {**MAP_PORT, "pose": port(Pose, "estimated pose"), **ROUTE_IN}
+    INPUT_PORTS = {**MAP_PORT, "pose": port(Pose, "estimated pose"), **ROUTE_IN,
+                   "detect_range": tunable("PathBlocked's reach: a first leg it would stop on at once is not chosen, m")}
     OUTPUT_PORTS = {"detour": port(tuple, "corners of the planned way, mission frame, the goal last"),
                     "free_heading": port(float, "heading of the detour's first leg, deg"),
                     "turn_side": port(str, "LEFT or RIGHT"),
@@ -176,21 +183,25 @@ class PlanDetour(AroaBehaviour):
             return Status.FAILURE
         self.reset_port("no_way")  # a way found: what was found before no longer holds
         kept = self._current_way(planner, pose, route)
-        if kept is not None and plan.length > kept[1] - self.ctx.params.plan_switch_margin:
+        if (kept is not None and plan.length > kept[1] - self.ctx.params.plan_switch_margin
+                and self._drivable(m, pose, kept[0][0])):
             # The detour being driven is still clear and the new plan is hardly shorter: keep it
             # (at the edge of a pole field the plan flipped between far left and far right as
-            # the map filled in, 9 plans in 11 s).
+            # the map filled in, 9 plans in 11 s). Not when the rover would stop on it again at
+            # once: that is the way it just stopped on.
             plan = dataclasses.replace(plan, points=kept[0], length=kept[1])
-        if self._the_way_it_was_on(pose, route, plan) and not self._first_leg_outside_envelope(planner, pose, plan):
-            # The way the rover was already on, clear for the planner's inflation but with the
-            # obstacle it stopped for in its envelope: it would stop for it again at once, confirm
-            # it and choose this way again, for ever (a pole 0.20 m beside a straight leg, 140
-            # times in 280 s). Planned again keeping the envelope's margin.
+        if self._straight_ahead(pose, plan) and not self._clear_ahead(planner, m, pose, plan.points[0]):
+            # Straight ahead (the rover drives at once), clear for the planner's inflation but
+            # with what it stopped for in its envelope, or in PathBlocked's corridor past the
+            # leg's end, where its front stops: it would stop for it again at once, confirm it
+            # and choose this way again, for ever (a pole 0.20 m beside a straight leg, 140 times
+            # in 280 s; a pole 0.16 m past a detour corner, 132 times). Planned again keeping the
+            # envelope's margin.
             p = self.ctx.params
             wide = Planner(m, p.with_overrides(plan_margin=max(p.plan_margin, p.envelope_margin)),
                            self.ctx.keepout_mask(m, pose), turns=True)
             plan = wide.plan((pose.x, pose.y), (goal.x, goal.y))
-            if plan is None or not self._first_leg_outside_envelope(planner, pose, plan):
+            if plan is None or not self._clear_ahead(planner, m, pose, plan.points[0]):
                 self._set_output("no_way", goal)
                 self.feedback_message = f"no way to ({goal.x:.2f}, {goal.y:.2f}) clear of the envelope"
                 return Status.FAILURE
@@ -206,19 +217,25 @@ class PlanDetour(AroaBehaviour):
         self.feedback_message = f"{side} to {heading:.1f} deg"
         return Status.SUCCESS
 
-    def _the_way_it_was_on(self, pose: Pose, route: Route, plan) -> bool:
-        """The plan's first leg is the one the rover was driving: to the route's next waypoint,
-        straight ahead."""
-        front, first = route.front, plan.points[0]
-        if front is None or math.hypot(front.x - first[0], front.y - first[1]) > 1e-6:
-            return False
-        return abs(wrap_deg(bearing_deg(pose.x, pose.y, *first) - pose.heading)) <= self.ctx.params.heading_tolerance
+    def _straight_ahead(self, pose: Pose, plan) -> bool:
+        """The plan's first leg lies ahead, within the heading tolerance: no turn first, so
+        PathBlocked looks along it at once."""
+        return abs(wrap_deg(bearing_deg(pose.x, pose.y, *plan.points[0]) - pose.heading)) <= self.ctx.params.heading_tolerance
 
-    def _first_leg_outside_envelope(self, planner: Planner, pose: Pose, plan) -> bool:
-        """The first leg keeps every solid cell outside the rover's obstacle envelope (its half
-        width and ``envelope_margin``), beyond the cells beside where it stands."""
-        return planner.segment_clear((pose.x, pose.y), plan.points[0], self.ctx.params.envelope_half_width,
-                                     beside_start=False)
+    def _clear_ahead(self, planner: Planner, m: LocalMap, pose: Pose, first: tuple[float, float]) -> bool:
+        """The first leg, to ``first``, keeps every solid cell outside the rover's obstacle
+        envelope (its half width and ``envelope_margin``, beyond the cells beside where it
+        stands), and PathBlocked lets the rover drive it."""
+        return (planner.segment_clear((pose.x, pose.y), first, self.ctx.params.envelope_half_width, beside_start=False)
+                and self._drivable(m, pose, first))
+
+    def _drivable(self, m: LocalMap, pose: Pose, first: tuple[float, float]) -> bool:
+        """Facing ``first``, PathBlocked would not stop the rover at once: its corridor along the
+        leg, out to where the front stops past the leg's end, is clear."""
+        p = self.ctx.params
+        facing = dataclasses.replace(pose, heading=bearing_deg(pose.x, pose.y, *first))
+        length = min(reach(p, facing, Waypoint(*first)), self.tunable("detect_range"))
+        return blocked_on_the_way(p, m, facing, length) is None
 
     def _current_way(self, planner: Planner, pose: Pose, route: Route) -> tuple[tuple, float] | None:
         """The detour being driven (the inserted corners before the route's next waypoint, that
@@ -293,8 +310,9 @@ class TurnToFree(AroaBehaviour):
             self.feedback_message = "waiting for a frame taken after the turn"
             return Status.RUNNING
         first = self.get_input("detour")[0]
-        leg = min(math.hypot(first[0] - pose.x, first[1] - pose.y), p.detect_range)
-        if corridor_nearest(m, pose, detect_half_width(p), leg) is None:
+        # As far as PathBlocked will look along it: to where the front stops past its end.
+        leg = min(reach(p, pose, Waypoint(*first)), p.detect_range)
+        if blocked_on_the_way(p, m, pose, leg) is None:
             self.feedback_message = f"clear at {pose.heading:.1f} deg"
             return Status.SUCCESS
         step = self.tunable("scan_step")

@@ -292,6 +292,27 @@ def test_plan_detour_never_chooses_again_the_way_it_stopped_on_with_the_obstacle
     assert planner.segment_clear((0.0, 0.0), detour[0], P.envelope_half_width, beside_start=False)
 
 
+def test_plan_detour_never_keeps_a_way_whose_first_corner_has_the_obstacle_before_its_front(kit):
+    """A pole just past the corner of the detour being driven (which turns left there), its cell's near side 0.175 m
+    beside the leg's line: clear of the leg and of the envelope round it, but in the corridor
+    PathBlocked checks out to where the front stops past the corner. Kept as the way being
+    driven (the new plan is hardly shorter), the rover stopped for it at once, confirmed it and
+    kept it again, 132 times (slalom seed 4). The way chosen is one PathBlocked lets it drive."""
+    pose, corner = Pose(-0.015, 0.0, 0.0), Waypoint(-0.015, 0.85, True)
+    m = at(kit, pose=pose, route=Route(points=(corner, Waypoint(-0.6, 3.0)), reached=(), inserted=(corner,), skipped=()))
+    occupy(m, [(0.18, 1.02)])
+    planner = Planner(m, P)
+    assert planner.segment_clear((pose.x, pose.y), (corner.x, corner.y), P.envelope_half_width, beside_start=False)
+    assert detours.blocked_on_the_way(P, m, pose, following.reach(P, pose, corner)) is not None
+    b = node(kit, detours.PlanDetour)
+    assert run(b) == S.SUCCESS
+    detour = get("/detour")
+    assert detour[0] != pytest.approx((corner.x, corner.y)) and detour[-1] == pytest.approx((-0.6, 3.0))
+    facing = Pose(pose.x, pose.y, bearing_deg(pose.x, pose.y, *detour[0]))
+    length = min(following.reach(P, facing, Waypoint(*detour[0])), P.detect_range)
+    assert detours.blocked_on_the_way(P, m, facing, length) is None
+
+
 def test_plan_detour_without_a_goal_fails(kit):
     at(kit, route=Route())
     assert run(node(kit, detours.PlanDetour)) == S.FAILURE and not written("/detour")
