@@ -205,6 +205,30 @@ def test_matcher_equals_brute_force_on_random_maps(seed, n_boxes, levels, wx, wy
                        0, 0, 0, matcher.angle_step) == pytest.approx(want, rel=1e-5, abs=1e-4)
 
 
+def _random_cells_and_sides(rng: np.random.Generator, origin: tuple[float, float], shape: tuple[int, int],
+                            n_boxes: int) -> tuple[np.ndarray, np.ndarray]:
+    """Occupied cells (boxes and scattered cells) and the view sectors each was seen from (0: none
+    known, a fifth of them)."""
+    room = Room()
+    for _ in range(n_boxes):
+        x0, y0 = rng.uniform(-1.0, 0.3), rng.uniform(-1.0, 0.1)
+        room.box(x0, y0, x0 + rng.uniform(0.02, 0.5), y0 + rng.uniform(0.02, 0.5))
+    occ = room.grid(origin, shape) | (rng.random(shape) < 0.02)
+    seen = np.where(rng.random(shape) < 0.2, 0, rng.integers(1, 256, shape)).astype(np.uint8)
+    return occ, seen
+
+
+def _planes(field: MatchField, occ: np.ndarray, seen: np.ndarray):
+    """Per view plane: the field on the grid (its border cut off) and the occupied cells it scores
+    on (rows, columns): seen from within VIEW_REACH sectors of it, or from no known side."""
+    b, (h, w) = field.border, occ.shape
+    for j in range(VIEW_SECTORS):
+        near = [(j + d) % VIEW_SECTORS for d in range(-VIEW_REACH, VIEW_REACH + 1)]
+        mine = occ & ((seen == 0) | np.any([(seen >> k) & 1 for k in near], axis=0).astype(bool))
+        got = field.pooled[1][j * field.plane:(j + 1) * field.plane].reshape(field.shape)[b:b + h, b:b + w]
+        yield got, np.nonzero(mine)
+
+
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 2 ** 31 - 1), n_boxes=st.integers(0, 6))
 def test_view_planes_against_brute_force(seed, n_boxes):
@@ -214,21 +238,11 @@ def test_view_planes_against_brute_force(seed, n_boxes):
     of its direction back to the camera."""
     rng = np.random.default_rng(seed)
     origin, shape, sigma = (-1.0, -1.0), (30, 36), 0.05
-    room = Room()
-    for _ in range(n_boxes):
-        x0, y0 = rng.uniform(-1.0, 0.3), rng.uniform(-1.0, 0.1)
-        room.box(x0, y0, x0 + rng.uniform(0.02, 0.5), y0 + rng.uniform(0.02, 0.5))
-    occ = room.grid(origin, shape) | (rng.random(shape) < 0.02)
-    seen = np.where(rng.random(shape) < 0.2, 0, rng.integers(1, 256, shape)).astype(np.uint8)
+    occ, seen = _random_cells_and_sides(rng, origin, shape, n_boxes)
     field = MatchField(occ, origin, RES, sigma, levels=2, max_window=0.1, seen_from=seen)
     assert field.planes == VIEW_SECTORS
     ys, xs = np.mgrid[0:shape[0], 0:shape[1]]
-    b = field.border
-    for j in range(VIEW_SECTORS):
-        near = [(j + d) % VIEW_SECTORS for d in range(-VIEW_REACH, VIEW_REACH + 1)]
-        mine = occ & ((seen == 0) | np.any([(seen >> k) & 1 for k in near], axis=0).astype(bool))
-        got = field.pooled[1][j * field.plane:(j + 1) * field.plane].reshape(field.shape)[b:b + shape[0], b:b + shape[1]]
-        cy, cx = np.nonzero(mine)
+    for got, (cy, cx) in _planes(field, occ, seen):
         want = np.zeros(shape)
         if cy.size:
             d2 = np.min((xs[..., None] - cx) ** 2 + (ys[..., None] - cy) ** 2, axis=-1) * RES * RES
@@ -252,21 +266,11 @@ def test_hit_points_against_brute_force(seed, n_boxes):
     points' offsets; on an occupied cell of the plane it is its own hit point's."""
     rng = np.random.default_rng(seed)
     origin, shape, sigma = (-1.0, -1.0), (30, 36), 0.05
-    room = Room()
-    for _ in range(n_boxes):
-        x0, y0 = rng.uniform(-1.0, 0.3), rng.uniform(-1.0, 0.1)
-        room.box(x0, y0, x0 + rng.uniform(0.02, 0.5), y0 + rng.uniform(0.02, 0.5))
-    occ = room.grid(origin, shape) | (rng.random(shape) < 0.02)
-    seen = np.where(rng.random(shape) < 0.2, 0, rng.integers(1, 256, shape)).astype(np.uint8)
+    occ, seen = _random_cells_and_sides(rng, origin, shape, n_boxes)
     off = (rng.uniform(-0.02, 0.02, shape), rng.uniform(-0.02, 0.02, shape))
     field = MatchField(occ, origin, RES, sigma, levels=2, max_window=0.1, seen_from=seen, hit_offset=off)
     ys, xs = np.mgrid[0:shape[0], 0:shape[1]]
-    b = field.border
-    for j in range(VIEW_SECTORS):
-        near = [(j + d) % VIEW_SECTORS for d in range(-VIEW_REACH, VIEW_REACH + 1)]
-        mine = occ & ((seen == 0) | np.any([(seen >> k) & 1 for k in near], axis=0).astype(bool))
-        got = field.pooled[1][j * field.plane:(j + 1) * field.plane].reshape(field.shape)[b:b + shape[0], b:b + shape[1]]
-        cy, cx = np.nonzero(mine)
+    for got, (cy, cx) in _planes(field, occ, seen):
         if cy.size == 0:
             assert not got.any()
             continue
@@ -276,5 +280,5 @@ def test_hit_points_against_brute_force(seed, n_boxes):
         lo = np.exp(-0.5 * ((d + 2 * math.hypot(0.02, 0.02) + RES / 2) / sigma) ** 2)
         assert np.all(got <= hi + 1e-5)
         assert np.all((got >= lo - 1e-5) | (lo < 0.01))
-        own = np.exp(-0.5 * (off[0][mine] ** 2 + off[1][mine] ** 2) / sigma ** 2)
-        assert got[mine] == pytest.approx(own, rel=1e-5)
+        own = np.exp(-0.5 * (off[0][cy, cx] ** 2 + off[1][cy, cx] ** 2) / sigma ** 2)
+        assert got[cy, cx] == pytest.approx(own, rel=1e-5)
