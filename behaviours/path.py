@@ -159,30 +159,67 @@ class NextWaypoint(AroaBehaviour):
         return Status.SUCCESS
 
 
+ABREAST = port(bool, "within the radius, a route's own waypoint counts as reached only once it is no longer ahead "
+                     "(abreast or behind): the rover drives the last centimetres to it rather than stopping the "
+                     "radius short (a detour's corner, beside an obstacle, is reached within the radius)",
+               required=False, default=False)
+
+
+def to_abreast(node: AroaBehaviour, goal: Waypoint) -> bool:
+    """Whether ``node`` (``abreast`` wired true) drives on to pass ``goal``: a route's own waypoint,
+    not an inserted corner, whose obstacle may stop the rover short of it (the IR rangers' stop)."""
+    return bool(node.get_input("abreast", default=False)) and not goal.inserted
+
+
+def ahead(pose: Pose, goal: Waypoint) -> float:
+    """How far the goal lies ahead of the rover along its heading, m (negative: behind)."""
+    h = math.radians(pose.heading)
+    return (goal.x - pose.x) * math.sin(h) + (goal.y - pose.y) * math.cos(h)
+
+
 class WaypointReached(AroaBehaviour):
-    """SUCCESS within the waypoint radius of the goal."""
+    """SUCCESS within the waypoint radius of the goal; with ``abreast``, once the goal is also no
+    longer ahead. Driving straight at the goal, that is where the rover passes it: the radius
+    alone stops it the radius short (0.04 m, what the localisation's error then adds to)."""
 
     KIND = "Condition"
     INPUT_PORTS = {"pose": port(Pose, "estimated pose"), "goal": port(Waypoint, "current waypoint"),
-                   "waypoint_radius": tunable("a waypoint is reached within this distance, m")}
+                   "waypoint_radius": tunable("a waypoint is reached within this distance, m"), "abreast": ABREAST}
 
     def update(self) -> Status:
-        d = distance(self.get_input("pose"), self.get_input("goal"))
+        pose, goal = self.get_input("pose"), self.get_input("goal")
+        d = distance(pose, goal)
         self.feedback_message = f"{d:.2f} m to go"
-        return Status.SUCCESS if d <= self.tunable("waypoint_radius") else Status.FAILURE
+        if d > self.tunable("waypoint_radius"):
+            return Status.FAILURE
+        if to_abreast(self, goal) and ahead(pose, goal) > 0.0:
+            self.feedback_message += f", {ahead(pose, goal):.3f} m ahead"
+            return Status.FAILURE
+        return Status.SUCCESS
 
 
 class HeadingAligned(AroaBehaviour):
-    """SUCCESS when the goal lies within the heading tolerance of the heading."""
+    """SUCCESS when the goal lies within the heading tolerance of the heading; with ``abreast``,
+    also when it lies ahead within the waypoint radius: the last centimetres are driven straight
+    (a centimetre off the line there is degrees off the heading, and a turn in place for it would
+    not end)."""
 
     KIND = "Condition"
     INPUT_PORTS = {"pose": port(Pose, "estimated pose"), "goal": port(Waypoint, "current waypoint"),
-                   "heading_tolerance": tunable("drive when the goal is within this of the heading, deg")}
+                   "heading_tolerance": tunable("drive when the goal is within this of the heading, deg"),
+                   "waypoint_radius": tunable("a waypoint is reached within this distance, m"), "abreast": ABREAST}
 
     def update(self) -> Status:
-        err = heading_error(self.get_input("pose"), self.get_input("goal"))
+        pose, goal = self.get_input("pose"), self.get_input("goal")
+        err = heading_error(pose, goal)
         self.feedback_message = f"heading error {err:+.1f} deg"
-        return Status.SUCCESS if abs(err) <= self.tunable("heading_tolerance") else Status.FAILURE
+        if abs(err) <= self.tunable("heading_tolerance"):
+            return Status.SUCCESS
+        if (to_abreast(self, goal) and abs(err) < 90.0
+                and distance(pose, goal) <= self.tunable("waypoint_radius")):
+            self.feedback_message += ", within the radius: straight on"
+            return Status.SUCCESS
+        return Status.FAILURE
 
 
 class TurnToBearing(AroaBehaviour):

@@ -136,7 +136,7 @@
         <!-- What the waypoint asks for on arrival (each passes at once when it asks nothing):
              face its heading, hold still, its actions; a tree adds an action by a node here. -->
         <Sequence name="Arrive" memory="true">
-          <WaypointReached name="WaypointReached" pose="{pose}" goal="{goal}"/>
+          <WaypointReached name="WaypointReached" pose="{pose}" goal="{goal}" abreast="true"/>
           <StopRover name="StopAtWaypoint" command="{command}"/>
           <FaceWaypointHeading name="FaceHeading" pose="{pose}" telemetry="{telemetry}" sent="{sent}" goal="{goal}"
                                local_map="{local_map}" command="{command}" abort_reason="{abort_reason}"/>
@@ -148,7 +148,7 @@
           <ReplanIfBlocked name="ReplanIfBlocked" local_map="{local_map}" pose="{pose}" route="{route}"
                            route_out="{route}" no_way="{no_way}"/>
           <Selector name="Aligned" memory="true">
-            <HeadingAligned name="HeadingAligned" pose="{pose}" goal="{goal}"/>
+            <HeadingAligned name="HeadingAligned" pose="{pose}" goal="{goal}" abreast="true"/>
             <Sequence name="Turn" memory="true">
               <RoomToTurn name="RoomToTurn" local_map="{local_map}" pose="{pose}" goal="{goal}"/>
               <TurnToBearing name="TurnToBearing" pose="{pose}" telemetry="{telemetry}" sent="{sent}"

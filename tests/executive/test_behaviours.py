@@ -49,6 +49,31 @@ def test_waypoint_conditions(kit):
     assert run(node(kit, path.HeadingAligned)) == S.FAILURE
 
 
+def test_abreast_the_waypoint_is_reached_where_the_rover_passes_it_not_the_radius_short(kit):
+    blackboard_set("/abreast", True)
+    blackboard_set("/goal", Waypoint(0.0, 1.0))
+    for y, reached in ((0.95, False), (0.97, False), (0.999, False), (1.0, True), (1.01, True), (0.94, False)):
+        blackboard_set("/pose", Pose(0.0, y, 0.0))  # facing +y, the goal ahead until y = 1
+        assert (run(node(kit, path.WaypointReached)) == S.SUCCESS) is reached, y
+    # Within the radius and beside the line, ahead: not reached, and driven straight, not turned to.
+    blackboard_set("/pose", Pose(0.01, 0.97, 0.0))  # the goal 18 deg left, 0.03 m ahead
+    assert run(node(kit, path.WaypointReached)) == S.FAILURE
+    assert run(node(kit, path.HeadingAligned)) == S.SUCCESS
+    blackboard_set("/pose", Pose(0.01, 0.97, 180.0))  # facing away: behind, so reached
+    assert run(node(kit, path.WaypointReached)) == S.SUCCESS
+    blackboard_set("/pose", Pose(0.01, 0.97, 0.0))
+    blackboard_set("/goal", Waypoint(0.0, 1.0, inserted=True))  # a detour's corner: the radius alone
+    assert run(node(kit, path.WaypointReached)) == S.SUCCESS
+    assert run(node(kit, path.HeadingAligned)) == S.FAILURE
+    blackboard_set("/goal", Waypoint(0.0, 1.0))
+    blackboard_set("/pose", Pose(0.05, 0.90, 0.0))  # beyond the radius: turned to as before
+    assert run(node(kit, path.HeadingAligned)) == S.FAILURE
+    blackboard_set("/abreast", False)  # the thesis's: the radius alone
+    blackboard_set("/pose", Pose(0.01, 0.97, 0.0))
+    assert run(node(kit, path.WaypointReached)) == S.SUCCESS
+    assert run(node(kit, path.HeadingAligned)) == S.FAILURE
+
+
 def test_next_pop_and_complete(kit):
     blackboard_set("/route", Route.of([(0, 1), (1, 1)]))
     assert run(node(kit, path.NextWaypoint)) == S.SUCCESS and blackboard_get("/goal") == Waypoint(0, 1)

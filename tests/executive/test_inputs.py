@@ -74,7 +74,7 @@ def test_unknown_behaviour_in_a_tree(tmp_path):
 @pytest.mark.parametrize("xml, match", [
     ('<root main_tree_to_execute="T"><BehaviorTree ID="T"><Sequence></BehaviorTree></root>', r"t.xml: line 1, column \d+: malformed XML"),
     ('<root main_tree_to_execute="T"><BehaviorTree ID="T"><HeadingAligned pose="{pose}" goal="{goal}" tolerance="3"/></BehaviorTree></root>',
-     r't.xml: <HeadingAligned> tolerance=: no such port \(ports of HeadingAligned: goal, .*pose'),
+     r't.xml: <HeadingAligned> tolerance=: no such port \(ports of HeadingAligned: abreast, goal, .*pose'),
     ('<root main_tree_to_execute="T"><BehaviorTree ID="T"><HeadingAligned pose="{pose" goal="{goal}"/></BehaviorTree></root>',
      r't.xml: <HeadingAligned> pose="{pose": expected a blackboard reference such as {pose}'),
     ('<root main_tree_to_execute="T"><BehaviorTree ID="T"><HeadingAligned pose="north" goal="{goal}"/></BehaviorTree></root>',
