@@ -8,7 +8,7 @@ from aroa_bt.behaviours.base import COMMAND_PORT, AroaBehaviour, Status, port, t
 from aroa_bt.drivers.link import TURNS, SentCommand
 from aroa_bt.drivers.rover import Command, Pose, Telemetry
 
-from aroa_bt.core.frames import bearing_deg, wrap_deg
+from aroa_bt.core.frames import bearing_deg, mission_to_rover, wrap_deg
 from aroa_bt.core.record import WAYPOINT_REACHED
 from aroa_bt.core.route import Route
 from aroa_bt.core.waypoints import Waypoint
@@ -171,12 +171,6 @@ def to_abreast(node: AroaBehaviour, goal: Waypoint) -> bool:
     return bool(node.get_input("abreast", default=False)) and not goal.inserted
 
 
-def ahead(pose: Pose, goal: Waypoint) -> float:
-    """How far the goal lies ahead of the rover along its heading, m (negative: behind)."""
-    h = math.radians(pose.heading)
-    return (goal.x - pose.x) * math.sin(h) + (goal.y - pose.y) * math.cos(h)
-
-
 class WaypointReached(AroaBehaviour):
     """SUCCESS within the waypoint radius of the goal; with ``abreast``, once the goal is also no
     longer ahead. Driving straight at the goal, that is where the rover passes it: the radius
@@ -192,9 +186,11 @@ class WaypointReached(AroaBehaviour):
         self.feedback_message = f"{d:.2f} m to go"
         if d > self.tunable("waypoint_radius"):
             return Status.FAILURE
-        if to_abreast(self, goal) and ahead(pose, goal) > 0.0:
-            self.feedback_message += f", {ahead(pose, goal):.3f} m ahead"
-            return Status.FAILURE
+        if to_abreast(self, goal):
+            ahead, _ = mission_to_rover(goal.x, goal.y, pose.x, pose.y, pose.heading)
+            if ahead > 0.0:
+                self.feedback_message += f", {ahead:.3f} m ahead"
+                return Status.FAILURE
         return Status.SUCCESS
 
 

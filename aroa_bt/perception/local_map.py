@@ -337,14 +337,14 @@ class LocalMap:
                 self._forget_hits(flat, seen_free, hit)
             flat += upd
             np.clip(flat, p.map_logodds_min, p.map_logodds_max, out=flat)
-            self._camera_solid &= self._l > p.map_free
+            free = self._l <= p.map_free  # once per frame: every layer below clears on it
+            self._camera_solid &= ~free
             self._standing |= self._l >= p.map_occupied
-            self._standing &= self._l > p.map_free
-            self._floor |= self._l <= p.map_free
+            self._standing &= ~free
+            self._floor |= free
             self._floor &= self._l < p.map_occupied
-            seen_free_now = self._l <= p.map_free
-            self._seen_from[seen_free_now] = 0
-            self._hits[seen_free_now] = 0
+            self._seen_from[free] = 0
+            self._hits[free] = 0
 
     def _forget_hits(self, flat: np.ndarray, seen_free: np.ndarray, hit: np.ndarray) -> None:
         """The camera seeing through a cell in two frames in a row forgets that it was hit: where
