@@ -167,7 +167,10 @@ def test_stop_sends_stop_and_ends_the_mission(console_runs, page, tmp_path):
 def test_go_home_brings_the_rover_back_and_the_zones_are_drawn(console_runs, page, tmp_path):
     path = mission_file(tmp_path, [[0, 2.0]])
     path.write_text(path.read_text() + "zones: [{type: slow, polygon: [[1, 0], [2, 0], [2, 1]], speed: 0.05}]\n")
-    cr = console_runs(path, pace=0.0, hold=unwatched)
+    # Held once 0.3 m out until the operator has asked: at full speed the rover would otherwise reach
+    # its waypoint, and the mission end, before the page's click lands on a machine under load.
+    cr = console_runs(path, pace=0.0, hold=lambda cr: unwatched(cr) or (
+        cr.run.sim.true_pose.y > 0.3 and not cr.run.operator.home_asked))
     page.goto(cr.url)
     wait_until(page, "document.getElementById('map').dataset.zones === '1'")
     wait_until(page, "window.aroaConsole.state.pose && window.aroaConsole.state.pose[1] > 0.3")
