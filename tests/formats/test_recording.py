@@ -277,9 +277,11 @@ def test_a_blocked_writer_drops_with_a_counter_and_never_blocks_the_tick(tmp_pat
     # Every frame's pixels go with its tick: the shared ring holds some, the queue four, the rest drop.
     held = RING_SIZE // (424 * 512 * 4) + 1
     assert 0 < len(messages["/tree/status"]) <= 4 + held and recorder.dropped >= 60 - 4 - held
-    # Each tick and each event was written or counted as dropped: none lost without a count.
-    assert (len(messages["/tree/status"]) + len(messages.get("/events", [])) + recorder.dropped
-            == run.ticks + len(run.record.events))
+    # Each tick was written or counted as dropped: none lost without a count. Every event was written,
+    # the last saying why the run ended: a full queue drops snapshots, never events.
+    assert len(messages["/tree/status"]) + recorder.dropped == run.ticks
+    assert [m[2]["message"] for m in messages["/events"]][-1].endswith("enough")
+    assert len(messages["/events"]) == len(run.record.events)
 
 
 def test_ctrl_c_leaves_a_readable_file(tmp_path):

@@ -4,7 +4,7 @@
 what is new (``aroa_bt.app.recording.items``) and hands it to the writer process
 (``aroa_bt.app.recording.writer_process``) through a pipe and shared memory (``aroa_bt.app.recording.pipe``),
 a batch of ticks at a time, without waiting: what the writer cannot take yet waits in a bounded
-queue, and a snapshot that finds the queue full is counted as dropped. The
+queue, and a snapshot that finds the queue full is counted as dropped (events never are). The
 tick never waits for the disk, nor for the encoding's share of an interpreter: the writer has its
 own. It writes each new depth frame (at the camera's rate, or no faster than ``depth_rate_hz``),
 each new telemetry with the pose and its transform, each command sent, the tree after every tick,
@@ -166,10 +166,12 @@ class McapRecorder:
             return False
 
     def _events(self, snap) -> None:
-        """The events that came since the last snapshot this recorder saw, each a frame (the
-        snapshot holds them all: none is missed)."""
-        for event in snap.events[self._events_done:]:
-            self._put(("event", {"t": event.t, "kind": event.kind, "text": event.text}))
+        """The events that came since the last snapshot this recorder saw, each a frame that is
+        never dropped (the snapshot holds them all, so none is missed): a few per run, small, and
+        the last says why the run ended, which a full queue at Ctrl-C must not lose."""
+        with self._lock:
+            for event in snap.events[self._events_done:]:
+                self._sender.send(("event", {"t": event.t, "kind": event.kind, "text": event.text}), force=True)
         self._events_done = len(snap.events)
 
     # ------------------------------------------------------------------------------- the writer process
