@@ -190,6 +190,21 @@ def test_clearest_points_are_the_farthest_of_each_squares_nine(cells, res):
                 assert k == 0
 
 
+@pytest.mark.parametrize("size", [12, 20, 30, 60])
+def test_the_same_map_gives_the_same_clearances_to_the_bit_and_exact_ones(size):
+    """Call after call (OpenCV 4.6's distance transform, the rover's, differs in the last bit from
+    call to call on some sizes), and exact: the root of a whole number of half cells squared."""
+    rng = np.random.default_rng(size)
+    res = 0.05
+    for density in (0.03, 0.05, 0.1):
+        solid = rng.random((size, size)) < density
+        first = fp.clearance_nodes(solid, res)
+        for _ in range(10):
+            assert np.array_equal(fp.clearance_nodes(solid, res), first)
+        half_cells = first / np.float32(res / 2.0)
+        np.testing.assert_allclose(half_cells * half_cells, np.rint(half_cells * half_cells), atol=1e-3)
+
+
 # ---------------------------------------------------------------------------------- on random maps
 def random_map(seed: int, n: int, spread: float = 0.6):
     """A map of the rover at the origin, the floor seen round it, ``n`` random occupied cells."""
