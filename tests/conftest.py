@@ -9,6 +9,8 @@ logic, the same on any version of them. A test module is in when its path starts
 
 from __future__ import annotations
 
+import os
+
 import pytest
 
 FLOOR_PATHS = (
@@ -38,6 +40,19 @@ FLOOR_PATHS = (
     "tests/maps/",            # numpy, OpenCV and PyYAML: map files in the ROS map_server format
     "tests/missions/test_sim_missions.py::test_same_seed_same_run",  # one whole mission
 )
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    # Each xdist worker a session of its own, as the executive is on the rover (its terminal, its
+    # systemd unit): Linux's autogroup then shares the CPU between the workers, and the nice-19
+    # writers a worker's missions start (recording, ROS 2 bridge) finish at that worker's share once
+    # the mission is over. In one session with the other worker's tests they got 1.5 % of a core:
+    # a recorded mission waited 30 s for its file, and 3 minutes beside two busy loops.
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        try:
+            os.setsid()
+        except OSError:  # already a session's leader
+            pass
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
