@@ -10,6 +10,8 @@ logic, the same on any version of them. A test module is in when its path starts
 from __future__ import annotations
 
 import os
+import signal
+from pathlib import Path
 
 import pytest
 
@@ -53,6 +55,21 @@ def pytest_configure(config: pytest.Config) -> None:
             os.setsid()
         except OSError:  # already a session's leader
             pass
+
+
+def pytest_keyboard_interrupt(excinfo) -> None:
+    # Ctrl-C reaches the terminal's process group, which the workers left: the controller hands
+    # it on to each worker's session, so that they stop at once, as they did inside the group.
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        return
+    me = str(os.getpid())
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            pid, ppid = int(stat.parent.name), stat.read_text().rsplit(")", 1)[1].split()[1]
+            if ppid == me and os.getsid(pid) == pid:
+                os.killpg(pid, signal.SIGINT)
+        except (OSError, IndexError, ValueError):  # gone meanwhile, or not ours to signal
+            continue
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
