@@ -120,3 +120,10 @@ class TickItems:
 def command(sent, why: str) -> dict[str, Any]:
     return {"at": float(sent.at), "command": sent.command.name, "parameter": float(sent.parameter),
             "seq": int(sent.seq), "why": why}
+
+
+def event_frames(events) -> list[tuple[str, dict[str, Any]]]:
+    """Each event as a frame for the writer processes (the recorder's, the ROS 2 bridge's), to be
+    sent with ``force``: never dropped, for they are a few per run, small, and the last says why
+    the run ended (a dropped snapshot only delays the next pose)."""
+    return [("event", {"t": e.t, "kind": e.kind, "text": e.text}) for e in events]

@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from aroa_bt.app.recording import messages
-from aroa_bt.app.recording.items import TickItems, local_map
+from aroa_bt.app.recording.items import TickItems, event_frames, local_map
 from aroa_bt.app.recording.pipe import FrameSender, shared_ring, widen
 from aroa_bt.app.recording.schemas import CHANNELS
 from aroa_bt.app.recording.writer_process import ENDING
@@ -166,12 +166,11 @@ class McapRecorder:
             return False
 
     def _events(self, snap) -> None:
-        """The events that came since the last snapshot this recorder saw, each a frame that is
-        never dropped (the snapshot holds them all, so none is missed): a few per run, small, and
-        the last says why the run ended, which a full queue at Ctrl-C must not lose."""
+        """The events that came since the last snapshot this recorder saw (the snapshot holds them
+        all: none is missed), never dropped, even by a queue full at Ctrl-C."""
         with self._lock:
-            for event in snap.events[self._events_done:]:
-                self._sender.send(("event", {"t": event.t, "kind": event.kind, "text": event.text}), force=True)
+            for frame in event_frames(snap.events[self._events_done:]):
+                self._sender.send(frame, force=True)
         self._events_done = len(snap.events)
 
     # ------------------------------------------------------------------------------- the writer process

@@ -29,7 +29,7 @@ import time
 from typing import Any
 
 from aroa_bt.app.operator import RouteEdit, check_waypoint
-from aroa_bt.app.recording.items import TickItems, local_map
+from aroa_bt.app.recording.items import TickItems, event_frames, local_map
 from aroa_bt.app.recording.pipe import FrameSender, shared_ring, widen
 from aroa_bt.app.recording.writer_process import ENDING
 from aroa_bt.app.ros2.config import Ros2Config
@@ -208,8 +208,8 @@ class Ros2View:
         """The events since the last snapshot, each a frame that is never dropped: a few per run,
         small, and rosout must have every one (a snapshot dropped only delays the next pose)."""
         with self._lock:
-            for event in snap.events[self._events_done:]:
-                self._sender.send(("event", {"t": event.t, "kind": event.kind, "text": event.text}), force=True)
+            for frame in event_frames(snap.events[self._events_done:]):
+                self._sender.send(frame, force=True)
         self._events_done = len(snap.events)
 
     def _put(self, frame: tuple[str, dict[str, Any]]) -> bool:
