@@ -252,7 +252,7 @@ def test_a_blocked_writer_drops_with_a_counter_and_never_blocks_the_tick(tmp_pat
                 run.operator.stop("enough")
 
         def stop(self, run, result):
-            os.kill(recorder._proc.pid, signal.SIGCONT)
+            os.kill(recorder.feed.pid, signal.SIGCONT)
             recorder.stop(run, result)
 
     recorder_start = recorder.start
@@ -260,7 +260,7 @@ def test_a_blocked_writer_drops_with_a_counter_and_never_blocks_the_tick(tmp_pat
     class Starter:
         def start(self, run):
             recorder_start(run)
-            os.kill(recorder._proc.pid, signal.SIGSTOP)  # the writer (the disk) hangs
+            os.kill(recorder.feed.pid, signal.SIGSTOP)  # the writer (the disk) hangs
 
         def update(self, run):
             pass

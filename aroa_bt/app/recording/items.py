@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from aroa_bt.core.localisation import OFF
+
 
 def telemetry(tel) -> dict[str, Any]:
     return {"stamp": float(tel.stamp), "seq": int(tel.seq), "command_seq": int(tel.command_seq),
@@ -49,6 +51,14 @@ def local_map(m) -> dict[str, Any]:
     return {"stamp": float(m.stamp), "origin": (float(m.origin[0]), float(m.origin[1])),
             "resolution": float(m.resolution), "rows": cells.shape[0], "cols": cells.shape[1],
             "cells": pickle.PickleBuffer(cells)}
+
+
+def map_to_odom(loc) -> tuple[float, float, float]:
+    """The odometry frame's pose in the mission frame (``map``): the localisation's correction,
+    none while it is off (then the mission frame is the odometry's)."""
+    if loc is None or loc.state == OFF:
+        return (0.0, 0.0, 0.0)
+    return tuple(float(v) for v in loc.correction)
 
 
 def camera(frame) -> dict[str, Any]:
@@ -104,6 +114,11 @@ class TickItems:
         if s.local_map is not None and s.local_map.stamp != last.get("map"):
             marks["map"] = s.local_map.stamp
             item["map"] = local_map(s.local_map)
+        item["map_to_odom"] = map_to_odom(s.localisation)
+        lasting = s.lasting_map  # the map that lasts the mission, when it was made again
+        if lasting is not None and lasting.stamp != last.get("lasting"):
+            marks["lasting"] = lasting.stamp
+            item["lasting"] = local_map(lasting)
         return item, marks
 
     def sent(self, marks: dict[str, Any]) -> None:

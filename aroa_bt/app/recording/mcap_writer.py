@@ -26,22 +26,16 @@ log time (the live graph's are UNIX time).
 
 from __future__ import annotations
 
-import json
-import os
-import signal
-import subprocess
 import sys
-import threading
 from pathlib import Path
 from typing import Any
 
 from aroa_bt.app.recording import messages
-from aroa_bt.app.recording.items import TickItems, event_frames, local_map
-from aroa_bt.app.recording.pipe import FrameSender, shared_ring, widen
+from aroa_bt.app.recording.feed import Feed
+from aroa_bt.app.recording.items import TickItems
 from aroa_bt.app.recording.schemas import CHANNELS
-from aroa_bt.app.recording.writer_process import ENDING
 from aroa_bt.app.ros2.config import Ros2Config
-from aroa_bt.app.ros2.view import MOUNT, extras, map_to_odom
+from aroa_bt.app.ros2.view import MOUNT, extras
 from aroa_bt.perception.depth_correction import DepthCorrection
 
 #: Snapshots waiting for the writer: a few seconds of ticks at 30 Hz.
@@ -63,20 +57,18 @@ class McapRecorder:
         self.path = Path(path)
         self.ros2 = ros2 or Ros2Config()
         self._checks = checks
-        self._lasting_sent: float | None = None
         self._health_t = -float("inf")
         self.depth_rate_hz = depth_rate_hz
-        self.dropped = 0
         self.written: dict[str, int] = {topic: 0 for topic in CHANNELS}
         self.error: str | None = None
-        self._queue_size = queue_size
         self._items = TickItems(depth_rate_hz)
-        self._proc: subprocess.Popen | None = None
-        self._ack_fd: int | None = None
-        self._sender: FrameSender | None = None
-        self._lock = threading.Lock()  # one frame at a time on the pipe
-        self._stopping = False
-        self._events_done = 0
+        #: The writer process.
+        self.feed = Feed("aroa_bt.app.recording.writer_process", queue_size, min(BATCH, queue_size))
+
+    @property
+    def dropped(self) -> int:
+        """Snapshots the writer's queue had no room for."""
+        return self.feed.dropped
 
     # ------------------------------------------------------------------------------- the view
     def start(self, run) -> None:
@@ -88,52 +80,32 @@ class McapRecorder:
                  "ros2": {"namespace": self.ros2.namespace, "distro": self.ros2.distro, "checks": self._checks,
                           "mount": {k: float(getattr(run.mission.params, k)) for k in MOUNT},
                           "ranges": (float(run.mission.params.min_range), float(run.mission.params.max_range))}}
-        ring_fd, ring = shared_ring()
-        self._ack_fd, ack_w = os.pipe()
-        # Started deaf to Ctrl-C and the like, which it ignores once running: they are for the
-        # executive, which ends the recording. Here they wait, for this process, until it is started.
-        mask = signal.pthread_sigmask(signal.SIG_BLOCK, ENDING)
-        try:
-            self._proc = subprocess.Popen(
-                [sys.executable, "-m", "aroa_bt.app.recording.writer_process", str(ring_fd), str(ack_w)],
-                stdin=subprocess.PIPE, stdout=subprocess.PIPE, pass_fds=(ring_fd, ack_w))
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
-            os.close(ring_fd)
-            os.close(ack_w)
-        widen(self._proc.stdin.fileno())
-        self._sender = FrameSender(self._proc.stdin.fileno(), self._ack_fd, ring, self._queue_size,
-                                   min(BATCH, self._queue_size))
-        self._sender.send(("start", start), force=True)
-        self._sender.flush()
-        reply = self._reply()
+        self.feed.open(start)
+        reply = self.feed.reply()
         if not reply.get("ready"):
             self._end()
             raise OSError(f"recording {self.path}: {reply.get('error') or 'the writer process did not start'}")
 
     def update(self, run) -> None:
         snap = run.snapshot
-        self._events(snap)
+        self.feed.events(snap)
         item, marks = self._item(snap)
-        if self._put(("tick", item)):
-            if "lasting" in marks:
-                self._lasting_sent = marks.pop("lasting")
+        if self.feed.put(("tick", item)):
             if "health" in item:
                 self._health_t = snap.t
             self._items.sent(marks)
 
     def stop(self, run, result) -> None:
-        if self._proc is None:
+        if not self.feed.running:
             return
         # The runner's STOP after the last tick is in the last snapshot only: it ends the commands topic.
         snap = run.snapshot
         last = None
         if snap is not None:
-            self._events(snap)  # the end's
+            self.feed.events(snap)  # the end's
             last = self._items.last_command(snap.sent, f"the run ended: {result.reason}")
         if last is not None:
-            with self._lock:
-                self._sender.send(("command", last), force=True)
+            self.feed.force(("command", last))
         for _attempt in range(3):  # a second Ctrl-C while the file is finished must not lose it
             try:
                 self._end()
@@ -146,58 +118,21 @@ class McapRecorder:
     # ------------------------------------------------------------------------------- tick thread
     def _item(self, snap) -> tuple[dict[str, Any], dict[str, Any]]:
         """What is new since the last item went, with what the ROS 2 topics need beyond it (as the
-        bridge's view takes it): the localisation's map -> odom, the map that lasts the mission
-        when it was made again, the health once a second."""
+        bridge's view takes it): the health once a second."""
         item, marks = self._items.take(snap)
-        item["map_to_odom"] = map_to_odom(snap.localisation)
-        lasting = snap.lasting_map
-        if lasting is not None and lasting.stamp != self._lasting_sent:
-            item["lasting"] = local_map(lasting)
-            marks["lasting"] = lasting.stamp
         if snap.t - self._health_t >= HEALTH_PERIOD:
             item["health"] = extras(snap)
         return item, marks
 
-    def _put(self, frame: tuple[str, dict[str, Any]]) -> bool:
-        with self._lock:
-            if self._sender.send(frame):
-                return True
-            self.dropped += 1
-            return False
-
-    def _events(self, snap) -> None:
-        """The events that came since the last snapshot this recorder saw (the snapshot holds them
-        all: none is missed), never dropped, even by a queue full at Ctrl-C."""
-        with self._lock:
-            for frame in event_frames(snap.events[self._events_done:]):
-                self._sender.send(frame, force=True)
-        self._events_done = len(snap.events)
-
     # ------------------------------------------------------------------------------- the writer process
-    def _reply(self) -> dict[str, Any]:
-        try:
-            return json.loads(self._proc.stdout.readline())
-        except ValueError:  # nothing (the writer died) or a line cut by a second Ctrl-C
-            return {}
-
     def _end(self) -> None:
         """The stop frame after everything queued, then the writer's account, once it has finished
         the file. Interrupted, it can be called again and goes on where it was."""
-        proc = self._proc
-        if proc is None:
+        if not self.feed.running:
             return
-        if not proc.stdin.closed:
-            with self._lock:
-                if not self._stopping:
-                    self._stopping = True
-                    self._sender.send(("stop", {"dropped": self.dropped}), force=True)
-                self._sender.flush()
-            proc.stdin.close()
-        final = self._reply()
-        proc.wait()
-        proc.stdout.close()
-        os.close(self._ack_fd)  # only now: the writer acknowledges until it ends
-        self._proc = None
+        self.feed.close()
+        final = self.feed.reply()
+        code = self.feed.wait()
         self.written.update(final.get("written", {}))
         self.error = self.error or final.get("error") or (
-            None if "written" in final else f"the writer process ended (exit code {proc.returncode})")
+            None if "written" in final else f"the writer process ended (exit code {code})")

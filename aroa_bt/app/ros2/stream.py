@@ -4,8 +4,8 @@ One place for the live graph (``bridge_process``) and the recording (``aroa_bt.a
 so both carry the same topics (``topics.PUBLISHED``) with the same messages (``messages``). Pure
 CDR: rosbags and numpy, no Zenoh (the recorder runs without the ros2 extra).
 
-Items are ``aroa_bt.app.recording.items``' with ``map_to_odom`` (``view.map_to_odom``), and when
-they changed ``lasting`` (the map that lasts the mission) and ``health`` (``view.extras``). Each
+Items are ``aroa_bt.app.recording.items``' (``map_to_odom`` in each, ``lasting``, the map that lasts
+the mission, when it changed) with ``health`` (``view.extras``) when it changed. Each
 call gives ``(topic, run time s, CDR bytes)`` for every message due, the topic relative to the
 namespace (``topics.Topic.name``).
 """

@@ -18,24 +18,18 @@ a stop always goes through, and if the bridge dies while control is on, the miss
 
 from __future__ import annotations
 
-import json
 import math
-import os
-import signal
-import subprocess
 import sys
 import threading
 import time
 from typing import Any
 
 from aroa_bt.app.operator import RouteEdit, check_waypoint
-from aroa_bt.app.recording.items import TickItems, event_frames, local_map
-from aroa_bt.app.recording.pipe import FrameSender, shared_ring, widen
-from aroa_bt.app.recording.writer_process import ENDING
+from aroa_bt.app.recording.feed import Feed
+from aroa_bt.app.recording.items import TickItems
 from aroa_bt.app.ros2.config import Ros2Config
 from aroa_bt.app.ros2.fleet import Fleet
 from aroa_bt.core.errors import InputError
-from aroa_bt.core.localisation import OFF
 
 #: Run time between two snapshots handed to the bridge, s: what is new goes with the next one
 #: (odom and tf at 10 Hz, the scan and the local map at their newest). Each costs the tick the
@@ -46,14 +40,6 @@ BATCH = 4
 #: How long the bridge may take to join the graph, s.
 CONNECT_TIMEOUT = 20.0
 MOUNT = ("camera_offset_x", "camera_offset_y", "camera_height", "camera_pitch", "camera_roll")
-
-
-def map_to_odom(loc) -> tuple[float, float, float]:
-    """The odometry frame's pose in the mission frame (``map``): the localisation's correction,
-    none while it is off (then the mission frame is the odometry's)."""
-    if loc is None or loc.state == OFF:
-        return (0.0, 0.0, 0.0)
-    return tuple(float(v) for v in loc.correction)
 
 
 def extras(snap) -> dict[str, Any]:
@@ -74,7 +60,6 @@ class Ros2View:
 
     def __init__(self, config: Ros2Config, params, checks: str, queue_size: int = QUEUE_SIZE) -> None:
         self.config = config
-        self.dropped = 0
         self.published: dict[str, int] = {}
         self.error: str | None = None
         #: Every control decision the bridge made (``control.Decision.as_dict``), in order.
@@ -82,22 +67,17 @@ class Ros2View:
         self.zid: str | None = None
         #: The aroa nodes the bridge sees on the router (for the console).
         self.fleet = Fleet(config.namespace)
-        self._params, self._checks, self._queue_size = params, checks, queue_size
+        self._params, self._checks = params, checks
         self._items = TickItems(config.depth_rate or None, nodes=False)  # the tree is for Groot2 and the recording
-        self._proc: subprocess.Popen | None = None
-        self._sender: FrameSender | None = None
-        self._ack_fd: int | None = None
-        self._lock = threading.Lock()
+        #: The bridge process.
+        self.feed = Feed("aroa_bt.app.ros2.bridge_process", queue_size, BATCH, ring_size=4 << 20)
         self._reader: threading.Thread | None = None
         self._final: dict[str, Any] = {}
         self._run = None
-        self._events_done = 0
         self._health: dict[str, Any] | None = None
         self._health_t = -1.0
         self._route = None
-        self._lasting_sent: float | None = None
         self._sent_t = -math.inf
-        self._stopping = False
         self._early: list[dict[str, Any]] = []
 
     # ------------------------------------------------------------------------------- before the run
@@ -106,38 +86,28 @@ class Ros2View:
         p = self._params
         start = {"config": self.config.__dict__, "mount": {k: float(getattr(p, k)) for k in MOUNT},
                  "ranges": (float(p.min_range), float(p.max_range)), "checks": self._checks}
-        ring_fd, ring = shared_ring(4 << 20)
-        self._ack_fd, ack_w = os.pipe()
-        mask = signal.pthread_sigmask(signal.SIG_BLOCK, ENDING)  # Ctrl-C is for the executive
-        try:
-            self._proc = subprocess.Popen(
-                [sys.executable, "-m", "aroa_bt.app.ros2.bridge_process", str(ring_fd), str(ack_w)],
-                stdin=subprocess.PIPE, stdout=subprocess.PIPE, pass_fds=(ring_fd, ack_w))
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
-            os.close(ring_fd)
-            os.close(ack_w)
-        widen(self._proc.stdin.fileno())
-        self._sender = FrameSender(self._proc.stdin.fileno(), self._ack_fd, ring, self._queue_size, BATCH)
-        self._sender.send(("start", start), force=True)
-        self._sender.flush()
-        reply = self._reply()
+        self.feed.open(start)
+        reply = self.feed.reply()
         while "control" in reply:  # a sample taken while the bridge joined: applied once the run starts
             self._early.append(reply["control"])
-            reply = self._reply()
+            reply = self.feed.reply()
         if "ready" not in reply:
             self._end()
             raise InputError(None, "--ros2", reply.get("error") or "the ROS 2 bridge did not start")
         self.zid = self.fleet.zid = reply["ready"]
 
+    @property
+    def dropped(self) -> int:
+        """Snapshots the bridge's queue had no room for."""
+        return self.feed.dropped
+
     # ------------------------------------------------------------------------------- the view
     def start(self, run) -> None:
-        if self._proc is None:
+        if not self.feed.running:
             self.connect()
         self._run = run
         t = run.clock.now()
-        with self._lock:
-            self._sender.send(("run", {"t": t, "epoch_offset": time.time() - t}), force=True)
+        self.feed.force(("run", {"t": t, "epoch_offset": time.time() - t}))
         for decision in self._early:
             self.controls.append(decision)
             self._apply(decision)
@@ -146,7 +116,7 @@ class Ros2View:
 
     def update(self, run) -> None:
         snap = run.snapshot
-        self._events(snap)
+        self.feed.events(snap)
         if snap.t - self._sent_t < SEND_PERIOD:
             return
         item, marks = self._item(snap)
@@ -156,23 +126,22 @@ class Ros2View:
         if not (marks or "health" in item or item["route"] != self._route):
             return  # nothing new this tick
         self._sent_t = snap.t  # refused too: the next try a period on, not every tick while the queue is full
-        if self._put(("tick", item)):
-            self._sent(marks)
+        if self.feed.put(("tick", item)):
+            self._items.sent(marks)
             self._route = item["route"]
             if "health" in item:
                 self._health, self._health_t = health, snap.t
 
     def stop(self, run, result) -> None:
-        if self._proc is None:
+        if not self.feed.running:
             return
         snap = run.snapshot
         if snap is not None:
             # What the queue refused last still goes: the graph ends with the run's last pose, scan and map.
             item, marks = self._item(snap)
-            with self._lock:
-                if marks or item["route"] != self._route:
-                    self._sender.send(("tick", item), force=True)
-            self._events(snap)  # the end's
+            if marks or item["route"] != self._route:
+                self.feed.force(("tick", item))
+            self.feed.events(snap)  # the end's
         for _attempt in range(3):  # a second Ctrl-C while the bridge finishes
             try:
                 self._end()
@@ -187,42 +156,16 @@ class Ros2View:
     # ------------------------------------------------------------------------------- tick thread
     def _item(self, snap) -> tuple[dict[str, Any], dict[str, Any]]:
         """What is new since the last item sent: the recorder's (the telemetry carries the
-        odometry, odom and tf), the localisation's map -> odom with it, and the map that lasts
-        the mission when it was made again."""
+        odometry, odom and tf; the localisation's map -> odom goes with it)."""
         item, marks = self._items.take(snap)
         if not self.config.depth_rate:
             item.pop("depth", None)
-        item["map_to_odom"] = map_to_odom(snap.localisation)
-        lasting = snap.lasting_map
-        if lasting is not None and lasting.stamp != self._lasting_sent:
-            item["lasting"] = local_map(lasting)
-            marks["lasting"] = lasting.stamp
         return item, marks
-
-    def _sent(self, marks: dict[str, Any]) -> None:
-        if "lasting" in marks:
-            self._lasting_sent = marks.pop("lasting")
-        self._items.sent(marks)
-
-    def _events(self, snap) -> None:
-        """The events since the last snapshot, each a frame that is never dropped: a few per run,
-        small, and rosout must have every one (a snapshot dropped only delays the next pose)."""
-        with self._lock:
-            for frame in event_frames(snap.events[self._events_done:]):
-                self._sender.send(frame, force=True)
-        self._events_done = len(snap.events)
-
-    def _put(self, frame: tuple[str, dict[str, Any]]) -> bool:
-        with self._lock:
-            if self._sender.send(frame):
-                return True
-            self.dropped += 1
-            return False
 
     # ------------------------------------------------------------------------------- control
     def _read_controls(self) -> None:
         while True:
-            reply = self._reply()
+            reply = self.feed.reply()
             if "control" in reply:
                 self.controls.append(reply["control"])
                 self._apply(reply["control"])
@@ -232,7 +175,7 @@ class Ros2View:
                 continue
             self._final = reply
             self.fleet.end()
-            if "published" not in reply and self.config.control and not self._stopping and self._run is not None:
+            if "published" not in reply and self.config.control and not self.feed.stopping and self._run is not None:
                 # The bridge died: nobody can stop the rover over ROS 2 any more.
                 self._run.operator.stop("the ROS 2 bridge ended: its aroa/stop is gone")
             return
@@ -251,35 +194,19 @@ class Ros2View:
             operator.relocalise(x, y, float(decision["heading"]), tuple(decision["sigma"]))
 
     # ------------------------------------------------------------------------------- the process
-    def _reply(self) -> dict[str, Any]:
-        try:
-            return json.loads(self._proc.stdout.readline())
-        except ValueError:
-            return {}
-
     def _end(self) -> None:
-        proc = self._proc
-        if proc is None:
+        if not self.feed.running:
             return
-        if not proc.stdin.closed:
-            with self._lock:
-                if not self._stopping:
-                    self._stopping = True
-                    self._sender.send(("stop", {"dropped": self.dropped}), force=True)
-                self._sender.flush()
-            proc.stdin.close()
+        self.feed.close()
         if self._reader is not None:
             self._reader.join()
         else:
-            self._final = self._reply()
+            self._final = self.feed.reply()
             while "node" in self._final:  # stopped before the run started
-                self._final = self._reply()
+                self._final = self.feed.reply()
             self.fleet.end()
-        proc.wait()
-        proc.stdout.close()
-        os.close(self._ack_fd)
-        self._proc = None
+        code = self.feed.wait()
         self.published = self._final.get("published", {})
         self.error = self.error or self._final.get("error") or (
             None if "published" in self._final or self.zid is None else
-            f"the bridge process ended (exit code {proc.returncode})")
+            f"the bridge process ended (exit code {code})")
