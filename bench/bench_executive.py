@@ -1,6 +1,6 @@
 """Benchmarks of the executive: one tick of the AROA tree, the simulator's speed, the reaction time.
 
-    .venv/bin/python bench/bench_executive.py [--quick] [--only tick|sim|reaction]
+    .venv/bin/python bench/bench_executive.py [--quick] [--only tick|sim|reaction] [--repeat N]
 
 1. One full tick of the AROA tree with the obstacle scan already computed (mock drivers), while
    driving and while confirming an obstacle; baseline: py_trees ticking a flat Sequence of as many
@@ -9,6 +9,8 @@
    real detection, no view: simulated seconds per wall second (and per CPU second of this
    process: the machine may be shared) with rendering on; baseline: the same mission and seed
    with rendering off (its frames replayed from a recording of the run), measured in the same run.
+   ``--repeat N`` runs each seed's pair N times, on and off in turn, and takes the fastest of each:
+   on a shared machine the others' load only ever slows a run down.
    Then where one tick's wall time goes, in one more run with rendering on (ms per tick: the
    render, the detection and its wide scan, the map update, the rest of the tree, the simulator's
    stepping, the runner), and the same mission ticked by py_trees' own generators instead of
@@ -105,6 +107,7 @@ class _Patches:
 
     def replay(self, renderer):
         bank = renderer.noisy_floor
+        self._i = 0  # each replay from the first frame
 
         def replaying(pose, obstacles, noise_index=0, speckle=None, noisy=True):
             k, patch = self.frames[self._i]
@@ -119,14 +122,15 @@ class _Patches:
         return replaying
 
 
-def bench_sim(seeds: list[int]) -> None:
+def bench_sim(seeds: list[int], repeat: int = 1) -> None:
     from aroa_bt.app.mission import load_mission
     from aroa_bt.app.rig import build_rig
     from aroa_bt.app.runner import Run
 
     print("2. simulator speed, box avoidance, full camera at 30 fps with detection, no view")
     print("   rendering off: the same run with every frame replayed from a recording of it (the bank frame, or")
-    print("   a copy of it with one patch; the same frames, so the same mission) instead of rendered")
+    print("   a copy of it with one patch; the same frames, so the same mission) instead of rendered"
+          + (f"; each the fastest of {repeat} runs, on and off in turn" if repeat > 1 else ""))
     mission = load_mission(ROOT / "missions/box_avoidance.yaml")
 
     def run(seed: int, patches: _Patches, how: str):
@@ -145,10 +149,14 @@ def bench_sim(seeds: list[int]) -> None:
     for seed in seeds:
         patches = _Patches(None)
         ref, _ = run(seed, patches, "record")  # untimed: the diffs cost more than the frames
-        on, on_cpu = run(seed, patches, "on")
-        off, off_cpu = run(seed, patches, "off")
+        ons, offs = [], []
+        for _ in range(repeat):
+            ons.append(run(seed, patches, "on"))
+            offs.append(run(seed, patches, "off"))
         same = all((r.ticks, r.path_length_m, r.commands, r.reason) == (ref.ticks, ref.path_length_m, ref.commands,
-                                                                          ref.reason) for r in (on, off))
+                                                                          ref.reason) for r, _ in ons + offs)
+        on, on_cpu = min(ons, key=lambda rc: rc[0].wall_time_s)
+        off, off_cpu = min(offs, key=lambda rc: rc[0].wall_time_s)
         rates["on"].append(on.sim_time_s / on.wall_time_s)
         rates["off"].append(off.sim_time_s / off.wall_time_s)
         rates["on cpu"].append(on.sim_time_s / on_cpu)
@@ -308,12 +316,16 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="fewer repetitions and seeds")
     ap.add_argument("--only", choices=("tick", "sim", "reaction"), help="only this benchmark")
+    ap.add_argument("--repeat", type=int, default=1, metavar="N",
+                    help="the simulator's runs: each seed's, on and off, N times in turn, the fastest taken (default 1)")
     args = ap.parse_args()
+    if args.repeat < 1:
+        ap.error(f"--repeat: expected 1 or more, got {args.repeat}")
     seeds = [1, 2] if args.quick else [1, 2, 3, 4, 5]
     if args.only in (None, "tick"):
         bench_tick(300 if args.quick else 3000)
     if args.only in (None, "sim"):
-        bench_sim(seeds)
+        bench_sim(seeds, args.repeat)
     if args.only in (None, "reaction"):
         bench_reaction(seeds)
     return 0
