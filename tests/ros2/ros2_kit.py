@@ -76,6 +76,20 @@ class Listener:
             time.sleep(0.02)
         return True
 
+    def quiet(self, topic_key_part: str, seconds: float, timeout: float = 30.0) -> bool:
+        """Poll until no new sample has come on the topic for ``seconds``: with the run held, the
+        bridge has published all it was handed."""
+        deadline = time.monotonic() + timeout
+        seen, since = len(self.on(topic_key_part)), time.monotonic()
+        while time.monotonic() - since < seconds:
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0.05)
+            n = len(self.on(topic_key_part))
+            if n != seen:
+                seen, since = n, time.monotonic()
+        return True
+
     def close(self) -> None:
         self.session.close()
 

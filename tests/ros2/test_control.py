@@ -219,6 +219,11 @@ def test_late_joiner_gets_tf_static_and_map(graph):
 
     def join(run: Run) -> None:
         assert lst.wait(lambda: lst.on("aroa/tf_static") and lst.on("aroa/map"))
+        # The run waits here, but the bridge may still be publishing what it was handed before (on
+        # a busy machine it lags): a map it puts after the joiner came would replace the one in its
+        # cache (depth 1), and the joiner would never get one from before. Every item it is handed
+        # has an odometry: none for a second, and it has published them all.
+        assert lst.quiet("aroa/odom", 1.0)
         joiner = session("client", endpoint)
         joined["t"] = time.time_ns()
         joined["session"] = joiner
