@@ -133,8 +133,9 @@ def clearance_nodes(solid: np.ndarray, resolution: float) -> np.ndarray:
     nodes = cv2.dilate(nodes, np.ones((3, 3), np.uint8))  # each solid cell's corners and side middles
     d = cv2.distanceTransform((nodes == 0).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
     # Each distance is the root of a whole number of half cells squared: snapped to it, the same
-    # map always gives the same clearances, to the bit (OpenCV 4.6's threads, Debian bookworm's,
-    # differ in the last bit from run to run), and equals stay equal, so ties go to the centre.
+    # map always gives the same clearances, to the bit (OpenCV 4.6's, Debian bookworm's, differs in
+    # the last bit from call to call, on one thread as on many), and equals stay equal, so ties go
+    # to the centre.
     np.multiply(d, d, out=d)
     np.sqrt(np.rint(d, out=d), out=d)
     return d * np.float32(resolution / 2.0)
