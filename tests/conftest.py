@@ -97,3 +97,8 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     for item in items:
         if item.nodeid.startswith(FLOOR_PATHS):
             item.add_marker(pytest.mark.floors)
+    # The modules of whole simulated missions first, each in its own order: run-tests hands the
+    # tests out two at a time (--dist load), so these minute-long ones start while the seconds
+    # of the rest are still to come to even the workers out, not last with the other worker idle.
+    slow = {item.path for item in items if item.get_closest_marker("slow")}
+    items.sort(key=lambda item: item.path not in slow)
