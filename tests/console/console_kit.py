@@ -76,7 +76,8 @@ def unwatched(cr: ConsoleRun) -> bool:
 def start_console_run(mission_path: Path, pace: float = 1.0, read_only: bool = False, paused: bool = False,
                       token: str | None = None, hold: Callable[[ConsoleRun], bool] | None = None) -> ConsoleRun:
     """The mission at ``pace`` wall seconds per simulated second (1.0: real time, 0: as fast as it
-    goes), console on a free port; simulated time stands still while ``hold(run)`` is true."""
+    goes), console on a free port; simulated time stands still while ``hold(run)`` is true.
+    Returns once the run has started its views."""
     mission = load_mission(mission_path)
     rig = build_rig(mission, fast=False)
     rig.clock.pace = pace
@@ -96,4 +97,11 @@ def start_console_run(mission_path: Path, pace: float = 1.0, read_only: bool = F
 
     handle.thread = threading.Thread(target=fly, name="mission", daemon=True)
     handle.thread.start()
+    # Returned once the run has started its views: the console knows its run (its mission, zones
+    # and route) from then on. Straight after the thread's start, on a busy machine, it did not
+    # yet (the hello carried no zones).
+    deadline = time.monotonic() + 60.0
+    while view.server.run is None and handle.thread.is_alive():
+        assert time.monotonic() < deadline, "the run did not start its views in 60 s"
+        time.sleep(0.002)
     return handle
