@@ -44,6 +44,18 @@ FLOOR_PATHS = (
 )
 
 
+#: The modules that take longest, longest first (worker seconds in a fresh clone's run of the suite
+#: on 2 cores, of 989 in all; the floors run's 184 is led by test_recording.py's 60). Only the order
+#: the tests are handed out in: a module missing here, or one that has grown, costs minutes at most.
+HEAVIEST_FIRST = (
+    "tests/navigation/test_map_route_missions.py",     # 144 s: three missions of 46-55 s
+    "tests/navigation/test_failure_mechanisms.py",     # 154 s, one of 48 s
+    "tests/navigation/test_poles.py",                  # 75 s, one of 45 s
+    "tests/localisation/test_localisation_missions.py",  # 62 s, one of 36 s
+    "tests/formats/test_recording.py",                 # 44 s; 60 s on the floors
+)
+
+
 def pytest_configure(config: pytest.Config) -> None:
     # Each xdist worker a session of its own, as the executive is on the rover (its terminal, its
     # systemd unit): Linux's autogroup then shares the CPU between the workers, and the nice-19
@@ -97,8 +109,15 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     for item in items:
         if item.nodeid.startswith(FLOOR_PATHS):
             item.add_marker(pytest.mark.floors)
-    # The modules of whole simulated missions first, each in its own order: run-tests hands the
-    # tests out two at a time (--dist load), so these minute-long ones start while the seconds
-    # of the rest are still to come to even the workers out, not last with the other worker idle.
+    # The longest first: run-tests hands the tests out two at a time (--dist load), so the
+    # minute-long missions start while the seconds of the rest are still to come to even the
+    # workers out, not last with the other worker idle. HEAVIEST_FIRST's modules, then the other
+    # modules with whole simulated missions, then the rest, each module in its own order.
     slow = {item.path for item in items if item.get_closest_marker("slow")}
-    items.sort(key=lambda item: item.path not in slow)
+    rank = {p: i for i, p in enumerate(HEAVIEST_FIRST)}
+
+    def order(item: pytest.Item) -> int:
+        rel = item.nodeid.split("::")[0]
+        return rank.get(rel, len(HEAVIEST_FIRST) + (item.path not in slow))
+
+    items.sort(key=order)
