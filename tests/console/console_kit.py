@@ -15,6 +15,7 @@ from aroa_bt.app.console.view import ConsoleView
 from aroa_bt.app.mission import load_mission
 from aroa_bt.app.rig import build_rig
 from aroa_bt.app.runner import Result, Run
+from aroa_bt.testing.waiting import wait_until
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 CHROMIUM = "/usr/bin/chromium"
@@ -100,8 +101,6 @@ def start_console_run(mission_path: Path, pace: float = 1.0, read_only: bool = F
     # Returned once the run has started its views: the console knows its run (its mission, zones
     # and route) from then on. Straight after the thread's start, on a busy machine, it did not
     # yet (the hello carried no zones).
-    deadline = time.monotonic() + 60.0
-    while view.server.run is None and handle.thread.is_alive():
-        assert time.monotonic() < deadline, "the run did not start its views in 60 s"
-        time.sleep(0.002)
+    assert wait_until(lambda: view.server.run is not None or not handle.thread.is_alive(), 60.0, 0.002), \
+        "the run did not start its views in 60 s"
     return handle

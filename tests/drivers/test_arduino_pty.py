@@ -16,19 +16,9 @@ from aroa_bt.drivers import protocol as p
 from aroa_bt.core.errors import DeviceError
 from aroa_bt.drivers.arduino import ArduinoRover, unwrap_command_id, wire_command_id
 from aroa_bt.drivers.rover import Command
+from aroa_bt.testing.waiting import wait_until
 
 from rover_peer import RoverPeer
-
-
-def wait_until(cond, timeout=10.0, step=0.01):
-    """True once ``cond()`` is; False if it is not within ``timeout`` (generous: a loaded machine is
-    slow, and a passing test waits only as long as it has to)."""
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if cond():
-            return True
-        time.sleep(step)
-    return cond()
 
 
 @pytest.fixture

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 
 import pytest
 
 from aroa_bt.core.clock import WallClock
 from aroa_bt.drivers import protocol as p
 from aroa_bt.drivers.arduino import ArduinoRover
+from aroa_bt.testing.waiting import wait_until
 
 from rover_peer import RoverPeer
 
@@ -22,15 +22,6 @@ class BatteryPeer(RoverPeer):
 
     def telemetry_msg(self) -> p.TelemetryMsg:
         return dataclasses.replace(super().telemetry_msg(), battery_dv=self.battery_dv)
-
-
-def wait_until(cond, timeout: float = 5.0, step: float = 0.01) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if cond():
-            return True
-        time.sleep(step)
-    return bool(cond())
 
 
 @pytest.fixture

@@ -15,8 +15,9 @@ import pytest
 from aroa_bt.drivers import protocol as p
 from aroa_bt.drivers.arduino import ArduinoRover
 from aroa_bt.drivers.rover import Command
+from aroa_bt.testing.waiting import wait_until
 
-from firmware_tools import WDT_ELF, Simulation, build_avr_wdt, build_sim, inject, wait_until
+from firmware_tools import WDT_ELF, Simulation, build_avr_wdt, build_sim, inject
 
 pytestmark = pytest.mark.firmware
 
