@@ -46,7 +46,7 @@ FLOOR_PATHS = (
 
 #: The modules that take longest, longest first (worker seconds in a fresh clone's run of the suite
 #: on 2 cores, of 989 in all; the floors run's 184 is led by test_recording.py's 60). Only the order
-#: the tests are handed out in: a module missing here, or one that has grown, costs minutes at most.
+#: the tests are handed out in: a module missing here, or one that has grown, costs some balance at most.
 HEAVIEST_FIRST = (
     "tests/navigation/test_map_route_missions.py",     # 144 s: three missions of 46-55 s
     "tests/navigation/test_failure_mechanisms.py",     # 154 s, one of 48 s
@@ -113,11 +113,9 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     # minute-long missions start while the seconds of the rest are still to come to even the
     # workers out, not last with the other worker idle. HEAVIEST_FIRST's modules, then the other
     # modules with whole simulated missions, then the rest, each module in its own order.
-    slow = {item.path for item in items if item.get_closest_marker("slow")}
-    rank = {p: i for i, p in enumerate(HEAVIEST_FIRST)}
+    def module(item: pytest.Item) -> str:
+        return item.nodeid.split("::")[0]
 
-    def order(item: pytest.Item) -> int:
-        rel = item.nodeid.split("::")[0]
-        return rank.get(rel, len(HEAVIEST_FIRST) + (item.path not in slow))
-
-    items.sort(key=order)
+    slow = {module(item) for item in items if item.get_closest_marker("slow")}
+    rank = {m: i for i, m in enumerate(HEAVIEST_FIRST)}
+    items.sort(key=lambda item: rank.get(module(item), len(HEAVIEST_FIRST) + (module(item) not in slow)))
